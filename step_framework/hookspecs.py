@@ -1,0 +1,109 @@
+"""Hook specifications of the STEP framework: only specs, one docstring each.
+
+A plugin is a module (or object) with functions named like these specs and decorated with
+:data:`step_framework.hookimpl`. Register it through the ``step_framework`` entry-point group
+in your package's ``pyproject.toml``, or name its module in a recipe's ``plugins:`` list.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import pluggy
+
+if TYPE_CHECKING:
+    from .registry import StageRegistry
+    from .run_info import RunInfo
+    from .types import Action, Decision, EpisodeResult, EpisodeSpec, Observation, PlannerInput
+
+hookspec = pluggy.HookspecMarker("step_framework")
+
+
+@hookspec
+def step_register_stages(registry: StageRegistry) -> None:
+    """Register the stages this plugin provides.
+
+    Call ``registry.add(kind, name, factory, params=ParamsModel)`` once per stage. Keep this
+    cheap: pass the factory as a ``"module:attribute"`` string so that heavy libraries
+    (torch, transformers, sapien) are imported only when a recipe builds the stage.
+
+    :param registry: the run's stage registry.
+    """
+
+
+@hookspec
+def step_compute_metrics(results: list[EpisodeResult]) -> dict[str, Any]:
+    """Compute summary metrics over finished episodes.
+
+    Every implementation's dict is merged into ``metrics.json`` (and into each
+    ``by_task_type`` entry, called once per task type). Keys must not collide with another
+    plugin's keys; a collision fails the run at the end with both plugin names.
+
+    :param results: the episodes to summarise, sorted by episode id (errors included).
+    :return: metric name → JSON-serialisable value.
+    """
+
+
+@hookspec
+def step_run_start(run: RunInfo) -> None:
+    """Called once in each process, after the stages are built and before the first episode.
+
+    :param run: the run's recipe, folder and worker index.
+    """
+
+
+@hookspec
+def step_episode_start(run: RunInfo, episode: EpisodeSpec, observation: Observation) -> None:
+    """Called after the environment is reset for ``episode``.
+
+    :param run: the run's recipe, folder and worker index.
+    :param episode: the episode that starts.
+    :param observation: the first observation.
+    """
+
+
+@hookspec
+def step_after_decision(
+    run: RunInfo, episode: EpisodeSpec, planner_input: PlannerInput, decision: Decision
+) -> None:
+    """Called after each planner call, before the decision is executed.
+
+    :param run: the run's recipe, folder and worker index.
+    :param episode: the running episode.
+    :param planner_input: everything the planner saw.
+    :param decision: what it chose.
+    """
+
+
+@hookspec
+def step_after_action(
+    run: RunInfo, episode: EpisodeSpec, action: Action, observation: Observation
+) -> None:
+    """Called after each low-level action the environment executed.
+
+    :param run: the run's recipe, folder and worker index.
+    :param episode: the running episode.
+    :param action: the action sent.
+    :param observation: the observation it produced (``last_action_success`` tells the outcome).
+    """
+
+
+@hookspec
+def step_episode_end(run: RunInfo, episode: EpisodeSpec, result: EpisodeResult) -> None:
+    """Called when an episode ends, errors included, before its result is written.
+
+    Implementations may add JSON-serialisable entries to ``result.extra``.
+
+    :param run: the run's recipe, folder and worker index.
+    :param episode: the episode that ended.
+    :param result: its result.
+    """
+
+
+@hookspec
+def step_run_end(run: RunInfo, metrics: dict[str, Any]) -> None:
+    """Called once in the main process after ``metrics.json`` is written.
+
+    :param run: the run's recipe, folder and worker index (0).
+    :param metrics: the run's summary metrics.
+    """

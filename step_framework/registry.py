@@ -1,0 +1,121 @@
+"""The stage registry: every stage a plugin offers, by kind and name, with its params model."""
+
+from __future__ import annotations
+
+import difflib
+import importlib
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from typing import Any
+
+import pydantic
+
+from .errors import UserError
+from .stages import STAGE_KINDS, BuildContext
+
+StageFactory = Callable[[pydantic.BaseModel, BuildContext], Any]
+
+
+class NoParams(pydantic.BaseModel):
+    """Params model of a stage that takes no parameters."""
+
+    model_config = pydantic.ConfigDict(extra="forbid", frozen=True)
+
+
+@dataclass(frozen=True)
+class StageSpec:
+    """One registered stage.
+
+    Attributes:
+        kind: one of :data:`~step_framework.stages.STAGE_KINDS`.
+        name: the name recipes use in ``type:``.
+        factory: ``factory(params, context) -> stage``, or a ``"module:attribute"`` string
+            resolved only when the stage is built (keeps registration import-light).
+        params: the pydantic model that validates the recipe's ``params:``.
+        plugin: name of the plugin that registered it.
+        summary: one line for ``step-run plugins``.
+    """
+
+    kind: str
+    name: str
+    factory: StageFactory | str
+    params: type[pydantic.BaseModel]
+    plugin: str
+    summary: str = ""
+
+    def resolve_factory(self) -> StageFactory:
+        if not isinstance(self.factory, str):
+            return self.factory
+        module_name, _, attr = self.factory.partition(":")
+        try:
+            module = importlib.import_module(module_name)
+            return getattr(module, attr)
+        except (ImportError, AttributeError) as exc:
+            raise UserError(
+                f"{self.kind} '{self.name}' (plugin {self.plugin}) cannot be loaded from "
+                f"'{self.factory}': {exc}",
+                hint="reinstall the plugin's package, or check the factory path it registers",
+            ) from exc
+
+    def build(self, params: pydantic.BaseModel, context: BuildContext) -> Any:
+        return self.resolve_factory()(params, context)
+
+
+class StageRegistry:
+    """Stages by kind and name. Plugins fill it in their ``step_register_stages`` hook."""
+
+    def __init__(self) -> None:
+        self._specs: dict[tuple[str, str], StageSpec] = {}
+        self.current_plugin = "?"
+
+    def add(
+        self,
+        kind: str,
+        name: str,
+        factory: StageFactory | str,
+        params: type[pydantic.BaseModel] = NoParams,
+        summary: str = "",
+    ) -> None:
+        """Register a stage; a second stage with the same kind and name is an error."""
+        if kind not in STAGE_KINDS:
+            raise UserError(
+                f"plugin {self.current_plugin} registers a stage of unknown kind '{kind}'",
+                hint=f"stage kinds are: {', '.join(STAGE_KINDS)}",
+            )
+        if not (isinstance(params, type) and issubclass(params, pydantic.BaseModel)):
+            raise UserError(
+                f"plugin {self.current_plugin}: {kind} '{name}' params must be a pydantic "
+                f"BaseModel subclass, got {params!r}"
+            )
+        key = (kind, name)
+        if key in self._specs:
+            other = self._specs[key].plugin
+            raise UserError(
+                f"{kind} '{name}' is registered twice: by plugin {other} and by plugin "
+                f"{self.current_plugin}",
+                hint="uninstall one of the two packages, or rename one stage",
+            )
+        self._specs[key] = StageSpec(kind, name, factory, params, self.current_plugin, summary)
+
+    def get(self, kind: str, name: str, where: str = "") -> StageSpec:
+        """The stage ``name`` of ``kind``; an unknown name raises a :class:`UserError`."""
+        spec = self._specs.get((kind, name))
+        if spec is not None:
+            return spec
+        available = self.names(kind)
+        close = difflib.get_close_matches(name, available, n=1)
+        hint = f"did you mean '{close[0]}'?" if close else "install the plugin that provides it"
+        raise UserError(
+            f"{where}unknown {kind} '{name}' (stage not installed); "
+            f"available: {', '.join(available) or 'none'}",
+            hint=hint + "; `step-run plugins` lists every installed stage",
+        )
+
+    def names(self, kind: str) -> list[str]:
+        return sorted(name for (k, name) in self._specs if k == kind)
+
+    def __iter__(self) -> Iterator[StageSpec]:
+        return iter(sorted(self._specs.values(), key=lambda s: (STAGE_KINDS.index(s.kind), s.name)))
+
+    def __len__(self) -> int:
+        return len(self._specs)

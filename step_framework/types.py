@@ -1,0 +1,493 @@
+"""Data passed between stages: plain, typed, numpy-based records.
+
+The nouns are the same everywhere: an *episode* is one task in one scene, an *observation* is
+what the agent senses after an action, a *segmentation* labels the observation's pixels, a
+*semantic map* is the persistent top-down map, a *rendered map* is the image the planner sees,
+*markers* are the numbered traversable points drawn on the view, and a *decision* is what the
+planner chooses. Coordinates are metres in a right-handed world frame with z up; map and image
+arrays are row-major (row, col).
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+
+# --------------------------------------------------------------------------- actions
+
+
+class BaseAction(str, enum.Enum):
+    """Navigation actions every environment understands (ALFRED's names)."""
+
+    MOVE_AHEAD = "MoveAhead"
+    ROTATE_LEFT = "RotateLeft"
+    ROTATE_RIGHT = "RotateRight"
+    LOOK_UP = "LookUp"
+    LOOK_DOWN = "LookDown"
+
+
+class Interaction(str, enum.Enum):
+    """Object interactions (ALFRED's names); each needs a target."""
+
+    OPEN = "OpenObject"
+    CLOSE = "CloseObject"
+    PICKUP = "PickupObject"
+    PUT = "PutObject"
+    TOGGLE_ON = "ToggleObjectOn"
+    TOGGLE_OFF = "ToggleObjectOff"
+    SLICE = "SliceObject"
+
+
+STOP = "Stop"
+
+
+@dataclass(frozen=True)
+class Action:
+    """One low-level action sent to the environment.
+
+    ``name`` is a :class:`BaseAction` or :class:`Interaction` value, or ``"Stop"``. An
+    interaction names its target by instance id, by a boolean pixel mask over the last
+    observation, or both; the environment decides whether the target is valid.
+    """
+
+    name: str
+    object_id: int | None = None
+    mask: np.ndarray | None = field(default=None, compare=False, repr=False)
+
+    @property
+    def is_interaction(self) -> bool:
+        return self.name in INTERACTION_NAMES
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"name": self.name, "object_id": self.object_id}
+
+
+BASE_ACTION_NAMES = frozenset(a.value for a in BaseAction)
+INTERACTION_NAMES = frozenset(a.value for a in Interaction)
+
+
+# --------------------------------------------------------------------------- poses and views
+
+
+@dataclass(frozen=True)
+class Pose2D:
+    """Agent pose on the floor plane: position in metres, heading in degrees.
+
+    Heading 0 points along world +x, 90 along +y (counter-clockwise, seen from above).
+    """
+
+    x: float
+    y: float
+    heading_deg: float
+
+    def to_dict(self) -> dict[str, float]:
+        return {"x": self.x, "y": self.y, "heading_deg": self.heading_deg}
+
+
+@dataclass
+class Observation:
+    """What the agent senses after ``reset`` or an action.
+
+    Attributes:
+        rgb: H×W×3 uint8 colour image.
+        depth: H×W float32 metric depth along the camera's optical axis (0 where nothing hit).
+        intrinsics: 3×3 pinhole matrix K (pixels).
+        camera_to_world: 4×4 extrinsics mapping camera coordinates (OpenCV convention:
+            x right, y down, z forward) to world coordinates.
+        pose: the agent's floor pose.
+        instance_ids: optional H×W int32 ground-truth instance ids (0 = background / none).
+        instance_categories: category name of each instance id in ``instance_ids``.
+        held_object: category of the held object, or None.
+        last_action_success: whether the previous action succeeded (True after reset).
+        last_action_message: the environment's message for the previous action ('' if none).
+        camera_pitch_deg: downward pitch of the camera (positive looks down).
+        step: number of low-level actions taken so far in the episode.
+        info: environment-specific extras (never required by other stages).
+    """
+
+    rgb: np.ndarray
+    depth: np.ndarray
+    intrinsics: np.ndarray
+    camera_to_world: np.ndarray
+    pose: Pose2D
+    instance_ids: np.ndarray | None = None
+    instance_categories: dict[int, str] = field(default_factory=dict)
+    held_object: str | None = None
+    last_action_success: bool = True
+    last_action_message: str = ""
+    camera_pitch_deg: float = 0.0
+    step: int = 0
+    info: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def height(self) -> int:
+        return int(self.rgb.shape[0])
+
+    @property
+    def width(self) -> int:
+        return int(self.rgb.shape[1])
+
+
+# --------------------------------------------------------------------------- perception
+
+
+@dataclass
+class Segmentation:
+    """Per-pixel labels for one observation.
+
+    Attributes:
+        class_ids: H×W int32 index into ``categories`` (-1 = unlabelled).
+        categories: the category vocabulary ``class_ids`` indexes.
+        traversable: H×W bool mask of walkable floor (the paper's ground/carpet mask).
+        instance_ids: optional H×W int32 instance ids (0 = none).
+        scores: optional per-pixel confidence in [0, 1].
+    """
+
+    class_ids: np.ndarray
+    categories: tuple[str, ...]
+    traversable: np.ndarray
+    instance_ids: np.ndarray | None = None
+    scores: np.ndarray | None = None
+
+    def mask_of(self, category: str) -> np.ndarray:
+        """Boolean mask of the pixels labelled ``category`` (all False if unknown)."""
+        if category not in self.categories:
+            return np.zeros(self.class_ids.shape, dtype=bool)
+        return self.class_ids == self.categories.index(category)
+
+
+@dataclass(frozen=True)
+class Marker:
+    """A numbered traversable point drawn on the view (Set-of-Mark)."""
+
+    marker_id: int
+    pixel: tuple[float, float]  # (u, v) = (column, row) in the observation
+    world: tuple[float, float, float]
+    grid_index: tuple[int, int] = (0, 0)  # (n depth index, m lateral index)
+
+
+@dataclass
+class MarkerSet:
+    """The prompted view and its markers, keyed by marker id."""
+
+    image: np.ndarray
+    markers: dict[int, Marker]
+
+    def world_point(self, marker_id: int) -> tuple[float, float, float]:
+        return self.markers[marker_id].world
+
+
+@dataclass
+class SemanticMap:
+    """The persistent top-down map M_t ∈ {0,1}^{(C+2)×H×W}.
+
+    Channel 0 is obstacle, channel 1 explored, channels 2… are ``categories`` in order.
+    Cell (row, col) covers world x in [origin_x + col·res, …) and y in [origin_y + row·res, …).
+
+    Attributes:
+        grid: (C+2)×H×W uint8 or bool array.
+        categories: names of the category channels.
+        resolution: metres per cell.
+        origin: world (x, y) of cell (0, 0)'s corner.
+        agent_pose: the agent's pose when the map was last updated.
+        trajectory: past agent positions (world x, y).
+    """
+
+    grid: np.ndarray
+    categories: tuple[str, ...]
+    resolution: float
+    origin: tuple[float, float]
+    agent_pose: Pose2D
+    trajectory: list[tuple[float, float]] = field(default_factory=list)
+    visited: np.ndarray | None = None
+    collisions: np.ndarray | None = None
+
+    OBSTACLE = 0
+    EXPLORED = 1
+
+    @property
+    def obstacle(self) -> np.ndarray:
+        return self.grid[self.OBSTACLE]
+
+    @property
+    def explored(self) -> np.ndarray:
+        return self.grid[self.EXPLORED]
+
+    def category_channel(self, category: str) -> np.ndarray | None:
+        if category not in self.categories:
+            return None
+        return self.grid[2 + self.categories.index(category)]
+
+    def world_to_cell(self, x: float, y: float) -> tuple[int, int]:
+        col = int(np.floor((x - self.origin[0]) / self.resolution))
+        row = int(np.floor((y - self.origin[1]) / self.resolution))
+        return row, col
+
+    def cell_to_world(self, row: float, col: float) -> tuple[float, float]:
+        return (
+            self.origin[0] + (col + 0.5) * self.resolution,
+            self.origin[1] + (row + 0.5) * self.resolution,
+        )
+
+
+@dataclass(frozen=True)
+class MapLabel:
+    """A category label placed on the rendered map."""
+
+    category: str
+    anchor_pixel: tuple[float, float]  # (u, v) of the labelled region on the map image
+    label_pixel: tuple[float, float]  # (u, v) where the text box is centred
+    box: tuple[float, float, float, float]  # text box (u0, v0, u1, v1)
+    world: tuple[float, float]
+
+
+@dataclass
+class RenderedMap:
+    """The Annotated Semantic Map image G_t the planner sees.
+
+    ``world_to_pixel`` is a 3×3 affine matrix taking homogeneous world (x, y, 1) to image
+    (u, v, 1); ``pixel_to_world`` is its inverse.
+    """
+
+    image: np.ndarray
+    labels: list[MapLabel]
+    world_to_pixel: np.ndarray
+    heading_normalized: bool = True
+
+    @property
+    def pixel_to_world(self) -> np.ndarray:
+        return np.linalg.inv(self.world_to_pixel)
+
+
+# --------------------------------------------------------------------------- tasks
+
+
+@dataclass(frozen=True)
+class Subgoal:
+    """One step of a decomposed instruction, e.g. ``Subgoal("navigate", "Apple")``.
+
+    ``action`` is one of navigate, pickup, put, open, close, toggle_on, toggle_off, slice,
+    clean, heat, cool, look (environments may add more); ``target`` is a category name and
+    ``receptacle`` an optional second category (put the target *in/on* the receptacle).
+    """
+
+    action: str
+    target: str | None = None
+    receptacle: str | None = None
+    text: str = ""
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "action": self.action,
+            "target": self.target,
+            "receptacle": self.receptacle,
+            "text": self.text,
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Subgoal:
+        return cls(**data)
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    """One task of a split: what to do and where, plus what the benchmark knows about it.
+
+    Attributes:
+        episode_id: unique within the split; results are keyed by it.
+        task_type: e.g. ``pick_and_place_simple`` or ``objectnav``.
+        instruction: the natural-language goal (step-by-step form in ``info`` if any).
+        subgoals: ground-truth decomposition (the paper's Oracle Goal setting).
+        expert_length: L*, the expert's action count (path-length weighting).
+        shortest_path_m: geodesic length of the shortest path (SPL), if known.
+        seed: deterministic per-episode seed for every stage's randomness.
+        info: environment-specific data (scene seed, template id, ...), JSON-serialisable.
+    """
+
+    episode_id: str
+    task_type: str
+    instruction: str
+    subgoals: tuple[Subgoal, ...] = ()
+    expert_length: int | None = None
+    shortest_path_m: float | None = None
+    seed: int = 0
+    info: dict[str, Any] = field(default_factory=dict, hash=False, compare=False)
+
+
+@dataclass(frozen=True)
+class GoalStatus:
+    """How far the episode's goal conditions are met right now."""
+
+    conditions_met: int
+    conditions_total: int
+    success: bool
+
+    @property
+    def fraction(self) -> float:
+        return self.conditions_met / self.conditions_total if self.conditions_total else 0.0
+
+
+# --------------------------------------------------------------------------- planning
+
+DecisionKind = Literal["marker", "base_action", "interaction", "navigate", "stop"]
+
+
+@dataclass
+class PlannerInput:
+    """Everything the planner model sees at one decision step.
+
+    Attributes:
+        instruction: the episode's instruction.
+        subgoal: the current subgoal (None when no decomposer is configured).
+        subgoals: the full decomposition, and ``subgoal_index`` the current position in it.
+        observation: the raw observation (planners that see only RGB use ``observation.rgb``).
+        prompted_view: the view with markers drawn (None without a marker prompter).
+        markers: the markers behind ``prompted_view`` (empty without a marker prompter).
+        semantic_map: the persistent map (None without a mapper).
+        rendered_map: the Annotated Semantic Map (None without a renderer).
+        segmentation: the segmentation of ``observation`` (None without a segmenter).
+        history: decisions taken so far in this episode, oldest first.
+        episode: the episode being run.
+        step: low-level actions taken so far.
+    """
+
+    instruction: str
+    observation: Observation
+    episode: EpisodeSpec
+    subgoal: Subgoal | None = None
+    subgoals: tuple[Subgoal, ...] = ()
+    subgoal_index: int = 0
+    prompted_view: np.ndarray | None = None
+    markers: dict[int, Marker] = field(default_factory=dict)
+    semantic_map: SemanticMap | None = None
+    rendered_map: RenderedMap | None = None
+    segmentation: Segmentation | None = None
+    history: list[Decision] = field(default_factory=list)
+    step: int = 0
+
+
+@dataclass
+class Decision:
+    """What the planner chose, with its reasoning and cost.
+
+    ``kind`` selects which field carries the choice:
+
+    * ``marker``: walk to ``marker_id`` (through the local planner);
+    * ``base_action``: execute ``action`` (a :class:`BaseAction` value) as is;
+    * ``interaction``: execute ``action`` (an :class:`Interaction` value) on ``target``
+      (a category), optionally pinned to ``target_id`` or ``target_pixel`` (u, v);
+    * ``navigate``: walk towards the mapped cells of category ``target`` (local planner);
+    * ``stop``: the current subgoal is done (the episode ends after the last one).
+
+    ``completes_subgoal`` asks the loop to advance to the next subgoal once the choice has
+    been executed successfully.
+    """
+
+    kind: DecisionKind
+    marker_id: int | None = None
+    action: str | None = None
+    target: str | None = None
+    target_id: int | None = None
+    target_pixel: tuple[int, int] | None = None
+    completes_subgoal: bool = False
+    reasoning: str = ""
+    raw_text: str = ""
+    parse_failed: bool = False
+    tokens_in: int = 0
+    tokens_out: int = 0
+    latency_ms: float = 0.0
+
+    def describe(self) -> str:
+        """Short human-readable form, e.g. ``marker 7`` or ``PickupObject Apple``."""
+        if self.kind == "marker":
+            return f"marker {self.marker_id}"
+        if self.kind == "base_action":
+            return str(self.action)
+        if self.kind == "interaction":
+            return f"{self.action} {self.target or self.target_id}"
+        if self.kind == "navigate":
+            return f"navigate {self.target}"
+        return "stop"
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "kind": self.kind,
+            "marker_id": self.marker_id,
+            "action": self.action,
+            "target": self.target,
+            "target_id": self.target_id,
+            "target_pixel": list(self.target_pixel) if self.target_pixel else None,
+            "completes_subgoal": self.completes_subgoal,
+            "reasoning": self.reasoning,
+            "raw_text": self.raw_text,
+            "parse_failed": self.parse_failed,
+            "tokens_in": self.tokens_in,
+            "tokens_out": self.tokens_out,
+            "latency_ms": self.latency_ms,
+        }
+
+
+@dataclass(frozen=True)
+class NavigationGoal:
+    """Where the local planner should take the agent.
+
+    Either a world ``point`` (x, y), e.g. a marker's ground point, or every mapped cell of
+    ``category``; the goal counts as reached within ``tolerance_m``.
+    """
+
+    point: tuple[float, float] | None = None
+    category: str | None = None
+    tolerance_m: float = 0.25
+
+
+@dataclass(frozen=True)
+class LocalPlan:
+    """The local planner's answer for one step towards a goal.
+
+    ``status`` is ``"move"`` (execute ``action``), ``"reached"`` (goal within tolerance) or
+    ``"unreachable"`` (no path on the current map; ``message`` says why).
+    """
+
+    status: Literal["move", "reached", "unreachable"]
+    action: str | None = None
+    distance_m: float | None = None
+    message: str = ""
+
+
+# --------------------------------------------------------------------------- results
+
+
+@dataclass
+class EpisodeResult:
+    """One finished episode, as written to ``results.jsonl``."""
+
+    episode_id: str
+    task_type: str
+    success: bool = False
+    conditions_met: int = 0
+    conditions_total: int = 0
+    steps: int = 0
+    expert_length: int | None = None
+    path_length_m: float = 0.0
+    shortest_path_m: float | None = None
+    planner_calls: int = 0
+    planner_latency_ms: float = 0.0
+    tokens_in: int = 0
+    tokens_out: int = 0
+    parse_failures: int = 0
+    failed_actions: int = 0
+    stop_reason: str = ""
+    duration_s: float = 0.0
+    error: str | None = None
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> EpisodeResult:
+        known = {k: v for k, v in data.items() if k in cls.__dataclass_fields__}
+        return cls(**known)
