@@ -77,6 +77,10 @@ class Environment(Protocol):
     def episodes(self) -> list[EpisodeSpec]:
         """The split's episodes in a fixed order."""
 
+    def categories(self) -> tuple[str, ...]:
+        """The benchmark's category vocabulary (objects, receptacles, structure such as
+        ``Floor``, ``Carpet``, ``Wall``), in a fixed order; segmenters and mappers use it."""
+
     def reset(self, episode: EpisodeSpec) -> Observation:
         """Load the episode's scene and return the first observation."""
 

@@ -350,6 +350,8 @@ class PlannerInput:
         rendered_map: the Annotated Semantic Map (None without a renderer).
         segmentation: the segmentation of ``observation`` (None without a segmenter).
         history: decisions taken so far in this episode, oldest first.
+        feedback: what happened to the previous decision, e.g. the local planner's
+            "unreachable" message or a failed interaction's message ('' if it went fine).
         episode: the episode being run.
         step: low-level actions taken so far.
     """
@@ -366,6 +368,7 @@ class PlannerInput:
     rendered_map: RenderedMap | None = None
     segmentation: Segmentation | None = None
     history: list[Decision] = field(default_factory=list)
+    feedback: str = ""
     step: int = 0
 
 

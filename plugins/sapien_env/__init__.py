@@ -1,0 +1,1 @@
+"""sapien_env plugin package."""

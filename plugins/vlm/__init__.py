@@ -1,0 +1,1 @@
+"""vlm plugin package."""

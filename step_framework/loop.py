@@ -1,0 +1,267 @@
+"""The episode loop: from the environment's observation to the next action, in one place.
+
+Per decision step: segment the view, update the map, draw markers, render the map, ask the
+planner, then execute its decision — a marker or a mapped category through the local planner
+(re-planning after every low-level move), a base action or an interaction directly. Every
+low-level action is followed by segmentation and a map update so the map stays current.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import traceback
+from dataclasses import dataclass, field
+from typing import Any
+
+from .run_info import RunInfo
+from .types import (
+    Action,
+    Decision,
+    EpisodeResult,
+    EpisodeSpec,
+    MarkerSet,
+    NavigationGoal,
+    Observation,
+    PlannerInput,
+    Segmentation,
+    SemanticMap,
+    Subgoal,
+)
+
+
+@dataclass(frozen=True)
+class Limits:
+    """When an episode ends regardless of the planner (ALFRED: 1000 steps, 10 failures)."""
+
+    max_steps: int = 1000
+    max_failed_actions: int = 10
+    max_local_steps: int = 40
+
+
+class EpisodeAborted(Exception):
+    """Raised inside the loop when a limit ends the episode."""
+
+    def __init__(self, reason: str) -> None:
+        super().__init__(reason)
+        self.reason = reason
+
+
+@dataclass
+class Stages:
+    """The built stages of a run; any but ``environment`` and ``planner`` may be None."""
+
+    environment: Any
+    planner: Any
+    segmenter: Any = None
+    marker_prompter: Any = None
+    mapper: Any = None
+    map_renderer: Any = None
+    task_decomposer: Any = None
+    local_planner: Any = None
+
+    def all(self) -> list[Any]:
+        return [s for s in vars(self).values() if s is not None]
+
+
+@dataclass
+class _Perception:
+    observation: Observation
+    segmentation: Segmentation | None = None
+    semantic_map: SemanticMap | None = None
+
+
+@dataclass
+class _Counters:
+    steps: int = 0
+    failed: int = 0
+    path_m: float = 0.0
+    planner_calls: int = 0
+    latency_ms: float = 0.0
+    tokens_in: int = 0
+    tokens_out: int = 0
+    parse_failures: int = 0
+    history: list[Decision] = field(default_factory=list)
+
+
+class EpisodeRunner:
+    """Runs one episode with a fixed set of stages and reports its :class:`EpisodeResult`."""
+
+    def __init__(self, stages: Stages, hook: Any, run: RunInfo, limits: Limits) -> None:
+        self.stages = stages
+        self.hook = hook
+        self.run = run
+        self.limits = limits
+
+    # -- perception --------------------------------------------------------------------
+
+    def _perceive(self, observation: Observation) -> _Perception:
+        s = self.stages
+        segmentation = s.segmenter.segment(observation) if s.segmenter else None
+        semantic_map = s.mapper.update(observation, segmentation) if s.mapper else None
+        return _Perception(observation, segmentation, semantic_map)
+
+    # -- acting ------------------------------------------------------------------------
+
+    def _act(self, episode: EpisodeSpec, action: Action, now: _Perception, c: _Counters) -> _Perception:
+        if c.steps >= self.limits.max_steps:
+            raise EpisodeAborted("max_steps")
+        before = now.observation.pose
+        observation = self.stages.environment.step(action)
+        c.steps += 1
+        after = observation.pose
+        c.path_m += math.hypot(after.x - before.x, after.y - before.y)
+        if not observation.last_action_success:
+            c.failed += 1
+        self.hook.step_after_action(run=self.run, episode=episode, action=action, observation=observation)
+        if c.failed >= self.limits.max_failed_actions:
+            raise EpisodeAborted("max_failed_actions")
+        return self._perceive(observation)
+
+    def _navigate(
+        self, episode: EpisodeSpec, goal: NavigationGoal, now: _Perception, c: _Counters
+    ) -> tuple[_Perception, str]:
+        """Follow the local planner towards ``goal``; returns the feedback for the planner."""
+        local = self.stages.local_planner
+        if local is None or now.semantic_map is None:
+            raise RuntimeError(
+                "the planner chose a navigation goal but the recipe has no local_planner and mapper"
+            )
+        for _ in range(self.limits.max_local_steps):
+            plan = local.plan(now.semantic_map, goal, now.observation)
+            if plan.status == "reached":
+                return now, ""
+            if plan.status == "unreachable":
+                return now, plan.message or "goal unreachable on the current map"
+            now = self._act(episode, Action(str(plan.action)), now, c)
+        return now, ""
+
+    def _interaction_action(self, decision: Decision, now: _Perception) -> Action:
+        mask = None
+        seg = now.segmentation
+        if decision.target_id is None and seg is not None:
+            if decision.target_pixel is not None and seg.instance_ids is not None:
+                u, v = decision.target_pixel
+                instance = int(seg.instance_ids[v, u])
+                mask = seg.instance_ids == instance if instance else None
+            elif decision.target:
+                category_mask = seg.mask_of(decision.target)
+                mask = category_mask if category_mask.any() else None
+        return Action(str(decision.action), object_id=decision.target_id, mask=mask)
+
+    def _execute(
+        self, episode: EpisodeSpec, decision: Decision, markers: MarkerSet | None, now: _Perception, c: _Counters
+    ) -> tuple[_Perception, bool, str]:
+        """Execute a non-stop decision; returns (perception, succeeded, feedback)."""
+        if decision.kind == "marker":
+            if markers is None or decision.marker_id not in markers.markers:
+                return now, False, f"marker {decision.marker_id} is not on the current view"
+            x, y, _ = markers.world_point(int(decision.marker_id))
+            now, feedback = self._navigate(episode, NavigationGoal(point=(x, y)), now, c)
+            return now, not feedback, feedback
+        if decision.kind == "navigate":
+            now, feedback = self._navigate(episode, NavigationGoal(category=decision.target), now, c)
+            return now, not feedback, feedback
+        if decision.kind == "base_action":
+            now = self._act(episode, Action(str(decision.action)), now, c)
+        elif decision.kind == "interaction":
+            now = self._act(episode, self._interaction_action(decision, now), now, c)
+        else:
+            raise ValueError(f"unknown decision kind {decision.kind!r}")
+        ok = now.observation.last_action_success
+        return now, ok, "" if ok else now.observation.last_action_message or "action failed"
+
+    # -- the loop ----------------------------------------------------------------------
+
+    def run_episode(self, episode: EpisodeSpec) -> EpisodeResult:
+        """Run ``episode`` to its end; an exception inside it is recorded, not raised."""
+        s = self.stages
+        c = _Counters()
+        result = EpisodeResult(episode.episode_id, episode.task_type, expert_length=episode.expert_length,
+                               shortest_path_m=episode.shortest_path_m)
+        started = time.perf_counter()
+        try:
+            result.stop_reason = self._loop(episode, c)
+        except EpisodeAborted as aborted:
+            result.stop_reason = aborted.reason
+        except Exception:  # one broken episode must not end the run
+            result.stop_reason = "error"
+            result.error = traceback.format_exc()
+        try:
+            status = s.environment.goal_status()
+            result.success = bool(status.success) and result.error is None
+            result.conditions_met = int(status.conditions_met)
+            result.conditions_total = int(status.conditions_total)
+        except Exception:
+            if result.error is None:
+                result.error = traceback.format_exc()
+        result.steps = c.steps
+        result.failed_actions = c.failed
+        result.path_length_m = round(c.path_m, 4)
+        result.planner_calls = c.planner_calls
+        result.planner_latency_ms = round(c.latency_ms, 3)
+        result.tokens_in = c.tokens_in
+        result.tokens_out = c.tokens_out
+        result.parse_failures = c.parse_failures
+        result.duration_s = round(time.perf_counter() - started, 3)
+        self.hook.step_episode_end(run=self.run, episode=episode, result=result)
+        return result
+
+    def _loop(self, episode: EpisodeSpec, c: _Counters) -> str:
+        s = self.stages
+        observation = s.environment.reset(episode)
+        for stage in s.all():
+            if stage is not s.environment and hasattr(stage, "reset"):
+                stage.reset(episode)
+        subgoals: tuple[Subgoal, ...] = tuple(s.task_decomposer.decompose(episode)) if s.task_decomposer else ()
+        index = 0
+        self.hook.step_episode_start(run=self.run, episode=episode, observation=observation)
+        now = self._perceive(observation)
+        feedback = ""
+        while True:
+            if c.planner_calls >= self.limits.max_steps:
+                return "max_decisions"
+            markers = s.marker_prompter.prompt(now.observation, now.segmentation) if s.marker_prompter else None
+            subgoal = subgoals[index] if index < len(subgoals) else None
+            focus = [name for name in (subgoal.target, subgoal.receptacle) if name] if subgoal else []
+            rendered = (
+                s.map_renderer.render(now.semantic_map, focus=focus)
+                if s.map_renderer and now.semantic_map is not None
+                else None
+            )
+            planner_input = PlannerInput(
+                instruction=episode.instruction,
+                observation=now.observation,
+                episode=episode,
+                subgoal=subgoal,
+                subgoals=subgoals,
+                subgoal_index=index,
+                prompted_view=markers.image if markers else None,
+                markers=markers.markers if markers else {},
+                semantic_map=now.semantic_map,
+                rendered_map=rendered,
+                segmentation=now.segmentation,
+                history=list(c.history),
+                feedback=feedback,
+                step=c.steps,
+            )
+            decision = s.planner.decide(planner_input)
+            c.planner_calls += 1
+            c.latency_ms += decision.latency_ms
+            c.tokens_in += decision.tokens_in
+            c.tokens_out += decision.tokens_out
+            c.parse_failures += int(decision.parse_failed)
+            c.history.append(decision)
+            self.hook.step_after_decision(run=self.run, episode=episode, planner_input=planner_input, decision=decision)
+            if decision.kind == "stop":
+                feedback = ""
+                index += 1
+                if index >= len(subgoals):
+                    return "stop"
+                continue
+            now, ok, feedback = self._execute(episode, decision, markers, now, c)
+            if ok and decision.completes_subgoal:
+                index += 1
+                if subgoals and index >= len(subgoals):
+                    return "subgoals_done"
+
