@@ -1,0 +1,335 @@
+"""The `fmm` local planner: Fast Marching distance on the semantic map, one move at a time.
+
+Per call: crop the map to a window around the agent and the goal, dilate the obstacles, free
+the visited cells and the agent's own cell, block the collision strips recorded where a
+MoveAhead failed, run ``skfmm.distance`` from the goal cells with obstacles masked, then pick
+the move that descends the distance field the most: for every heading the agent can reach with
+rotation steps, the landing cell one move ahead (its straight segment must be free). The chosen
+heading is the current one -> ``MoveAhead``; another -> the rotation towards it. A goal not
+connected to the agent, or no progress for several calls, is reported as ``unreachable``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+import skfmm
+
+from step_framework.stages import BuildContext, StageBase
+from step_framework.types import (
+    BaseAction,
+    EpisodeSpec,
+    LocalPlan,
+    NavigationGoal,
+    Observation,
+    SemanticMap,
+)
+
+from .params import FmmParams
+
+
+@dataclass
+class _Field:
+    """The distance field of one call, on a window of the map."""
+
+    dist: np.ndarray  # float, cells; inf where unreachable or masked
+    free: np.ndarray  # bool
+    goal_region: np.ndarray  # bool, where the goal counts as reached
+    offset: tuple[int, int]  # (row, col) of the window's corner in the map
+
+
+@dataclass
+class _EpisodeState:
+    collisions: list[tuple[float, float]] = field(default_factory=list)  # world points blocked
+    visited: list[tuple[float, float]] = field(default_factory=list)
+    last_action: str | None = None
+    last_step: int = -1
+    last_pose: tuple[float, float] | None = None
+    goal_key: tuple | None = None
+    best_distance: float = math.inf  # field value at the agent on the previous call
+    no_progress: int = 0
+
+
+def _disk(radius: int) -> np.ndarray:
+    size = 2 * radius + 1
+    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
+
+
+def _dilate(mask: np.ndarray, radius: int) -> np.ndarray:
+    if radius <= 0:
+        return mask.astype(bool)
+    return cv2.dilate(mask.astype(np.uint8), _disk(radius)).astype(bool)
+
+
+def _angle_diff(a: float, b: float) -> float:
+    """Signed smallest difference a - b in degrees, in (-180, 180]."""
+    d = (a - b + 180.0) % 360.0 - 180.0
+    return 180.0 if d == -180.0 else d
+
+
+class FmmLocalPlanner(StageBase):
+    """Local planner on the semantic map with the Fast Marching Method (scikit-fmm)."""
+
+    def __init__(self, params: FmmParams) -> None:
+        self.params = params
+        self._state = _EpisodeState()
+
+    # -- life cycle ----------------------------------------------------------------------
+
+    def reset(self, episode: EpisodeSpec) -> None:
+        self._state = _EpisodeState()
+
+    @property
+    def collision_points(self) -> list[tuple[float, float]]:
+        """World points blocked by failed moves in this episode."""
+        return list(self._state.collisions)
+
+    # -- bookkeeping of the previous move --------------------------------------------------
+
+    def _record(self, observation: Observation) -> None:
+        s = self._state
+        pose = observation.pose
+        here = (pose.x, pose.y)
+        if not s.visited or math.dist(s.visited[-1], here) > 1e-6:
+            s.visited.append(here)
+        follows_our_move = s.last_action == BaseAction.MOVE_AHEAD.value and observation.step == s.last_step + 1
+        didnt_move = s.last_pose is not None and math.dist(s.last_pose, here) < 0.5 * self.params.move_step_m
+        if follows_our_move and not observation.last_action_success and didnt_move:
+            self._add_collision(pose.x, pose.y, pose.heading_deg)
+
+    def _add_collision(self, x: float, y: float, heading_deg: float) -> None:
+        p = self.params
+        h = math.radians(heading_deg)
+        fx, fy = math.cos(h), math.sin(h)
+        lx, ly = -fy, fx
+        spacing = 0.02
+        depth_start = max(p.move_step_m - p.collision_depth_m, 0.05)
+        for d in np.arange(depth_start, p.move_step_m + 1e-9, spacing):
+            for w in np.arange(-p.collision_width_m / 2, p.collision_width_m / 2 + 1e-9, spacing):
+                self._state.collisions.append((x + d * fx + w * lx, y + d * fy + w * ly))
+
+    # -- masks -----------------------------------------------------------------------------
+
+    def _goal_cells(
+        self, semantic_map: SemanticMap, goal: NavigationGoal
+    ) -> tuple[np.ndarray | None, float, str]:
+        """Cells the goal is made of (map-sized bool), its tolerance in metres, or a reason."""
+        shape = semantic_map.grid.shape[1:]
+        cells = np.zeros(shape, dtype=bool)
+        if goal.point is not None:
+            row, col = semantic_map.world_to_cell(*goal.point)
+            if not (0 <= row < shape[0] and 0 <= col < shape[1]):
+                return None, 0.0, f"goal point ({goal.point[0]:.2f}, {goal.point[1]:.2f}) is outside the map"
+            cells[row, col] = True
+            return cells, max(goal.tolerance_m, self.params.point_tolerance_m), ""
+        if goal.category is not None:
+            channel = semantic_map.category_channel(goal.category)
+            if channel is None or not channel.any():
+                return None, 0.0, f"{goal.category} is not on the map yet"
+            return channel.astype(bool), max(goal.tolerance_m, self.params.category_tolerance_m), ""
+        return None, 0.0, "navigation goal has neither a point nor a category"
+
+    def _window(
+        self, semantic_map: SemanticMap, goal_cells: np.ndarray, agent: tuple[int, int], scale: float
+    ) -> tuple[slice, slice]:
+        """The bounding box of agent and goal, grown by ``scale`` × the crop margin."""
+        h, w = goal_cells.shape
+        if not math.isfinite(scale):
+            return slice(0, h), slice(0, w)
+        rows, cols = np.nonzero(goal_cells)
+        margin = int(math.ceil(scale * self.params.crop_margin_m / semantic_map.resolution))
+        r0 = max(min(rows.min(), agent[0]) - margin, 0)
+        r1 = min(max(rows.max(), agent[0]) + margin + 1, h)
+        c0 = max(min(cols.min(), agent[1]) - margin, 0)
+        c1 = min(max(cols.max(), agent[1]) + margin + 1, w)
+        return slice(r0, r1), slice(c0, c1)
+
+    def _rasterize(self, semantic_map: SemanticMap, points: list[tuple[float, float]], window: tuple[slice, slice]) -> np.ndarray:
+        rs, cs = window
+        out = np.zeros((rs.stop - rs.start, cs.stop - cs.start), dtype=bool)
+        if not points:
+            return out
+        pts = np.asarray(points, dtype=np.float64)
+        cols = np.floor((pts[:, 0] - semantic_map.origin[0]) / semantic_map.resolution).astype(int) - cs.start
+        rows = np.floor((pts[:, 1] - semantic_map.origin[1]) / semantic_map.resolution).astype(int) - rs.start
+        keep = (rows >= 0) & (rows < out.shape[0]) & (cols >= 0) & (cols < out.shape[1])
+        out[rows[keep], cols[keep]] = True
+        return out
+
+    def _field(
+        self,
+        semantic_map: SemanticMap,
+        goal_cells: np.ndarray,
+        tolerance_m: float,
+        agent: tuple[int, int],
+        window: tuple[slice, slice],
+    ) -> _Field:
+        p = self.params
+        rs, cs = window
+        res = semantic_map.resolution
+        obstacle = np.asarray(semantic_map.obstacle[rs, cs]).astype(bool)
+        free = ~_dilate(obstacle, p.dilation_cells)
+        visited = self._rasterize(semantic_map, self._state.visited, window)
+        if semantic_map.visited is not None and semantic_map.visited.shape == goal_cells.shape:
+            visited |= np.asarray(semantic_map.visited[rs, cs]).astype(bool)
+        free |= visited
+        if semantic_map.collisions is not None and semantic_map.collisions.shape == goal_cells.shape:
+            free &= ~np.asarray(semantic_map.collisions[rs, cs]).astype(bool)
+        free &= ~self._rasterize(semantic_map, self._state.collisions, window)
+        ar, ac = agent[0] - rs.start, agent[1] - cs.start
+        r = p.agent_radius_cells
+        free[max(ar - r, 0) : ar + r + 1, max(ac - r, 0) : ac + r + 1] = True
+
+        goal_local = goal_cells[rs, cs]
+        tol_cells = max(int(round(tolerance_m / res)), 0)
+        goal_region = _dilate(goal_local, tol_cells)
+        targets = goal_region & free
+        if not targets.any():
+            # The goal lies inside dilated obstacles: aim at its own cells instead.
+            targets = goal_local.copy()
+            free |= targets
+        phi = np.ones(free.shape, dtype=np.float64)
+        phi[targets] = 0.0
+        dist = skfmm.distance(np.ma.MaskedArray(phi, ~free), dx=1.0)
+        dist = np.ma.filled(dist.astype(np.float64), np.inf)
+        dist[targets] = 0.0
+        dist[~free] = np.inf
+        return _Field(dist, free, goal_region, (rs.start, cs.start))
+
+    # -- choosing the move -------------------------------------------------------------------
+
+    def _landing_distance(self, f: _Field, semantic_map: SemanticMap, x: float, y: float, heading: float) -> float:
+        """Distance-field value one move ahead along ``heading``; inf if the segment is blocked."""
+        h = math.radians(heading)
+        step = self.params.move_step_m
+        n = max(int(math.ceil(step / (semantic_map.resolution * 0.5))), 2)
+        value = math.inf
+        for i in range(1, n + 1):
+            t = step * i / n
+            row, col = semantic_map.world_to_cell(x + t * math.cos(h), y + t * math.sin(h))
+            lr, lc = row - f.offset[0], col - f.offset[1]
+            if not (0 <= lr < f.dist.shape[0] and 0 <= lc < f.dist.shape[1]) or not f.free[lr, lc]:
+                return math.inf
+            value = float(f.dist[lr, lc])
+        return value
+
+    def _short_term_goal(self, f: _Field, start: tuple[int, int]) -> tuple[int, int]:
+        """Follow the steepest descent of the field for ``lookahead_cells`` cells."""
+        r, c = start
+        for _ in range(self.params.lookahead_cells):
+            best = (f.dist[r, c], r, c)
+            for dr in (-1, 0, 1):
+                for dc in (-1, 0, 1):
+                    rr, cc = r + dr, c + dc
+                    if 0 <= rr < f.dist.shape[0] and 0 <= cc < f.dist.shape[1] and f.dist[rr, cc] < best[0]:
+                        best = (f.dist[rr, cc], rr, cc)
+            if (best[1], best[2]) == (r, c):
+                break
+            r, c = best[1], best[2]
+        return r, c
+
+    def _choose(self, f: _Field, semantic_map: SemanticMap, observation: Observation, here: float) -> tuple[str | None, float]:
+        """The next action and the landing distance it leads to (None: no move descends)."""
+        p = self.params
+        pose = observation.pose
+        agent = semantic_map.world_to_cell(pose.x, pose.y)
+        local = (agent[0] - f.offset[0], agent[1] - f.offset[1])
+        sr, sc = self._short_term_goal(f, local)
+        sx, sy = semantic_map.cell_to_world(sr + f.offset[0], sc + f.offset[1])
+        bearing = math.degrees(math.atan2(sy - pose.y, sx - pose.x))
+        turns_per_side = int(round(180.0 / p.rotation_step_deg))
+        candidates: list[tuple[float, int, float, int]] = []  # (landing, |turns|, off-bearing, signed turns)
+        for k in range(-turns_per_side, turns_per_side + 1):
+            heading = pose.heading_deg + k * p.rotation_step_deg
+            landing = self._landing_distance(f, semantic_map, pose.x, pose.y, heading)
+            if math.isfinite(landing) and landing < here - 1e-6:
+                candidates.append((round(landing, 6), abs(k), abs(_angle_diff(heading, bearing)), k))
+        if not candidates:
+            return None, here
+        landing, _, _, k = min(candidates)
+        if k == 0:
+            return BaseAction.MOVE_AHEAD.value, landing
+        return (BaseAction.ROTATE_LEFT.value if k > 0 else BaseAction.ROTATE_RIGHT.value), landing
+
+    # -- the protocol method -----------------------------------------------------------------
+
+    def plan(self, semantic_map: SemanticMap, goal: NavigationGoal, observation: Observation) -> LocalPlan:
+        """The next low-level move towards ``goal`` on ``semantic_map``."""
+        s = self._state
+        self._record(observation)
+        plan = self._plan(semantic_map, goal, observation)
+        s.last_action = plan.action if plan.status == "move" else None
+        s.last_step = observation.step
+        s.last_pose = (observation.pose.x, observation.pose.y)
+        return plan
+
+    def _plan(self, semantic_map: SemanticMap, goal: NavigationGoal, observation: Observation) -> LocalPlan:
+        s = self._state
+        res = semantic_map.resolution
+        pose = observation.pose
+        goal_cells, tolerance_m, reason = self._goal_cells(semantic_map, goal)
+        if goal_cells is None:
+            return LocalPlan("unreachable", message=reason)
+        if goal.point is not None and math.dist(goal.point, (pose.x, pose.y)) <= tolerance_m:
+            return LocalPlan("reached", distance_m=math.dist(goal.point, (pose.x, pose.y)))
+        agent = semantic_map.world_to_cell(pose.x, pose.y)
+        h, w = goal_cells.shape
+        if not (0 <= agent[0] < h and 0 <= agent[1] < w):
+            return LocalPlan("unreachable", message="the agent is outside the map")
+
+        key = (goal.point, goal.category)
+        if key != s.goal_key:
+            s.goal_key, s.best_distance, s.no_progress = key, math.inf, 0
+
+        # Grow the window until the agent is connected to the goal (or the whole map is used).
+        for scale in (1.0, 3.0, math.inf):
+            window = self._window(semantic_map, goal_cells, agent, scale)
+            f = self._field(semantic_map, goal_cells, tolerance_m, agent, window)
+            local = (agent[0] - f.offset[0], agent[1] - f.offset[1])
+            whole = window == (slice(0, h), slice(0, w))
+            if math.isfinite(f.dist[local]) or whole:
+                break
+        here = float(f.dist[local])
+        what = self._describe(goal)
+        if f.goal_region[local]:
+            return LocalPlan("reached", distance_m=0.0)
+        if not math.isfinite(here):
+            return LocalPlan("unreachable", message=f"no path to {what}: it is walled off on the current map")
+
+        # Rotations and detours after a collision do not shorten the path; a long run of them does not end.
+        if here < s.best_distance - 1e-6:
+            s.no_progress = 0
+        else:
+            s.no_progress += 1
+        s.best_distance = here
+        if s.no_progress >= self.params.max_no_progress:
+            return LocalPlan(
+                "unreachable",
+                distance_m=here * res,
+                message=f"stuck {here * res:.2f} m from {what}: no progress in {s.no_progress} moves",
+            )
+        action, _ = self._choose(f, semantic_map, observation, here)
+        if action is None:
+            if here * res <= tolerance_m + self.params.move_step_m:
+                return LocalPlan("reached", distance_m=here * res)
+            return LocalPlan(
+                "unreachable",
+                distance_m=here * res,
+                message=f"no move gets closer to {what} ({here * res:.2f} m away): blocked in front",
+            )
+        return LocalPlan("move", action=action, distance_m=here * res)
+
+    @staticmethod
+    def _describe(goal: NavigationGoal) -> str:
+        if goal.category is not None:
+            return goal.category
+        assert goal.point is not None
+        return f"point ({goal.point[0]:.2f}, {goal.point[1]:.2f})"
+
+
+def build(params: FmmParams, context: BuildContext) -> FmmLocalPlanner:
+    """Factory registered as local_planner ``fmm``."""
+    return FmmLocalPlanner(params)

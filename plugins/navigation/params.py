@@ -1,0 +1,39 @@
+"""Params of the navigation stages (import-light: registration reads them)."""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class FmmParams(BaseModel):
+    """Parameters of the FMM local planner (the defaults match ALFRED's action space)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    dilation_cells: int = Field(3, ge=0, le=20, description="Obstacle dilation radius in map cells.")
+    point_tolerance_m: float = Field(
+        0.25, gt=0, description="A point goal (marker) counts as reached within this distance."
+    )
+    category_tolerance_m: float = Field(
+        1.0, gt=0, description="A category goal counts as reached within this distance of its cells."
+    )
+    move_step_m: float = Field(0.25, gt=0, description="Length of one MoveAhead in metres.")
+    rotation_step_deg: float = Field(
+        90.0, gt=0, le=180, description="Angle of one RotateLeft/RotateRight in degrees."
+    )
+    collision_width_m: float = Field(
+        0.4, gt=0, description="Width of the strip blocked in front of the agent after a failed move."
+    )
+    collision_depth_m: float = Field(
+        0.15, gt=0, description="Depth of that strip, ending one move ahead of the agent."
+    )
+    lookahead_cells: int = Field(
+        5, ge=1, description="Steps of steepest descent that give the short-term goal (tie-breaks turns)."
+    )
+    crop_margin_m: float = Field(
+        2.0, ge=0, description="Margin around the agent and goal of the window the FMM runs on."
+    )
+    agent_radius_cells: int = Field(1, ge=0, description="Radius around the agent's cell always treated as free.")
+    max_no_progress: int = Field(
+        8, ge=2, description="Calls without getting closer to the same goal before it is reported unreachable."
+    )

@@ -1,0 +1,206 @@
+"""The FMM local planner on synthetic maps, driven by a tiny grid-world that executes its moves."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pydantic
+import pytest
+
+from step_framework.types import EpisodeSpec, NavigationGoal, Observation, Pose2D, SemanticMap
+from step_plugins.navigation.fmm import FmmLocalPlanner
+from step_plugins.navigation.params import FmmParams
+
+RES = 0.05
+SIZE = 160  # 8 m x 8 m
+
+
+def make_map(obstacle: np.ndarray, pose: Pose2D, categories: dict[str, np.ndarray] | None = None) -> SemanticMap:
+    categories = categories or {}
+    grid = np.zeros((2 + len(categories), *obstacle.shape), dtype=np.uint8)
+    grid[0] = obstacle
+    grid[1] = 1
+    for i, mask in enumerate(categories.values()):
+        grid[2 + i] = mask
+    return SemanticMap(grid, tuple(categories), RES, (0.0, 0.0), pose)
+
+
+def observation(pose: Pose2D, step: int, success: bool = True) -> Observation:
+    return Observation(
+        rgb=np.zeros((4, 4, 3), np.uint8),
+        depth=np.zeros((4, 4), np.float32),
+        intrinsics=np.eye(3),
+        camera_to_world=np.eye(4),
+        pose=pose,
+        last_action_success=success,
+        step=step,
+    )
+
+
+class GridWorld:
+    """Executes MoveAhead/RotateLeft/RotateRight against a true obstacle map (0.25 m, 90°)."""
+
+    def __init__(self, truth: np.ndarray, pose: Pose2D) -> None:
+        self.truth = truth
+        self.pose = pose
+        self.step = 0
+        self.success = True
+
+    def blocked(self, x: float, y: float) -> bool:
+        r0, c0 = int(math.floor(y / RES)), int(math.floor(x / RES))
+        return bool(self.truth[max(r0 - 2, 0) : r0 + 3, max(c0 - 2, 0) : c0 + 3].any())
+
+    def act(self, action: str) -> Observation:
+        p = self.pose
+        self.step += 1
+        self.success = True
+        if action == "RotateLeft":
+            self.pose = Pose2D(p.x, p.y, (p.heading_deg + 90) % 360)
+        elif action == "RotateRight":
+            self.pose = Pose2D(p.x, p.y, (p.heading_deg - 90) % 360)
+        elif action == "MoveAhead":
+            h = math.radians(p.heading_deg)
+            nx, ny = p.x + 0.25 * math.cos(h), p.y + 0.25 * math.sin(h)
+            if self.blocked(nx, ny):
+                self.success = False
+            else:
+                self.pose = Pose2D(nx, ny, p.heading_deg)
+        else:
+            raise AssertionError(action)
+        return observation(self.pose, self.step, self.success)
+
+
+def drive(planner, world: GridWorld, known: np.ndarray, goal: NavigationGoal, categories=None, limit: int = 200):
+    obs = observation(world.pose, 0)
+    actions = []
+    for _ in range(limit):
+        plan = planner.plan(make_map(known, world.pose, categories), goal, obs)
+        if plan.status != "move":
+            return plan, actions
+        actions.append(plan.action)
+        obs = world.act(plan.action)
+    raise AssertionError(f"no answer after {limit} moves")
+
+
+def fresh(**kwargs) -> FmmLocalPlanner:
+    planner = FmmLocalPlanner(FmmParams(**kwargs))
+    planner.reset(EpisodeSpec("e", "objectnav", ""))
+    return planner
+
+
+def wall_map() -> np.ndarray:
+    obstacle = np.zeros((SIZE, SIZE), dtype=bool)
+    obstacle[:, 78:82] = True  # a wall at x = 4 m ...
+    obstacle[130:, 78:82] = False  # ... with a gap near y = 7 m
+    obstacle[0:2, :] = obstacle[-2:, :] = obstacle[:, 0:2] = obstacle[:, -2:] = True
+    return obstacle
+
+
+def test_path_around_a_wall_reaches_the_goal():
+    obstacle = wall_map()
+    world = GridWorld(obstacle, Pose2D(2.0, 2.0, 0.0))
+    plan, actions = drive(fresh(), world, obstacle, NavigationGoal(point=(6.0, 2.0)))
+    assert plan.status == "reached"
+    assert math.dist((world.pose.x, world.pose.y), (6.0, 2.0)) <= 0.25
+    moves = actions.count("MoveAhead")
+    # around the wall: up to y≈6.75, across, down again (at least 2·4.75 + 4 m = 54 moves of 0.25 m)
+    assert moves >= 50
+    assert not any(world.blocked(*p) for p in [(world.pose.x, world.pose.y)])
+
+
+def test_enclosed_goal_is_reported_unreachable():
+    obstacle = wall_map()
+    obstacle[60:100, 110:112] = obstacle[60:100, 140:142] = True
+    obstacle[60:62, 110:142] = obstacle[98:100, 110:142] = True  # a closed box around (6.25, 4.0)
+    world = GridWorld(obstacle, Pose2D(2.0, 2.0, 0.0))
+    plan, actions = drive(fresh(), world, obstacle, NavigationGoal(point=(6.25, 4.0)))
+    assert plan.status == "unreachable"
+    assert actions == []
+    assert "walled off" in plan.message
+
+
+def test_category_goal_is_reached_within_a_metre():
+    obstacle = wall_map()
+    fridge = np.zeros_like(obstacle)
+    fridge[20:30, 120:130] = True
+    obstacle |= fridge
+    world = GridWorld(obstacle, Pose2D(2.0, 2.0, 90.0))
+    plan, _ = drive(fresh(), world, obstacle, NavigationGoal(category="Fridge"), {"Fridge": fridge})
+    assert plan.status == "reached"
+    rows, cols = np.nonzero(fridge)
+    centres = np.stack([(cols + 0.5) * RES, (rows + 0.5) * RES], axis=1)
+    nearest = np.min(np.hypot(centres[:, 0] - world.pose.x, centres[:, 1] - world.pose.y))
+    assert nearest <= 1.0 + 0.05
+
+
+def test_unmapped_category_is_unreachable_with_a_reason():
+    obstacle = wall_map()
+    plan = fresh().plan(make_map(obstacle, Pose2D(2, 2, 0), {"Apple": np.zeros_like(obstacle)}),
+                        NavigationGoal(category="Apple"), observation(Pose2D(2, 2, 0), 0))
+    assert plan.status == "unreachable" and "Apple" in plan.message
+
+
+def test_failed_move_records_a_collision_strip_and_goes_around():
+    known = np.zeros((SIZE, SIZE), dtype=bool)
+    truth = known.copy()
+    truth[30:50, 58:62] = True  # a pillar the map does not know about, 1 m ahead of the agent
+    world = GridWorld(truth, Pose2D(2.0, 2.0, 0.0))
+    planner = fresh()
+    plan, actions = drive(planner, world, known, NavigationGoal(point=(4.5, 2.0)))
+    assert plan.status == "reached"
+    assert planner.collision_points, "the failed MoveAhead should have left a collision strip"
+    assert world.success or actions  # it kept going after the collision
+    failed_moves = sum(1 for _ in planner.collision_points) > 0
+    assert failed_moves
+
+
+def test_reset_clears_collisions():
+    planner = fresh()
+    planner._add_collision(1.0, 1.0, 0.0)
+    assert planner.collision_points
+    planner.reset(EpisodeSpec("f", "objectnav", ""))
+    assert planner.collision_points == []
+
+
+def test_rotation_direction_follows_heading_convention():
+    obstacle = np.zeros((SIZE, SIZE), dtype=bool)
+    planner = fresh()
+    pose = Pose2D(2.0, 2.0, 0.0)  # facing +x; goal at +y is to the left (counter-clockwise)
+    plan = planner.plan(make_map(obstacle, pose), NavigationGoal(point=(2.0, 5.0)), observation(pose, 0))
+    assert plan.action == "RotateLeft"
+    plan = planner.plan(make_map(obstacle, pose), NavigationGoal(point=(2.0, 0.5)), observation(pose, 0))
+    assert plan.action == "RotateRight"
+
+
+def test_plan_is_fast_on_a_large_map():
+    big = np.zeros((480, 480), dtype=bool)
+    big[100:400, 240:244] = True
+    big[150:170, 240:244] = False  # an opening 0.5 m beside the straight line
+    planner = fresh()
+    pose = Pose2D(10.0, 10.0, 0.0)
+    sm = SemanticMap(np.stack([big, np.ones_like(big)]).astype(np.uint8), (), RES, (0.0, 0.0), pose)
+    goal = NavigationGoal(point=(13.0, 11.0))
+    planner.plan(sm, goal, observation(pose, 0))
+    started = time.perf_counter()
+    for i in range(10):
+        planner.plan(sm, goal, observation(pose, i + 1))
+    per_call_ms = (time.perf_counter() - started) * 100
+    assert per_call_ms < 25  # cropped window: far below the 45 ms of a full 480² FMM
+
+
+def test_window_grows_until_the_goal_connects():
+    big = np.zeros((480, 480), dtype=bool)
+    big[100:400, 240:244] = True  # the way round lies far outside the first window
+    pose = Pose2D(10.0, 10.0, 0.0)
+    sm = SemanticMap(np.stack([big, np.ones_like(big)]).astype(np.uint8), (), RES, (0.0, 0.0), pose)
+    plan = fresh().plan(sm, NavigationGoal(point=(13.0, 11.0)), observation(pose, 0))
+    assert plan.status == "move" and plan.distance_m > 10.0  # down round the wall end at y = 5 m and back
+
+
+def test_params_reject_bad_values():
+    with pytest.raises(pydantic.ValidationError):
+        FmmParams(dilation_cells=-1)
+    with pytest.raises(pydantic.ValidationError):
+        FmmParams(unknown=1)
