@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import os
+import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from importlib.metadata import entry_points
@@ -52,8 +54,24 @@ def _new_manager() -> pluggy.PluginManager:
     return manager
 
 
+def _import_file(path: str) -> object:
+    name = "step_local_plugin_" + "".join(c if c.isalnum() else "_" for c in path)
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.spec_from_file_location(name, path)
+    if spec is None or spec.loader is None:
+        raise ImportError(f"cannot load {path}")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
 def _import_plugin(module_name: str, origin: str) -> object:
+    """Import a plugin by dotted name, or by file path when it ends in ``.py``."""
     try:
+        if module_name.endswith(".py"):
+            return _import_file(module_name)
         return importlib.import_module(module_name)
     except Exception as exc:  # a broken plugin must name itself, whatever it raised
         raise UserError(

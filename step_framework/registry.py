@@ -108,7 +108,7 @@ class StageRegistry:
         raise UserError(
             f"{where}unknown {kind} '{name}' (stage not installed); "
             f"available: {', '.join(available) or 'none'}",
-            hint=hint + "; `step-run plugins` lists every installed stage",
+            hint=hint + " (`step-run plugins` lists every installed stage)",
         )
 
     def names(self, kind: str) -> list[str]:

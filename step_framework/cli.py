@@ -1,0 +1,143 @@
+"""``step-run``: run a recipe, print the resolved recipe, or list the installed plugins.
+
+Exit codes: 0 done, 1 an episode failed under ``--fail-fast``, 2 a user error (bad recipe,
+unknown stage, bad override), 130 interrupted (what was written is kept; ``--resume``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from typing import Any, TextIO
+
+from .errors import UserError
+
+EXIT_OK, EXIT_EPISODE_FAILED, EXIT_USER_ERROR, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+DESCRIPTION = """\
+Run a STEP recipe: step-run RECIPE.yaml [KEY.PATH=VALUE ...]
+
+  step-run recipes/full.yaml
+  step-run recipes/full.yaml planner.type=expert run.episodes=5 run.out_dir=runs/try
+  step-run recipes/full.yaml --print-recipe
+  step-run plugins              list installed plugins and the stages they provide
+"""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # argparse's own errors exit 2 too, without a traceback
+        raise UserError(message, hint="see step-run --help")
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="step-run", description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("recipe", help="recipe YAML file, or 'plugins'")
+    parser.add_argument("overrides", nargs="*", metavar="KEY.PATH=VALUE", help="override recipe values (YAML)")
+    parser.add_argument("--print-recipe", action="store_true", help="print the resolved recipe and exit")
+    parser.add_argument("--resume", action="store_true", help="continue a run folder, skipping finished episodes")
+    parser.add_argument("--overwrite", action="store_true", help="start an existing run folder again")
+    parser.add_argument("--fail-fast", action="store_true", help="stop at the first episode that raises")
+    parser.add_argument("-q", "--quiet", action="store_true", help="no progress display")
+    parser.add_argument(
+        "-p", dest="plugins", action="append", default=[], metavar="MODULE", help="load an extra plugin module"
+    )
+    return parser
+
+
+def _print_plugins(out: TextIO, extra: Sequence[str]) -> None:
+    from .plugins import load_plugins
+    from .stages import STAGE_KINDS
+
+    plugins = load_plugins(extra)
+    by_plugin: dict[str, list[str]] = {}
+    for spec in plugins.stages:
+        by_plugin.setdefault(spec.plugin, []).append(f"{spec.kind} {spec.name}")
+    out.write("plugins:\n")
+    for info in plugins.infos:
+        origin = f"{info.distribution} {info.version}".strip() or "local"
+        out.write(f"  {info.name} ({origin}) {info.module}\n")
+        for stage in by_plugin.get(info.name, []):
+            out.write(f"      {stage}\n")
+    out.write("stages:\n")
+    for kind in STAGE_KINDS:
+        specs = [s for s in plugins.stages if s.kind == kind]
+        out.write(f"  {kind}: {', '.join(s.name for s in specs) or '(none installed)'}\n")
+        for spec in specs:
+            if spec.summary:
+                out.write(f"      {spec.name}: {spec.summary}\n")
+
+
+def _pct(value: Any) -> str:
+    return f"{100 * float(value):6.2f}" if isinstance(value, (int, float)) else "     -"
+
+
+def format_metrics(metrics: dict[str, Any]) -> str:
+    """A small table of the headline figures, overall and per task type."""
+    header = f"{'':34} {'n':>4} {'SR%':>6} {'GC%':>6} {'PLW-SR':>6} {'PLW-GC':>6} {'SPL%':>6} {'calls':>6} {'steps':>6}"
+    rows = [header]
+
+    def row(name: str, m: dict[str, Any]) -> str:
+        return (
+            f"{name:34} {m.get('episodes', 0):>4} {_pct(m.get('sr'))} {_pct(m.get('gc'))} "
+            f"{_pct(m.get('plw_sr'))} {_pct(m.get('plw_gc'))} {_pct(m.get('spl'))} "
+            f"{m.get('planner_calls_mean', 0):6.1f} {m.get('steps_mean', 0):6.1f}"
+        )
+
+    rows.append(row("all", metrics))
+    for task_type, m in metrics.get("by_task_type", {}).items():
+        rows.append(row(f"  {task_type}", m))
+    return "\n".join(rows)
+
+
+def _run(args: argparse.Namespace, argv: Sequence[str], out: TextIO, err: TextIO) -> int:
+    from .runner import prepare, run_recipe
+
+    plugins, loaded = prepare(args.recipe, args.overrides, args.plugins)
+    if args.print_recipe:
+        out.write(loaded.to_yaml())
+        return EXIT_OK
+    outcome = run_recipe(
+        plugins,
+        loaded,
+        resume=args.resume,
+        overwrite=args.overwrite,
+        fail_fast=args.fail_fast,
+        show_progress=not args.quiet,
+        argv=["step-run", *argv],
+    )
+    out.write(format_metrics(outcome.metrics) + "\n")
+    errors = outcome.metrics.get("errors", 0)
+    out.write(f"run folder: {outcome.run_dir}  (errors: {errors})\n")
+    if outcome.failed_fast is not None:
+        err.write(f"episode {outcome.failed_fast.episode_id} raised (--fail-fast):\n{outcome.failed_fast.error}")
+        return EXIT_EPISODE_FAILED
+    if outcome.interrupted:
+        err.write(f"interrupted: finished episodes are kept in {outcome.run_dir}; continue with --resume\n")
+        return EXIT_INTERRUPTED
+    return EXIT_OK
+
+
+def main(argv: Sequence[str] | None = None, out: TextIO | None = None, err: TextIO | None = None) -> int:
+    """Entry point of ``step-run``; returns the exit code."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    out = out or sys.stdout
+    err = err or sys.stderr
+    try:
+        args = _parser().parse_args(argv)
+        if args.recipe == "plugins":
+            if args.overrides:
+                raise UserError("step-run plugins takes no further arguments")
+            _print_plugins(out, args.plugins)
+            return EXIT_OK
+        return _run(args, argv, out, err)
+    except UserError as exc:
+        err.write(f"error: {exc.message}\n")
+        if exc.hint:
+            err.write(f"  hint: {exc.hint}\n")
+        return EXIT_USER_ERROR
+    except KeyboardInterrupt:
+        err.write("interrupted\n")
+        return EXIT_INTERRUPTED

@@ -1,0 +1,203 @@
+"""A run's folder: frozen recipe, provenance, results appended atomically, metrics.
+
+Layout::
+
+    runs/<name>/
+      recipe.yaml       the resolved recipe: `step-run runs/<name>/recipe.yaml` reproduces the run
+      provenance.json   package versions, git commit, command line, host, start time
+      results.jsonl     one line per finished episode (appended with a single write + fsync)
+      metrics.json      summary metrics (rewritten atomically after every episode)
+      run.log           a line per episode, tracebacks of errors
+      episodes/<id>/    per-episode artefacts of observer plugins (recordings)
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterable
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from .errors import UserError
+from .types import EpisodeResult
+
+RECIPE_FILE = "recipe.yaml"
+PROVENANCE_FILE = "provenance.json"
+RESULTS_FILE = "results.jsonl"
+METRICS_FILE = "metrics.json"
+LOG_FILE = "run.log"
+
+#: Settings that change how a run is executed but not its results; a resumed run may differ in them.
+EXECUTION_ONLY = (("run", "workers"), ("run", "episodes"), ("run", "record"))
+
+#: Distributions whose versions every provenance file records (besides the plugins').
+TRACKED_DISTRIBUTIONS = (
+    "step-framework",
+    "numpy",
+    "pydantic",
+    "pluggy",
+    "PyYAML",
+    "sapien",
+    "torch",
+    "transformers",
+    "tokenizers",
+    "scikit-fmm",
+    "opencv-python-headless",
+    "gymnasium",
+)
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` so a reader never sees a half-written file."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with open(tmp, "w", encoding="utf-8") as fh:
+        fh.write(text)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def _versions(extra: Iterable[str]) -> dict[str, str]:
+    found = {}
+    for name in dict.fromkeys([*TRACKED_DISTRIBUTIONS, *extra]):
+        if not name:
+            continue
+        try:
+            found[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            continue
+    return found
+
+
+def _git_state(directory: Path) -> dict[str, Any]:
+    def git(*args: str) -> str:
+        return subprocess.run(
+            ["git", *args], cwd=directory, capture_output=True, text=True, timeout=5, check=True
+        ).stdout.strip()
+
+    try:
+        commit = git("rev-parse", "HEAD")
+        dirty = bool(git("status", "--porcelain", "--untracked-files=no"))
+    except (OSError, subprocess.SubprocessError):
+        return {"commit": None, "dirty": None}
+    return {"commit": commit, "dirty": dirty}
+
+
+def provenance(plugin_distributions: Iterable[str], argv: list[str]) -> dict[str, Any]:
+    """What is needed to rebuild the software side of a run."""
+    package_dir = Path(__file__).resolve().parent
+    return {
+        "command": argv,
+        "cwd": os.getcwd(),
+        "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "host": socket.gethostname(),
+        "python": sys.version.split()[0],
+        "platform": platform.platform(),
+        "packages": _versions(plugin_distributions),
+        "git": _git_state(package_dir),
+    }
+
+
+def _strip(data: dict[str, Any], paths: Iterable[tuple[str, ...]]) -> dict[str, Any]:
+    data = json.loads(json.dumps(data))
+    for path in paths:
+        node = data
+        for key in path[:-1]:
+            node = node.get(key, {})
+        node.pop(path[-1], None)
+    return data
+
+
+class RunFolder:
+    """Creates and appends to one run's folder."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+
+    @property
+    def results_path(self) -> Path:
+        return self.path / RESULTS_FILE
+
+    def has_results(self) -> bool:
+        return self.results_path.exists() and self.results_path.stat().st_size > 0
+
+    def prepare(self, recipe: dict[str, Any], prov: dict[str, Any], resume: bool, overwrite: bool) -> None:
+        """Create the folder, or check that a resumed one holds the same recipe."""
+        recipe_path = self.path / RECIPE_FILE
+        if self.path.exists() and (self.has_results() or recipe_path.exists()):
+            if overwrite:
+                for name in (RESULTS_FILE, METRICS_FILE, RECIPE_FILE, PROVENANCE_FILE, LOG_FILE):
+                    (self.path / name).unlink(missing_ok=True)
+            elif not resume:
+                raise UserError(
+                    f"run folder {self.path} already holds a run",
+                    hint="pass --resume to finish it, --overwrite to start again, "
+                    "or choose another folder with run.out_dir=...",
+                )
+            else:
+                stored = yaml.safe_load(recipe_path.read_text(encoding="utf-8")) if recipe_path.exists() else None
+                if stored is not None and _strip(stored, EXECUTION_ONLY) != _strip(recipe, EXECUTION_ONLY):
+                    raise UserError(
+                        f"cannot resume {self.path}: its recipe.yaml differs from this recipe",
+                        hint="resume with the same recipe and overrides (compare with --print-recipe), "
+                        "or pick another run.out_dir",
+                    )
+        self.path.mkdir(parents=True, exist_ok=True)
+        write_atomic(recipe_path, yaml.safe_dump(recipe, sort_keys=False, allow_unicode=True))
+        write_atomic(self.path / PROVENANCE_FILE, json.dumps(prov, indent=2) + "\n")
+
+    def finished(self) -> dict[str, EpisodeResult]:
+        """Results already written, by episode id (a torn last line is ignored)."""
+        done: dict[str, EpisodeResult] = {}
+        if not self.results_path.exists():
+            return done
+        for line in self.results_path.read_text(encoding="utf-8").splitlines():
+            try:
+                result = EpisodeResult.from_dict(json.loads(line))
+            except (json.JSONDecodeError, TypeError):
+                continue
+            done[result.episode_id] = result
+        return done
+
+    def append(self, result: EpisodeResult) -> None:
+        """Append one result as a single write, flushed to disk before returning."""
+        line = (json.dumps(result.to_dict(), default=_jsonable) + "\n").encode("utf-8")
+        self._repair_torn_tail()
+        fd = os.open(self.results_path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        try:
+            os.write(fd, line)
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+    def _repair_torn_tail(self) -> None:
+        """Drop a partial last line left by a killed process, so the next line starts clean."""
+        path = self.results_path
+        if not path.exists() or path.stat().st_size == 0:
+            return
+        with open(path, "rb+") as fh:
+            fh.seek(-1, os.SEEK_END)
+            if fh.read(1) == b"\n":
+                return
+            data = path.read_bytes()
+            fh.truncate(data.rfind(b"\n") + 1)
+
+    def write_metrics(self, metrics: dict[str, Any]) -> None:
+        write_atomic(self.path / METRICS_FILE, json.dumps(metrics, indent=2, default=_jsonable) + "\n")
+
+
+def _jsonable(value: Any) -> Any:
+    if hasattr(value, "tolist"):
+        return value.tolist()
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"not JSON-serialisable: {type(value).__name__}")

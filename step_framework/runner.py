@@ -1,0 +1,280 @@
+"""Running a recipe: build the stages, run the split's episodes, write the run folder.
+
+Episodes run in this process (``run.workers: 1``) or in N spawned worker processes, each of
+which builds its own stages. Results are appended as episodes finish; metrics are computed
+over the results in split order, so they do not depend on the number of workers.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing
+import random
+import signal
+import sys
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .loop import EpisodeRunner, Limits, Stages
+from .metrics import CORE_KEYS
+from .plugins import Plugins, load_plugins
+from .recipe import LoadedRecipe, Recipe, load_recipe, validate_stages
+from .run_folder import LOG_FILE, RunFolder, provenance
+from .run_info import RunInfo
+from .stages import STAGE_KINDS, BuildContext, protocol_methods
+from .progress import Progress
+from .types import EpisodeResult, EpisodeSpec
+
+log = logging.getLogger("step_framework.run")
+
+
+def prepare(
+    recipe_path: str | Path, overrides: Sequence[str] = (), extra_plugins: Sequence[str] = ()
+) -> tuple[Plugins, LoadedRecipe]:
+    """Load a recipe and its plugins and validate every stage; raises UserError on mistakes."""
+    loaded = load_recipe(recipe_path, overrides)
+    plugins = load_plugins([*extra_plugins, *loaded.plugin_modules])
+    return plugins, validate_stages(loaded, plugins.stages)
+
+
+def build_stages(recipe: Recipe, plugins: Plugins, kinds: Sequence[str] = STAGE_KINDS) -> Stages:
+    """Build the recipe's stages in order; each factory sees the stages built before it."""
+    context = BuildContext(seed=recipe.seed, recipe_name=recipe.name)
+    for kind in STAGE_KINDS:
+        config = recipe.stage(kind)
+        if config is None or kind not in kinds:
+            continue
+        spec = plugins.stages.get(kind, config.type)
+        stage = spec.build(spec.params.model_validate(config.params), context)
+        missing = [m for m in protocol_methods(kind) if not callable(getattr(stage, m, None))]
+        if missing:
+            raise TypeError(
+                f"{kind} '{config.type}' (plugin {spec.plugin}) built a {type(stage).__name__} "
+                f"without the method(s) {', '.join(missing)} of the {kind} protocol"
+            )
+        context.stages[kind] = stage
+    return Stages(**context.stages)
+
+
+def close_stages(stages: Stages) -> None:
+    for stage in reversed(stages.all()):
+        close = getattr(stage, "close", None)
+        if callable(close):
+            close()
+
+
+def seed_everything(seed: int) -> None:
+    """Seed the global generators stages might use (Python, numpy, torch if loaded)."""
+    random.seed(seed)
+    np.random.seed(seed % 2**32)
+    torch = sys.modules.get("torch")
+    if torch is not None:
+        torch.manual_seed(seed)
+
+
+def _limits(recipe: Recipe) -> Limits:
+    run = recipe.run
+    return Limits(run.max_steps, run.max_failed_actions, run.max_local_steps)
+
+
+def _episode_seed(recipe: Recipe, episode: EpisodeSpec) -> int:
+    return (recipe.seed * 1_000_003 + episode.seed) % 2**31
+
+
+# --------------------------------------------------------------------------- metrics
+
+
+def compute_metrics(plugins: Plugins, results: list[EpisodeResult]) -> dict[str, Any]:
+    """Merge every ``step_compute_metrics`` implementation's figures, overall and per task type."""
+
+    def merged(subset: list[EpisodeResult]) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        owner: dict[str, str] = {}
+        for impl in plugins.hook.step_compute_metrics.get_hookimpls():
+            values = impl.function(results=subset)
+            for key, value in (values or {}).items():
+                if key in out:
+                    raise RuntimeError(f"metric {key!r} is computed by both {owner[key]} and {impl.plugin_name}")
+                out[key], owner[key] = value, impl.plugin_name
+        return {k: out[k] for k in CORE_KEYS if k in out} | {k: v for k, v in out.items() if k not in CORE_KEYS}
+
+    metrics = merged(results)
+    by_type: dict[str, Any] = {}
+    for task_type in sorted({r.task_type for r in results}):
+        by_type[task_type] = merged([r for r in results if r.task_type == task_type])
+    metrics["by_task_type"] = by_type
+    return metrics
+
+
+# --------------------------------------------------------------------------- workers
+
+_worker: dict[str, Any] = {}
+
+
+def _worker_init(recipe_data: dict[str, Any], modules: list[str], run_dir: str, counter: Any) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
+    with counter.get_lock():
+        counter.value += 1
+        index = counter.value
+    recipe = Recipe.model_validate(recipe_data)
+    plugins = load_plugins(modules)
+    stages = build_stages(recipe, plugins)
+    run = RunInfo(recipe, Path(run_dir), worker=index)
+    plugins.hook.step_run_start(run=run)
+    _worker.update(recipe=recipe, runner=EpisodeRunner(stages, plugins.hook, run, _limits(recipe)))
+
+
+def _worker_run(episode: EpisodeSpec) -> dict[str, Any]:
+    seed_everything(_episode_seed(_worker["recipe"], episode))
+    return _worker["runner"].run_episode(episode).to_dict()
+
+
+# --------------------------------------------------------------------------- the run
+
+
+@dataclass
+class RunOutcome:
+    """What a run produced."""
+
+    run_dir: Path
+    metrics: dict[str, Any]
+    results: list[EpisodeResult] = field(default_factory=list)
+    interrupted: bool = False
+    failed_fast: EpisodeResult | None = None
+
+
+def _select(episodes: list[EpisodeSpec], recipe: Recipe) -> list[EpisodeSpec]:
+    ids = [e.episode_id for e in episodes]
+    if len(set(ids)) != len(ids):
+        raise RuntimeError("the environment's split has duplicate episode ids")
+    return episodes[: recipe.run.episodes] if recipe.run.episodes else episodes
+
+
+def _attach_log(run_dir: Path) -> logging.Handler:
+    handler = logging.FileHandler(run_dir / LOG_FILE, encoding="utf-8")
+    handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s"))
+    log.addHandler(handler)
+    log.setLevel(logging.INFO)
+    log.propagate = False
+    return handler
+
+
+def run_recipe(
+    plugins: Plugins,
+    loaded: LoadedRecipe,
+    *,
+    resume: bool = False,
+    overwrite: bool = False,
+    fail_fast: bool = False,
+    show_progress: bool = True,
+    argv: Sequence[str] = (),
+) -> RunOutcome:
+    """Run a validated recipe to the end (or until Ctrl-C / the first error with fail_fast)."""
+    recipe = loaded.recipe
+    folder = RunFolder(recipe.out_dir)
+    distributions = [info.distribution for info in plugins.infos]
+    folder.prepare(loaded.to_dict(), provenance(distributions, list(argv)), resume=resume, overwrite=overwrite)
+    handler = _attach_log(folder.path)
+    run = RunInfo(recipe, folder.path, worker=0)
+    in_process = recipe.run.workers == 1
+    stages = build_stages(recipe, plugins) if in_process else build_stages(recipe, plugins, ["environment"])
+    try:
+        episodes = _select(stages.environment.episodes(), recipe)
+        order = {e.episode_id: i for i, e in enumerate(episodes)}
+        done = {k: v for k, v in folder.finished().items() if k in order}
+        todo = [e for e in episodes if e.episode_id not in done]
+        log.info("run %s: %d episodes, %d already done, workers=%d", recipe.name, len(episodes), len(done), recipe.run.workers)
+        progress = Progress(len(episodes), list(done.values()), enabled=show_progress)
+        outcome = RunOutcome(folder.path, {})
+        finished = dict(done)
+        try:
+            if in_process:
+                plugins.hook.step_run_start(run=run)
+                results = _run_here(EpisodeRunner(stages, plugins.hook, run, _limits(recipe)), recipe, todo)
+            else:
+                close_stages(stages)
+                results = _run_in_workers(loaded, plugins, folder.path, todo)
+            for result in results:
+                folder.append(result)
+                finished[result.episode_id] = result
+                progress.update(result)
+                log.info("episode %s: %s", result.episode_id, _summary(result))
+                if result.error:
+                    log.error("episode %s raised:\n%s", result.episode_id, result.error)
+                    if fail_fast:
+                        outcome.failed_fast = result
+                        break
+                folder.write_metrics(_final_metrics(plugins, finished, order, complete=False))
+        except KeyboardInterrupt:
+            outcome.interrupted = True
+            log.warning("interrupted after %d/%d episodes", len(finished), len(episodes))
+        finally:
+            progress.close()
+        outcome.results = sorted(finished.values(), key=lambda r: order[r.episode_id])
+        complete = len(finished) == len(episodes)
+        outcome.metrics = _final_metrics(plugins, finished, order, complete=complete)
+        folder.write_metrics(outcome.metrics)
+        plugins.hook.step_run_end(run=run, metrics=outcome.metrics)
+        return outcome
+    finally:
+        if in_process:
+            close_stages(stages)
+        log.removeHandler(handler)
+        handler.close()
+
+
+def _final_metrics(
+    plugins: Plugins, finished: dict[str, EpisodeResult], order: dict[str, int], complete: bool
+) -> dict[str, Any]:
+    ordered = sorted(finished.values(), key=lambda r: order[r.episode_id])
+    metrics = compute_metrics(plugins, ordered)
+    metrics["complete"] = complete
+    metrics["episodes_in_split"] = len(order)
+    return metrics
+
+
+def _summary(result: EpisodeResult) -> str:
+    outcome = "error" if result.error else ("success" if result.success else "fail")
+    return (
+        f"{outcome} stop={result.stop_reason} steps={result.steps} calls={result.planner_calls} "
+        f"gc={result.conditions_met}/{result.conditions_total} time={result.duration_s:.2f}s"
+    )
+
+
+def _run_here(runner: EpisodeRunner, recipe: Recipe, todo: list[EpisodeSpec]) -> Iterator[EpisodeResult]:
+    for episode in todo:
+        seed_everything(_episode_seed(recipe, episode))
+        yield runner.run_episode(episode)
+
+
+def _run_in_workers(
+    loaded: LoadedRecipe, plugins: Plugins, run_dir: Path, todo: list[EpisodeSpec]
+) -> Iterator[EpisodeResult]:
+    if not todo:
+        return
+    ctx = multiprocessing.get_context("spawn")
+    counter = ctx.Value("i", 0)
+    modules = [info.module for info in plugins.infos if info.distribution == "" and info.module]
+    workers = min(loaded.recipe.run.workers, len(todo))
+    pool = ctx.Pool(workers, _worker_init, (loaded.to_dict(), modules, str(run_dir), counter))
+    try:
+        for data in pool.imap_unordered(_worker_run, todo):
+            yield EpisodeResult.from_dict(data)
+        pool.close()
+    except BaseException:
+        pool.terminate()
+        raise
+    finally:
+        pool.join()
+
+
+def run_file(
+    recipe_path: str | Path, overrides: Sequence[str] = (), **kwargs: Any
+) -> RunOutcome:
+    """Convenience for scripts and tests: :func:`prepare` then :func:`run_recipe`."""
+    plugins, loaded = prepare(recipe_path, overrides)
+    return run_recipe(plugins, loaded, **kwargs)
