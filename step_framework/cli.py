@@ -126,7 +126,7 @@ def main(argv: Sequence[str] | None = None, out: TextIO | None = None, err: Text
     out = out or sys.stdout
     err = err or sys.stderr
     try:
-        args = _parser().parse_args(argv)
+        args = _parser().parse_intermixed_args(argv)
         if args.recipe == "plugins":
             if args.overrides:
                 raise UserError("step-run plugins takes no further arguments")

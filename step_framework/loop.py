@@ -52,7 +52,7 @@ class Stages:
     """The built stages of a run; any but ``environment`` and ``planner`` may be None."""
 
     environment: Any
-    planner: Any
+    planner: Any = None
     segmenter: Any = None
     marker_prompter: Any = None
     mapper: Any = None

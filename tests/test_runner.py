@@ -1,0 +1,125 @@
+"""The runner with test-only stages: run folder, resume after a kill, crashes, seeds, workers."""
+
+from __future__ import annotations
+
+import json
+import signal
+
+import yaml
+
+from step_framework.cli import main
+from step_framework.runner import run_file
+
+
+def _results(run_dir) -> list[dict]:
+    return [json.loads(line) for line in (run_dir / "results.jsonl").read_text().splitlines()]
+
+
+def test_run_folder_holds_recipe_provenance_results_and_metrics(toy_recipe, tmp_path, capsys):
+    path = toy_recipe()
+    assert main([str(path), "-q"]) == 0
+    out = capsys.readouterr().out
+    assert "SR%" in out and "reach_far" in out
+    run_dir = tmp_path / "runs" / "toy"
+    recipe = yaml.safe_load((run_dir / "recipe.yaml").read_text())
+    assert recipe["environment"]["params"] == {"episodes": 6, "size": 6, "crash_on": [], "kill_at": None, "interrupt_at": None}
+    provenance = json.loads((run_dir / "provenance.json").read_text())
+    assert provenance["packages"]["step-framework"]
+    assert {"numpy", "pydantic", "pluggy"} <= set(provenance["packages"])
+    assert "commit" in provenance["git"] and provenance["command"][0] == "step-run"
+    assert len(_results(run_dir)) == 6
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    for key in ("episodes", "sr", "gc", "plw_sr", "plw_gc", "spl", "steps_mean", "planner_calls_mean",
+                "planner_latency_ms_mean", "tokens_in_mean", "tokens_out_mean", "errors", "by_task_type"):
+        assert key in metrics
+    assert metrics["complete"] is True and metrics["sr"] == 1.0
+    assert set(metrics["by_task_type"]) == {"reach", "reach_far"}
+    assert (run_dir / "run.log").read_text().count("episode grid-") == 6
+
+
+def test_the_frozen_recipe_reproduces_the_run(toy_recipe, tmp_path):
+    first = run_file(toy_recipe(planner_params="{detour_probability: 0.3}"), show_progress=False)
+    frozen = first.run_dir / "recipe.yaml"
+    second = run_file(frozen, [f"run.out_dir={tmp_path / 'again'}"], show_progress=False)
+    strip = lambda rs: [{k: v for k, v in r.to_dict().items() if k != "duration_s"} for r in rs]  # noqa: E731
+    assert strip(first.results) == strip(second.results)
+
+
+def test_same_seed_same_results_and_a_different_seed_differs(toy_recipe, tmp_path):
+    path = toy_recipe(planner_params="{detour_probability: 0.4}", env_params="{episodes: 8}")
+    runs = [
+        run_file(path, [f"run.out_dir={tmp_path / name}", f"seed={seed}"], show_progress=False)
+        for name, seed in (("a", 3), ("b", 3), ("c", 4))
+    ]
+    steps = [[r.steps for r in run.results] for run in runs]
+    assert steps[0] == steps[1]
+    assert steps[0] != steps[2]
+
+
+def test_a_crashing_episode_is_recorded_and_the_others_complete(toy_recipe, tmp_path, capsys):
+    path = toy_recipe(env_params="{crash_on: [grid-002]}")
+    assert main([str(path), "-q"]) == 0
+    results = {r["episode_id"]: r for r in _results(tmp_path / "runs" / "toy")}
+    assert len(results) == 6
+    assert "scene of grid-002 failed to load" in results["grid-002"]["error"]
+    assert "Traceback" in results["grid-002"]["error"] and results["grid-002"]["success"] is False
+    assert all(r["error"] is None and r["success"] for k, r in results.items() if k != "grid-002")
+    metrics = json.loads((tmp_path / "runs" / "toy" / "metrics.json").read_text())
+    assert metrics["errors"] == 1 and abs(metrics["sr"] - 5 / 6) < 1e-9
+
+
+def test_fail_fast_stops_at_the_first_error(toy_recipe, tmp_path, capsys):
+    path = toy_recipe(env_params="{crash_on: [grid-001]}")
+    assert main([str(path), "-q", "--fail-fast"]) == 1
+    assert "grid-001" in capsys.readouterr().err
+    assert [r["episode_id"] for r in _results(tmp_path / "runs" / "toy")] == ["grid-000", "grid-001"]
+
+
+def test_resume_after_a_kill_loses_and_repeats_nothing(toy_recipe, tmp_path, run_step):
+    path = toy_recipe(env_params="{kill_at: 4}")
+    killed = run_step([str(path), "-q"], cwd=tmp_path)
+    assert killed.returncode == -signal.SIGKILL
+    run_dir = tmp_path / "runs" / "toy"
+    assert [r["episode_id"] for r in _results(run_dir)] == ["grid-000", "grid-001", "grid-002"]
+    again = run_step([str(path), "-q"], cwd=tmp_path)
+    assert again.returncode == 2 and "already holds a run" in again.stderr
+    changed = run_step([str(path), "-q", "--resume", "environment.params.size=7"], cwd=tmp_path)
+    assert changed.returncode == 2 and "differs" in changed.stderr
+    # kill_at counts resets per process: the resumed process resets only the 3 missing episodes
+    resumed = run_step([str(path), "-q", "--resume"], cwd=tmp_path)
+    assert resumed.returncode == 0, resumed.stderr
+    ids = [r["episode_id"] for r in _results(run_dir)]
+    assert ids == [f"grid-{i:03d}" for i in range(6)]
+    assert json.loads((run_dir / "metrics.json").read_text())["complete"] is True
+
+
+def test_ctrl_c_stops_cleanly_and_keeps_what_was_written(toy_recipe, tmp_path, run_step):
+    path = toy_recipe(env_params="{interrupt_at: 3}")
+    interrupted = run_step([str(path), "-q"], cwd=tmp_path)
+    assert interrupted.returncode == 130
+    assert "--resume" in interrupted.stderr and "Traceback" not in interrupted.stderr
+    run_dir = tmp_path / "runs" / "toy"
+    assert len(_results(run_dir)) == 2
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    assert metrics["episodes"] == 2 and metrics["complete"] is False
+
+
+def test_a_torn_last_line_is_ignored_and_repaired(toy_recipe, tmp_path):
+    path = toy_recipe()
+    first = run_file(path, ["run.episodes=2"], show_progress=False)
+    results = first.run_dir / "results.jsonl"
+    with open(results, "a") as fh:
+        fh.write('{"episode_id": "grid-002", "task_')  # a write cut short by a kill
+    resumed = run_file(path, ["run.episodes=4"], show_progress=False, resume=True)
+    assert [r.episode_id for r in resumed.results] == ["grid-000", "grid-001", "grid-002", "grid-003"]
+    assert len(_results(first.run_dir)) == 4
+
+
+def test_workers_give_the_same_results_as_one_process(toy_recipe, tmp_path):
+    path = toy_recipe(planner_params="{detour_probability: 0.3}", env_params="{episodes: 6}")
+    one = run_file(path, [f"run.out_dir={tmp_path / 'one'}"], show_progress=False)
+    two = run_file(path, [f"run.out_dir={tmp_path / 'two'}", "run.workers=2"], show_progress=False)
+    strip = lambda rs: [{k: v for k, v in r.to_dict().items() if k != "duration_s"} for r in rs]  # noqa: E731
+    assert strip(one.results) == strip(two.results)
+    drop = lambda m: {k: v for k, v in m.items() if k != "planner_latency_ms_mean"}  # noqa: E731
+    assert drop(one.metrics) == drop(two.metrics)
