@@ -219,6 +219,8 @@ class EpisodeRunner:
         now = self._perceive(observation)
         feedback = ""
         while True:
+            if c.steps >= self.limits.max_steps:
+                return "max_steps"
             if c.planner_calls >= self.limits.max_steps:
                 return "max_decisions"
             markers = s.marker_prompter.prompt(now.observation, now.segmentation) if s.marker_prompter else None

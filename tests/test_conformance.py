@@ -1,0 +1,63 @@
+"""Every registered stage: default params validate, it is documented, it has the protocol's methods."""
+
+from __future__ import annotations
+
+import inspect
+
+import pydantic
+import pytest
+
+from step_framework.plugins import load_plugins
+from step_framework.stages import STAGE_KINDS, protocol_methods
+
+PLUGINS = load_plugins()
+SPECS = list(PLUGINS.stages)
+
+
+def _id(spec) -> str:
+    return f"{spec.kind}:{spec.name}"
+
+
+def test_some_default_stages_are_registered():
+    assert SPECS, "no stage registered through the step_framework entry points"
+
+
+@pytest.mark.parametrize("spec", SPECS, ids=_id)
+def test_default_params_validate_and_round_trip(spec):
+    params = spec.params()
+    again = spec.params.model_validate(params.model_dump(mode="json"))
+    assert again == params
+
+
+@pytest.mark.parametrize("spec", SPECS, ids=_id)
+def test_params_reject_unknown_fields(spec):
+    with pytest.raises(pydantic.ValidationError):
+        spec.params.model_validate({"surely_not_a_field": 1})
+
+
+@pytest.mark.parametrize("spec", SPECS, ids=_id)
+def test_stage_is_documented(spec):
+    assert spec.summary, f"{_id(spec)} has no summary for `step-run plugins`"
+    assert inspect.getdoc(spec.params), f"{spec.params.__name__} has no docstring"
+    undocumented = [n for n, f in spec.params.model_fields.items() if not f.description]
+    assert not undocumented, f"{spec.params.__name__} fields without a description: {undocumented}"
+    factory = spec.resolve_factory()
+    assert inspect.getdoc(factory), f"factory of {_id(spec)} has no docstring"
+
+
+@pytest.mark.parametrize("spec", SPECS, ids=_id)
+def test_stage_class_has_the_protocol_methods(spec):
+    factory = spec.resolve_factory()
+    hints = inspect.get_annotations(factory, eval_str=False) if not inspect.isclass(factory) else {}
+    cls = factory if inspect.isclass(factory) else None
+    if cls is None:
+        returned = hints.get("return")
+        module = inspect.getmodule(factory)
+        cls = getattr(module, returned, None) if isinstance(returned, str) else returned
+    assert inspect.isclass(cls), f"cannot tell which class {_id(spec)} builds: annotate the factory's return type"
+    missing = [m for m in protocol_methods(spec.kind) if not callable(getattr(cls, m, None))]
+    assert not missing, f"{cls.__name__} lacks {missing} of the {spec.kind} protocol"
+
+
+def test_kinds_are_known():
+    assert {spec.kind for spec in SPECS} <= set(STAGE_KINDS)

@@ -1,0 +1,85 @@
+"""The episode loop's contract with planners: subgoals, limits, navigation without a local planner."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from step_framework.loop import EpisodeRunner, Limits, Stages
+from step_framework.plugins import load_plugins
+from step_framework.recipe import Recipe
+from step_framework.run_info import RunInfo
+from step_framework.stages import BuildContext, StageBase
+from step_framework.types import Decision, EpisodeSpec, Subgoal
+
+TOY = str(Path(__file__).parent / "toy" / "toy_plugin.py")
+
+
+class Scripted(StageBase):
+    """Plays back a list of decisions, then stops."""
+
+    def __init__(self, decisions):
+        self.decisions = list(decisions)
+        self.seen = []
+
+    def decide(self, planner_input):
+        self.seen.append((planner_input.subgoal_index, planner_input.feedback))
+        return self.decisions.pop(0) if self.decisions else Decision(kind="stop")
+
+
+class TwoSubgoals(StageBase):
+    def decompose(self, episode: EpisodeSpec):
+        return [Subgoal("navigate", "Goal"), Subgoal("navigate", "Goal")]
+
+
+def _runner(planner, tmp_path, limits=Limits(), decomposer=None):
+    plugins = load_plugins([TOY], autoload=False)
+    env_spec = plugins.stages.get("environment", "toy_grid")
+    env = env_spec.build(env_spec.params(), BuildContext(seed=0))
+    recipe = Recipe.model_validate({"name": "t", "environment": {"type": "toy_grid"}, "planner": {"type": "x"}})
+    stages = Stages(environment=env, planner=planner, task_decomposer=decomposer)
+    return EpisodeRunner(stages, plugins.hook, RunInfo(recipe, tmp_path), limits), env.episodes()[0]
+
+
+def test_stop_advances_subgoals_and_the_last_stop_ends(tmp_path):
+    planner = Scripted([Decision(kind="base_action", action="RotateLeft"), Decision(kind="stop"),
+                        Decision(kind="base_action", action="RotateLeft")])
+    runner, episode = _runner(planner, tmp_path, decomposer=TwoSubgoals())
+    result = runner.run_episode(episode)
+    assert result.stop_reason == "stop" and result.steps == 2
+    assert [index for index, _ in planner.seen] == [0, 0, 1, 1]
+
+
+def test_failed_actions_end_the_episode_and_feed_back(tmp_path):
+    planner = Scripted([Decision(kind="base_action", action="LookUp")] * 20)
+    runner, episode = _runner(planner, tmp_path, limits=Limits(max_failed_actions=3))
+    result = runner.run_episode(episode)
+    assert result.stop_reason == "max_failed_actions" and result.failed_actions == 3
+    assert "not supported" in planner.seen[1][1]
+
+
+def test_max_steps(tmp_path):
+    planner = Scripted([Decision(kind="base_action", action="RotateLeft")] * 50)
+    runner, episode = _runner(planner, tmp_path, limits=Limits(max_steps=7))
+    result = runner.run_episode(episode)
+    assert result.stop_reason == "max_steps" and result.steps == 7
+
+
+def test_navigation_without_a_local_planner_is_an_episode_error(tmp_path):
+    runner, episode = _runner(Scripted([Decision(kind="navigate", target="Goal")]), tmp_path)
+    result = runner.run_episode(episode)
+    assert result.stop_reason == "error" and "no local_planner" in result.error
+
+
+def test_a_marker_not_on_the_view_is_reported_back(tmp_path):
+    planner = Scripted([Decision(kind="marker", marker_id=4)])
+    runner, episode = _runner(planner, tmp_path)
+    runner.run_episode(episode)
+    assert planner.seen[1][1] == "marker 4 is not on the current view"
+
+
+def test_completes_subgoal_advances_after_success(tmp_path):
+    planner = Scripted([Decision(kind="base_action", action="RotateLeft", completes_subgoal=True),
+                        Decision(kind="base_action", action="RotateLeft", completes_subgoal=True)])
+    runner, episode = _runner(planner, tmp_path, decomposer=TwoSubgoals())
+    result = runner.run_episode(episode)
+    assert result.stop_reason == "subgoals_done" and result.planner_calls == 2

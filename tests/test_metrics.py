@@ -1,0 +1,49 @@
+"""SR, GC, PLW-SR/GC and SPL as ALFRED and ObjectNav define them."""
+
+from __future__ import annotations
+
+import pytest
+
+from step_framework.metrics import CORE_KEYS, summarize
+from step_framework.types import EpisodeResult
+
+
+def r(success, met, total, steps, expert, path=0.0, shortest=None, **kw) -> EpisodeResult:
+    return EpisodeResult("e", "t", success=success, conditions_met=met, conditions_total=total, steps=steps,
+                         expert_length=expert, path_length_m=path, shortest_path_m=shortest, **kw)
+
+
+def test_alfred_style_figures():
+    results = [
+        r(True, 2, 2, 20, 10),   # success, took twice the expert's actions -> weight 0.5
+        r(False, 1, 3, 30, 30),  # 1/3 conditions
+        r(True, 1, 1, 5, 10),    # faster than the expert: weight capped at 1
+    ]
+    m = summarize(results)
+    assert m["episodes"] == 3
+    assert m["sr"] == pytest.approx(2 / 3)
+    assert m["gc"] == pytest.approx((2 + 1 + 1) / (2 + 3 + 1))
+    assert m["plw_sr"] == pytest.approx((1 * 0.5 * 10 + 0 + 1 * 1 * 10) / 50)
+    assert m["plw_gc"] == pytest.approx((1 * 0.5 * 10 + (1 / 3) * 1 * 30 + 1 * 1 * 10) / 50)
+    assert set(CORE_KEYS) <= set(m)
+
+
+def test_spl_uses_metric_paths_when_known():
+    m = summarize([r(True, 1, 1, 10, 8, path=4.0, shortest=2.0), r(False, 0, 1, 10, 8, path=1.0, shortest=1.0),
+                   r(True, 1, 1, 3, 3, path=1.5, shortest=2.0)])
+    assert m["spl"] == pytest.approx((0.5 + 0 + 1.0) / 3)
+
+
+def test_costs_and_errors():
+    m = summarize([r(False, 0, 1, 4, 4, planner_calls=2, planner_latency_ms=30.0, tokens_in=100, tokens_out=10,
+                     error="Traceback ..."), r(True, 1, 1, 4, 4, planner_calls=4, planner_latency_ms=30.0,
+                                                tokens_in=300, tokens_out=30, parse_failures=1)])
+    assert m["planner_calls_mean"] == 3
+    assert m["planner_latency_ms_mean"] == pytest.approx(60.0 / 6)  # per call
+    assert (m["tokens_in_mean"], m["tokens_out_mean"]) == (200, 20)
+    assert m["errors"] == 1 and m["parse_failures"] == 1
+
+
+def test_empty_results():
+    m = summarize([])
+    assert m["episodes"] == 0 and m["sr"] == 0.0 and m["spl"] == 0.0

@@ -1,0 +1,22 @@
+"""pyproject.toml lists every plugin package and wires every plugin module to an entry point."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())
+
+
+def test_every_plugin_folder_is_a_listed_package():
+    folders = {f"step_plugins.{p.parent.name}" for p in (ROOT / "plugins").glob("*/__init__.py")}
+    listed = set(PROJECT["tool"]["setuptools"]["packages"])
+    assert folders <= listed, f"add {sorted(folders - listed)} to [tool.setuptools] packages"
+    assert listed - {"step_framework", "step_plugins"} <= folders
+
+
+def test_every_plugin_module_has_an_entry_point():
+    modules = {f"step_plugins.{p.parent.name}.plugin" for p in (ROOT / "plugins").glob("*/plugin.py")}
+    wired = set(PROJECT["project"]["entry-points"]["step_framework"].values())
+    assert modules == wired
