@@ -1,0 +1,89 @@
+"""The model-backed planners ``qwen_vl`` and ``openai``: prompt, ask the backend, parse.
+
+Both are the same :class:`VLMPlanner` over a different backend. Each decision carries the
+model's reasoning, its raw text, tokens in/out, latency and whether parsing fell back.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from step_framework.stages import BuildContext, StageBase
+from step_framework.types import Decision, EpisodeSpec, PlannerInput
+
+from . import backends
+from .backends import ChatBackend
+from .params import GenerationParams, OpenAIPlannerParams, PromptParams, QwenVLPlannerParams
+from .parser import parse_decision
+from .prompts import build_prompt
+
+
+def known_categories(planner_input: PlannerInput) -> list[str]:
+    """Category names the planner input mentions (for canonical object spelling)."""
+    names: list[str] = []
+    if planner_input.segmentation is not None:
+        names += planner_input.segmentation.categories
+    if planner_input.semantic_map is not None:
+        names += planner_input.semantic_map.categories
+    if planner_input.rendered_map is not None:
+        names += [label.category for label in planner_input.rendered_map.labels]
+    for subgoal in planner_input.subgoals:
+        names += [n for n in (subgoal.target, subgoal.receptacle) if n]
+    return list(dict.fromkeys(names))
+
+
+class VLMPlanner(StageBase):
+    """Point-level planning with a vision-language model (eq. 7–8)."""
+
+    def __init__(
+        self,
+        backend: ChatBackend,
+        prompt: PromptParams,
+        generation: GenerationParams,
+        on_close: Any = None,
+    ) -> None:
+        self.backend = backend
+        self.prompt_params = prompt
+        self.generation = generation
+        self._on_close = on_close
+        self._seed = generation.seed
+        self._calls = 0
+
+    def reset(self, episode: EpisodeSpec) -> None:
+        self._seed = self.generation.seed + episode.seed
+        self._calls = 0
+
+    def decide(self, planner_input: PlannerInput) -> Decision:
+        prompt = build_prompt(planner_input, self.prompt_params)
+        completion = self.backend.complete(prompt, self.generation, seed=self._seed + self._calls)
+        self._calls += 1
+        decision = parse_decision(
+            completion.text,
+            categories=known_categories(planner_input),
+            allow_markers=bool(prompt.meta.get("markers_shown")),
+        )
+        decision.tokens_in = completion.tokens_in
+        decision.tokens_out = completion.tokens_out
+        decision.latency_ms = round(completion.latency_ms, 3)
+        return decision
+
+    def close(self) -> None:
+        if self._on_close is not None:
+            self._on_close()
+            self._on_close = None
+
+
+def _planner(params: QwenVLPlannerParams | OpenAIPlannerParams) -> VLMPlanner:
+    settings = backends.backend_settings(params)
+    backend = backends.acquire(settings)
+    return VLMPlanner(backend, params.prompt, params.generation, on_close=lambda: backends.release(settings))
+
+
+def make_qwen_vl_planner(params: QwenVLPlannerParams, context: BuildContext) -> VLMPlanner:
+    """Factory of the ``qwen_vl`` planner."""
+    return _planner(params)
+
+
+def make_openai_planner(params: OpenAIPlannerParams, context: BuildContext) -> VLMPlanner:
+    """Factory of the ``openai`` planner."""
+    return _planner(params)

@@ -1,0 +1,199 @@
+"""Tiny random checkpoints with the real file layout, for tests and smoke runs without weights.
+
+Each builder writes a folder that loads through exactly the code a real checkpoint takes
+(``from_pretrained`` on a path): config, safetensors weights, tokenizer, image-processor
+config and (for Qwen) a chat template. The models are random: their answers are noise, which
+the parser turns into its fallback action. ``python -m step_plugins.vlm.tiny OUT_DIR`` writes all three.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+#: Qwen2-VL's special tokens, in the order the tiny tokenizer assigns ids to them.
+QWEN_SPECIAL_TOKENS = (
+    "<|endoftext|>", "<|im_start|>", "<|im_end|>", "<|vision_start|>", "<|vision_end|>",
+    "<|image_pad|>", "<|video_pad|>",
+)
+
+#: A Qwen-style chat template: string or list content, image placeholders, generation prompt.
+QWEN_CHAT_TEMPLATE = (
+    "{% for message in messages %}<|im_start|>{{ message['role'] }}\n"
+    "{% if message['content'] is string %}{{ message['content'] }}{% else %}"
+    "{% for part in message['content'] %}"
+    "{% if part['type'] == 'image' %}<|vision_start|><|image_pad|><|vision_end|>"
+    "{% elif part['type'] == 'text' %}{{ part['text'] }}{% endif %}"
+    "{% endfor %}{% endif %}<|im_end|>\n{% endfor %}"
+    "{% if add_generation_prompt %}<|im_start|>assistant\n{% endif %}"
+)
+
+_CORPUS = (
+    "Thought: the Apple is on the CounterTop near Marker 3, so I walk there. Decision: Marker 3\n"
+    "Decision: forward left right stop pickup put open close toggle_on toggle_off slice "
+    "Fridge Microwave SinkBasin Faucet DiningTable Instruction subgoal navigate Holding nothing "
+    "Visible markers: 0, 1, 2, 4, 5, 6, 7, 8, 9. What is your next action?"
+)
+
+
+def build_tiny_qwen_vl(path: str | Path, seed: int = 0, vocab_size: int = 400) -> Path:
+    """Write a random Qwen2.5-VL (2 layers, hidden 64) with tokenizer and processor to ``path``."""
+    import torch
+    from tokenizers import Tokenizer, decoders, models, pre_tokenizers, trainers
+    from transformers import (
+        PreTrainedTokenizerFast,
+        Qwen2_5_VLConfig,
+        Qwen2_5_VLForConditionalGeneration,
+        Qwen2VLImageProcessorPil,
+    )
+
+    from .qwen_vl import ImageOnlyQwenVLProcessor
+
+    out = Path(path)
+    bpe = Tokenizer(models.BPE())
+    bpe.pre_tokenizer = pre_tokenizers.ByteLevel(add_prefix_space=False)
+    bpe.decoder = decoders.ByteLevel()
+    trainer = trainers.BpeTrainer(
+        vocab_size=vocab_size,
+        special_tokens=list(QWEN_SPECIAL_TOKENS),
+        initial_alphabet=pre_tokenizers.ByteLevel.alphabet(),
+        show_progress=False,
+    )
+    bpe.train_from_iterator([_CORPUS] * 4, trainer)
+    tokenizer = PreTrainedTokenizerFast(
+        tokenizer_object=bpe, eos_token="<|im_end|>", pad_token="<|endoftext|>"
+    )
+    tokenizer.chat_template = QWEN_CHAT_TEMPLATE
+    ids = {t: tokenizer.convert_tokens_to_ids(t) for t in QWEN_SPECIAL_TOKENS}
+    image_processor = Qwen2VLImageProcessorPil(min_pixels=28 * 28 * 4, max_pixels=28 * 28 * 64)
+    processor = ImageOnlyQwenVLProcessor(image_processor, tokenizer, chat_template=QWEN_CHAT_TEMPLATE)
+    config = Qwen2_5_VLConfig(
+        text_config={
+            "vocab_size": len(tokenizer),
+            "hidden_size": 64,
+            "intermediate_size": 128,
+            "num_hidden_layers": 2,
+            "num_attention_heads": 4,
+            "num_key_value_heads": 2,
+            "max_position_embeddings": 4096,
+            "rope_parameters": {"rope_type": "default", "rope_theta": 10000.0, "mrope_section": [2, 3, 3]},
+            "bos_token_id": ids["<|endoftext|>"],
+            "eos_token_id": ids["<|im_end|>"],
+            "pad_token_id": ids["<|endoftext|>"],
+        },
+        vision_config={
+            "depth": 2,
+            "hidden_size": 32,
+            "intermediate_size": 64,
+            "num_heads": 2,
+            "out_hidden_size": 64,
+            "fullatt_block_indexes": [1],
+            "window_size": 56,
+            "patch_size": 14,
+            "spatial_merge_size": 2,
+            "temporal_patch_size": 2,
+        },
+        image_token_id=ids["<|image_pad|>"],
+        video_token_id=ids["<|video_pad|>"],
+        vision_start_token_id=ids["<|vision_start|>"],
+        vision_end_token_id=ids["<|vision_end|>"],
+    )
+    torch.manual_seed(seed)
+    model = Qwen2_5_VLForConditionalGeneration(config)
+    model.generation_config.eos_token_id = ids["<|im_end|>"]
+    model.generation_config.pad_token_id = ids["<|endoftext|>"]
+    model.save_pretrained(out)
+    processor.save_pretrained(out)
+    return out
+
+
+#: Words of the tiny GroundingDINO's BERT vocabulary (WordPiece, lower case).
+GROUNDING_WORDS = (
+    "[PAD]", "[UNK]", "[CLS]", "[SEP]", "[MASK]", ".", ",", "ground", "carpet", "apple", "fridge",
+    "counter", "top", "table", "dining", "sink", "basin", "microwave", "mug", "bread", "knife",
+    "lamp", "desk", "floor", "wall", "box", "sofa", "cabinet", "faucet", "potato", "egg", "a",
+)
+
+
+def build_tiny_grounding_dino(path: str | Path, seed: int = 0) -> Path:
+    """Write a random GroundingDINO (Swin 16-d, BERT 32-d, 2 decoder layers) to ``path``."""
+    import torch
+    from transformers import (
+        BertTokenizer,
+        GroundingDinoConfig,
+        GroundingDinoForObjectDetection,
+        GroundingDinoImageProcessorPil,
+        GroundingDinoProcessor,
+    )
+
+    out = Path(path)
+    tokenizer = BertTokenizer(vocab={word: i for i, word in enumerate(GROUNDING_WORDS)})
+    config = GroundingDinoConfig(
+        backbone_config={
+            "model_type": "swin", "embed_dim": 16, "depths": [1, 1, 1, 1], "num_heads": [1, 1, 1, 1],
+            "window_size": 4, "image_size": 64, "out_indices": [2, 3, 4],
+        },
+        text_config={
+            "model_type": "bert", "vocab_size": len(GROUNDING_WORDS), "hidden_size": 32,
+            "num_hidden_layers": 1, "num_attention_heads": 2, "intermediate_size": 64,
+            "max_position_embeddings": 64,
+        },
+        d_model=32, encoder_layers=1, decoder_layers=2, encoder_ffn_dim=64, decoder_ffn_dim=64,
+        encoder_attention_heads=2, decoder_attention_heads=2, num_queries=20, max_text_len=48,
+        encoder_n_points=2, decoder_n_points=2,
+    )
+    torch.manual_seed(seed)
+    model = GroundingDinoForObjectDetection(config)
+    processor = GroundingDinoProcessor(
+        GroundingDinoImageProcessorPil(size={"shortest_edge": 64, "longest_edge": 96}), tokenizer
+    )
+    model.save_pretrained(out)
+    processor.save_pretrained(out)
+    return out
+
+
+def build_tiny_sam(path: str | Path, seed: int = 0) -> Path:
+    """Write a random SAM (ViT 32-d on 64 px inputs) with its processor to ``path``."""
+    import torch
+    from transformers import SamConfig, SamImageProcessorPil, SamModel, SamProcessor
+
+    out = Path(path)
+    config = SamConfig(
+        vision_config={
+            "hidden_size": 32, "output_channels": 16, "num_hidden_layers": 2, "num_attention_heads": 2,
+            "image_size": 64, "patch_size": 16, "window_size": 2, "global_attn_indexes": [1],
+            "mlp_dim": 64, "num_pos_feats": 8,
+        },
+        prompt_encoder_config={"hidden_size": 16, "image_size": 64, "patch_size": 16, "mask_input_channels": 4},
+        mask_decoder_config={
+            "hidden_size": 16, "mlp_dim": 32, "num_attention_heads": 2, "iou_head_hidden_dim": 16,
+            "num_hidden_layers": 2,
+        },
+    )
+    torch.manual_seed(seed)
+    model = SamModel(config)
+    processor = SamProcessor(
+        SamImageProcessorPil(
+            size={"longest_edge": 64}, pad_size={"height": 64, "width": 64},
+            mask_size={"longest_edge": 16}, mask_pad_size={"height": 16, "width": 16},
+        )
+    )
+    model.save_pretrained(out)
+    processor.save_pretrained(out)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = sys.argv[1:] if argv is None else argv
+    if len(args) != 1:
+        print("usage: python -m step_plugins.vlm.tiny OUT_DIR", file=sys.stderr)
+        return 2
+    root = Path(args[0])
+    for name, build in (("qwen_vl", build_tiny_qwen_vl), ("grounding_dino", build_tiny_grounding_dino),
+                        ("sam", build_tiny_sam)):
+        print(build(root / name))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
