@@ -1,0 +1,287 @@
+"""The ``asm`` map renderer: the Annotated Semantic Map G_t = R(A(K_dila(M_t), I)) (eq. 3).
+
+1. ``K_dila``: obstacle cells are dilated by a disc of radius δ (``dilation_m``).
+2. ``A``: one category wins each cell. Ranks, lowest to highest: coarse categories
+   (receptacles, furniture: ``coarse_categories``), other (fine-grained) categories, coarse focus
+   categories, fine focus categories; a category cell is drawn over obstacle and free space.
+   With ``focus_only`` (Object Filtering) only focus categories are drawn.
+3. ``R``: a square window of ``window_m`` around the agent is drawn at ``image_px`` pixels —
+   with Heading Normalization the agent's heading points up, otherwise world +y is up — with
+   the trajectory, the agent as a red arrow, category colours, a legend panel on the right, and
+   one label per region (at most three per category, focus first, then larger regions) placed
+   by :func:`~step_plugins.perception.labels.place_labels`.
+
+``RenderedMap.world_to_pixel`` is the exact affine used for drawing: pixel centres sit at
+integer (u, v), and a world point maps to the pixel it is drawn in.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import cv2
+import numpy as np
+
+from step_framework.stages import BuildContext, StageBase
+from step_framework.types import MapLabel, RenderedMap, SemanticMap
+
+from . import palette
+from .labels import place_labels
+from .params import AsmParams
+
+#: codes of the label image before colouring; category channel c gets CATEGORY + c
+UNEXPLORED, FREE, OBSTACLE, CATEGORY = 0, 1, 2, 3
+REGIONS_PER_CATEGORY = 3
+_FONT = cv2.FONT_HERSHEY_SIMPLEX
+
+
+def world_to_pixel_affine(
+    agent_xy: tuple[float, float], heading_deg: float, window_m: float, image_px: int, normalize: bool
+) -> np.ndarray:
+    """3×3 affine (x, y, 1) → (u, v, 1): agent at the image centre, heading up if ``normalize``."""
+    k = image_px / window_m
+    centre = (image_px - 1) / 2.0
+    phi = math.radians(90.0 - heading_deg) if normalize else 0.0
+    c, s = math.cos(phi), math.sin(phi)
+    linear = np.array([[k * c, -k * s], [-k * s, -k * c]])  # diag(1, −1) · k · R(φ)
+    a = np.eye(3)
+    a[:2, :2] = linear
+    a[:2, 2] = np.array([centre, centre]) - linear @ np.asarray(agent_xy, dtype=np.float64)
+    return a
+
+
+class AsmRenderer(StageBase):
+    """Renders a :class:`SemanticMap` into the image the planner sees."""
+
+    def __init__(self, params: AsmParams) -> None:
+        self.params = params
+        self._coarse = frozenset(params.coarse_categories)
+        self._colour_key: tuple[str, ...] | None = None
+        self._lut = np.zeros((CATEGORY, 3), dtype=np.uint8)
+        self._font_scale = 0.36 * params.image_px / 480.0
+        self._thickness = 1
+
+    # -- colours -----------------------------------------------------------------------
+
+    def colours(self, categories: tuple[str, ...]) -> np.ndarray:
+        """Colour lookup table indexed by label code (fixed classes, then the categories)."""
+        if categories != self._colour_key:
+            lut = np.zeros((CATEGORY + len(categories), 3), dtype=np.uint8)
+            lut[UNEXPLORED], lut[FREE], lut[OBSTACLE] = palette.UNEXPLORED, palette.FREE, palette.OBSTACLE
+            lut[CATEGORY:] = palette.category_colours(len(categories))
+            self._lut, self._colour_key = lut, categories
+        return self._lut
+
+    # -- eq. 3 -------------------------------------------------------------------------
+
+    def _ranks(self, categories: tuple[str, ...], focus: Sequence[str]) -> np.ndarray:
+        """Aggregate rank per channel (0 = not drawn); unique, higher wins a shared cell."""
+        focus_set = set(focus)
+        n = len(categories)
+        ranks = np.zeros(n, dtype=np.int64)
+        for i, name in enumerate(categories):
+            fine = name not in self._coarse
+            if name in focus_set:
+                level = 2 + int(fine)
+            elif self.params.focus_only:
+                continue
+            else:
+                level = int(fine)
+            ranks[i] = level * n + i + 1
+        return ranks
+
+    def _codes(self, m: SemanticMap, rows: slice, cols: slice, focus: Sequence[str]) -> np.ndarray:
+        """Label codes of a crop of the map: dilation, then the goal-aware aggregate."""
+        p = self.params
+        explored = m.grid[SemanticMap.EXPLORED, rows, cols]
+        obstacle = m.grid[SemanticMap.OBSTACLE, rows, cols]
+        code = np.where(explored > 0, FREE, UNEXPLORED).astype(np.uint16)
+        radius = int(round(p.dilation_m / m.resolution))
+        if radius > 0:
+            kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
+            obstacle = cv2.dilate(np.ascontiguousarray(obstacle), kernel)
+        code[obstacle > 0] = OBSTACLE
+        ranks = self._ranks(m.categories, focus)
+        if ranks.any():
+            best = np.zeros(code.shape, dtype=np.int64 if ranks.max() > 65535 else np.uint16)
+            scratch = np.empty_like(best)
+            for channel in np.argsort(ranks):
+                if ranks[channel] == 0:
+                    continue
+                layer = m.grid[2 + channel, rows, cols]
+                if not layer.any():
+                    continue
+                np.multiply(layer, ranks[channel], out=scratch, casting="unsafe")
+                np.maximum(best, scratch, out=best)
+            winner = best > 0
+            if winner.any():
+                n = len(m.categories)
+                channel_of = (best[winner].astype(np.int64) - 1) % n
+                code[winner] = CATEGORY + channel_of
+        return code
+
+    def render(self, semantic_map: SemanticMap, focus: Sequence[str] = ()) -> RenderedMap:
+        p = self.params
+        m = semantic_map
+        pose = m.agent_pose
+        size = p.image_px
+        a = world_to_pixel_affine((pose.x, pose.y), pose.heading_deg, p.window_m, size, p.heading_normalization)
+
+        # crop every map cell the (possibly rotated) window can touch
+        half = p.window_m / 2 * (math.sqrt(2) if p.heading_normalization else 1.0) + m.resolution
+        r0, c0 = m.world_to_cell(pose.x - half, pose.y - half)
+        r1, c1 = m.world_to_cell(pose.x + half, pose.y + half)
+        rows_n, cols_n = m.grid.shape[1:]
+        r0, c0 = max(r0, 0), max(c0, 0)
+        r1, c1 = min(r1 + 1, rows_n), min(c1 + 1, cols_n)
+        lut = self.colours(m.categories)
+        if r1 <= r0 or c1 <= c0:
+            codes = np.zeros((size, size), dtype=np.uint16)
+        else:
+            crop = self._codes(m, slice(r0, r1), slice(c0, c1), focus)
+            res = m.resolution
+            cell_to_world = np.array(
+                [[res, 0, m.origin[0] + (c0 + 0.5) * res], [0, res, m.origin[1] + (r0 + 0.5) * res], [0, 0, 1]]
+            )
+            warp = (a @ cell_to_world)[:2]
+            codes = cv2.warpAffine(crop, warp, (size, size), flags=cv2.INTER_NEAREST,
+                                   borderMode=cv2.BORDER_CONSTANT, borderValue=UNEXPLORED)
+        image = np.take(lut, codes, axis=0)
+
+        if p.trajectory and len(m.trajectory) > 1:
+            pts = np.asarray(m.trajectory, dtype=np.float64) @ a[:2, :2].T + a[:2, 2]
+            cv2.polylines(image, [np.rint(pts).astype(np.int32)], False, palette.TRAJECTORY,
+                          max(1, size // 240), cv2.LINE_AA)
+        agent_box = self._draw_agent(image, a, pose.heading_deg)
+        labels = self._labels(image, codes, m, a, focus, agent_box)
+        if p.legend:
+            image = self._legend(image, codes, m, lut, focus)
+        return RenderedMap(image=image, labels=labels, world_to_pixel=a, heading_normalized=p.heading_normalization)
+
+    # -- drawing -----------------------------------------------------------------------
+
+    def _draw_agent(self, image: np.ndarray, a: np.ndarray, heading_deg: float) -> tuple[float, float, float, float]:
+        size = image.shape[0]
+        centre = np.array([(size - 1) / 2.0, (size - 1) / 2.0])
+        h = math.radians(heading_deg)
+        forward = a[:2, :2] @ np.array([math.cos(h), math.sin(h)])
+        forward /= np.linalg.norm(forward)
+        side = np.array([-forward[1], forward[0]])
+        r = max(6.0, size / 48.0)
+        tri = np.array([centre + forward * r, centre - forward * r * 0.6 + side * r * 0.7,
+                        centre - forward * r * 0.6 - side * r * 0.7])
+        cv2.fillConvexPoly(image, np.rint(tri).astype(np.int32), palette.AGENT, cv2.LINE_AA)
+        return (centre[0] - r - 1, centre[1] - r - 1, centre[0] + r + 1, centre[1] + r + 1)
+
+    def _regions(self, codes: np.ndarray, m: SemanticMap, a: np.ndarray, focus: Sequence[str]):
+        """(priority key, category, anchor pixel) of every labelled region, best first.
+
+        A region is the set of one category's pixels inside one connected blob of category
+        pixels (one connected-components pass for all categories); its anchor is the region's
+        pixel nearest to the region's centroid, so a leader line always ends on the region.
+        """
+        p = self.params
+        px_per_cell = abs(np.linalg.det(a[:2, :2])) ** 0.5 * m.resolution
+        step = max(1, int(px_per_cell))
+        small = codes[::step, ::step]
+        is_category = (small >= CATEGORY).view(np.uint8)
+        if not is_category.any():
+            return []
+        n_blobs, blobs, stats, _ = cv2.connectedComponentsWithStats(is_category, connectivity=8)
+        n_codes = len(m.categories) + CATEGORY
+        where = np.flatnonzero(is_category.ravel())
+        key = blobs.ravel()[where].astype(np.int64) * n_codes + small.ravel()[where]
+        groups, inverse, area = np.unique(key, return_inverse=True, return_counts=True)
+        ys, xs = np.divmod(where, small.shape[1])
+        cx = np.bincount(inverse, weights=xs) / area
+        cy = np.bincount(inverse, weights=ys) / area
+        min_area = max(1, int(p.min_region_cells * (px_per_cell / step) ** 2))
+        focus_rank = {name: i for i, name in enumerate(focus)}
+        candidates = []
+        for g in np.flatnonzero(area >= min_area):
+            name = m.categories[int(groups[g] % n_codes) - CATEGORY]
+            prio = (0 if name in focus_rank else 1, focus_rank.get(name, 0), -int(area[g]))
+            candidates.append((prio, name, int(g)))
+        candidates.sort(key=lambda c: c[0])
+        found, per_category = [], {}
+        for prio, name, g in candidates:
+            if len(found) >= p.max_labels:
+                break
+            if per_category.get(name, 0) >= REGIONS_PER_CATEGORY:
+                continue
+            blob, code = divmod(int(groups[g]), n_codes)
+            x, y, w, h = stats[blob, :4]
+            sub_y, sub_x = np.nonzero((blobs[y:y + h, x:x + w] == blob) & (small[y:y + h, x:x + w] == code))
+            k = int(np.argmin((sub_x + x - cx[g]) ** 2 + (sub_y + y - cy[g]) ** 2))
+            anchor = (float((sub_x[k] + x) * step), float((sub_y[k] + y) * step))  # a sampled pixel: on the region
+            found.append((prio, name, anchor))
+            per_category[name] = per_category.get(name, 0) + 1
+        return found
+
+    def _labels(self, image, codes, m, a, focus, agent_box) -> list[MapLabel]:
+        regions = self._regions(codes, m, a, focus)
+        if not regions:
+            return []
+        sizes = []
+        for _, name, _ in regions:
+            (w, h), base = cv2.getTextSize(name, _FONT, self._font_scale, self._thickness)
+            sizes.append((w + 6, h + base + 4))
+        anchors = np.array([r[2] for r in regions], dtype=np.float64)
+        boxes = place_labels(anchors, np.array(sizes, dtype=np.float64), (image.shape[1], image.shape[0]),
+                             keep_out=[agent_box], iterations=self.params.layout_iterations)
+        inverse = np.linalg.inv(a)
+        labels: list[MapLabel] = []
+        lut = self._lut
+        for (_, name, anchor), box in zip(regions, boxes):
+            if box is None:
+                continue
+            colour = tuple(int(c) for c in lut[CATEGORY + m.categories.index(name)])
+            u0, v0, u1, v1 = (int(round(b)) for b in box)
+            au, av = int(round(anchor[0])), int(round(anchor[1]))
+            # leader line from the anchor to the nearest point of the box
+            nu, nv = min(max(au, u0), u1), min(max(av, v0), v1)
+            if (nu, nv) != (au, av):
+                cv2.line(image, (au, av), (nu, nv), (30, 30, 30), 1, cv2.LINE_AA)
+            cv2.circle(image, (au, av), 2, (30, 30, 30), -1)
+            cv2.rectangle(image, (u0, v0), (u1 - 1, v1 - 1), (255, 255, 255), -1)
+            cv2.rectangle(image, (u0, v0), (u1 - 1, v1 - 1), colour, 1)
+            (_, h), base = cv2.getTextSize(name, _FONT, self._font_scale, self._thickness)
+            cv2.putText(image, name, (u0 + 3, v0 + 2 + h), _FONT, self._font_scale, palette.TEXT,
+                        self._thickness, cv2.LINE_AA)
+            world = inverse @ np.array([anchor[0], anchor[1], 1.0])
+            labels.append(MapLabel(name, (float(anchor[0]), float(anchor[1])),
+                                   ((box[0] + box[2]) / 2, (box[1] + box[3]) / 2), tuple(box),
+                                   (float(world[0]), float(world[1]))))
+        return labels
+
+    def _legend(self, image, codes, m, lut, focus) -> np.ndarray:
+        p = self.params
+        size = image.shape[0]
+        panel = np.full((size, p.legend_width_px, 3), 255, dtype=np.uint8)
+        present = np.flatnonzero(np.bincount(codes[::2, ::2].ravel(), minlength=CATEGORY)[CATEGORY:])
+        names = [m.categories[i] for i in present]
+        focus_names = [f for f in focus if f in names]
+        names = focus_names + sorted(n for n in names if n not in focus_names)
+        entries = [("agent", palette.AGENT), ("trajectory", palette.TRAJECTORY), ("obstacle", palette.OBSTACLE),
+                   ("free", palette.FREE)]
+        entries += [(n, tuple(int(c) for c in lut[CATEGORY + m.categories.index(n)])) for n in names]
+        (_, th), base = cv2.getTextSize("Ag", _FONT, self._font_scale, 1)
+        line = th + base + 5
+        room = max(1, (size - 6) // line)
+        if len(entries) > room:
+            entries = entries[: room - 1] + [(f"+{len(entries) - room + 1} more", None)]
+        sw = th + base
+        for i, (name, colour) in enumerate(entries):
+            y = 4 + i * line
+            if colour is not None:
+                cv2.rectangle(panel, (4, y), (4 + sw, y + sw), colour, -1)
+                cv2.rectangle(panel, (4, y), (4 + sw, y + sw), (60, 60, 60), 1)
+            label = name + (" *" if name in focus_names else "")
+            cv2.putText(panel, label, (8 + sw, y + th), _FONT, self._font_scale, palette.TEXT, 1, cv2.LINE_AA)
+        panel[:, 0] = (160, 160, 160)
+        return np.concatenate([image, panel], axis=1)
+
+
+def build(params: AsmParams, context: BuildContext) -> AsmRenderer:
+    return AsmRenderer(params)

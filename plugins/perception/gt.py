@@ -1,0 +1,72 @@
+"""The oracle segmenter (the paper's "Oracle Seg."): labels from the simulator's instance ids.
+
+Per frame it builds two lookup tables over the observation's instance ids (id → class index,
+id → traversable) and applies them with ``np.take``; no per-instance loop touches the pixels.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from step_framework.stages import BuildContext, StageBase
+from step_framework.types import Observation, Segmentation
+
+from .params import GtParams
+from .vocabulary import TRAVERSABLE
+
+
+class GtSegmenter(StageBase):
+    """Exact per-pixel categories and traversability from ``observation.instance_ids``."""
+
+    def __init__(self, categories: tuple[str, ...], traversable: tuple[str, ...] = TRAVERSABLE) -> None:
+        if not categories:
+            raise ValueError("the gt segmenter needs a non-empty category vocabulary")
+        self.categories = tuple(categories)
+        self.traversable_names = frozenset(traversable)
+        self._index = {name: i for i, name in enumerate(self.categories)}
+        self._cached_names: dict[int, str] | None = None
+        self._class_lut = np.full(1, -1, dtype=np.int32)
+        self._trav_lut = np.zeros(1, dtype=bool)
+
+    def _tables(self, names: dict[int, str]) -> tuple[np.ndarray, np.ndarray]:
+        if names is self._cached_names or names == self._cached_names:
+            return self._class_lut, self._trav_lut
+        size = max(names, default=0) + 2  # last entry catches ids above the table (clip mode)
+        class_lut = np.full(size, -1, dtype=np.int32)
+        trav_lut = np.zeros(size, dtype=bool)
+        for instance_id, name in names.items():
+            if instance_id <= 0:
+                continue
+            class_lut[instance_id] = self._index.get(name, -1)
+            trav_lut[instance_id] = name in self.traversable_names
+        self._cached_names = dict(names)
+        self._class_lut, self._trav_lut = class_lut, trav_lut
+        return class_lut, trav_lut
+
+    def segment(self, observation: Observation) -> Segmentation:
+        ids = observation.instance_ids
+        if ids is None:
+            raise ValueError(
+                "the gt segmenter needs observation.instance_ids; this environment does not "
+                "provide ground-truth instances (use a learned segmenter such as grounded_sam)"
+            )
+        class_lut, trav_lut = self._tables(observation.instance_categories)
+        class_ids = np.take(class_lut, ids, mode="clip")
+        traversable = np.take(trav_lut, ids, mode="clip")
+        return Segmentation(class_ids, self.categories, traversable, instance_ids=ids)
+
+
+def resolve_categories(explicit: tuple[str, ...], context: BuildContext, stage: str) -> tuple[str, ...]:
+    """``explicit`` if given, else the environment's ``categories()``; a clear error if neither."""
+    if explicit:
+        return tuple(explicit)
+    env = context.stages.get("environment")
+    if env is not None and hasattr(env, "categories"):
+        return tuple(env.categories())
+    raise ValueError(
+        f"{stage}: no category vocabulary: set params.categories, or use an environment "
+        "that provides categories()"
+    )
+
+
+def build(params: GtParams, context: BuildContext) -> GtSegmenter:
+    return GtSegmenter(resolve_categories(params.categories, context, "segmenter 'gt'"), params.traversable)
