@@ -3,9 +3,32 @@
 from __future__ import annotations
 
 from step_framework import hookimpl
-from step_framework.registry import StageRegistry
+from step_framework.registry import NoParams, StageRegistry
+
+from .params import HeuristicParams, RulesParams
 
 
 @hookimpl
 def step_register_stages(registry: StageRegistry) -> None:
-    """Stages of step_plugins.planning (filled in as they land)."""
+    """Stages of step_plugins.planning: two task decomposers and the heuristic planner."""
+    registry.add(
+        "task_decomposer",
+        "oracle",
+        "step_plugins.planning.decomposers:build_oracle",
+        params=NoParams,
+        summary="the episode's ground-truth subgoals (the paper's Oracle Goal)",
+    )
+    registry.add(
+        "task_decomposer",
+        "rules",
+        "step_plugins.planning.decomposers:build_rules",
+        params=RulesParams,
+        summary="parses templated and paraphrased instructions into primitive subgoals (no model)",
+    )
+    registry.add(
+        "planner",
+        "heuristic",
+        "step_plugins.planning.heuristic:build",
+        params=HeuristicParams,
+        summary="weight-free spatial reasoner: explicit chain of thought, markers/map/frontiers, the embedded default",
+    )

@@ -1,0 +1,56 @@
+"""The `oracle` and `rules` task decomposers."""
+
+from __future__ import annotations
+
+from step_framework.stages import BuildContext, StageBase
+from step_framework.types import EpisodeSpec, Subgoal
+
+from .language import Lexicon, default_lexicon, parse, parse_step
+from .params import RulesParams
+from .subgoals import expand
+
+
+class OracleDecomposer(StageBase):
+    """The episode's ground-truth subgoals (the paper's "Oracle Goal" setting)."""
+
+    def decompose(self, episode: EpisodeSpec) -> list[Subgoal]:
+        return list(episode.subgoals)
+
+
+class RulesDecomposer(StageBase):
+    """Parses the instruction (templates and paraphrases) into primitive subgoals, no model."""
+
+    def __init__(self, params: RulesParams, lexicon: Lexicon) -> None:
+        self.params = params
+        self.lexicon = lexicon
+
+    def decompose(self, episode: EpisodeSpec) -> list[Subgoal]:
+        steps = episode.info.get("step_instructions") if self.params.use_step_instructions else None
+        if steps:
+            return self._from_steps([str(s) for s in steps]) or self._from_goal(episode.instruction)
+        return self._from_goal(episode.instruction)
+
+    def _from_goal(self, text: str) -> list[Subgoal]:
+        task = parse(text, self.lexicon)
+        return expand(task) if task else []
+
+    def _from_steps(self, sentences: list[str]) -> list[Subgoal]:
+        out: list[Subgoal] = []
+        for sentence in sentences:
+            subgoal = parse_step(sentence, self.lexicon)
+            if subgoal is None:
+                return []
+            out.append(subgoal)
+        return out
+
+
+def build_oracle(params: object, context: BuildContext) -> OracleDecomposer:
+    """Factory registered as task_decomposer ``oracle``."""
+    return OracleDecomposer()
+
+
+def build_rules(params: RulesParams, context: BuildContext) -> RulesDecomposer:
+    """Factory registered as task_decomposer ``rules``; uses the environment's vocabulary."""
+    env = context.stages.get("environment")
+    categories = env.categories() if env is not None and hasattr(env, "categories") else None
+    return RulesDecomposer(params, default_lexicon(categories))

@@ -1,0 +1,306 @@
+"""The `heuristic` planner: a weight-free spatial reasoner that thinks out loud.
+
+It reads what a model would read — the subgoal, the segmented view with its depth, the
+numbered markers, the Annotated Semantic Map (its labels) and the semantic map behind it —
+and writes a short chain of thought (what is visible, where the target is relative to the
+agent, which marker leads there and why) before one decision:
+
+* the target is visible and in reach -> the subgoal's interaction (or ``stop`` for navigate);
+* visible but far -> the marker nearest to it (at a stand-off), else ``navigate`` to it;
+* on the map but not in view -> ``navigate`` to its cells, or turn to face it when close;
+* unknown -> look around once, then the marker that leads to the most unexplored space.
+
+Without markers it falls back to base actions; without a rendered map it ignores what the
+map knows about targets (the planner did not "see" the map). State kept per episode: scan
+rotations, failures per subgoal, markers already walked to, targets reported unreachable.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from step_framework.stages import BuildContext, StageBase
+from step_framework.types import BaseAction, Decision, EpisodeSpec, Interaction, PlannerInput, Subgoal
+
+from .params import HeuristicParams
+from .scene import (
+    STRUCTURE,
+    MapTarget,
+    Sighting,
+    direction_words,
+    frontier_cells,
+    locate_on_map,
+    marker_xy,
+    sight,
+    unexplored_near,
+    visible_categories,
+)
+
+#: Subgoal action -> the interaction that completes it.
+INTERACTIONS: dict[str, str] = {
+    "pickup": Interaction.PICKUP.value,
+    "put": Interaction.PUT.value,
+    "open": Interaction.OPEN.value,
+    "close": Interaction.CLOSE.value,
+    "toggle_on": Interaction.TOGGLE_ON.value,
+    "toggle_off": Interaction.TOGGLE_OFF.value,
+    "slice": Interaction.SLICE.value,
+}
+FACE_TOLERANCE_DEG = 40.0
+NO_SUBGOAL_EXPLORE = 6
+
+
+@dataclass
+class _Memory:
+    subgoal_key: tuple | None = None
+    subgoal_decisions: int = 0
+    failures: int = 0
+    looked: int = 0  # LookUp/LookDown taken for this subgoal (net, down positive)
+    turns_to_face: int = 0
+    scans: int = 0
+    unreachable: dict[str, int] = field(default_factory=dict)
+    walked: list[tuple[float, float]] = field(default_factory=list)
+    decisions_without_subgoal: int = 0
+
+
+def target_of(subgoal: Subgoal) -> str | None:
+    """The category a subgoal's last step acts on (the receptacle for put)."""
+    return subgoal.receptacle if subgoal.action == "put" else subgoal.target
+
+
+class HeuristicPlanner(StageBase):
+    """Rule-based point-level planner with an explicit, input-derived chain of thought."""
+
+    def __init__(self, params: HeuristicParams) -> None:
+        self.params = params
+        self.memory = _Memory()
+
+    def reset(self, episode: EpisodeSpec) -> None:
+        self.memory = _Memory()
+
+    # -- entry point -------------------------------------------------------------------------
+
+    def decide(self, planner_input: PlannerInput) -> Decision:
+        started = time.perf_counter()
+        thoughts: list[str] = []
+        decision = self._decide(planner_input, thoughts)
+        decision.reasoning = " ".join(thoughts)
+        decision.raw_text = f"Reasoning: {decision.reasoning}\nDecision: {decision.describe()}"
+        decision.latency_ms = (time.perf_counter() - started) * 1000.0
+        if decision.kind == "marker" and decision.marker_id in planner_input.markers:
+            self.memory.walked.append(marker_xy(planner_input.markers[decision.marker_id]))
+        return decision
+
+    def _decide(self, inp: PlannerInput, thoughts: list[str]) -> Decision:
+        m = self.memory
+        seg = inp.segmentation
+        if seg is not None:
+            seen = [c for c in visible_categories(seg) if c not in STRUCTURE][:6]
+            thoughts.append(f"I see {', '.join(seen)}." if seen else "I see no objects, only floor and walls.")
+        if inp.feedback:
+            thoughts.append(f"Last decision feedback: {inp.feedback}.")
+        subgoal = inp.subgoal
+        if subgoal is None:
+            return self._without_subgoal(inp, thoughts)
+        key = (inp.subgoal_index, subgoal)
+        if key != m.subgoal_key:
+            m.subgoal_key, m.subgoal_decisions, m.failures, m.looked, m.turns_to_face = key, 0, 0, 0, 0
+        m.subgoal_decisions += 1
+        target = target_of(subgoal)
+        thoughts.append(f"Subgoal {inp.subgoal_index + 1}/{len(inp.subgoals)}: {subgoal.action} {target}.")
+        if target is None:
+            thoughts.append("The subgoal names no target, so I consider it done.")
+            return Decision("stop")
+        if m.subgoal_decisions > self.params.max_subgoal_decisions:
+            thoughts.append(f"I spent {m.subgoal_decisions - 1} decisions on it without success; moving on.")
+            return Decision("stop")
+        self._note_feedback(inp, target)
+
+        seen = sight(inp.observation, seg, target) if seg is not None else None
+        if seen is not None and seen.pixels < self.params.min_target_pixels:
+            seen = None
+        mapped = self._mapped(inp, target)
+        thoughts.append(self._where(target, seen, mapped))
+
+        if subgoal.action == "navigate":
+            if seen is not None and seen.distance_m <= self.params.navigate_done_m:
+                thoughts.append(f"It is within {self.params.navigate_done_m:.1f} m and in view, so I am there.")
+                return Decision("stop")
+        elif seen is not None and seen.depth_m <= self.params.reach_m:
+            return self._interact(inp, subgoal, target, seen, thoughts)
+        return self._approach(inp, target, seen, mapped, thoughts)
+
+    # -- feedback and knowledge --------------------------------------------------------------
+
+    def _note_feedback(self, inp: PlannerInput, target: str) -> None:
+        if not inp.feedback or not inp.history:
+            return
+        last = inp.history[-1]
+        if last.kind == "interaction":
+            self.memory.failures += 1
+        elif last.kind == "navigate" and last.target:
+            self.memory.unreachable[last.target] = self.memory.unreachable.get(last.target, 0) + 1
+
+    def _mapped(self, inp: PlannerInput, target: str) -> MapTarget | None:
+        """The target on the map — only when the planner was shown the map."""
+        if inp.semantic_map is None or inp.rendered_map is None:
+            return None
+        return locate_on_map(inp.semantic_map, inp.rendered_map, target, inp.observation)
+
+    @staticmethod
+    def _where(target: str, seen: Sighting | None, mapped: MapTarget | None) -> str:
+        if seen is not None:
+            return (
+                f"{target} is in view {seen.distance_m:.1f} m away, {direction_words(seen.bearing_deg)} "
+                f"({seen.bearing_deg:+.0f}°, depth {seen.depth_m:.1f} m)."
+            )
+        if mapped is not None:
+            where = f"labelled at ({mapped.label_pixel[0]:.0f}, {mapped.label_pixel[1]:.0f}) on the map" \
+                if mapped.label_pixel else "on the map"
+            return (
+                f"{target} is not in view but is {where}, {mapped.distance_m:.1f} m "
+                f"{direction_words(mapped.bearing_deg)} of me ({mapped.bearing_deg:+.0f}°)."
+            )
+        return f"{target} is neither in view nor on the map yet."
+
+    # -- decisions -----------------------------------------------------------------------------
+
+    def _interact(self, inp: PlannerInput, subgoal: Subgoal, target: str, seen: Sighting, thoughts: list[str]) -> Decision:
+        p = self.params
+        m = self.memory
+        action = INTERACTIONS.get(subgoal.action)
+        if action is None:
+            thoughts.append(f"I do not know how to '{subgoal.action}'; skipping it.")
+            return Decision("stop")
+        if m.failures > p.max_interaction_retries:
+            thoughts.append(f"{action} on {target} failed {m.failures} times; I give this subgoal up.")
+            return Decision("stop")
+        if m.failures and m.failures % 2 == 1 and abs(m.looked) < 2:
+            # Retry from a better view: tilt towards the target's row in the image.
+            look = BaseAction.LOOK_DOWN if seen.pixel[1] > inp.observation.height / 2 else BaseAction.LOOK_UP
+            m.looked += 1 if look is BaseAction.LOOK_DOWN else -1
+            thoughts.append(f"The last {action} failed; I tilt the camera ({look.value}) to see {target} better.")
+            return Decision("base_action", action=look.value)
+        thoughts.append(f"{target} is within reach ({seen.depth_m:.1f} m), so I {action} it.")
+        return Decision("interaction", action=action, target=target, target_pixel=seen.pixel, completes_subgoal=True)
+
+    def _approach(
+        self, inp: PlannerInput, target: str, seen: Sighting | None, mapped: MapTarget | None, thoughts: list[str]
+    ) -> Decision:
+        p = self.params
+        m = self.memory
+        if seen is not None and seen.world is not None:
+            choice = self._marker_towards(inp, seen.world, seen.distance_m)
+            if choice is not None:
+                marker_id, gap = choice
+                thoughts.append(
+                    f"Marker {marker_id} is the marker closest to the {target} at a safe stand-off "
+                    f"({gap:.1f} m from it), so walking there brings it within reach."
+                )
+                return Decision("marker", marker_id=marker_id)
+            if inp.semantic_map is not None and m.unreachable.get(target, 0) < 2:
+                thoughts.append(f"No marker gets me closer; I walk to the {target} on the map.")
+                return Decision("navigate", target=target)
+            if abs(seen.bearing_deg) <= FACE_TOLERANCE_DEG and inp.markers == {}:
+                thoughts.append("Nothing blocks the way ahead on the view, so I step forward.")
+                return Decision("base_action", action=BaseAction.MOVE_AHEAD.value)
+        if mapped is not None:
+            near = mapped.distance_m <= max(p.navigate_done_m, p.reach_m) + 0.3
+            if near or m.unreachable.get(target, 0) >= 2:
+                if abs(mapped.bearing_deg) > FACE_TOLERANCE_DEG and m.turns_to_face < 3:
+                    m.turns_to_face += 1
+                    turn = BaseAction.ROTATE_LEFT if mapped.bearing_deg > 0 else BaseAction.ROTATE_RIGHT
+                    thoughts.append(f"It is close but {direction_words(mapped.bearing_deg)}; I turn to face it.")
+                    return Decision("base_action", action=turn.value)
+                if seen is None and abs(self.memory.looked) < 2:
+                    m.looked += 1
+                    thoughts.append("It should be right in front of me but is not in view; I look down.")
+                    return Decision("base_action", action=BaseAction.LOOK_DOWN.value)
+            if m.unreachable.get(target, 0) < 2:
+                thoughts.append(f"I walk to the {target} on the map; the local planner finds the path.")
+                return Decision("navigate", target=target)
+            thoughts.append(f"The way to the {target} is blocked on the map; I explore instead.")
+        return self._explore(inp, thoughts)
+
+    def _marker_towards(
+        self, inp: PlannerInput, goal: tuple[float, float], own_distance: float
+    ) -> tuple[int, float] | None:
+        """The marker nearest the stand-off distance from ``goal`` that gets the agent closer."""
+        best: tuple[float, int, float] | None = None
+        for marker_id, marker in inp.markers.items():
+            mx, my = marker_xy(marker)
+            gap = math.hypot(mx - goal[0], my - goal[1])
+            if gap > own_distance - 0.2:
+                continue
+            score = abs(gap - self.params.marker_standoff_m) + (1.0 if gap < 0.3 else 0.0)
+            if best is None or score < best[0]:
+                best = (score, marker_id, gap)
+        return (best[1], best[2]) if best else None
+
+    def _explore(self, inp: PlannerInput, thoughts: list[str]) -> Decision:
+        p = self.params
+        m = self.memory
+        if m.scans < p.max_scan_rotations:
+            m.scans += 1
+            thoughts.append(f"I look around first (turn {m.scans} of {p.max_scan_rotations}) to map the room.")
+            return Decision("base_action", action=BaseAction.ROTATE_LEFT.value)
+        if not inp.markers:
+            if inp.prompted_view is None and inp.observation.depth.size:
+                return self._step_blind(inp, thoughts)
+            thoughts.append("No markers are on the floor ahead (facing an obstacle); I turn left.")
+            return Decision("base_action", action=BaseAction.ROTATE_LEFT.value)
+        sm = inp.semantic_map
+        frontier = frontier_cells(sm) if sm is not None and inp.rendered_map is not None else np.zeros((0, 2))
+        pose = inp.observation.pose
+        best: tuple[float, int, int, float] | None = None
+        for marker_id, marker in inp.markers.items():
+            mx, my = marker_xy(marker)
+            unknown = unexplored_near(sm, mx, my, p.frontier_radius_m) if sm is not None else 0
+            to_frontier = float(np.min(np.hypot(frontier[:, 0] - mx, frontier[:, 1] - my))) if len(frontier) else 0.0
+            revisit = sum(1 for wx, wy in m.walked if math.hypot(wx - mx, wy - my) < 0.75)
+            reach = math.hypot(mx - pose.x, my - pose.y)
+            score = unknown * sm.resolution**2 if sm is not None else 0.0
+            score += 0.3 * reach - 0.5 * to_frontier - 2.0 * revisit
+            if best is None or score > best[0]:
+                best = (score, marker_id, unknown, to_frontier)
+        assert best is not None
+        _, marker_id, unknown, to_frontier = best
+        if unknown:
+            why = f"{unknown} unexplored cells lie within {p.frontier_radius_m:.1f} m of it"
+        elif len(frontier):
+            why = f"it is {to_frontier:.1f} m from the nearest frontier of the explored area"
+        else:
+            why = "it is the farthest new place on the floor ahead"
+        thoughts.append(f"To find the target I explore: marker {marker_id}, because {why}.")
+        return Decision("marker", marker_id=marker_id)
+
+    def _step_blind(self, inp: PlannerInput, thoughts: list[str]) -> Decision:
+        """Exploration without markers: step ahead when the depth ahead is clear, else turn."""
+        depth = inp.observation.depth
+        h, w = depth.shape
+        centre = depth[h // 3 : 2 * h // 3, w // 3 : 2 * w // 3]
+        valid = centre[centre > 0]
+        clear = float(np.percentile(valid, 10)) if valid.size else 0.0
+        if clear > 1.0:
+            thoughts.append(f"The way ahead is clear for {clear:.1f} m; I move ahead.")
+            return Decision("base_action", action=BaseAction.MOVE_AHEAD.value)
+        thoughts.append(f"Something is {clear:.1f} m ahead; I turn left.")
+        return Decision("base_action", action=BaseAction.ROTATE_LEFT.value)
+
+    def _without_subgoal(self, inp: PlannerInput, thoughts: list[str]) -> Decision:
+        m = self.memory
+        m.decisions_without_subgoal += 1
+        if m.decisions_without_subgoal > NO_SUBGOAL_EXPLORE:
+            thoughts.append("I have no subgoal to pursue and have looked around; I stop.")
+            return Decision("stop")
+        thoughts.append("There is no subgoal (no decomposer), so I explore.")
+        return self._explore(inp, thoughts)
+
+
+def build(params: HeuristicParams, context: BuildContext) -> HeuristicPlanner:
+    """Factory registered as planner ``heuristic``."""
+    return HeuristicPlanner(params)

@@ -1,0 +1,246 @@
+"""Reading instructions: object mentions and the task they describe (no model, no weights).
+
+:func:`parse` turns an instruction such as "Rinse a mug and put it in the cabinet" into a
+:class:`TaskParse` (task type, object, receptacles, lamp, sliced). Object phrases come from
+the environment's synonym table when it is installed (``step_plugins.sapien_env.instructions``)
+plus CamelCase splits of every category in the vocabulary; the longest phrase wins.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+
+from step_framework.types import Subgoal
+
+#: Extra paraphrase phrases (beyond the environment's synonym table) -> category.
+EXTRA_PHRASES: dict[str, str] = {
+    "icebox": "Fridge",
+    "ice box": "Fridge",
+    "kitchen sink": "Sink",
+    "bathroom sink": "Sink",
+    "coffeemaker": "CoffeeMachine",
+    "cellphone": "CellPhone",
+    "mobile phone": "CellPhone",
+    "telephone": "CellPhone",
+    "keys": "KeyChain",
+    "key chain": "KeyChain",
+    "trash": "GarbageCan",
+    "garbage": "GarbageCan",
+    "recycling bin": "GarbageCan",
+    "night stand": "SideTable",
+    "bedside table": "SideTable",
+    "counter top": "CounterTop",
+    "kitchen island": "CounterTop",
+    "bookcase": "Shelf",
+    "book shelf": "Shelf",
+    "settee": "Sofa",
+    "tv set": "Television",
+    "computer": "Laptop",
+    "spuds": "Potato",
+    "spud": "Potato",
+    "frypan": "Pan",
+    "saucepan": "Pot",
+}
+
+HEAT_WORDS = ("heat", "heated", "warm", "warmed", "hot", "cook", "cooked", "microwaved", "reheat")
+COOL_WORDS = ("cool", "cooled", "cold", "chill", "chilled", "refrigerate", "refrigerated", "freeze", "frozen")
+CLEAN_WORDS = ("clean", "cleaned", "rinse", "rinsed", "wash", "washed", "scrub", "scrubbed")
+LOOK_WORDS = ("examine", "inspect", "look at", "study", "check out", "view", "read", "light of", "under the light")
+TWO_WORDS = ("two", "both", "pair of", "2", "couple of")
+SLICE_WORDS = ("sliced", "slice of", "slices of", "piece of", "pieces of", "cut up", "chopped")
+PUT_WORDS = ("put", "place", "set", "drop", "move", "bring", "carry", "deliver", "leave", "store", "deposit", "take")
+WITH_WORDS = ("with", "containing", "holding", "that has", "which has", "carrying")
+
+LAMP_CATEGORIES = ("FloorLamp", "DeskLamp")
+HEATER, COOLER, WASHER, FAUCET = "Microwave", "Fridge", "Sink", "Faucet"
+DEFAULT_KNIFE = "Knife"
+
+
+@dataclass(frozen=True)
+class Mention:
+    """A category named in the text, at character span [start, end)."""
+
+    start: int
+    end: int
+    category: str
+    phrase: str
+
+
+@dataclass(frozen=True)
+class TaskParse:
+    """What an instruction asks for: ALFRED's task type and its slots."""
+
+    task_type: str
+    obj: str | None = None
+    recep: str | None = None
+    mrecep: str | None = None
+    lamp: str | None = None
+    sliced: bool = False
+
+
+def normalize(text: str) -> str:
+    """Lower case, punctuation to spaces, single spaces, padded with one space each side."""
+    text = re.sub(r"[^a-z0-9 ]+", " ", text.lower())
+    return " " + " ".join(text.split()) + " "
+
+
+def split_camel(name: str) -> str:
+    """``CounterTop`` -> ``counter top``; ``TVStand`` -> ``tv stand``."""
+    return re.sub(r"(?<=[a-z])(?=[A-Z])|(?<=[A-Z])(?=[A-Z][a-z])", " ", name).lower()
+
+
+def _singular_forms(phrase: str) -> list[str]:
+    forms = [phrase]
+    if phrase.endswith("knife"):
+        forms.append(phrase[:-5] + "knives")
+    elif phrase.endswith(("s", "x", "ch", "sh")):
+        forms.append(phrase + "es")
+    elif phrase.endswith("y") and phrase[-2:-1] not in "aeiou":
+        forms.append(phrase[:-1] + "ies")
+    elif phrase.endswith("o"):
+        forms.extend([phrase + "es", phrase + "s"])
+    else:
+        forms.append(phrase + "s")
+    return forms
+
+
+class Lexicon:
+    """Phrase -> category over a vocabulary, matched longest phrase first on word boundaries."""
+
+    def __init__(
+        self,
+        categories: Iterable[str],
+        phrases: dict[str, str] | None = None,
+        plural: Callable[[str], str] | None = None,
+    ) -> None:
+        self.categories = tuple(categories)
+        known = set(self.categories)
+        table: dict[str, str] = {}
+        for category in self.categories:
+            table[split_camel(category)] = category
+            table[category.lower()] = category
+        for phrase, category in {**EXTRA_PHRASES, **(phrases or {})}.items():
+            if category in known:
+                table[phrase.lower()] = category
+        self.table: dict[str, str] = {}
+        for phrase, category in table.items():
+            for form in _singular_forms(phrase) + ([plural(phrase)] if plural else []):
+                self.table.setdefault(form, category)
+            self.table[phrase] = category
+        ordered = sorted(self.table, key=len, reverse=True)
+        self._pattern = re.compile(r"(?<= )(" + "|".join(re.escape(p) for p in ordered) + r")(?= )")
+
+    def mentions(self, text: str) -> list[Mention]:
+        """Categories named in ``text`` (already normalised), left to right, non-overlapping."""
+        found: list[Mention] = []
+        position = 0
+        while True:
+            match = self._pattern.search(text, position)
+            if match is None:
+                return found
+            phrase = match.group(1)
+            found.append(Mention(match.start(1), match.end(1), self.table[phrase], phrase))
+            position = match.end(1)
+
+
+def default_lexicon(categories: Iterable[str] | None = None) -> Lexicon:
+    """The lexicon over ``categories`` with the environment's synonyms when installed."""
+    try:
+        from step_plugins.sapien_env import instructions, vocabulary
+    except ImportError:
+        return Lexicon(tuple(categories or ()))
+    return Lexicon(tuple(categories or vocabulary.CATEGORIES), dict(instructions.PHRASES), instructions.plural)
+
+
+def _has(text: str, words: Iterable[str]) -> bool:
+    return any(f" {w} " in text for w in words)
+
+
+def _distinct(mentions: list[Mention]) -> list[Mention]:
+    seen: set[str] = set()
+    out = []
+    for m in mentions:
+        if m.category not in seen:
+            seen.add(m.category)
+            out.append(m)
+    return out
+
+
+def parse(instruction: str, lexicon: Lexicon) -> TaskParse | None:
+    """The task an instruction describes, or None when it names no known category."""
+    text = normalize(instruction)
+    mentions = lexicon.mentions(text)
+    if not mentions:
+        return None
+    sliced = _has(text, SLICE_WORDS)
+    lamps = [m for m in mentions if m.category in LAMP_CATEGORIES]
+    # Words that only name a tool ("in the microwave", "in the sink") are not task objects.
+    if lamps and (_has(text, LOOK_WORDS) or _has(text, ("turn on", "switch on", "light", "lamp"))):
+        others = _distinct([m for m in mentions if m.category not in LAMP_CATEGORIES])
+        if others:
+            return TaskParse("look_at_obj_in_light", obj=others[0].category, lamp=lamps[0].category, sliced=sliced)
+
+    modifier = None
+    if _has(text, HEAT_WORDS) or text.startswith(" microwave "):
+        modifier, tool = "heat", HEATER
+    elif _has(text, COOL_WORDS):
+        modifier, tool = "cool", COOLER
+    elif _has(text, CLEAN_WORDS):
+        modifier, tool = "clean", WASHER
+    if modifier is not None:
+        objects = _distinct([m for m in mentions if m.category not in (tool, FAUCET)])
+        if not objects:
+            return None
+        if len(objects) > 1:
+            recep: str | None = objects[-1].category
+        else:  # "clean a mug and set it in the sink": the tool is also where it ends up
+            recep = tool if any(m.category == tool and m.start > objects[0].start for m in mentions) else None
+        task = {"heat": "pick_heat_then_place_in_recep", "cool": "pick_cool_then_place_in_recep",
+                "clean": "pick_clean_then_place_in_recep"}[modifier]
+        return TaskParse(task, obj=objects[0].category, recep=recep, sliced=sliced)
+
+    distinct = _distinct(mentions)
+    if len(distinct) >= 3:
+        first, second, last = distinct[0], distinct[1], distinct[-1]
+        between = text[first.end : second.start]
+        if _has(between + " ", WITH_WORDS):  # "a bowl with an apple in it", "a mug containing a pen"
+            return TaskParse("pick_and_place_with_movable_recep", obj=second.category, mrecep=first.category,
+                             recep=last.category, sliced=sliced)
+        return TaskParse("pick_and_place_with_movable_recep", obj=first.category, mrecep=second.category,
+                         recep=last.category, sliced=sliced)
+    if len(distinct) == 2 and _has(text, PUT_WORDS + ("pick up", "grab")):
+        task = "pick_two_obj_and_place" if _has(text, TWO_WORDS) else "pick_and_place_simple"
+        return TaskParse(task, obj=distinct[0].category, recep=distinct[1].category, sliced=sliced)
+    # One category (or two without a placing verb): find it.
+    return TaskParse("objectnav", obj=distinct[0].category, sliced=sliced)
+
+
+#: Step-sentence verbs -> primitive action, checked in this order.
+STEP_VERBS: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("toggle_on", ("turn on", "switch on", "power on", "activate")),
+    ("toggle_off", ("turn off", "switch off", "power off", "deactivate")),
+    ("open", ("open",)),
+    ("close", ("close", "shut")),
+    ("slice", ("slice", "cut", "chop")),
+    ("put", ("put", "place", "set", "drop", "leave")),
+    ("pickup", ("pick up", "take", "grab", "lift", "get")),
+    ("navigate", ("go", "walk", "head", "move", "turn", "navigate", "find", "locate", "approach")),
+)
+
+
+def parse_step(sentence: str, lexicon: Lexicon) -> Subgoal | None:
+    """One step-by-step sentence ("Put the apple in the fridge.") as a primitive subgoal."""
+    text = normalize(sentence)
+    mentions = _distinct(lexicon.mentions(text))
+    if not mentions:
+        return None
+    for action, verbs in STEP_VERBS:
+        if _has(text, verbs):
+            if action == "put":
+                if len(mentions) < 2:
+                    return None
+                return Subgoal("put", mentions[0].category, mentions[1].category, sentence.strip())
+            return Subgoal(action, mentions[0].category, None, sentence.strip())
+    return None

@@ -1,0 +1,42 @@
+"""Params of the planning stages (import-light: registration reads them)."""
+
+from __future__ import annotations
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class RulesParams(BaseModel):
+    """Parameters of the rule-based task decomposer."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    use_step_instructions: bool = Field(
+        False,
+        description="Parse the episode's step-by-step sentences (info['step_instructions']) when present, "
+        "instead of the goal instruction.",
+    )
+
+
+class HeuristicParams(BaseModel):
+    """Parameters of the weight-free heuristic planner."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    reach_m: float = Field(1.25, gt=0, le=1.5, description="An interaction target must be this close (depth).")
+    navigate_done_m: float = Field(
+        1.0, gt=0, description="A navigate subgoal is done when its target is visible this close (horizontal)."
+    )
+    min_target_pixels: int = Field(30, ge=1, description="Pixels a category needs to count as visible.")
+    marker_standoff_m: float = Field(
+        0.6, ge=0, description="Preferred distance between a chosen marker and a visible target."
+    )
+    frontier_radius_m: float = Field(1.0, gt=0, description="Radius around a marker counted for unexplored area.")
+    max_interaction_retries: int = Field(
+        3, ge=0, description="Failed tries of one interaction before the planner repositions or gives it up."
+    )
+    max_scan_rotations: int = Field(
+        4, ge=0, description="Rotations in place to look around before walking when nothing is known."
+    )
+    max_subgoal_decisions: int = Field(
+        40, ge=1, description="Decisions spent on one subgoal before it is skipped (stop)."
+    )

@@ -1,0 +1,160 @@
+"""What the heuristic planner reads off its inputs: visible categories, targets, frontiers.
+
+Everything here is derived from the planner input only — the segmentation and depth of the
+view, the markers, the Annotated Semantic Map's labels and the semantic map — never from the
+simulator's state.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from step_framework.types import Marker, Observation, RenderedMap, Segmentation, SemanticMap
+
+STRUCTURE = frozenset({"Floor", "Carpet", "Wall", "Door"})
+_MAX_POINTS = 400
+
+
+@dataclass(frozen=True)
+class Sighting:
+    """A category seen in the current view."""
+
+    category: str
+    pixels: int
+    depth_m: float  # near percentile of camera depth over its pixels (inf if no depth)
+    world: tuple[float, float] | None  # median floor position of its pixels
+    distance_m: float  # horizontal distance from the agent to its nearest visible part
+    bearing_deg: float  # relative to the heading, positive = to the left
+    pixel: tuple[int, int]  # (u, v) of its median pixel
+
+
+@dataclass(frozen=True)
+class MapTarget:
+    """A category on the map: its nearest cell to the agent."""
+
+    category: str
+    world: tuple[float, float]
+    distance_m: float
+    bearing_deg: float
+    label_pixel: tuple[float, float] | None  # where the rendered map labels it, if it does
+
+
+def relative_bearing(pose_x: float, pose_y: float, heading_deg: float, x: float, y: float) -> float:
+    """Bearing of (x, y) seen from the agent, degrees in (-180, 180], positive = left."""
+    angle = math.degrees(math.atan2(y - pose_y, x - pose_x)) - heading_deg
+    angle = (angle + 180.0) % 360.0 - 180.0
+    return 180.0 if angle == -180.0 else angle
+
+
+def direction_words(bearing_deg: float) -> str:
+    """'ahead', 'ahead-left', 'left', 'behind-left', 'behind', ... for a relative bearing."""
+    names = ["ahead", "ahead-left", "left", "behind-left", "behind", "behind-right", "right", "ahead-right"]
+    return names[int(((bearing_deg % 360.0) + 22.5) // 45.0) % 8]
+
+
+def visible_categories(segmentation: Segmentation) -> dict[str, int]:
+    """Pixel count of every labelled category in the view, largest first."""
+    ids = segmentation.class_ids.ravel()
+    ids = ids[ids >= 0]
+    counts = np.bincount(ids, minlength=len(segmentation.categories)) if ids.size else np.zeros(0, int)
+    pairs = [(segmentation.categories[i], int(n)) for i, n in enumerate(counts) if n > 0]
+    return dict(sorted(pairs, key=lambda p: -p[1]))
+
+
+def sight(observation: Observation, segmentation: Segmentation, category: str) -> Sighting | None:
+    """Where ``category`` is in the view, from its mask and the depth (None if not visible)."""
+    mask = segmentation.mask_of(category)
+    count = int(mask.sum())
+    if count == 0:
+        return None
+    vs, us = np.nonzero(mask)
+    pixel = (int(np.median(us)), int(np.median(vs)))
+    depth = observation.depth[vs, us]
+    valid = depth > 0
+    pose = observation.pose
+    if not valid.any():
+        return Sighting(category, count, math.inf, None, math.inf, 0.0, pixel)
+    us, vs, depth = us[valid], vs[valid], depth[valid]
+    if us.size > _MAX_POINTS:
+        pick = np.linspace(0, us.size - 1, _MAX_POINTS).astype(int)
+        us, vs, depth = us[pick], vs[pick], depth[pick]
+    k = np.asarray(observation.intrinsics, dtype=np.float64)
+    cam = np.stack([(us - k[0, 2]) / k[0, 0] * depth, (vs - k[1, 2]) / k[1, 1] * depth, depth], axis=1)
+    t = np.asarray(observation.camera_to_world, dtype=np.float64)
+    world = cam @ t[:3, :3].T + t[:3, 3]
+    horizontal = np.hypot(world[:, 0] - pose.x, world[:, 1] - pose.y)
+    wx, wy = float(np.median(world[:, 0])), float(np.median(world[:, 1]))
+    return Sighting(
+        category,
+        count,
+        float(np.percentile(depth, 10)),
+        (wx, wy),
+        float(np.percentile(horizontal, 10)),
+        relative_bearing(pose.x, pose.y, pose.heading_deg, wx, wy),
+        pixel,
+    )
+
+
+def locate_on_map(
+    semantic_map: SemanticMap, rendered: RenderedMap | None, category: str, observation: Observation
+) -> MapTarget | None:
+    """The mapped cell of ``category`` nearest to the agent (None if it is not mapped)."""
+    channel = semantic_map.category_channel(category)
+    if channel is None:
+        return None
+    rows, cols = np.nonzero(channel)
+    if rows.size == 0:
+        return None
+    pose = observation.pose
+    xs = semantic_map.origin[0] + (cols + 0.5) * semantic_map.resolution
+    ys = semantic_map.origin[1] + (rows + 0.5) * semantic_map.resolution
+    d = np.hypot(xs - pose.x, ys - pose.y)
+    i = int(np.argmin(d))
+    label = None
+    if rendered is not None:
+        for lab in rendered.labels:
+            if lab.category == category:
+                label = lab.label_pixel
+                break
+    return MapTarget(
+        category,
+        (float(xs[i]), float(ys[i])),
+        float(d[i]),
+        relative_bearing(pose.x, pose.y, pose.heading_deg, float(xs[i]), float(ys[i])),
+        label,
+    )
+
+
+def unexplored_near(semantic_map: SemanticMap, x: float, y: float, radius_m: float) -> int:
+    """Unexplored cells within ``radius_m`` of (x, y)."""
+    r = int(math.ceil(radius_m / semantic_map.resolution))
+    row, col = semantic_map.world_to_cell(x, y)
+    h, w = semantic_map.explored.shape
+    r0, r1, c0, c1 = max(row - r, 0), min(row + r + 1, h), max(col - r, 0), min(col + r + 1, w)
+    if r0 >= r1 or c0 >= c1:
+        return (2 * r + 1) ** 2  # off the map: all unknown
+    window = np.asarray(semantic_map.explored[r0:r1, c0:c1]) == 0
+    rr, cc = np.ogrid[r0 - row : r1 - row, c0 - col : c1 - col]
+    return int((window & (rr * rr + cc * cc <= r * r)).sum())
+
+
+def frontier_cells(semantic_map: SemanticMap) -> np.ndarray:
+    """(N, 2) world points of explored free cells next to unexplored ones."""
+    explored = np.asarray(semantic_map.explored).astype(np.uint8)
+    free = explored.astype(bool) & ~np.asarray(semantic_map.obstacle).astype(bool)
+    unknown_near = cv2.dilate((explored == 0).astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+    rows, cols = np.nonzero(free & unknown_near)
+    if rows.size > 2000:
+        pick = np.linspace(0, rows.size - 1, 2000).astype(int)
+        rows, cols = rows[pick], cols[pick]
+    xs = semantic_map.origin[0] + (cols + 0.5) * semantic_map.resolution
+    ys = semantic_map.origin[1] + (rows + 0.5) * semantic_map.resolution
+    return np.stack([xs, ys], axis=1)
+
+
+def marker_xy(marker: Marker) -> tuple[float, float]:
+    return float(marker.world[0]), float(marker.world[1])

@@ -1,0 +1,140 @@
+"""The rules decomposer: every template of the environment's generator, and paraphrases."""
+
+from __future__ import annotations
+
+import random
+
+import pytest
+
+from step_framework.types import EpisodeSpec, Subgoal
+from step_plugins.planning.decomposers import RulesDecomposer
+from step_plugins.planning.language import default_lexicon, parse, parse_step
+from step_plugins.planning.params import RulesParams
+from step_plugins.planning.subgoals import expand
+from step_plugins.sapien_env import instructions as I
+from step_plugins.sapien_env import vocabulary as V
+
+LEX = default_lexicon()
+
+
+def decompose(text: str) -> list[tuple[str, str | None, str | None]]:
+    episode = EpisodeSpec("e", "unknown", text)
+    return [(s.action, s.target, s.receptacle) for s in RulesDecomposer(RulesParams(), LEX).decompose(episode)]
+
+
+def _slots(task: str, rng: random.Random) -> dict:
+    obj = rng.choice(V.OBJECTS)
+    slots: dict = {"obj": obj, "sliced": obj in V.SLICEABLE and rng.random() < 0.3}
+    if task not in ("objectnav", "look_at_obj_in_light"):
+        slots["recep"] = rng.choice(V.RECEPTACLES)
+    if task == "pick_and_place_with_movable_recep":
+        slots["mrecep"] = rng.choice(sorted(V.MOVABLE_RECEPTACLES - {obj}))
+    if task == "look_at_obj_in_light":
+        slots["lamp"] = rng.choice(sorted(V.LAMPS))
+    return slots
+
+
+@pytest.mark.parametrize("task", I.TASK_TYPES)
+def test_every_template_of_every_task_type_parses(task):
+    rng = random.Random(task)
+    for index, template in enumerate(I.GOAL_TEMPLATES[task]):
+        for _ in range(60):
+            slots = _slots(task, rng)
+            # render this very template with the generator's own phrase choices
+            sub = random.Random(rng.random())
+            while True:
+                text, used = I.goal_instruction(task, slots, sub)
+                if used == index:
+                    break
+            got = parse(text, LEX)
+            assert got is not None, text
+            expected = (task, slots["obj"], slots.get("recep"), slots.get("mrecep"), slots.get("lamp"), slots["sliced"])
+            assert (got.task_type, got.obj, got.recep, got.mrecep, got.lamp, got.sliced) == expected, (template, text)
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        ("Grab the apple and drop it in the garbage can.", [("navigate", "Apple", None), ("pickup", "Apple", None),
+                                                           ("navigate", "GarbageCan", None),
+                                                           ("put", "Apple", "GarbageCan")]),
+        ("Could you take a pencil and set it down on the desk?", [("navigate", "Pencil", None),
+                                                                 ("pickup", "Pencil", None),
+                                                                 ("navigate", "Desk", None),
+                                                                 ("put", "Pencil", "Desk")]),
+        ("Locate the television.", [("navigate", "Television", None)]),
+        ("Look for a remote.", [("navigate", "RemoteControl", None)]),
+        ("Go to the fridge", [("navigate", "Fridge", None)]),
+        ("Switch on the desk lamp while holding the watch.", [("navigate", "Watch", None), ("pickup", "Watch", None),
+                                                              ("navigate", "DeskLamp", None),
+                                                              ("toggle_on", "DeskLamp", None)]),
+        ("Refrigerate a tomato, then put it on the dining table.", None),
+        ("Cook a potato in the microwave and leave it on the counter.", None),
+        ("Scrub the plate at the sink and store it in the cupboard.", None),
+    ],
+)
+def test_paraphrases(text, expected):
+    got = decompose(text)
+    if expected is not None:
+        assert got == expected
+    else:
+        assert got, text
+
+
+def test_heat_expands_exactly_as_the_brief_says():
+    got = decompose("Warm up a potato, then place it on the counter.")
+    assert got == [
+        ("navigate", "Potato", None), ("pickup", "Potato", None),
+        ("navigate", "Microwave", None), ("open", "Microwave", None), ("put", "Potato", "Microwave"),
+        ("close", "Microwave", None), ("toggle_on", "Microwave", None), ("toggle_off", "Microwave", None),
+        ("open", "Microwave", None), ("pickup", "Potato", None), ("close", "Microwave", None),
+        ("navigate", "CounterTop", None), ("put", "Potato", "CounterTop"),
+    ]
+
+
+def test_cool_and_clean_expansions():
+    cool = decompose("Chill a tomato in the fridge and put it on the table.")
+    assert cool[2:9] == [("navigate", "Fridge", None), ("open", "Fridge", None), ("put", "Tomato", "Fridge"),
+                         ("close", "Fridge", None), ("open", "Fridge", None), ("pickup", "Tomato", None),
+                         ("close", "Fridge", None)]
+    assert cool[-2:] == [("navigate", "DiningTable", None), ("put", "Tomato", "DiningTable")]
+    clean = decompose("Rinse a mug and put it in the cabinet.")
+    assert clean[2:7] == [("navigate", "Sink", None), ("put", "Mug", "Sink"), ("toggle_on", "Faucet", None),
+                          ("toggle_off", "Faucet", None), ("pickup", "Mug", None)]
+    assert clean[-4:] == [("navigate", "Cabinet", None), ("open", "Cabinet", None), ("put", "Mug", "Cabinet"),
+                          ("close", "Cabinet", None)]
+
+
+def test_two_objects_and_movable_receptacle():
+    two = decompose("Put two apples on the table.")
+    assert [s for s in two if s[0] == "put"] == [("put", "Apple", "DiningTable")] * 2
+    moved = decompose("Place a bowl containing a spoon on the coffee table.")
+    assert ("put", "Spoon", "Bowl") in moved and moved[-1] == ("put", "Bowl", "CoffeeTable")
+    assert moved.index(("put", "Spoon", "Bowl")) < moved.index(("pickup", "Bowl", None))
+
+
+def test_sliced_object_gets_a_knife_first():
+    got = decompose("Put a slice of bread on the plate.")
+    assert got[:4] == [("navigate", "Knife", None), ("pickup", "Knife", None), ("navigate", "Bread", None),
+                       ("slice", "Bread", None)]
+    assert got[-1] == ("put", "Bread", "Plate")
+
+
+def test_unknown_instruction_gives_no_subgoals():
+    assert decompose("Dance a little jig.") == []
+
+
+@pytest.mark.parametrize("action", sorted(I.STEP_TEMPLATES))
+def test_step_sentences_parse(action):
+    rng = random.Random(action)
+    for _ in range(40):
+        target = rng.choice(V.OBJECTS)
+        receptacle = rng.choice(V.RECEPTACLES) if action == "put" else None
+        sentence = I.step_instruction(action, target, receptacle, rng)
+        assert parse_step(sentence, LEX) == Subgoal(action, target, receptacle, sentence), sentence
+
+
+def test_expand_without_object_is_empty():
+    from step_plugins.planning.language import TaskParse
+
+    assert expand(TaskParse("objectnav")) == []
