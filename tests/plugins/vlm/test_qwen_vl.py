@@ -1,0 +1,116 @@
+"""The qwen_vl planner on a tiny random Qwen2.5-VL saved to disk and loaded like a real checkpoint."""
+
+from __future__ import annotations
+
+import pydantic
+import pytest
+import torch
+
+from step_framework.errors import UserError
+from step_framework.plugins import load_plugins
+from step_framework.stages import BuildContext
+from step_plugins.vlm import backends
+from step_plugins.vlm.params import PromptParams, QwenVLPlannerParams
+from step_plugins.vlm.prompts import build_prompt
+
+REGISTRY = load_plugins().stages
+
+
+def _planner(path, **params):
+    spec = REGISTRY.get("planner", "qwen_vl")
+    return spec.build(spec.params.model_validate({"model": str(path), **params}), BuildContext(seed=0))
+
+
+def test_decide_returns_a_well_formed_decision(tiny_models, make_planner_input):
+    planner = _planner(tiny_models.qwen_vl, generation={"max_new_tokens": 12})
+    try:
+        planner_input = make_planner_input()
+        planner.reset(planner_input.episode)
+        decision = planner.decide(planner_input)
+        inputs = planner.backend.encode(build_prompt(planner_input, PromptParams()))
+        assert decision.kind in {"marker", "base_action", "interaction", "stop"}
+        assert decision.tokens_in == inputs["input_ids"].shape[1] > 100
+        assert 1 <= decision.tokens_out <= 12
+        assert decision.latency_ms > 0
+        assert isinstance(decision.raw_text, str)
+        if decision.parse_failed:
+            assert decision.action == "RotateLeft"
+    finally:
+        planner.close()
+
+
+def test_both_images_reach_the_vision_tower(tiny_models, make_planner_input):
+    import numpy as np
+
+    from step_framework.types import RenderedMap
+
+    planner = _planner(tiny_models.qwen_vl)
+    try:
+        rendered = RenderedMap(np.zeros((64, 64, 3), np.uint8), [], np.eye(3))
+        prompt = build_prompt(make_planner_input(rendered_map=rendered), PromptParams())
+        inputs = planner.backend.encode(prompt)
+        grids = inputs["image_grid_thw"]
+        assert grids.shape == (2, 3)
+        image_token = planner.backend.processor.image_token_id
+        merged = int((grids.prod(dim=1) // 4).sum())
+        assert int((inputs["input_ids"] == image_token).sum()) == merged
+        assert inputs["pixel_values"].dtype == torch.float32
+    finally:
+        planner.close()
+
+
+def test_greedy_is_deterministic_and_sampling_is_seeded(tiny_models, make_planner_input):
+    planner_input = make_planner_input()
+    greedy = _planner(tiny_models.qwen_vl, generation={"max_new_tokens": 8})
+    sampled = _planner(tiny_models.qwen_vl, generation={"max_new_tokens": 8, "temperature": 1.0, "seed": 5})
+    try:
+        assert greedy.decide(planner_input).raw_text == greedy.decide(planner_input).raw_text
+        sampled.reset(planner_input.episode)
+        first = sampled.decide(planner_input).raw_text
+        sampled.reset(planner_input.episode)
+        assert sampled.decide(planner_input).raw_text == first
+    finally:
+        greedy.close()
+        sampled.close()
+
+
+def test_dtype_parameter(tiny_models):
+    planner = _planner(tiny_models.qwen_vl, dtype="bfloat16")
+    try:
+        assert next(planner.backend.model.parameters()).dtype == torch.bfloat16
+    finally:
+        planner.close()
+
+
+def test_planner_and_decomposer_share_one_model(tiny_models):
+    planner = _planner(tiny_models.qwen_vl)
+    spec = REGISTRY.get("task_decomposer", "vlm")
+    decomposer = spec.build(
+        spec.params.model_validate({"qwen_vl": {"model": str(tiny_models.qwen_vl)}}), BuildContext(seed=0)
+    )
+    backend = planner.backend
+    try:
+        assert decomposer.backend is backend
+    finally:
+        decomposer.close()
+        assert backend.model is not None  # the planner still uses it
+        planner.close()
+    assert backend.model is None
+    assert all(shared is not backend for shared, _ in backends._shared.values())
+
+
+def test_missing_model_is_a_clear_error():
+    with pytest.raises(UserError, match=r"needs params\.model"):
+        _planner("")
+
+
+def test_unloadable_path_is_a_clear_error(tmp_path):
+    with pytest.raises(UserError, match="cannot load the Qwen2.5-VL checkpoint"):
+        _planner(tmp_path / "nothing-here", local_files_only=True)
+
+
+def test_bad_params_are_rejected():
+    with pytest.raises(pydantic.ValidationError):
+        QwenVLPlannerParams(device="gpu")
+    with pytest.raises(pydantic.ValidationError):
+        QwenVLPlannerParams(dtype="float8")
