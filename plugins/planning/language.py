@@ -78,6 +78,7 @@ class TaskParse:
     mrecep: str | None = None
     lamp: str | None = None
     sliced: bool = False
+    action: str | None = None  # task_type "single_action": the one primitive asked for
 
 
 def normalize(text: str) -> str:
@@ -168,6 +169,19 @@ def _distinct(mentions: list[Mention]) -> list[Mention]:
     return out
 
 
+#: Step-sentence verbs -> primitive action, checked in this order.
+STEP_VERBS: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("toggle_on", ("turn on", "switch on", "power on", "activate")),
+    ("toggle_off", ("turn off", "switch off", "power off", "deactivate")),
+    ("open", ("open",)),
+    ("close", ("close", "shut")),
+    ("slice", ("slice", "cut", "chop")),
+    ("put", ("put", "place", "set", "drop", "leave")),
+    ("pickup", ("pick up", "take", "grab", "lift", "get")),
+    ("navigate", ("go", "walk", "head", "move", "turn", "navigate", "find", "locate", "approach")),
+)
+
+
 def parse(instruction: str, lexicon: Lexicon) -> TaskParse | None:
     """The task an instruction describes, or None when it names no known category."""
     text = normalize(instruction)
@@ -213,21 +227,14 @@ def parse(instruction: str, lexicon: Lexicon) -> TaskParse | None:
     if len(distinct) == 2 and _has(text, PUT_WORDS + ("pick up", "grab")):
         task = "pick_two_obj_and_place" if _has(text, TWO_WORDS) else "pick_and_place_simple"
         return TaskParse(task, obj=distinct[0].category, recep=distinct[1].category, sliced=sliced)
+    if len(distinct) == 1:  # "pick up the apple", "open the fridge": go there and do it
+        for action, verbs in STEP_VERBS:
+            if action in ("navigate", "put") or (action == "slice" and sliced):
+                continue
+            if _has(text, verbs):
+                return TaskParse("single_action", obj=distinct[0].category, sliced=sliced, action=action)
     # One category (or two without a placing verb): find it.
     return TaskParse("objectnav", obj=distinct[0].category, sliced=sliced)
-
-
-#: Step-sentence verbs -> primitive action, checked in this order.
-STEP_VERBS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("toggle_on", ("turn on", "switch on", "power on", "activate")),
-    ("toggle_off", ("turn off", "switch off", "power off", "deactivate")),
-    ("open", ("open",)),
-    ("close", ("close", "shut")),
-    ("slice", ("slice", "cut", "chop")),
-    ("put", ("put", "place", "set", "drop", "leave")),
-    ("pickup", ("pick up", "take", "grab", "lift", "get")),
-    ("navigate", ("go", "walk", "head", "move", "turn", "navigate", "find", "locate", "approach")),
-)
 
 
 def parse_step(sentence: str, lexicon: Lexicon) -> Subgoal | None:

@@ -73,6 +73,8 @@ def expand(task: TaskParse) -> list[Subgoal]:
     obj = task.obj
     if task.task_type == "objectnav":
         return [_sg("navigate", obj)]
+    if task.task_type == "single_action" and task.action:
+        return [_sg("navigate", obj), _sg(task.action, obj)]
     steps = slice_first(obj) if task.sliced else []
     steps += pick(obj)
     tt = task.task_type

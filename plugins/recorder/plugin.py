@@ -17,7 +17,7 @@ _OPEN: dict[str, Any] = {}
 
 
 def _recording(run: Any) -> bool:
-    return bool(getattr(getattr(run.recipe, "run", None), "record", False))
+    return bool(getattr(getattr(getattr(run, "recipe", None), "run", None), "record", False))
 
 
 @hookimpl

@@ -65,6 +65,8 @@ def test_every_template_of_every_task_type_parses(task):
         ("Locate the television.", [("navigate", "Television", None)]),
         ("Look for a remote.", [("navigate", "RemoteControl", None)]),
         ("Go to the fridge", [("navigate", "Fridge", None)]),
+        ("Pick up the apple.", [("navigate", "Apple", None), ("pickup", "Apple", None)]),
+        ("Please open the microwave", [("navigate", "Microwave", None), ("open", "Microwave", None)]),
         ("Switch on the desk lamp while holding the watch.", [("navigate", "Watch", None), ("pickup", "Watch", None),
                                                               ("navigate", "DeskLamp", None),
                                                               ("toggle_on", "DeskLamp", None)]),
