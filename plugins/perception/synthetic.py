@@ -76,7 +76,7 @@ def room(size: float = 6.0, wall: float = 0.1, height: float = 2.5) -> Scene:
 
 def _palette(instance_id: np.ndarray) -> np.ndarray:
     rng = np.random.default_rng(7)
-    colours = rng.integers(40, 230, size=(int(instance_id.max()) + 1, 3), dtype=np.uint8)
+    colours = rng.integers(40, 230, size=(max(int(instance_id.max()), FLOOR_ID) + 1, 3), dtype=np.uint8)
     colours[0] = 0
     colours[FLOOR_ID] = (170, 150, 120)
     return colours[instance_id]
@@ -144,3 +144,23 @@ def turn_poses(x: float = 0.0, y: float = 0.0, steps: int = 4, start_deg: float 
 
 def distance(a: Pose2D, b: Pose2D) -> float:
     return math.hypot(a.x - b.x, a.y - b.y)
+
+
+#: The vocabulary of :func:`kitchen` (structure first, then receptacles and objects).
+KITCHEN_CATEGORIES: tuple[str, ...] = (
+    "Floor", "Carpet", "Wall", "DiningTable", "CounterTop", "Apple", "Bread", "Fridge", "Mug", "Chair",
+)
+
+
+def kitchen() -> Scene:
+    """A 6 m room with a table (an apple on it), a counter (bread on it), a fridge, a chair
+    and a carpet; the categories are :data:`KITCHEN_CATEGORIES`."""
+    scene = room(6.0)
+    scene.add((1.0, -0.5, 0.0), (1.6, 0.5, 0.9), "DiningTable")
+    scene.add((1.2, -0.1, 0.9), (1.3, 0.0, 1.0), "Apple")
+    scene.add((-2.9, -2.0, 0.0), (-2.3, 2.0, 0.9), "CounterTop")
+    scene.add((-2.8, 1.0, 0.9), (-2.6, 1.2, 1.2), "Bread")
+    scene.add((0.0, 2.3, 0.0), (0.8, 2.9, 1.8), "Fridge")
+    scene.add((1.0, -2.0, 0.0), (1.5, -1.5, 0.8), "Chair")
+    scene.add((-1.0, -1.0, 0.0), (0.5, 0.5, 0.005), "Carpet")
+    return scene

@@ -1,0 +1,142 @@
+import numpy as np
+import pydantic
+import pytest
+
+from step_framework.stages import BuildContext, Mapper
+from step_framework.types import EpisodeSpec, Pose2D
+from step_plugins.perception import synthetic
+from step_plugins.perception.gt import GtSegmenter
+from step_plugins.perception.params import VoxelParams
+from step_plugins.perception.voxel import VoxelMapper, build
+
+EPISODE = EpisodeSpec("e", "objectnav", "find the apple")
+
+
+def _wall_scene(distance: float) -> synthetic.Scene:
+    scene = synthetic.Scene()
+    scene.add((0.025 + distance, -3.0, 0.0), (0.025 + distance + 0.1, 3.0, 2.5), "Wall")
+    return scene
+
+
+def test_flat_wall_two_metres_ahead_is_a_line_forty_cells_ahead():
+    mapper = VoxelMapper(VoxelParams())
+    mapper.reset(EPISODE)
+    pose = Pose2D(0.025, 0.025, 0.0)  # the centre of a cell
+    obs = synthetic.render(_wall_scene(2.0), pose, pitch_down_deg=30.0)  # floor seen from 0.64 m on
+    m = mapper.update(obs, None)
+    row, col = m.world_to_cell(pose.x, pose.y)
+    rows, cols = np.nonzero(m.obstacle)
+    assert set(cols.tolist()) == {col + 40}
+    # 90° hfov: the wall is seen 2 m to each side, a contiguous line of about 80 cells
+    assert rows.min() <= row - 38 and rows.max() >= row + 38
+    assert len(rows) == rows.max() - rows.min() + 1
+    # the floor in front is explored but free
+    assert m.explored[row, col + 14:col + 40].all()
+    assert not m.obstacle[:, : col + 40].any()
+
+
+def test_wall_heading_north_and_subsampled():
+    mapper = VoxelMapper(VoxelParams(pixel_stride=4))
+    pose = Pose2D(0.025, 0.025, 90.0)
+    scene = synthetic.Scene()
+    scene.add((-3.0, 1.525, 0.0), (3.0, 1.625, 2.5), "Wall")
+    m = mapper.update(synthetic.render(scene, pose, pitch_down_deg=0.0), None)
+    row, col = m.world_to_cell(pose.x, pose.y)
+    rows, cols = np.nonzero(m.obstacle)
+    assert set(rows.tolist()) == {row + 30}
+    assert cols.min() <= col - 25 and cols.max() >= col + 25
+
+
+def test_height_band_categories_and_channels(kitchen, categories):
+    mapper = VoxelMapper(VoxelParams(), categories)
+    seg = GtSegmenter(categories)
+    obs = synthetic.render(kitchen, Pose2D(-1.8, -0.2, 0.0))
+    m = mapper.update(obs, seg.segment(obs))
+    assert isinstance(mapper, Mapper)
+    assert m.categories == ("DiningTable", "CounterTop", "Apple", "Bread", "Fridge", "Mug", "Chair")
+    assert m.grid.shape == (2 + len(m.categories), 480, 480) and m.grid.dtype == np.uint8
+    table = m.category_channel("DiningTable")
+    apple = m.category_channel("Apple")
+    assert table.any() and apple.any()
+    # the apple sits on the table: its cells lie inside the table's footprint (± 1 cell)
+    r, c = np.nonzero(apple)
+    tr, tc = np.nonzero(table)
+    assert tr.min() - 1 <= r.min() and r.max() <= tr.max() + 1 and tc.min() - 1 <= c.min() and c.max() <= tc.max() + 1
+    # objects are obstacles; the carpet (5 mm high) and the floor are not
+    assert m.obstacle[table > 0].mean() > 0.9
+    carpet_r0, carpet_c0 = m.world_to_cell(-0.9, -0.9)
+    carpet_r1, carpet_c1 = m.world_to_cell(0.4, 0.4)
+    assert not m.obstacle[carpet_r0:carpet_r1, carpet_c0:carpet_c1].any()
+    assert m.explored[carpet_r0:carpet_r1, carpet_c0:carpet_c1].mean() > 0.5
+
+
+def test_persistent_in_place_and_local_updates(kitchen, categories):
+    mapper = VoxelMapper(VoxelParams(), categories)
+    seg = GtSegmenter(categories)
+    mapper.reset(EPISODE)
+    first = synthetic.render(kitchen, Pose2D(0.0, 0.0, 0.0))
+    m = mapper.update(first, seg.segment(first))
+    origin = m.origin
+    snapshot = m.grid.copy()
+    second = synthetic.render(kitchen, Pose2D(0.25, 0.0, 180.0))
+    m2 = mapper.update(second, seg.segment(second))
+    assert m2 is m and m.origin == origin
+    assert (m.grid >= snapshot).all()  # nothing is forgotten
+    changed_rows, changed_cols = np.nonzero((m.grid != snapshot).any(axis=0))
+    # cells in front of the agent looking along −x change; nothing behind it (x > 0.5 m)
+    assert changed_cols.size and m.cell_to_world(0, changed_cols.max())[0] < 0.5
+    assert m.agent_pose == Pose2D(0.25, 0.0, 180.0)
+    assert m.trajectory == [(0.0, 0.0), (0.25, 0.0)]
+    assert m.visited[m.world_to_cell(0.25, 0.0)] and m.visited.sum() == 2
+    mapper.reset(EPISODE)
+    fresh = mapper.update(first, seg.segment(first))
+    assert fresh is not m and np.array_equal(fresh.grid, snapshot)
+
+
+def test_origin_modes():
+    scene = _wall_scene(2.0)
+    start = VoxelMapper(VoxelParams(shape=(100, 200), resolution_m=0.1))
+    m = start.update(synthetic.render(scene, Pose2D(3.0, -1.0, 0.0), pitch_down_deg=0.0), None)
+    assert m.grid.shape[1:] == (100, 200)
+    assert m.world_to_cell(3.0, -1.0) == (50, 100)
+    fixed = VoxelMapper(VoxelParams(origin="fixed", fixed_origin=(-1.0, -2.0)))
+    m = fixed.update(synthetic.render(scene, Pose2D(0.0, 0.0, 0.0), pitch_down_deg=0.0), None)
+    assert m.origin == (-1.0, -2.0)
+
+
+def test_min_points_filters_sparse_cells():
+    obs = synthetic.render(_wall_scene(4.0), Pose2D(0.025, 0.025, 0.0), pitch_down_deg=0.0)
+    dense = VoxelMapper(VoxelParams()).update(obs, None).obstacle.sum()
+    sparse = VoxelMapper(VoxelParams(min_points=1000)).update(obs, None).obstacle.sum()
+    assert dense > 0 and sparse == 0
+
+
+def test_full_turn_matches_the_ground_truth_occupancy():
+    # cell edges fall on multiples of 5 cm here; every face lies 1 cm inside a cell so that a
+    # surface point and the ground truth agree on the cell (walls are thinner than a cell)
+    scene = synthetic.room(6.02, wall=0.03)
+    scene.add((1.01, -0.49, 0.0), (1.64, 0.54, 0.9), "DiningTable")
+    scene.add((-1.99, 1.01, 0.0), (-1.56, 1.44, 0.8), "Chair")
+    mapper = VoxelMapper(VoxelParams())
+    for pose in synthetic.turn_poses(0.1, 0.1, steps=4):
+        m = mapper.update(synthetic.render(scene, pose), None)
+    truth = scene.occupancy(m.resolution, m.origin, m.obstacle.shape, band=(0.1, 1.6))
+    mapped = m.obstacle > 0
+    iou = (mapped & truth).sum() / (mapped | truth).sum()
+    assert iou >= 0.8, iou
+    print(f"IoU {iou:.3f}")
+
+
+def test_params_are_validated_and_build_uses_the_environment():
+    with pytest.raises(pydantic.ValidationError):
+        VoxelParams(shape=(2, 2))
+    with pytest.raises(pydantic.ValidationError):
+        VoxelParams(resolution_m=0)
+
+    class Env:
+        def categories(self):
+            return ("Floor", "Wall", "Carpet", "Door", "Apple", "Sofa")
+
+    mapper = build(VoxelParams(), BuildContext(seed=0, stages={"environment": Env()}))
+    obs = synthetic.render(_wall_scene(2.0), Pose2D(0.0, 0.0, 0.0))
+    assert mapper.update(obs, None).categories == ("Apple", "Sofa")
