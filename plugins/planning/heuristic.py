@@ -193,6 +193,8 @@ class HeuristicPlanner(StageBase):
     ) -> Decision:
         p = self.params
         m = self.memory
+        if inp.prompted_view is None:
+            return self._approach_blind(inp, target, seen, thoughts)
         if seen is not None and seen.world is not None:
             choice = self._marker_towards(inp, seen.world, seen.distance_m)
             if choice is not None:
@@ -205,9 +207,6 @@ class HeuristicPlanner(StageBase):
             if inp.semantic_map is not None and m.unreachable.get(target, 0) < 2:
                 thoughts.append(f"No marker gets me closer; I walk to the {target} on the map.")
                 return Decision("navigate", target=target)
-            if abs(seen.bearing_deg) <= FACE_TOLERANCE_DEG and inp.markers == {}:
-                thoughts.append("Nothing blocks the way ahead on the view, so I step forward.")
-                return Decision("base_action", action=BaseAction.MOVE_AHEAD.value)
         if mapped is not None:
             near = mapped.distance_m <= max(p.navigate_done_m, p.reach_m) + 0.3
             if near or m.unreachable.get(target, 0) >= 2:
@@ -278,13 +277,43 @@ class HeuristicPlanner(StageBase):
         thoughts.append(f"To find the target I explore: marker {marker_id}, because {why}.")
         return Decision("marker", marker_id=marker_id)
 
-    def _step_blind(self, inp: PlannerInput, thoughts: list[str]) -> Decision:
-        """Exploration without markers: step ahead when the depth ahead is clear, else turn."""
+    def _approach_blind(
+        self, inp: PlannerInput, target: str, seen: Sighting | None, thoughts: list[str]
+    ) -> Decision:
+        """Without markers: turn towards a visible target and step ahead while the way is clear."""
+        if seen is None:
+            return self._explore(inp, thoughts)
+        if abs(seen.bearing_deg) > FACE_TOLERANCE_DEG:
+            turn = BaseAction.ROTATE_LEFT if seen.bearing_deg > 0 else BaseAction.ROTATE_RIGHT
+            thoughts.append(f"The {target} is {direction_words(seen.bearing_deg)}; I turn towards it.")
+            return Decision("base_action", action=turn.value)
+        clear = self._clear_ahead(inp)
+        if clear > 0.6:
+            thoughts.append(f"The {target} is ahead and the floor is clear for {clear:.1f} m; I move ahead.")
+            return Decision("base_action", action=BaseAction.MOVE_AHEAD.value)
+        turn = BaseAction.ROTATE_LEFT if seen.bearing_deg >= 0 else BaseAction.ROTATE_RIGHT
+        thoughts.append(f"Something blocks the way {clear:.1f} m ahead; I turn ({turn.value}) to go around.")
+        return Decision("base_action", action=turn.value)
+
+    @staticmethod
+    def _clear_ahead(inp: PlannerInput) -> float:
+        """Free floor straight ahead (m): depth of the nearest non-floor pixel in the centre strip."""
         depth = inp.observation.depth
         h, w = depth.shape
-        centre = depth[h // 3 : 2 * h // 3, w // 3 : 2 * w // 3]
-        valid = centre[centre > 0]
-        clear = float(np.percentile(valid, 10)) if valid.size else 0.0
+        strip = depth[h // 4 :, 2 * w // 5 : 3 * w // 5]
+        seg = inp.segmentation
+        blocked = strip > 0
+        if seg is not None:
+            blocked &= ~seg.traversable[h // 4 :, 2 * w // 5 : 3 * w // 5]
+        values = strip[blocked]
+        if not values.size:
+            return 3.0
+        pitch = math.radians(inp.observation.camera_pitch_deg)
+        return float(np.percentile(values, 5)) * math.cos(pitch)
+
+    def _step_blind(self, inp: PlannerInput, thoughts: list[str]) -> Decision:
+        """Exploration without markers: step ahead when the floor ahead is clear, else turn."""
+        clear = self._clear_ahead(inp)
         if clear > 1.0:
             thoughts.append(f"The way ahead is clear for {clear:.1f} m; I move ahead.")
             return Decision("base_action", action=BaseAction.MOVE_AHEAD.value)

@@ -1,0 +1,17 @@
+# The full STEP pipeline with the embedded defaults: no model weights, runs on a fresh machine.
+#   step-run recipes/full.yaml                 (about 3-5 minutes on 2 CPU cores)
+#   step-run recipes/full.yaml run.episodes=70 (every task type several times)
+name: full
+seed: 0
+description: >
+  SAPIEN valid_unseen with oracle segmentation, Set-of-Mark markers, voxel semantic map,
+  Annotated Semantic Map, rule-based task breakdown, the heuristic point-level planner and FMM.
+environment: {type: sapien, params: {split: valid_unseen}}
+segmenter: {type: gt}
+marker_prompter: {type: som}
+mapper: {type: voxel}
+map_renderer: {type: asm}
+task_decomposer: {type: rules}
+local_planner: {type: fmm}
+planner: {type: heuristic}
+run: {episodes: 16, max_steps: 1000, max_failed_actions: 10, max_local_steps: 40, workers: 1, record: false}
