@@ -78,19 +78,28 @@ def text_prompt(system: str, user: str) -> Prompt:
     )
 
 
-def downscale(image: np.ndarray, max_side: int) -> np.ndarray:
-    """``image`` resized (area filter) so that its longer side is at most ``max_side``."""
+def downscale(image: np.ndarray, max_side: int, min_side: int = 28) -> np.ndarray:
+    """``image`` resized so that its longer side is at most ``max_side`` (area filter).
+
+    Images whose shorter side is under ``min_side`` are enlarged (nearest neighbour) to it:
+    Qwen2-VL's processor rejects images smaller than one 28-pixel merged patch.
+    """
+    image = np.ascontiguousarray(image[..., :3], dtype=np.uint8)
     h, w = image.shape[:2]
-    if max(h, w) <= max_side:
-        return np.ascontiguousarray(image[..., :3], dtype=np.uint8)
+    if max(h, w) > max_side:
+        scale = max_side / max(h, w)
+        resample = "box"
+    elif min(h, w) < min_side:
+        scale = min_side / min(h, w)
+        resample = "nearest"
+    else:
+        return image
     from PIL import Image
 
-    scale = max_side / max(h, w)
-    size = (max(1, round(w * scale)), max(1, round(h * scale)))
-    resized = Image.fromarray(np.ascontiguousarray(image[..., :3], dtype=np.uint8)).resize(
-        size, Image.Resampling.BOX
-    )
-    return np.asarray(resized)
+    size = (max(min_side, round(w * scale)), max(min_side, round(h * scale))) if resample == "nearest" else (
+        max(1, round(w * scale)), max(1, round(h * scale)))
+    filters = {"box": Image.Resampling.BOX, "nearest": Image.Resampling.NEAREST}
+    return np.asarray(Image.fromarray(image).resize(size, filters[resample]))
 
 
 def action_space(params: PromptParams) -> list[str]:

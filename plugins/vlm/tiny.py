@@ -3,7 +3,10 @@
 Each builder writes a folder that loads through exactly the code a real checkpoint takes
 (``from_pretrained`` on a path): config, safetensors weights, tokenizer, image-processor
 config and (for Qwen) a chat template. The models are random: their answers are noise, which
-the parser turns into its fallback action. ``python -m step_plugins.vlm.tiny OUT_DIR`` writes all three.
+the parser turns into its fallback action — unless ``answer`` is given: the Qwen builder then
+writes a ``sequence_bias`` into the checkpoint's generation config that makes greedy decoding
+spell exactly that answer (a scripted model, still run through the real load/generate path).
+``python -m step_plugins.vlm.tiny OUT_DIR`` writes all three.
 """
 
 from __future__ import annotations
@@ -36,8 +39,11 @@ _CORPUS = (
 )
 
 
-def build_tiny_qwen_vl(path: str | Path, seed: int = 0, vocab_size: int = 400) -> Path:
-    """Write a random Qwen2.5-VL (2 layers, hidden 64) with tokenizer and processor to ``path``."""
+def build_tiny_qwen_vl(path: str | Path, seed: int = 0, vocab_size: int = 400, answer: str | None = None) -> Path:
+    """Write a random Qwen2.5-VL (2 layers, hidden 64) with tokenizer and processor to ``path``.
+
+    With ``answer``, greedy decoding is biased to produce exactly ``answer`` then end.
+    """
     import torch
     from tokenizers import Tokenizer, decoders, models, pre_tokenizers, trainers
     from transformers import (
@@ -102,9 +108,21 @@ def build_tiny_qwen_vl(path: str | Path, seed: int = 0, vocab_size: int = 400) -
     model = Qwen2_5_VLForConditionalGeneration(config)
     model.generation_config.eos_token_id = ids["<|im_end|>"]
     model.generation_config.pad_token_id = ids["<|endoftext|>"]
+    if answer is not None:
+        model.generation_config.sequence_bias = _scripted_bias(tokenizer, answer, ids["<|im_end|>"])
     model.save_pretrained(out)
     processor.save_pretrained(out)
     return out
+
+
+def _scripted_bias(tokenizer: object, answer: str, eos: int) -> list[list[object]]:
+    """Sequence biases that make greedy decoding spell ``answer`` and stop.
+
+    Every prefix of the answer's tokens gets a bias that grows with its length, so the longest
+    prefix matching what was generated so far always decides the next token.
+    """
+    tokens = [*tokenizer.encode(answer, add_special_tokens=False), eos]  # type: ignore[attr-defined]
+    return [[tokens[: i + 1], 50.0 + 10.0 * i] for i in range(len(tokens))]
 
 
 #: Words of the tiny GroundingDINO's BERT vocabulary (WordPiece, lower case).

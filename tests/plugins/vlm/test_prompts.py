@@ -88,3 +88,7 @@ def test_images_are_downscaled(make_planner_input):
 def test_text_prompt():
     prompt = text_prompt("sys", "user")
     assert prompt.images() == [] and prompt.text() == "sys\nuser"
+
+
+def test_tiny_images_are_enlarged_to_one_patch():
+    assert downscale(np.zeros((4, 6, 3), np.uint8), 640).shape == (28, 42, 3)
