@@ -175,19 +175,57 @@ class AsmRenderer(StageBase):
         return (centre[0] - r - 1, centre[1] - r - 1, centre[0] + r + 1, centre[1] + r + 1)
 
     def _regions(self, codes: np.ndarray, m: SemanticMap, a: np.ndarray, focus: Sequence[str]):
-        """(priority key, category, anchor pixel) of every labelled region, best first.
+        """(priority key, category, anchor pixel, world point or None) per label, best first.
 
         A region is the set of one category's pixels inside one connected blob of category
         pixels (one connected-components pass for all categories); its anchor is the region's
         pixel nearest to the region's centroid, so a leader line always ends on the region.
+        A focus category on the map always gets a label: a region too small for the sampled
+        pass is found at full resolution, and one outside the window is anchored on the image
+        border towards its nearest cell.
         """
         p = self.params
+        if p.max_labels == 0:
+            return []
         px_per_cell = abs(np.linalg.det(a[:2, :2])) ** 0.5 * m.resolution
         step = max(1, int(px_per_cell))
         small = codes[::step, ::step]
         is_category = (small >= CATEGORY).view(np.uint8)
-        if not is_category.any():
-            return []
+        found = self._sampled_regions(small, is_category, step, px_per_cell, m, focus) if is_category.any() else []
+        labelled = {f[1] for f in found}
+        missing = [(i, name) for i, name in enumerate(focus) if name in m.categories and name not in labelled]
+        for rank, name in missing:
+            anchor_world = self._focus_anchor(codes, m, a, name)
+            if anchor_world is not None:
+                found.append(((0, rank, 0), name, anchor_world[0], anchor_world[1]))
+        found.sort(key=lambda f: f[0])
+        return found[: p.max_labels]
+
+    def _focus_anchor(self, codes: np.ndarray, m: SemanticMap, a: np.ndarray, name: str):
+        """Anchor pixel (and world point) of a focus category the sampled pass missed."""
+        code = CATEGORY + m.categories.index(name)
+        vs, us = np.nonzero(codes == code)
+        if vs.size:
+            k = int(np.argmin((us - us.mean()) ** 2 + (vs - vs.mean()) ** 2))
+            return (float(us[k]), float(vs[k])), None
+        rows, cols = np.nonzero(m.grid[2 + m.categories.index(name)])
+        if not rows.size:
+            return None
+        pose = m.agent_pose
+        xs = m.origin[0] + (cols + 0.5) * m.resolution
+        ys = m.origin[1] + (rows + 0.5) * m.resolution
+        k = int(np.argmin((xs - pose.x) ** 2 + (ys - pose.y) ** 2))
+        u, v, _ = a @ np.array([xs[k], ys[k], 1.0])
+        size = codes.shape[0]
+        centre = (size - 1) / 2.0
+        # walk from the centre towards the cell and stop 3 px inside the border
+        reach = (centre - 3) / max(abs(u - centre), abs(v - centre), 1e-9)
+        if reach < 1.0:
+            u, v = centre + (u - centre) * reach, centre + (v - centre) * reach
+        return (float(u), float(v)), (float(xs[k]), float(ys[k]))
+
+    def _sampled_regions(self, small, is_category, step, px_per_cell, m, focus):
+        p = self.params
         n_blobs, blobs, stats, _ = cv2.connectedComponentsWithStats(is_category, connectivity=8)
         n_codes = len(m.categories) + CATEGORY
         where = np.flatnonzero(is_category.ravel())
@@ -199,7 +237,8 @@ class AsmRenderer(StageBase):
         min_area = max(1, int(p.min_region_cells * (px_per_cell / step) ** 2))
         focus_rank = {name: i for i, name in enumerate(focus)}
         candidates = []
-        for g in np.flatnonzero(area >= min_area):
+        focus_codes = [CATEGORY + m.categories.index(f) for f in focus if f in m.categories]
+        for g in np.flatnonzero((area >= min_area) | np.isin(groups % n_codes, focus_codes)):
             name = m.categories[int(groups[g] % n_codes) - CATEGORY]
             prio = (0 if name in focus_rank else 1, focus_rank.get(name, 0), -int(area[g]))
             candidates.append((prio, name, int(g)))
@@ -215,7 +254,7 @@ class AsmRenderer(StageBase):
             sub_y, sub_x = np.nonzero((blobs[y:y + h, x:x + w] == blob) & (small[y:y + h, x:x + w] == code))
             k = int(np.argmin((sub_x + x - cx[g]) ** 2 + (sub_y + y - cy[g]) ** 2))
             anchor = (float((sub_x[k] + x) * step), float((sub_y[k] + y) * step))  # a sampled pixel: on the region
-            found.append((prio, name, anchor))
+            found.append((prio, name, anchor, None))
             per_category[name] = per_category.get(name, 0) + 1
         return found
 
@@ -224,7 +263,7 @@ class AsmRenderer(StageBase):
         if not regions:
             return []
         sizes = []
-        for _, name, _ in regions:
+        for _, name, _, _ in regions:
             (w, h), base = cv2.getTextSize(name, _FONT, self._font_scale, self._thickness)
             sizes.append((w + 6, h + base + 4))
         anchors = np.array([r[2] for r in regions], dtype=np.float64)
@@ -233,7 +272,7 @@ class AsmRenderer(StageBase):
         inverse = np.linalg.inv(a)
         labels: list[MapLabel] = []
         lut = self._lut
-        for (_, name, anchor), box in zip(regions, boxes):
+        for (_, name, anchor, world_point), box in zip(regions, boxes):
             if box is None:
                 continue
             colour = tuple(int(c) for c in lut[CATEGORY + m.categories.index(name)])
@@ -249,10 +288,11 @@ class AsmRenderer(StageBase):
             (_, h), base = cv2.getTextSize(name, _FONT, self._font_scale, self._thickness)
             cv2.putText(image, name, (u0 + 3, v0 + 2 + h), _FONT, self._font_scale, palette.TEXT,
                         self._thickness, cv2.LINE_AA)
-            world = inverse @ np.array([anchor[0], anchor[1], 1.0])
+            if world_point is None:
+                world = inverse @ np.array([anchor[0], anchor[1], 1.0])
+                world_point = (float(world[0]), float(world[1]))
             labels.append(MapLabel(name, (float(anchor[0]), float(anchor[1])),
-                                   ((box[0] + box[2]) / 2, (box[1] + box[3]) / 2), tuple(box),
-                                   (float(world[0]), float(world[1]))))
+                                   ((box[0] + box[2]) / 2, (box[1] + box[3]) / 2), tuple(box), world_point))
         return labels
 
     def _legend(self, image, codes, m, lut, focus) -> np.ndarray:
@@ -261,6 +301,8 @@ class AsmRenderer(StageBase):
         panel = np.full((size, p.legend_width_px, 3), 255, dtype=np.uint8)
         present = np.flatnonzero(np.bincount(codes[::2, ::2].ravel(), minlength=CATEGORY)[CATEGORY:])
         names = [m.categories[i] for i in present]
+        names += [f for f in focus if f not in names and (m.category_channel(f) is not None)
+                  and m.category_channel(f).any()]
         focus_names = [f for f in focus if f in names]
         names = focus_names + sorted(n for n in names if n not in focus_names)
         entries = [("agent", palette.AGENT), ("trajectory", palette.TRAJECTORY), ("obstacle", palette.OBSTACLE),
