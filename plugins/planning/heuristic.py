@@ -130,7 +130,7 @@ class HeuristicPlanner(StageBase):
             if seen is not None and seen.distance_m <= self.params.navigate_done_m:
                 thoughts.append(f"It is within {self.params.navigate_done_m:.1f} m and in view, so I am there.")
                 return Decision("stop")
-        elif seen is not None and seen.depth_m <= self.params.reach_m:
+        elif seen is not None and seen.range_m <= self.params.reach_m:
             return self._interact(inp, subgoal, target, seen, thoughts)
         return self._approach(inp, target, seen, mapped, thoughts)
 
@@ -156,7 +156,7 @@ class HeuristicPlanner(StageBase):
         if seen is not None:
             return (
                 f"{target} is in view {seen.distance_m:.1f} m away, {direction_words(seen.bearing_deg)} "
-                f"({seen.bearing_deg:+.0f}°, depth {seen.depth_m:.1f} m)."
+                f"({seen.bearing_deg:+.0f}°, {seen.range_m:.1f} m from the camera)."
             )
         if mapped is not None:
             where = f"labelled at ({mapped.label_pixel[0]:.0f}, {mapped.label_pixel[1]:.0f}) on the map" \
@@ -185,7 +185,7 @@ class HeuristicPlanner(StageBase):
             m.looked += 1 if look is BaseAction.LOOK_DOWN else -1
             thoughts.append(f"The last {action} failed; I tilt the camera ({look.value}) to see {target} better.")
             return Decision("base_action", action=look.value)
-        thoughts.append(f"{target} is within reach ({seen.depth_m:.1f} m), so I {action} it.")
+        thoughts.append(f"{target} is within reach ({seen.range_m:.1f} m from the camera), so I {action} it.")
         return Decision("interaction", action=action, target=target, target_pixel=seen.pixel, completes_subgoal=True)
 
     def _approach(
@@ -252,8 +252,8 @@ class HeuristicPlanner(StageBase):
                 return self._step_blind(inp, thoughts)
             thoughts.append("No markers are on the floor ahead (facing an obstacle); I turn left.")
             return Decision("base_action", action=BaseAction.ROTATE_LEFT.value)
-        sm = inp.semantic_map
-        frontier = frontier_cells(sm) if sm is not None and inp.rendered_map is not None else np.zeros((0, 2))
+        sm = inp.semantic_map if inp.rendered_map is not None else None  # only a map the planner was shown
+        frontier = frontier_cells(sm) if sm is not None else np.zeros((0, 2))
         pose = inp.observation.pose
         best: tuple[float, int, int, float] | None = None
         for marker_id, marker in inp.markers.items():

@@ -26,6 +26,7 @@ class Sighting:
     category: str
     pixels: int
     depth_m: float  # near percentile of camera depth over its pixels (inf if no depth)
+    range_m: float  # near percentile of the straight camera-to-surface distance (reach)
     world: tuple[float, float] | None  # median floor position of its pixels
     distance_m: float  # horizontal distance from the agent to its nearest visible part
     bearing_deg: float  # relative to the heading, positive = to the left
@@ -77,7 +78,7 @@ def sight(observation: Observation, segmentation: Segmentation, category: str) -
     valid = depth > 0
     pose = observation.pose
     if not valid.any():
-        return Sighting(category, count, math.inf, None, math.inf, 0.0, pixel)
+        return Sighting(category, count, math.inf, math.inf, None, math.inf, 0.0, pixel)
     us, vs, depth = us[valid], vs[valid], depth[valid]
     if us.size > _MAX_POINTS:
         pick = np.linspace(0, us.size - 1, _MAX_POINTS).astype(int)
@@ -92,6 +93,7 @@ def sight(observation: Observation, segmentation: Segmentation, category: str) -
         category,
         count,
         float(np.percentile(depth, 10)),
+        float(np.percentile(np.linalg.norm(cam, axis=1), 10)),
         (wx, wy),
         float(np.percentile(horizontal, 10)),
         relative_bearing(pose.x, pose.y, pose.heading_deg, wx, wy),

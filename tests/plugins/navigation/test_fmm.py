@@ -47,6 +47,7 @@ class GridWorld:
         self.pose = pose
         self.step = 0
         self.success = True
+        self.failures = 0
 
     def blocked(self, x: float, y: float) -> bool:
         r0, c0 = int(math.floor(y / RES)), int(math.floor(x / RES))
@@ -65,6 +66,7 @@ class GridWorld:
             nx, ny = p.x + 0.25 * math.cos(h), p.y + 0.25 * math.sin(h)
             if self.blocked(nx, ny):
                 self.success = False
+                self.failures += 1
             else:
                 self.pose = Pose2D(nx, ny, p.heading_deg)
         else:
@@ -104,10 +106,10 @@ def test_path_around_a_wall_reaches_the_goal():
     plan, actions = drive(fresh(), world, obstacle, NavigationGoal(point=(6.0, 2.0)))
     assert plan.status == "reached"
     assert math.dist((world.pose.x, world.pose.y), (6.0, 2.0)) <= 0.25
+    assert world.failures == 0  # the map was right: no bumping
     moves = actions.count("MoveAhead")
     # around the wall: up to y≈6.75, across, down again (at least 2·4.75 + 4 m = 54 moves of 0.25 m)
     assert moves >= 50
-    assert not any(world.blocked(*p) for p in [(world.pose.x, world.pose.y)])
 
 
 def test_enclosed_goal_is_reported_unreachable():
@@ -150,10 +152,10 @@ def test_failed_move_records_a_collision_strip_and_goes_around():
     planner = fresh()
     plan, actions = drive(planner, world, known, NavigationGoal(point=(4.5, 2.0)))
     assert plan.status == "reached"
+    assert 1 <= world.failures <= 3, "it should bump into the pillar, then go round it"
     assert planner.collision_points, "the failed MoveAhead should have left a collision strip"
-    assert world.success or actions  # it kept going after the collision
-    failed_moves = sum(1 for _ in planner.collision_points) > 0
-    assert failed_moves
+    strip = np.array(planner.collision_points)
+    assert np.all(np.abs(strip[:, 0] - 2.9) < 0.6)  # in front of where it bumped (x ≈ 2.75 + 0.25)
 
 
 def test_reset_clears_collisions():
