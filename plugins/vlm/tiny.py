@@ -163,7 +163,7 @@ def build_tiny_grounding_dino(path: str | Path, seed: int = 0) -> Path:
     torch.manual_seed(seed)
     model = GroundingDinoForObjectDetection(config)
     processor = GroundingDinoProcessor(
-        GroundingDinoImageProcessorPil(size={"shortest_edge": 64, "longest_edge": 96}), tokenizer
+        GroundingDinoImageProcessorPil(size={"shortest_edge": 96, "longest_edge": 128}), tokenizer
     )
     model.save_pretrained(out)
     processor.save_pretrained(out)
