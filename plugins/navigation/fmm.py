@@ -171,15 +171,22 @@ class FmmLocalPlanner(StageBase):
         rs, cs = window
         res = semantic_map.resolution
         obstacle = np.asarray(semantic_map.obstacle[rs, cs]).astype(bool)
-        free = ~_dilate(obstacle, p.dilation_cells)
+        bumped = self._rasterize(semantic_map, self._state.collisions, window)
+        free = ~_dilate(obstacle | bumped, p.dilation_cells)  # what the agent bumped into is an obstacle too
         visited = self._rasterize(semantic_map, self._state.visited, window)
         if semantic_map.visited is not None and semantic_map.visited.shape == goal_cells.shape:
             visited |= np.asarray(semantic_map.visited[rs, cs]).astype(bool)
         free |= visited
         if semantic_map.collisions is not None and semantic_map.collisions.shape == goal_cells.shape:
             free &= ~np.asarray(semantic_map.collisions[rs, cs]).astype(bool)
-        free &= ~self._rasterize(semantic_map, self._state.collisions, window)
+        free &= ~bumped
+        # The agent stands where it is: its own cells are free, and around it only what it
+        # actually sees or bumped into blocks (not the dilation), so it can always step away.
         ar, ac = agent[0] - rs.start, agent[1] - cs.start
+        r = max(p.dilation_cells, p.agent_radius_cells)
+        r0, c0 = max(ar - r, 0), max(ac - r, 0)
+        around = (slice(r0, ar + r + 1), slice(c0, ac + r + 1))
+        free[around] |= ~(obstacle[around] | bumped[around])
         r = p.agent_radius_cells
         free[max(ar - r, 0) : ar + r + 1, max(ac - r, 0) : ac + r + 1] = True
 
@@ -231,8 +238,8 @@ class FmmLocalPlanner(StageBase):
             r, c = best[1], best[2]
         return r, c
 
-    def _choose(self, f: _Field, semantic_map: SemanticMap, observation: Observation, here: float) -> tuple[str | None, float]:
-        """The next action and the landing distance it leads to (None: no move descends)."""
+    def _choose(self, f: _Field, semantic_map: SemanticMap, observation: Observation, here: float) -> tuple[str | None, bool]:
+        """The next action (None: every move is blocked) and whether it descends the field."""
         p = self.params
         pose = observation.pose
         agent = semantic_map.world_to_cell(pose.x, pose.y)
@@ -245,14 +252,17 @@ class FmmLocalPlanner(StageBase):
         for k in range(-turns_per_side, turns_per_side + 1):
             heading = pose.heading_deg + k * p.rotation_step_deg
             landing = self._landing_distance(f, semantic_map, pose.x, pose.y, heading)
-            if math.isfinite(landing) and landing < here - 1e-6:
+            if math.isfinite(landing):
                 candidates.append((round(landing, 6), abs(k), abs(_angle_diff(heading, bearing)), k))
         if not candidates:
-            return None, here
-        landing, _, _, k = min(candidates)
+            return None, False
+        # Prefer a move that descends; in a pocket (the descent runs diagonally between lattice
+        # moves) take the least bad free move — the no-progress count ends any dithering.
+        descending = [c for c in candidates if c[0] < here - 1e-6]
+        _, _, _, k = min(descending or candidates)
         if k == 0:
-            return BaseAction.MOVE_AHEAD.value, landing
-        return (BaseAction.ROTATE_LEFT.value if k > 0 else BaseAction.ROTATE_RIGHT.value), landing
+            return BaseAction.MOVE_AHEAD.value, bool(descending)
+        return (BaseAction.ROTATE_LEFT.value if k > 0 else BaseAction.ROTATE_RIGHT.value), bool(descending)
 
     # -- the protocol method -----------------------------------------------------------------
 
@@ -311,14 +321,14 @@ class FmmLocalPlanner(StageBase):
                 distance_m=here * res,
                 message=f"stuck {here * res:.2f} m from {what}: no progress in {s.no_progress} moves",
             )
-        action, _ = self._choose(f, semantic_map, observation, here)
+        action, descends = self._choose(f, semantic_map, observation, here)
+        if not descends and here * res <= tolerance_m + self.params.move_step_m / 2:
+            return LocalPlan("reached", distance_m=here * res)  # as close as the move lattice gets
         if action is None:
-            if here * res <= tolerance_m + self.params.move_step_m:
-                return LocalPlan("reached", distance_m=here * res)
             return LocalPlan(
                 "unreachable",
                 distance_m=here * res,
-                message=f"no move gets closer to {what} ({here * res:.2f} m away): blocked in front",
+                message=f"every move towards {what} ({here * res:.2f} m away) is blocked",
             )
         return LocalPlan("move", action=action, distance_m=here * res)
 

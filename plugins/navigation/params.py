@@ -10,7 +10,7 @@ class FmmParams(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    dilation_cells: int = Field(3, ge=0, le=20, description="Obstacle dilation radius in map cells.")
+    dilation_cells: int = Field(4, ge=0, le=20, description="Obstacle dilation radius in map cells.")
     point_tolerance_m: float = Field(
         0.25, gt=0, description="A point goal (marker) counts as reached within this distance."
     )
