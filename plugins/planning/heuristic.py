@@ -111,6 +111,17 @@ class HeuristicPlanner(StageBase):
             m.subgoal_key, m.subgoal_decisions, m.failures, m.looked, m.turns_to_face = key, 0, 0, 0, 0
         m.subgoal_decisions += 1
         target = target_of(subgoal)
+        if subgoal.action == "put" and target is None and seg is not None:
+            target = self._surface_in_view(inp, subgoal.target)
+            if target is not None:
+                thoughts.append(f"The subgoal says put the {subgoal.target} down; the {target} in front of me will do.")
+            else:
+                look = m.looked < 2
+                m.looked += int(look)
+                thoughts.append(f"I must put the {subgoal.target} down but see no surface in reach; I "
+                                + ("look down." if look else "turn."))
+                action = BaseAction.LOOK_DOWN if look else BaseAction.ROTATE_LEFT
+                return Decision("base_action", action=action.value)
         thoughts.append(f"Subgoal {inp.subgoal_index + 1}/{len(inp.subgoals)}: {subgoal.action} {target}.")
         if target is None:
             thoughts.append("The subgoal names no target, so I consider it done.")
@@ -133,6 +144,17 @@ class HeuristicPlanner(StageBase):
         elif seen is not None and seen.range_m <= self.params.reach_m:
             return self._interact(inp, subgoal, target, seen, thoughts)
         return self._approach(inp, target, seen, mapped, thoughts)
+
+    def _surface_in_view(self, inp: PlannerInput, held: str | None) -> str | None:
+        """The largest visible non-structure category in reach other than the held object."""
+        assert inp.segmentation is not None
+        for category, pixels in visible_categories(inp.segmentation).items():
+            if category in STRUCTURE or category == held or pixels < self.params.min_target_pixels:
+                continue
+            seen = sight(inp.observation, inp.segmentation, category)
+            if seen is not None and seen.range_m <= self.params.reach_m:
+                return category
+        return None
 
     # -- feedback and knowledge --------------------------------------------------------------
 

@@ -14,22 +14,20 @@ from .language import COOLER, DEFAULT_KNIFE, FAUCET, HEATER, WASHER, TaskParse, 
 
 #: Receptacles that must be opened before something is put in (ALFRED's openable receptacles).
 OPENABLE_RECEPTACLES: frozenset[str] = frozenset({"Fridge", "Cabinet", "Drawer", "Microwave", "Safe"})
-#: Where the knife goes after slicing (ALFRED puts it down before picking the slice up).
-KNIFE_REST = "CounterTop"
 
 
 def _sg(action: str, target: str | None, receptacle: str | None = None) -> Subgoal:
-    words = {
+    template = {
         "navigate": "go to the {t}",
         "pickup": "pick up the {t}",
-        "put": "put the {t} in/on the {r}",
+        "put": "put the {t} in/on the {r}" if receptacle else "put the {t} down",
         "open": "open the {t}",
         "close": "close the {t}",
         "toggle_on": "turn on the {t}",
         "toggle_off": "turn off the {t}",
         "slice": "slice the {t}",
     }[action]
-    text = words.format(t=split_camel(target or ""), r=split_camel(receptacle or ""))
+    text = template.format(t=split_camel(target or ""), r=split_camel(receptacle or ""))
     return Subgoal(action, target, receptacle, text)
 
 
@@ -62,8 +60,12 @@ def clean(obj: str) -> list[Subgoal]:
 
 
 def slice_first(obj: str, knife: str = DEFAULT_KNIFE) -> list[Subgoal]:
-    """Fetch a knife, slice ``obj``, put the knife down: the slice is then picked up."""
-    return pick(knife) + [_sg("navigate", obj), _sg("slice", obj)] + place(knife, KNIFE_REST, walk=True)
+    """Fetch a knife, slice ``obj``, put the knife down where ``obj`` lies, pick a slice up.
+
+    Where the object lies is not in the instruction: the knife's ``put`` has no receptacle and
+    the planner puts it on whatever surface it faces.
+    """
+    return pick(knife) + [_sg("navigate", obj), _sg("slice", obj), _sg("put", knife, None), _sg("pickup", obj)]
 
 
 def expand(task: TaskParse) -> list[Subgoal]:
@@ -75,8 +77,7 @@ def expand(task: TaskParse) -> list[Subgoal]:
         return [_sg("navigate", obj)]
     if task.task_type == "single_action" and task.action:
         return [_sg("navigate", obj), _sg(task.action, obj)]
-    steps = slice_first(obj) if task.sliced else []
-    steps += pick(obj)
+    steps = slice_first(obj) if task.sliced else pick(obj)
     tt = task.task_type
     if tt == "look_at_obj_in_light":
         return steps + [_sg("navigate", task.lamp), _sg("toggle_on", task.lamp)]
