@@ -7,6 +7,7 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field
 
 Dtype = Literal["auto", "float32", "bfloat16", "float16"]
+FallbackAction = Literal["RotateLeft", "RotateRight", "MoveAhead"]
 
 
 class PromptParams(BaseModel):
@@ -82,6 +83,9 @@ class QwenVLPlannerParams(QwenVLBackendParams):
 
     generation: GenerationParams = Field(default_factory=GenerationParams, description="decoding")
     prompt: PromptParams = Field(default_factory=PromptParams, description="prompt contents")
+    fallback_action: FallbackAction = Field(
+        "RotateLeft", description="base action taken when the answer cannot be parsed (counted as a parse failure)"
+    )
 
 
 class OpenAIPlannerParams(OpenAIBackendParams):
@@ -89,6 +93,9 @@ class OpenAIPlannerParams(OpenAIBackendParams):
 
     generation: GenerationParams = Field(default_factory=GenerationParams, description="decoding")
     prompt: PromptParams = Field(default_factory=PromptParams, description="prompt contents")
+    fallback_action: FallbackAction = Field(
+        "RotateLeft", description="base action taken when the answer cannot be parsed (counted as a parse failure)"
+    )
 
 
 class VLMDecomposerParams(BaseModel):

@@ -9,7 +9,7 @@ from __future__ import annotations
 from typing import Any
 
 from step_framework.stages import BuildContext, StageBase
-from step_framework.types import Decision, EpisodeSpec, PlannerInput
+from step_framework.types import Decision, EpisodeSpec, Interaction, PlannerInput
 
 from . import backends
 from .backends import ChatBackend
@@ -32,6 +32,15 @@ def known_categories(planner_input: PlannerInput) -> list[str]:
     return list(dict.fromkeys(names))
 
 
+def _put_into_receptacle(decision: Decision, planner_input: PlannerInput) -> None:
+    """``put Apple`` names the held object; the interaction's target is where it goes."""
+    subgoal = planner_input.subgoal
+    if decision.action != Interaction.PUT.value or subgoal is None or not subgoal.receptacle:
+        return
+    if decision.target in {planner_input.observation.held_object, subgoal.target}:
+        decision.target = subgoal.receptacle
+
+
 class VLMPlanner(StageBase):
     """Point-level planning with a vision-language model (eq. 7–8)."""
 
@@ -41,8 +50,10 @@ class VLMPlanner(StageBase):
         prompt: PromptParams,
         generation: GenerationParams,
         on_close: Any = None,
+        fallback_action: str = "RotateLeft",
     ) -> None:
         self.backend = backend
+        self.fallback_action = fallback_action
         self.prompt_params = prompt
         self.generation = generation
         self._on_close = on_close
@@ -60,8 +71,10 @@ class VLMPlanner(StageBase):
         decision = parse_decision(
             completion.text,
             categories=known_categories(planner_input),
+            fallback_action=self.fallback_action,
             allow_markers=bool(prompt.meta.get("markers_shown")),
         )
+        _put_into_receptacle(decision, planner_input)
         decision.tokens_in = completion.tokens_in
         decision.tokens_out = completion.tokens_out
         decision.latency_ms = round(completion.latency_ms, 3)
@@ -76,7 +89,10 @@ class VLMPlanner(StageBase):
 def _planner(params: QwenVLPlannerParams | OpenAIPlannerParams) -> VLMPlanner:
     settings = backends.backend_settings(params)
     backend = backends.acquire(settings)
-    return VLMPlanner(backend, params.prompt, params.generation, on_close=lambda: backends.release(settings))
+    return VLMPlanner(
+        backend, params.prompt, params.generation, on_close=lambda: backends.release(settings),
+        fallback_action=params.fallback_action,
+    )
 
 
 def make_qwen_vl_planner(params: QwenVLPlannerParams, context: BuildContext) -> VLMPlanner:

@@ -78,3 +78,13 @@ def test_vocabulary_defaults_to_the_environment(tiny_models):
 def test_unloadable_checkpoint_is_a_clear_error(tmp_path, tiny_models):
     with pytest.raises(UserError, match="cannot load grounded_sam checkpoints"):
         _segmenter(tiny_models, detector=str(tmp_path / "missing"), local_files_only=True)
+
+
+@pytest.mark.parametrize("dtype", ["bfloat16", "float16"])
+def test_half_precision_runs(tiny_models, make_observation, dtype):
+    import torch
+
+    segmenter = _segmenter(tiny_models, dtype=dtype, box_threshold=0.0, text_threshold=0.0, max_detections=3)
+    assert next(segmenter.sam.parameters()).dtype == getattr(torch, dtype)
+    segmentation = segmenter.segment(make_observation(60, 80))
+    assert segmentation.class_ids.shape == (60, 80) and segmentation.scores.dtype == np.float32

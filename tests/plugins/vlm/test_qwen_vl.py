@@ -74,10 +74,11 @@ def test_greedy_is_deterministic_and_sampling_is_seeded(tiny_models, make_planne
         sampled.close()
 
 
-def test_dtype_parameter(tiny_models):
-    planner = _planner(tiny_models.qwen_vl, dtype="bfloat16")
+def test_dtype_parameter(tiny_models, make_planner_input):
+    planner = _planner(tiny_models.qwen_vl, dtype="bfloat16", generation={"max_new_tokens": 4})
     try:
         assert next(planner.backend.model.parameters()).dtype == torch.bfloat16
+        assert 1 <= planner.decide(make_planner_input()).tokens_out <= 4
     finally:
         planner.close()
 
