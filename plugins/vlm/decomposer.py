@@ -8,6 +8,7 @@ into primitives (:data:`MACROS`). When nothing can be parsed the episode gets on
 
 from __future__ import annotations
 
+import logging
 import re
 from collections.abc import Callable, Iterable, Sequence
 
@@ -38,6 +39,8 @@ _VERB = re.compile(
     r"^(?:" + "|".join(re.escape(v) for v in sorted(VERBS, key=len, reverse=True)) + r")\b", re.IGNORECASE
 )
 _ITEM = re.compile(r"^\s*(?:step\s*)?(?:\d+\s*[.):]|[-*•])\s*(.+?)\s*$", re.IGNORECASE)
+
+log = logging.getLogger(__name__)
 
 PRIMITIVES = ("navigate", "pickup", "put", "open", "close", "toggle_on", "toggle_off", "slice")
 
@@ -151,6 +154,8 @@ class VLMTaskDecomposer(StageBase):
         subgoals = parse_subgoals(completion.text, self.categories)[: self.max_subgoals]
         self.last_parse_failed = not subgoals
         if not subgoals:
+            log.warning("%s: no subgoal could be parsed from the model's answer %r; following the "
+                        "instruction as one subgoal", episode.episode_id, completion.text[:200])
             return [Subgoal("follow_instruction", text=episode.instruction)]
         return subgoals
 

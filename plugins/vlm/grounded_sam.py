@@ -95,6 +95,8 @@ class GroundedSAM(StageBase):
         self.tokenizer = self.detector_processor.tokenizer
         budget = min(params.max_prompt_tokens, int(self.detector.config.max_text_len) - 2)
         self.prompts = self._prompts(budget)
+        log.info("grounded_sam: %s + %s on %s (%s), %d categories in %d prompt(s)", params.detector, params.sam,
+                 self.device, self.dtype, len(self.categories), len(self.prompts))
 
     # -- prompts -----------------------------------------------------------------------
 

@@ -87,19 +87,16 @@ def downscale(image: np.ndarray, max_side: int, min_side: int = 28) -> np.ndarra
     image = np.ascontiguousarray(image[..., :3], dtype=np.uint8)
     h, w = image.shape[:2]
     if max(h, w) > max_side:
-        scale = max_side / max(h, w)
-        resample = "box"
+        scale, floor = max_side / max(h, w), 1
     elif min(h, w) < min_side:
-        scale = min_side / min(h, w)
-        resample = "nearest"
+        scale, floor = min_side / min(h, w), min_side
     else:
         return image
     from PIL import Image
 
-    size = (max(min_side, round(w * scale)), max(min_side, round(h * scale))) if resample == "nearest" else (
-        max(1, round(w * scale)), max(1, round(h * scale)))
-    filters = {"box": Image.Resampling.BOX, "nearest": Image.Resampling.NEAREST}
-    return np.asarray(Image.fromarray(image).resize(size, filters[resample]))
+    size = (max(floor, round(w * scale)), max(floor, round(h * scale)))
+    resample = Image.Resampling.BOX if scale < 1 else Image.Resampling.NEAREST
+    return np.asarray(Image.fromarray(image).resize(size, resample))
 
 
 def action_space(params: PromptParams) -> list[str]:
