@@ -26,6 +26,7 @@ import numpy as np
 from step_framework.stages import BuildContext, StageBase
 from step_framework.types import BaseAction, Decision, EpisodeSpec, Interaction, PlannerInput, Subgoal
 
+from .affordances import PICKUPABLE, USUAL_PLACES, containers_to_search
 from .params import HeuristicParams
 from .scene import (
     STRUCTURE,
@@ -33,8 +34,10 @@ from .scene import (
     Sighting,
     direction_words,
     frontier_cells,
+    instances_on_map,
     locate_on_map,
     marker_xy,
+    relative_bearing,
     sight,
     unexplored_near,
     visible_categories,
@@ -65,6 +68,10 @@ class _Memory:
     unreachable: dict[str, int] = field(default_factory=dict)
     walked: list[tuple[float, float]] = field(default_factory=list)
     decisions_without_subgoal: int = 0
+    explores: int = 0  # exploration decisions for this subgoal
+    already: bool = False  # the environment said the subgoal's state already holds
+    searched: list[tuple[float, float]] = field(default_factory=list)  # containers looked into
+    opened: tuple[str, tuple[float, float], str] | None = None  # (container, where, looked for)
 
 
 def target_of(subgoal: Subgoal) -> str | None:
@@ -109,6 +116,7 @@ class HeuristicPlanner(StageBase):
         key = (inp.subgoal_index, subgoal)
         if key != m.subgoal_key:
             m.subgoal_key, m.subgoal_decisions, m.failures, m.looked, m.turns_to_face = key, 0, 0, 0, 0
+            m.explores, m.already = 0, False
         m.subgoal_decisions += 1
         target = target_of(subgoal)
         if subgoal.action == "put" and target is None and seg is not None:
@@ -131,11 +139,18 @@ class HeuristicPlanner(StageBase):
             return Decision("stop")
         self._note_feedback(inp, target)
 
-        seen = sight(inp.observation, seg, target) if seg is not None else None
+        if m.already:
+            thoughts.append(f"The environment says the {target} already is as the subgoal wants; moving on.")
+            return Decision("stop")
+
+        seen = sight(inp.observation, seg, target, self.params.min_target_pixels) if seg is not None else None
         if seen is not None and seen.pixels < self.params.min_target_pixels:
             seen = None
         mapped = self._mapped(inp, target)
         thoughts.append(self._where(target, seen, mapped))
+        tidy = self._close_after_search(inp, subgoal, target, seen, thoughts)
+        if tidy is not None:
+            return tidy
 
         if subgoal.action == "navigate":
             if seen is not None and seen.distance_m <= self.params.navigate_done_m:
@@ -151,7 +166,7 @@ class HeuristicPlanner(StageBase):
         for category, pixels in visible_categories(inp.segmentation).items():
             if category in STRUCTURE or category == held or pixels < self.params.min_target_pixels:
                 continue
-            seen = sight(inp.observation, inp.segmentation, category)
+            seen = sight(inp.observation, inp.segmentation, category, self.params.min_target_pixels)
             if seen is not None and seen.range_m <= self.params.reach_m:
                 return category
         return None
@@ -162,7 +177,9 @@ class HeuristicPlanner(StageBase):
         if not inp.feedback or not inp.history:
             return
         last = inp.history[-1]
-        if last.kind == "interaction":
+        if last.kind == "interaction" and "already" in inp.feedback:
+            self.memory.already = last.completes_subgoal
+        elif last.kind == "interaction":
             self.memory.failures += 1
         elif last.kind == "navigate" and last.target:
             self.memory.unreachable[last.target] = self.memory.unreachable.get(last.target, 0) + 1
@@ -245,7 +262,98 @@ class HeuristicPlanner(StageBase):
                 thoughts.append(f"I walk to the {target} on the map; the local planner finds the path.")
                 return Decision("navigate", target=target)
             thoughts.append(f"The way to the {target} is blocked on the map; I explore instead.")
+        elif (
+            seen is None
+            and target in PICKUPABLE
+            and inp.subgoal is not None
+            and inp.subgoal.action in ("navigate", "pickup")
+            and m.explores >= p.search_after_explores
+        ):
+            search = self._search(inp, target, thoughts)
+            if search is not None:
+                return search
+        m.explores += 1
         return self._explore(inp, thoughts)
+
+    # -- looking inside closed containers ----------------------------------------------------
+
+    def _search(self, inp: PlannerInput, target: str, thoughts: list[str]) -> Decision | None:
+        """Open the nearest unsearched container that may hide ``target`` (None: none left)."""
+        p = self.params
+        m = self.memory
+        pose = inp.observation.pose
+        options: list[tuple[float, str, tuple[float, float]]] = []
+        for rank, category in enumerate(containers_to_search(target)):
+            places: list[tuple[tuple[float, float], float]] = []
+            if inp.semantic_map is not None and inp.rendered_map is not None:
+                places = instances_on_map(inp.semantic_map, category, pose.x, pose.y)
+            if inp.segmentation is not None:
+                seen = sight(inp.observation, inp.segmentation, category, p.min_target_pixels)
+                if seen is not None and seen.world is not None and seen.pixels >= p.min_target_pixels:
+                    places.append((seen.world, seen.distance_m))
+            usual = rank < len(USUAL_PLACES.get(target, ()))
+            for where, distance in places:
+                if any(math.dist(where, done) < 0.6 for done in m.searched):
+                    continue
+                options.append((distance + (0.0 if usual else 2.0), category, where))
+        if not options:
+            return None
+        _, category, where = min(options)
+        seen = sight(inp.observation, inp.segmentation, category, p.min_target_pixels) if inp.segmentation else None
+        here = seen is not None and seen.world is not None and math.dist(seen.world, where) < 1.0
+        if here and seen is not None and seen.range_m <= p.reach_m:
+            m.searched.append(where)
+            m.opened = (category, where, target)
+            thoughts.append(f"The {target} may be inside the {category} in front of me; I open it to look.")
+            return Decision("interaction", action=Interaction.OPEN.value, target=category, target_pixel=seen.pixel)
+        distance = math.hypot(where[0] - pose.x, where[1] - pose.y)
+        thoughts.append(
+            f"I explored without finding the {target}; it may be inside a closed {category}, "
+            f"{distance:.1f} m {direction_words(self._bearing(inp, where))} of me."
+        )
+        if seen is not None and seen.world is not None and here:
+            choice = self._marker_towards(inp, seen.world, seen.distance_m)
+            if choice is not None:
+                thoughts.append(f"Marker {choice[0]} is next to it ({choice[1]:.1f} m away).")
+                return Decision("marker", marker_id=choice[0])
+        nearest = instances_on_map(inp.semantic_map, category, pose.x, pose.y) if inp.semantic_map is not None else []
+        if nearest and math.dist(nearest[0][0], where) < 0.6 and m.unreachable.get(category, 0) < 2:
+            thoughts.append(f"I walk to that {category}.")
+            return Decision("navigate", target=category)
+        choice = self._marker_towards(inp, where, distance)
+        if choice is not None:
+            thoughts.append(f"Marker {choice[0]} leads towards it.")
+            return Decision("marker", marker_id=choice[0])
+        bearing = self._bearing(inp, where)
+        turn = BaseAction.ROTATE_LEFT if bearing > 0 else BaseAction.ROTATE_RIGHT
+        thoughts.append("I turn towards it.")
+        return Decision("base_action", action=turn.value)
+
+    def _close_after_search(
+        self, inp: PlannerInput, subgoal: Subgoal, target: str, seen: Sighting | None, thoughts: list[str]
+    ) -> Decision | None:
+        """Close a container opened while searching once it is no longer needed open."""
+        m = self.memory
+        if m.opened is None:
+            return None
+        category, where, looked_for = m.opened
+        still_looking = subgoal.action in ("navigate", "pickup") and target == looked_for
+        if still_looking and seen is not None:
+            return None  # found it inside: take it first
+        m.opened = None
+        if inp.segmentation is None:
+            return None
+        box = sight(inp.observation, inp.segmentation, category, self.params.min_target_pixels)
+        if box is None or box.world is None or box.range_m > self.params.reach_m or math.dist(box.world, where) > 1.0:
+            return None
+        why = f"the {looked_for} was not inside" if still_looking else f"I have what I needed from it"
+        thoughts.append(f"I close the {category} I opened ({why}).")
+        return Decision("interaction", action=Interaction.CLOSE.value, target=category, target_pixel=box.pixel)
+
+    @staticmethod
+    def _bearing(inp: PlannerInput, where: tuple[float, float]) -> float:
+        pose = inp.observation.pose
+        return relative_bearing(pose.x, pose.y, pose.heading_deg, where[0], where[1])
 
     def _marker_towards(
         self, inp: PlannerInput, goal: tuple[float, float], own_distance: float

@@ -39,6 +39,9 @@ class HeuristicParams(BaseModel):
     max_scan_rotations: int = Field(
         4, ge=0, description="Rotations in place to look around before walking when nothing is known."
     )
+    search_after_explores: int = Field(
+        6, ge=0, description="Exploration decisions without finding an object before opening containers to look inside."
+    )
     max_subgoal_decisions: int = Field(
         40, ge=1, description="Decisions spent on one subgoal before it is skipped (stop)."
     )

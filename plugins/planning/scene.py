@@ -66,14 +66,42 @@ def visible_categories(segmentation: Segmentation) -> dict[str, int]:
     return dict(sorted(pairs, key=lambda p: -p[1]))
 
 
-def sight(observation: Observation, segmentation: Segmentation, category: str) -> Sighting | None:
-    """Where ``category`` is in the view, from its mask and the depth (None if not visible)."""
+def _nearest_instance(mask: np.ndarray, segmentation: Segmentation, depth: np.ndarray, min_pixels: int) -> np.ndarray:
+    """The mask of the nearest instance of the category (the whole mask without instance ids)."""
+    ids = segmentation.instance_ids
+    if ids is None:
+        return mask
+    inside = ids[mask]
+    values, counts = np.unique(inside[inside > 0], return_counts=True)
+    best: tuple[float, int] | None = None
+    for value, n in zip(values, counts):
+        if n < min_pixels and len(values) > 1:
+            continue
+        d = depth[mask & (ids == value)]
+        d = d[d > 0]
+        near = float(np.percentile(d, 10)) if d.size else math.inf
+        if best is None or near < best[0]:
+            best = (near, int(value))
+    return mask & (ids == best[1]) if best is not None else mask
+
+
+def sight(
+    observation: Observation, segmentation: Segmentation, category: str, min_pixels: int = 1
+) -> Sighting | None:
+    """Where the nearest instance of ``category`` is in the view (None if not visible).
+
+    ``pixels`` counts the whole category; the rest describes its nearest instance, and
+    ``pixel`` is one of that instance's own pixels (the one nearest its median).
+    """
     mask = segmentation.mask_of(category)
     count = int(mask.sum())
     if count == 0:
         return None
+    mask = _nearest_instance(mask, segmentation, observation.depth, min_pixels)
     vs, us = np.nonzero(mask)
-    pixel = (int(np.median(us)), int(np.median(vs)))
+    mu, mv = np.median(us), np.median(vs)
+    i = int(np.argmin((us - mu) ** 2 + (vs - mv) ** 2))
+    pixel = (int(us[i]), int(vs[i]))
     depth = observation.depth[vs, us]
     valid = depth > 0
     pose = observation.pose
@@ -160,3 +188,20 @@ def frontier_cells(semantic_map: SemanticMap) -> np.ndarray:
 
 def marker_xy(marker: Marker) -> tuple[float, float]:
     return float(marker.world[0]), float(marker.world[1])
+
+
+def instances_on_map(semantic_map: SemanticMap, category: str, x: float, y: float) -> list[tuple[tuple[float, float], float]]:
+    """Each connected region of ``category`` on the map: its cell nearest to (x, y) and the distance."""
+    channel = semantic_map.category_channel(category)
+    if channel is None or not channel.any():
+        return []
+    count, labels = cv2.connectedComponents(np.asarray(channel).astype(np.uint8), connectivity=8)
+    out = []
+    for label in range(1, count):
+        rows, cols = np.nonzero(labels == label)
+        xs = semantic_map.origin[0] + (cols + 0.5) * semantic_map.resolution
+        ys = semantic_map.origin[1] + (rows + 0.5) * semantic_map.resolution
+        d = np.hypot(xs - x, ys - y)
+        i = int(np.argmin(d))
+        out.append(((float(xs[i]), float(ys[i])), float(d[i])))
+    return sorted(out, key=lambda item: item[1])
