@@ -133,7 +133,7 @@ def system_prompt(params: PromptParams) -> str:
     if params.use_map:
         inputs.append(
             "a top-down semantic map of what you have explored, rotated so that your heading points "
-            "up; you are the arrow, labels name objects, dark cells are obstacles"
+            "up; you are the red arrow, labels name objects, dark cells are obstacles"
         )
     seen = "; ".join(inputs) if inputs else "a text description of the task only"
     lines = [
