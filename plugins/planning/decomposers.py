@@ -25,7 +25,9 @@ class RulesDecomposer(StageBase):
         self.lexicon = lexicon
 
     def decompose(self, episode: EpisodeSpec) -> list[Subgoal]:
-        steps = episode.info.get("step_instructions") if self.params.use_step_instructions else None
+        steps = None
+        if self.params.use_step_instructions:
+            steps = episode.info.get("step_instructions") or episode.info.get("steps")
         if steps:
             return self._from_steps([str(s) for s in steps]) or self._from_goal(episode.instruction)
         return self._from_goal(episode.instruction)

@@ -12,8 +12,8 @@ class RulesParams(BaseModel):
 
     use_step_instructions: bool = Field(
         False,
-        description="Parse the episode's step-by-step sentences (info['step_instructions']) when present, "
-        "instead of the goal instruction.",
+        description="Parse the episode's step-by-step sentences (info['step_instructions'] or info['steps']) "
+        "when present, instead of the goal instruction.",
     )
 
 

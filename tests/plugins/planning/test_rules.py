@@ -140,3 +140,64 @@ def test_expand_without_object_is_empty():
     from step_plugins.planning.language import TaskParse
 
     assert expand(TaskParse("objectnav")) == []
+
+
+def test_step_by_step_mode_reads_the_episode_sentences():
+    steps = ["Walk to the fridge.", "Open the refrigerator.", "Take the apple.", "Shut the fridge."]
+    episode = EpisodeSpec("e", "pick_and_place_simple", "Put an apple on the counter.", info={"steps": steps})
+    got = RulesDecomposer(RulesParams(use_step_instructions=True), LEX).decompose(episode)
+    assert [(s.action, s.target) for s in got] == [("navigate", "Fridge"), ("open", "Fridge"), ("pickup", "Apple"),
+                                                   ("close", "Fridge")]
+    plain = RulesDecomposer(RulesParams(), LEX).decompose(episode)
+    assert [s.action for s in plain] == ["navigate", "pickup", "navigate", "put"]
+
+
+def test_agreement_with_generated_tasks():
+    """Rules vs the generator's ground truth on generated scenes (no SAPIEN needed).
+
+    The instruction never says an object starts inside a closed cabinet/fridge/drawer (the
+    ground truth then opens it first), so exact agreement is below 1 for those; every other
+    subgoal list must match exactly.
+    """
+    from step_plugins.sapien_env.layout import generate
+    from step_plugins.sapien_env.tasks import TASK_TYPES, TaskGenerator, instruction_texts
+    from step_plugins.sapien_env.world import AgentState, World
+
+    total = exact = explained = 0
+    for seed in range(12):
+        layout = generate(seed, 1 + seed % 3)
+        for task_type in TASK_TYPES:
+            world = World.from_layout(layout, AgentState(0, 0, 0, 30))
+            rng = random.Random(f"{seed}:{task_type}")
+            task = TaskGenerator(world, rng).generate(task_type)
+            if task is None:
+                continue
+            goal, _, _ = instruction_texts(task, rng)
+            got = decompose(goal)
+            truth = [tuple(s) for s in task.subgoals]
+            total += 1
+            if got == truth:
+                exact += 1
+            elif got == _fetch_from_open_container_as_plain(truth):
+                explained += 1
+            else:
+                raise AssertionError(f"{goal}\n truth {truth}\n got   {got}")
+    assert total >= 50 and exact / total >= 0.6 and exact + explained == total
+
+
+def _fetch_from_open_container_as_plain(truth):
+    """Ground truth with every "navigate C, open C, pickup X, close C" read as "navigate X, pickup X"."""
+    out, i = [], 0
+    while i < len(truth):
+        window = truth[i : i + 4]
+        if (
+            len(window) == 4
+            and [w[0] for w in window] == ["navigate", "open", "pickup", "close"]
+            and window[0][1] == window[1][1] == window[3][1]
+        ):
+            out += [("navigate", window[2][1], None), ("pickup", window[2][1], None)]
+            i += 4
+        else:
+            out.append(truth[i])
+            i += 1
+    return out
