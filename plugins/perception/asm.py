@@ -136,6 +136,17 @@ class AsmRenderer(StageBase):
         r0, c0 = max(r0, 0), max(c0, 0)
         r1, c1 = min(r1 + 1, rows_n), min(c1 + 1, cols_n)
         lut = self.colours(m.categories)
+        if r1 > r0 and c1 > c0:
+            # shrink to the explored part of the crop (every mapped cell is explored), padded
+            # so that dilation at its edge is unchanged
+            seen = m.grid[SemanticMap.EXPLORED, r0:r1, c0:c1]
+            seen_rows, seen_cols = np.flatnonzero(seen.any(axis=1)), np.flatnonzero(seen.any(axis=0))
+            if seen_rows.size == 0:
+                r1 = r0
+            else:
+                pad = int(round(p.dilation_m / m.resolution)) + 1
+                r0, r1 = max(r0, r0 + seen_rows[0] - pad), min(r1, r0 + seen_rows[-1] + 1 + pad)
+                c0, c1 = max(c0, c0 + seen_cols[0] - pad), min(c1, c0 + seen_cols[-1] + 1 + pad)
         if r1 <= r0 or c1 <= c0:
             codes = np.zeros((size, size), dtype=np.uint16)
         else:
@@ -230,10 +241,12 @@ class AsmRenderer(StageBase):
         n_codes = len(m.categories) + CATEGORY
         where = np.flatnonzero(is_category.ravel())
         key = blobs.ravel()[where].astype(np.int64) * n_codes + small.ravel()[where]
-        groups, inverse, area = np.unique(key, return_inverse=True, return_counts=True)
         ys, xs = np.divmod(where, small.shape[1])
-        cx = np.bincount(inverse, weights=xs) / area
-        cy = np.bincount(inverse, weights=ys) / area
+        counts = np.bincount(key)
+        groups = np.flatnonzero(counts)  # (blob, code) pairs present
+        area = counts[groups]
+        cx = np.bincount(key, weights=xs)[groups] / area
+        cy = np.bincount(key, weights=ys)[groups] / area
         min_area = max(1, int(p.min_region_cells * (px_per_cell / step) ** 2))
         focus_rank = {name: i for i, name in enumerate(focus)}
         candidates = []

@@ -1,17 +1,19 @@
 """Force-directed placement of map labels, with a final pass that guarantees no overlaps.
 
 Boxes start just above their anchors. Each iteration pushes overlapping pairs apart along the
-axis of least overlap, pushes boxes off the keep-out boxes (the agent), pulls every box back
-towards its anchor with a spring and keeps it inside the image. A final greedy pass in
-priority order keeps a box where the forces left it if it is free; otherwise it tries
-positions on growing rings around the anchor, and drops the label only when no free place
-exists (the highest-priority labels are placed first, so they are never the ones dropped).
+axis of least overlap (each box of a pair moves half the overlap; a box covering a keep-out
+box, e.g. the agent, moves all of it), pulls every box back towards its anchor with a spring
+and keeps it inside the image; it stops early once nothing overlaps. A final greedy pass in
+priority order keeps a box where the forces left it if that place is free; otherwise it takes
+the first free place on growing rings around the anchor, and drops the label only when no
+free place exists (the highest-priority labels are placed first, so they are never dropped
+for a lower-priority one).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 import numpy as np
 
@@ -46,42 +48,43 @@ def place_labels(
     anchors = np.asarray(anchors, dtype=np.float64)
     half = np.asarray(sizes, dtype=np.float64) / 2.0 + gap / 2.0
     width, height = bounds
-    lo, hi = half, np.array([width, height]) - half
-    offset = np.stack([np.zeros(n), -(half[:, 1] + 3.0)], axis=1)
-    pos = np.clip(anchors + offset, lo, np.maximum(lo, hi))
-    fixed = np.array([((b[0] + b[2]) / 2, (b[1] + b[3]) / 2, (b[2] - b[0]) / 2, (b[3] - b[1]) / 2) for b in keep_out])
-    for _ in range(iterations):
-        delta = pos[:, None, :] - pos[None, :, :]  # i − j
-        reach = half[:, None, :] + half[None, :, :]
-        over = reach - np.abs(delta)
-        hit = (over[..., 0] > 0) & (over[..., 1] > 0)
-        np.fill_diagonal(hit, False)
-        push = np.zeros_like(pos)
-        if hit.any():
-            axis_x = over[..., 0] < over[..., 1]
-            sign = np.where(delta >= 0, 1.0, -1.0)
-            # identical centres: break the tie by index so the pair separates
-            tie = (delta == 0) & hit[..., None]
-            sign = np.where(tie, np.where(np.arange(n)[:, None, None] > np.arange(n)[None, :, None], 1.0, -1.0), sign)
-            px = np.where(hit & axis_x, over[..., 0] * sign[..., 0] / 2, 0.0).sum(axis=1)
-            py = np.where(hit & ~axis_x, over[..., 1] * sign[..., 1] / 2, 0.0).sum(axis=1)
-            push += np.stack([px, py], axis=1)
-        if len(fixed):
-            d = pos[:, None, :] - fixed[None, :, :2]
-            reach_f = half[:, None, :] + fixed[None, :, 2:]
-            over_f = reach_f - np.abs(d)
-            hit_f = (over_f[..., 0] > 0) & (over_f[..., 1] > 0)
-            if hit_f.any():
-                axis_x = over_f[..., 0] < over_f[..., 1]
-                sign = np.where(d >= 0, 1.0, -1.0)
-                px = np.where(hit_f & axis_x, over_f[..., 0] * sign[..., 0], 0.0).sum(axis=1)
-                py = np.where(hit_f & ~axis_x, over_f[..., 1] * sign[..., 1], 0.0).sum(axis=1)
-                push += np.stack([px, py], axis=1)
-        if not push.any():
-            break  # no overlaps left: the final pass keeps these spots
-        spring = 0.05 * (anchors + offset - pos)
-        pos = np.clip(pos + push + spring, lo, np.maximum(lo, hi))
+    lo, hi = half, np.maximum(half, np.array([width, height]) - half)
+    target = anchors + np.stack([np.zeros(n), -(half[:, 1] + 3.0)], axis=1)
+    pos = np.clip(target, lo, hi)
+    if iterations > 0:
+        pos = _relax(pos, half, target, keep_out, lo, hi, iterations)
     return _final_pass(anchors, half, pos, (width, height), keep_out, gap)
+
+
+def _relax(pos, half, target, keep_out, lo, hi, iterations) -> np.ndarray:
+    n = len(pos)
+    fixed = np.array([((b[0] + b[2]) / 2, (b[1] + b[3]) / 2, (b[2] - b[0]) / 2, (b[3] - b[1]) / 2)
+                      for b in keep_out]).reshape(-1, 4)
+    all_half = np.vstack([half, fixed[:, 2:]])
+    reach = half[:, None, :] + all_half[None, :, :]  # n × (n + k) × 2
+    # a movable pair shares the push; a keep-out box does not move, so the label takes it all
+    share = np.concatenate([np.full(n, 0.5), np.ones(len(fixed))])[None, :]
+    # identical centres: break the tie by index so that the pair separates
+    tie_sign = np.where(np.arange(n)[:, None] >= np.arange(n + len(fixed))[None, :], 1.0, -1.0)
+    not_self = ~np.eye(n, n + len(fixed), dtype=bool)
+    centres = np.vstack([pos, fixed[:, :2]])
+    for i in range(iterations):
+        if i:  # the spring acts before the overlaps are resolved, so a pass ends resolved
+            pos = np.clip(pos + 0.05 * (target - pos), lo, hi)
+        centres[:n] = pos
+        delta = pos[:, None, :] - centres[None, :, :]
+        over = reach - np.abs(delta)
+        hit = (over[..., 0] > 0) & (over[..., 1] > 0) & not_self
+        if not hit.any():
+            break
+        along_x = over[..., 0] < over[..., 1]
+        sign = np.where(delta > 0, 1.0, np.where(delta < 0, -1.0, tie_sign[..., None]))
+        amount = np.where(hit, share, 0.0)
+        # resolve a little past touching, so rounding cannot leave a hair-thin overlap
+        push_x = (amount * along_x * (over[..., 0] + 0.1) * sign[..., 0]).sum(axis=1)
+        push_y = (amount * ~along_x * (over[..., 1] + 0.1) * sign[..., 1]).sum(axis=1)
+        pos = np.clip(pos + np.stack([push_x, push_y], axis=1), lo, hi)
+    return pos
 
 
 def _final_pass(
@@ -102,7 +105,17 @@ def _final_pass(
             out.append(None)
             continue
         found: np.ndarray | None = None
-        for centres in _candidate_rings(pos[i], anchors[i], hh, reach):
+        # the force layout's spot, or just above / below the anchor (plain Python: fast)
+        boxes_py = placed.tolist()
+        for cu, cv in ((pos[i, 0], pos[i, 1]), (anchors[i, 0], anchors[i, 1] - hh - 3.0),
+                       (anchors[i, 0], anchors[i, 1] + hh + 3.0)):
+            cu = min(max(float(cu), hw), width - hw)
+            cv = min(max(float(cv), hh), height - hh)
+            box = (cu - hw, cv - hh, cu + hw, cv + hh)
+            if not any(overlaps(box, other) for other in boxes_py):
+                found = np.array(box)
+                break
+        for centres in () if found is not None else _rings_by_batch(anchors[i], reach):
             cu = np.clip(centres[:, 0], hw, width - hw)
             cv = np.clip(centres[:, 1], hh, height - hh)
             boxes = np.stack([cu - hw, cv - hh, cu + hw, cv + hh], axis=1)
@@ -120,17 +133,29 @@ def _final_pass(
             out.append(None)
             continue
         placed = np.vstack([placed, found[None, :]])
-        m = gap / 2.0  # the stored boxes carry half the gap on each side; the returned ones do not
+        m = gap / 2.0  # stored boxes carry half the gap on each side; the returned ones do not
         out.append((float(found[0] + m), float(found[1] + m), float(found[2] - m), float(found[3] - m)))
     return out
 
 
-def _candidate_rings(start: np.ndarray, anchor: np.ndarray, hh: float, reach: float):
-    """Candidate box centres: the force layout's spot, above/below the anchor, then rings."""
-    yield np.array([[start[0], start[1]], [anchor[0], anchor[1] - hh - 3.0], [anchor[0], anchor[1] + hh + 3.0]])
-    radius = 6.0
-    while radius <= reach:
+def _rings(anchor: np.ndarray, r_from: float, r_to: float) -> np.ndarray:
+    """Points on rings around ``anchor`` with radii r_from, …, < r_to, about 6 px apart."""
+    points = []
+    radius = r_from
+    while radius < r_to:
         steps = max(8, int(2 * math.pi * radius / 6.0))
         a = 2 * math.pi * np.arange(steps) / steps - math.pi / 2
-        yield np.stack([anchor[0] + radius * np.cos(a), anchor[1] + radius * np.sin(a)], axis=1)
+        points.append(np.stack([anchor[0] + radius * np.cos(a), anchor[1] + radius * np.sin(a)], axis=1))
         radius = radius * 1.25 + 6.0
+    return np.vstack(points) if points else np.zeros((0, 2))
+
+
+def _rings_by_batch(anchor: np.ndarray, reach: float) -> Iterator[np.ndarray]:
+    """Candidate box centres on rings around the anchor, in batches of growing radius."""
+    r = 6.0
+    for r_to in (60.0, 200.0, reach + 1.0):
+        ring = _rings(anchor, r, r_to)
+        if len(ring):
+            yield ring
+        while r < r_to:
+            r = r * 1.25 + 6.0

@@ -152,4 +152,4 @@ class AsmParams(BaseModel):
     coarse_categories: tuple[str, ...] = Field(
         COARSE, description="receptacles and furniture; finer categories win a cell over them"
     )
-    layout_iterations: int = Field(80, ge=0, le=2000, description="force-directed label layout iterations")
+    layout_iterations: int = Field(20, ge=0, le=2000, description="force-directed label layout iterations")

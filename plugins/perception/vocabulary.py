@@ -18,5 +18,6 @@ COARSE: tuple[str, ...] = (
     "Desk", "DiningTable", "Drawer", "Dresser", "Fridge", "GarbageCan", "HandTowelHolder",
     "LaundryHamper", "Microwave", "Ottoman", "Safe", "Shelf", "SideTable", "Sink", "SinkBasin",
     "Sofa", "StoveBurner", "Stove", "TVStand", "Toilet", "ToiletPaperHanger", "TowelHolder",
-    "Television", "Floor", "Carpet", "Wall", "Door", "Window", "Countertop",
+    "Television", "Toaster", "CoffeeMachine", "FloorLamp", "Floor", "Carpet", "Wall", "Door",
+    "Window",
 )

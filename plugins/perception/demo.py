@@ -1,0 +1,85 @@
+"""A short perception run for the check scripts and docs: turn on the spot, perceive each view.
+
+``run("synthetic")`` uses the analytic kitchen of :mod:`.synthetic` (no simulator);
+``run("sapien")`` (or any registered environment) builds that environment through the
+plugin registry and turns in its first episode. Every stage is built with default params.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from step_framework.stages import BuildContext
+from step_framework.types import Action, MarkerSet, Observation, Pose2D, RenderedMap, Segmentation, SemanticMap
+
+from . import synthetic
+from .asm import AsmRenderer
+from .gt import GtSegmenter
+from .params import AsmParams, SomParams, VoxelParams
+from .som import SomPrompter
+from .voxel import VoxelMapper
+
+
+@dataclass
+class DemoResult:
+    observation: Observation
+    segmentation: Segmentation
+    markers: MarkerSet
+    semantic_map: SemanticMap
+    rendered: RenderedMap
+    focus: tuple[str, ...]
+
+
+def run(environment: str = "synthetic", turns: int = 5, focus: tuple[str, ...] = ("Apple", "DiningTable")) -> DemoResult:
+    """Perceive ``turns`` views (90° apart, the last one facing the first heading's right)."""
+    if environment == "synthetic":
+        scene = synthetic.kitchen()
+        categories = synthetic.KITCHEN_CATEGORIES
+        poses = synthetic.turn_poses(-1.6, -0.4, steps=4, start_deg=180.0)
+        observations = [synthetic.render(scene, p) for p in poses] + [synthetic.render(scene, Pose2D(-1.6, -0.4, 10.0))]
+        observations = observations[:turns]
+        env = None
+    else:
+        from step_framework.plugins import load_plugins
+
+        spec = load_plugins().stages.get("environment", environment)
+        env = spec.build(spec.params(), BuildContext(seed=0))
+        episode = env.episodes()[0]
+        categories = tuple(env.categories())
+        observations = [env.reset(episode)]
+        for _ in range(turns - 1):
+            observations.append(env.step(Action("RotateLeft")))
+    try:
+        segmenter = GtSegmenter(categories)
+        mapper = VoxelMapper(VoxelParams(), categories)
+        for obs in observations:
+            seg = segmenter.segment(obs)
+            semantic_map = mapper.update(obs, seg)
+        markers = SomPrompter(SomParams()).prompt(observations[-1], seg)
+        present = tuple(f for f in focus if f in semantic_map.categories)
+        rendered = AsmRenderer(AsmParams()).render(semantic_map, focus=present)
+        return DemoResult(observations[-1], seg, markers, semantic_map, rendered, present)
+    finally:
+        if env is not None:
+            env.close()
+
+
+def raw_map_image(semantic_map: SemanticMap, crop_m: float = 12.0):
+    """The raw map M_t as an RGB image (north up): obstacles dark, explored light, categories coloured."""
+    import numpy as np
+
+    from . import palette
+
+    m = semantic_map
+    colours = palette.category_colours(len(m.categories))
+    image = np.empty(m.grid.shape[1:] + (3,), dtype=np.uint8)
+    image[:] = palette.UNEXPLORED
+    image[m.explored > 0] = palette.FREE
+    image[m.obstacle > 0] = palette.OBSTACLE
+    for i in range(len(m.categories)):
+        image[m.grid[2 + i] > 0] = colours[i]
+    r, c = m.world_to_cell(m.agent_pose.x, m.agent_pose.y)
+    half = int(crop_m / m.resolution / 2)
+    image[max(r - 1, 0):r + 2, max(c - 1, 0):c + 2] = palette.AGENT
+    crop = image[max(r - half, 0):r + half, max(c - half, 0):c + half]
+    return np.ascontiguousarray(crop[::-1])  # row = y grows upwards on screen
