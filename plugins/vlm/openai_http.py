@@ -59,7 +59,7 @@ def chat_body(prompt: Prompt, model: str, generation: GenerationParams, seed: in
                 for part in parts
             ]
         messages.append({"role": message["role"], "content": content})
-    return {
+    body = {
         "model": model,
         "messages": messages,
         "max_tokens": generation.max_new_tokens,
@@ -67,6 +67,9 @@ def chat_body(prompt: Prompt, model: str, generation: GenerationParams, seed: in
         "top_p": generation.top_p,
         "seed": seed,
     }
+    if generation.top_k:
+        body["top_k"] = generation.top_k  # a vLLM / SGLang extension of the API
+    return body
 
 
 def _message_text(content: Any) -> str:

@@ -39,6 +39,7 @@ class GenerationParams(BaseModel):
     max_new_tokens: int = Field(512, ge=1, description="most tokens one answer may have")
     temperature: float = Field(0.0, ge=0.0, description="0 = greedy decoding")
     top_p: float = Field(1.0, gt=0.0, le=1.0, description="nucleus sampling mass (temperature > 0)")
+    top_k: int = Field(0, ge=0, description="top-k sampling (temperature > 0); 0 = off")
     seed: int = Field(0, description="sampling seed, offset by each episode's seed")
 
 

@@ -147,7 +147,7 @@ class QwenVLBackend:
         kwargs: dict[str, Any] = {"max_new_tokens": generation.max_new_tokens, "do_sample": sample}
         if sample:
             torch.manual_seed(seed)
-            kwargs.update(temperature=generation.temperature, top_p=generation.top_p)
+            kwargs.update(temperature=generation.temperature, top_p=generation.top_p, top_k=generation.top_k)
         else:
             kwargs.update(temperature=None, top_p=None, top_k=None)
         pad = self.processor.tokenizer.pad_token_id
