@@ -115,3 +115,29 @@ def test_bad_params_are_rejected():
         QwenVLPlannerParams(device="gpu")
     with pytest.raises(pydantic.ValidationError):
         QwenVLPlannerParams(dtype="float8")
+
+
+def test_release_file_layout_loads(tiny_models, tmp_path, make_planner_input):
+    """Hub releases ship preprocessor_config.json (torchvision class name) and chat_template.json."""
+    import json
+    import shutil
+
+    from transformers import AutoTokenizer
+
+    src, dst = tiny_models.qwen_vl, tmp_path / "release"
+    dst.mkdir()
+    for name in ("config.json", "model.safetensors", "generation_config.json"):
+        shutil.copy(src / name, dst / name)
+    tokenizer = AutoTokenizer.from_pretrained(src)
+    tokenizer.chat_template = None
+    tokenizer.save_pretrained(dst)
+    image_config = json.loads((src / "processor_config.json").read_text())["image_processor"]
+    image_config.update(image_processor_type="Qwen2VLImageProcessor", processor_class="Qwen2_5_VLProcessor")
+    (dst / "preprocessor_config.json").write_text(json.dumps(image_config))
+    (dst / "chat_template.json").write_text(json.dumps({"chat_template": (src / "chat_template.jinja").read_text()}))
+    planner = _planner(dst, generation={"max_new_tokens": 4}, local_files_only=True)
+    try:
+        assert type(planner.backend.processor.image_processor).__name__ == "Qwen2VLImageProcessorPil"
+        assert planner.decide(make_planner_input()).tokens_in > 100
+    finally:
+        planner.close()
