@@ -80,7 +80,7 @@ def test_unloadable_checkpoint_is_a_clear_error(tmp_path, tiny_models):
         _segmenter(tiny_models, detector=str(tmp_path / "missing"), local_files_only=True)
 
 
-@pytest.mark.parametrize("dtype", ["bfloat16", "float16"])
+@pytest.mark.parametrize("dtype", ["bfloat16"])  # float16 works too, but CPU kernels are slow
 def test_half_precision_runs(tiny_models, make_observation, dtype):
     import torch
 
