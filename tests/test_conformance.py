@@ -35,26 +35,31 @@ def test_params_reject_unknown_fields(spec):
         spec.params.model_validate({"surely_not_a_field": 1})
 
 
+def _stage_class(spec) -> type:
+    """The class a stage's factory builds: the factory itself, or its return annotation."""
+    factory = spec.resolve_factory()
+    if inspect.isclass(factory):
+        return factory
+    returned = inspect.get_annotations(factory).get("return")
+    if isinstance(returned, str):
+        returned = getattr(inspect.getmodule(factory), returned, None)
+    assert inspect.isclass(returned), f"cannot tell which class {_id(spec)} builds: annotate the factory's return type"
+    return returned
+
+
 @pytest.mark.parametrize("spec", SPECS, ids=_id)
 def test_stage_is_documented(spec):
     assert spec.summary, f"{_id(spec)} has no summary for `step-run plugins`"
     assert inspect.getdoc(spec.params), f"{spec.params.__name__} has no docstring"
     undocumented = [n for n, f in spec.params.model_fields.items() if not f.description]
     assert not undocumented, f"{spec.params.__name__} fields without a description: {undocumented}"
-    factory = spec.resolve_factory()
-    assert inspect.getdoc(factory), f"factory of {_id(spec)} has no docstring"
+    cls = _stage_class(spec)
+    assert cls.__doc__, f"{cls.__name__} ({_id(spec)}) has no docstring"
 
 
 @pytest.mark.parametrize("spec", SPECS, ids=_id)
 def test_stage_class_has_the_protocol_methods(spec):
-    factory = spec.resolve_factory()
-    hints = inspect.get_annotations(factory, eval_str=False) if not inspect.isclass(factory) else {}
-    cls = factory if inspect.isclass(factory) else None
-    if cls is None:
-        returned = hints.get("return")
-        module = inspect.getmodule(factory)
-        cls = getattr(module, returned, None) if isinstance(returned, str) else returned
-    assert inspect.isclass(cls), f"cannot tell which class {_id(spec)} builds: annotate the factory's return type"
+    cls = _stage_class(spec)
     missing = [m for m in protocol_methods(spec.kind) if not callable(getattr(cls, m, None))]
     assert not missing, f"{cls.__name__} lacks {missing} of the {spec.kind} protocol"
 
