@@ -1,6 +1,6 @@
 """Write the Annotated Semantic Map (what the planner sees) to a PNG.
 
-    .venv/bin/python scripts/show_asm.py [--env synthetic|sapien] [--out asm.png] [--no-heading-up]
+    .venv/bin/python scripts/show_asm.py [--env synthetic|sapien_room|sapien] [--out asm.png] [--no-heading-up]
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from step_plugins.perception.params import AsmParams
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--env", default="synthetic", help="synthetic (analytic kitchen) or an environment name")
+    parser.add_argument("--env", default="synthetic", help="synthetic (analytic kitchen), sapien_room (the kitchen rendered by SAPIEN) or an environment name")
     parser.add_argument("--out", default="asm.png")
     parser.add_argument("--no-heading-up", action="store_true", help="world +y up (the ablation)")
     args = parser.parse_args()

@@ -1,6 +1,6 @@
 """Write the raw semantic map M_t (north up, a 12 m crop around the agent) to a PNG.
 
-    .venv/bin/python scripts/show_map.py [--env synthetic|sapien] [--out map.png] [--scale 2]
+    .venv/bin/python scripts/show_map.py [--env synthetic|sapien_room|sapien] [--out map.png] [--scale 2]
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from step_plugins.perception.demo import raw_map_image, run
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--env", default="synthetic", help="synthetic (analytic kitchen) or an environment name")
+    parser.add_argument("--env", default="synthetic", help="synthetic (analytic kitchen), sapien_room (the kitchen rendered by SAPIEN) or an environment name")
     parser.add_argument("--out", default="map.png")
     parser.add_argument("--scale", type=int, default=2, help="pixels per map cell")
     args = parser.parse_args()

@@ -1,6 +1,6 @@
 """Write the prompted view (numbered SoM markers on the egocentric image) to a PNG.
 
-    .venv/bin/python scripts/show_markers.py [--env synthetic|sapien] [--out markers.png]
+    .venv/bin/python scripts/show_markers.py [--env synthetic|sapien_room|sapien] [--out markers.png]
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from step_plugins.perception.demo import run
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--env", default="synthetic", help="synthetic (analytic kitchen) or an environment name")
+    parser.add_argument("--env", default="synthetic", help="synthetic (analytic kitchen), sapien_room (the kitchen rendered by SAPIEN) or an environment name")
     parser.add_argument("--out", default="markers.png")
     args = parser.parse_args()
     result = run(args.env)

@@ -1,6 +1,7 @@
 """A short perception run for the check scripts and docs: turn on the spot, perceive each view.
 
-``run("synthetic")`` uses the analytic kitchen of :mod:`.synthetic` (no simulator);
+``run("synthetic")`` uses the analytic kitchen of :mod:`.synthetic` (no simulator),
+``run("sapien_room")`` the same kitchen rendered by SAPIEN (:mod:`.sapien_room`), and
 ``run("sapien")`` (or any registered environment) builds that environment through the
 plugin registry and turns in its first episode. Every stage is built with default params.
 """
@@ -32,13 +33,19 @@ class DemoResult:
 
 def run(environment: str = "synthetic", turns: int = 5, focus: tuple[str, ...] = ("Apple", "DiningTable")) -> DemoResult:
     """Perceive ``turns`` views (90° apart, the last one facing the first heading's right)."""
-    if environment == "synthetic":
+    env = None
+    if environment in ("synthetic", "sapien_room"):
         scene = synthetic.kitchen()
         categories = synthetic.KITCHEN_CATEGORIES
-        poses = synthetic.turn_poses(-1.6, -0.4, steps=4, start_deg=180.0)
-        observations = [synthetic.render(scene, p) for p in poses] + [synthetic.render(scene, Pose2D(-1.6, -0.4, 10.0))]
-        observations = observations[:turns]
-        env = None
+        poses = synthetic.turn_poses(-1.6, -0.4, steps=4, start_deg=180.0) + [Pose2D(-1.6, -0.4, 10.0)]
+        if environment == "synthetic":
+            observations = [synthetic.render(scene, p) for p in poses[:turns]]
+        else:
+            from .sapien_room import SapienRoom
+
+            room = SapienRoom(scene)
+            observations = [room.render(p) for p in poses[:turns]]
+            room.close()
     else:
         from step_framework.plugins import load_plugins
 
