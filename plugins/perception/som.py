@@ -47,15 +47,18 @@ class SomPrompter(StageBase):
         pixels, z = project_points(world, observation.intrinsics, observation.camera_to_world)
         return world, pixels, z
 
-    def select(self, observation: Observation, segmentation: Segmentation | None) -> list[int]:
-        """Indices into the grid of the markers kept, in id order."""
+    def select(
+        self, observation: Observation, segmentation: Segmentation | None
+    ) -> tuple[list[int], np.ndarray, np.ndarray]:
+        """Grid indices of the markers kept (in id order), with the grid's world points and pixels."""
         p = self.params
         h, w = observation.depth.shape
         world, pixels, z = self.candidates(observation)
-        ui = np.rint(pixels[:, 0]).astype(np.int64) if len(pixels) else np.zeros(0, np.int64)
-        vi = np.rint(pixels[:, 1]).astype(np.int64) if len(pixels) else np.zeros(0, np.int64)
+        front = z > 1e-6
+        safe = np.where(front[:, None] & np.isfinite(pixels), np.clip(pixels, -1e6, 1e6), -1.0)
+        ui, vi = np.rint(safe[:, 0]).astype(np.int64), np.rint(safe[:, 1]).astype(np.int64)
         c = p.clearance_px
-        ok = (z > 1e-6) & (ui >= c) & (ui < w - c) & (vi >= c) & (vi < h - c)
+        ok = front & (ui >= c) & (ui < w - c) & (vi >= c) & (vi < h - c)
         idx = np.flatnonzero(ok)
         ui, vi, zc = ui[idx], vi[idx], z[idx]
         observed = observation.depth[vi, ui]
@@ -70,7 +73,7 @@ class SomPrompter(StageBase):
         else:
             walkable = np.abs(observed - zc) <= tolerance
         idx = idx[visible & walkable]
-        return self._thin(pixels[idx], idx, self._spacing(w))
+        return self._thin(pixels[idx], idx, self._spacing(w)), world, pixels
 
     def _thin(self, pixels: np.ndarray, idx: np.ndarray, spacing: float) -> list[int]:
         """Greedy thinning in id order: drop a point closer than ``spacing`` to a kept one."""
@@ -109,8 +112,7 @@ class SomPrompter(StageBase):
         return 2.4 * self._radius(width)
 
     def prompt(self, observation: Observation, segmentation: Segmentation | None) -> MarkerSet:
-        kept = self.select(observation, segmentation)
-        world, pixels, _ = self.candidates(observation) if kept else (None, None, None)
+        kept, world, pixels = self.select(observation, segmentation)
         markers: dict[int, Marker] = {}
         for marker_id, i in enumerate(kept, start=1):
             markers[marker_id] = Marker(
