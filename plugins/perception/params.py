@@ -29,8 +29,10 @@ class GtParams(BaseModel):
 class NoisyParams(BaseModel):
     """Params of the ``noisy`` segmenter: a wrapped segmenter plus seeded, controlled errors.
 
-    Per-instance errors draw one uniform number per (instance id, error kind) from a hash of the
-    seed, the episode's seed and (with ``persistence: frame``) the frame counter, so a run is
+    The defaults are a moderate detector (10 % of instances missed, 5 % confused, half of the
+    masks eroded by 2 px, 5 % of frames without floor, 10 % of floor patches lost); set a rate
+    to 0 to switch that error off. Per-instance errors draw one uniform number per
+    (instance id, error kind) from a hash of the seed, the episode's seed and (with ``persistence: frame``) the frame counter, so a run is
     reproducible and ``persistence: episode`` keeps an instance missed for the whole episode.
     """
 
@@ -40,22 +42,22 @@ class NoisyParams(BaseModel):
     base_params: dict[str, Any] = Field(default_factory=dict, description="params of the wrapped segmenter")
     seed: int | None = Field(None, description="noise seed; None = the recipe's seed")
     miss_instance_rate: float = Field(
-        0.0, ge=0.0, le=1.0, description="probability that an object instance is not segmented at all (-1)"
+        0.1, ge=0.0, le=1.0, description="probability that an object instance is not segmented at all (-1)"
     )
     confusion_rate: float = Field(
-        0.0, ge=0.0, le=1.0, description="probability that an object instance gets another object category"
+        0.05, ge=0.0, le=1.0, description="probability that an object instance gets another object category"
     )
     boundary_px: int = Field(
-        0, ge=-20, le=20, description="boundary error in pixels: negative erodes object masks, positive dilates them"
+        -2, ge=-20, le=20, description="boundary error in pixels: negative erodes object masks, positive dilates them"
     )
     boundary_rate: float = Field(
-        1.0, ge=0.0, le=1.0, description="fraction of object instances whose boundary is perturbed by boundary_px"
+        0.5, ge=0.0, le=1.0, description="fraction of object instances whose boundary is perturbed by boundary_px"
     )
     missed_floor_rate: float = Field(
-        0.0, ge=0.0, le=1.0, description="probability per frame that the whole floor (traversable mask) is missed"
+        0.05, ge=0.0, le=1.0, description="probability per frame that the whole floor (traversable mask) is missed"
     )
     floor_patch_rate: float = Field(
-        0.0, ge=0.0, le=1.0, description="fraction of floor patches (patch_px squares) dropped from the mask"
+        0.1, ge=0.0, le=1.0, description="fraction of floor patches (patch_px squares) dropped from the mask"
     )
     patch_px: int = Field(16, ge=2, le=256, description="side of a floor patch in pixels")
     persistence: Literal["frame", "episode"] = Field(

@@ -19,8 +19,12 @@ def obs(kitchen):
     return synthetic.render(kitchen, POSE)
 
 
+NO_NOISE = dict(miss_instance_rate=0.0, confusion_rate=0.0, boundary_px=0, missed_floor_rate=0.0,
+                floor_patch_rate=0.0)
+
+
 def _noisy(categories, seed=0, **kw) -> NoisySegmenter:
-    noisy = NoisySegmenter(GtSegmenter(categories), NoisyParams(**kw), seed)
+    noisy = NoisySegmenter(GtSegmenter(categories), NoisyParams(**{**NO_NOISE, **kw}), seed)
     noisy.reset(EpisodeSpec("e", "t", "", seed=3))
     return noisy
 
@@ -101,6 +105,14 @@ def test_seeded_reproducible_and_persistent(obs, categories):
     sticky = _noisy(categories, seed=5, floor_patch_rate=0.3, persistence="episode")
     first = sticky.segment(obs).traversable
     assert all(np.array_equal(first, sticky.segment(obs).traversable) for _ in range(3))
+
+
+def test_defaults_are_noisy(obs, categories):
+    clean = GtSegmenter(categories).segment(obs)
+    noisy = NoisySegmenter(GtSegmenter(categories), NoisyParams(), 0)
+    noisy.reset(EpisodeSpec("e", "t", "", seed=3))
+    frames = [noisy.segment(obs) for _ in range(5)]
+    assert all((f.class_ids != clean.class_ids).any() for f in frames)
 
 
 def test_builds_through_the_registry_and_validates_params():
