@@ -1,0 +1,398 @@
+"""The privileged expert: shortest action sequences on the ground-truth navigation lattice.
+
+Navigation is a breadth-first search over (lattice point, heading) states with the agent's own
+actions (MoveAhead along the four axis headings, RotateLeft/Right); interaction poses are the
+states (plus a camera pitch) from which the target is within reach and geometrically visible
+(its sample points project into the image and no wall or furniture box blocks the ray). The
+cheapest pose by action count wins. The expert is closed-loop: before each interaction it checks
+the rendered segmentation, and a pose whose render does not show the target is black-listed and
+the next best one is tried.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from step_framework.types import Action
+
+from .camera import intrinsics
+from .layout import GRID, Layout
+from .tasks import OBJECTNAV_SUCCESS_M
+from .world import ARM_LOW, PITCH_RANGE, PITCH_STEP, World
+
+INTERACTION_OF = {
+    "pickup": "PickupObject",
+    "put": "PutObject",
+    "open": "OpenObject",
+    "close": "CloseObject",
+    "toggle_on": "ToggleObjectOn",
+    "toggle_off": "ToggleObjectOff",
+    "slice": "SliceObject",
+}
+MAX_REPLANS = 10
+_DIRS = {0: (0, 1), 90: (1, 0), 180: (0, -1), 270: (-1, 0)}  # heading -> (d_row, d_col)
+
+
+@dataclass(frozen=True)
+class CameraSpec:
+    width: int
+    height: int
+    hfov_deg: float
+    eye_height: float
+
+
+def _part_box(part, inst_x: float, inst_y: float, inst_z: float, yaw_deg: float,
+              pivot: tuple[float, float] = (0.0, 0.0), turn_deg: float = 0.0, slide: float = 0.0):
+    """World (lo, hi) of one part; ``turn_deg`` about ``pivot`` (local) and ``slide`` along
+    local -y model an articulation's moving link."""
+    if part.shape == "box":
+        hx, hy, hz = (v / 2 for v in part.size)
+    elif part.shape == "sphere":
+        hx = hy = hz = part.size[0]
+    else:
+        r, half = part.size[0], part.size[1] / 2
+        hx, hy, hz = {"x": (half, r, r), "y": (r, half, r), "z": (r, r, half)}[part.axis]
+    px, py, pz = part.pos
+    if turn_deg:
+        t = math.radians(turn_deg)
+        dx, dy = px - pivot[0], py - pivot[1]
+        px, py = pivot[0] + math.cos(t) * dx - math.sin(t) * dy, pivot[1] + math.sin(t) * dx + math.cos(t) * dy
+    py -= slide
+    a = math.radians(yaw_deg + turn_deg)
+    c, s = math.cos(a), math.sin(a)
+    ay = math.radians(yaw_deg)
+    wx = inst_x + math.cos(ay) * px - math.sin(ay) * py
+    wy = inst_y + math.sin(ay) * px + math.cos(ay) * py
+    ex, ey = abs(c) * hx + abs(s) * hy, abs(s) * hx + abs(c) * hy
+    sx, sy, sz = (min(0.01, 0.3 * e) for e in (ex, ey, hz))  # shrink a little, never inside out
+    return (wx - ex + sx, wy - ey + sy, inst_z + pz - hz + sz), (wx + ex - sx, wy + ey - sy, inst_z + pz + hz - sz)
+
+
+def occluder_boxes(layout: Layout) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """World boxes (lo, hi, owner iid) of walls and the static parts of furniture and fixtures."""
+    lows, highs, owners = [], [], []
+    for (x0, y0, x1, y1), _ in layout.walls:
+        lows.append((x0, y0, 0.0))
+        highs.append((x1, y1, 2.5))
+        owners.append(-1)
+    for inst in layout.instances.values():
+        if inst.slot is not None or inst.iid in layout.rugs or not inst.model.parts:
+            continue
+        for part in inst.model.parts:
+            if part.link == "body":
+                lo, hi = _part_box(part, inst.x, inst.y, inst.z, inst.yaw)
+                lows.append(lo)
+                highs.append(hi)
+                owners.append(inst.iid)
+    return np.array(lows), np.array(highs), np.array(owners)
+
+
+def moving_boxes(world: World) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Boxes of the doors and drawers at their current joint positions."""
+    lows, highs, owners = [], [], []
+    for iid in world.is_open:
+        inst = world.inst(iid)
+        joint = inst.model.joint
+        if joint is None:
+            continue
+        q = world.joint_q(iid)
+        for part in inst.model.parts:
+            if part.link != joint.link:
+                continue
+            if joint.kind == "revolute":
+                lo, hi = _part_box(part, inst.x, inst.y, inst.z, inst.yaw, joint.origin[:2], math.degrees(q))
+            else:
+                lo, hi = _part_box(part, inst.x, inst.y, inst.z, inst.yaw, slide=q)
+            lows.append(lo)
+            highs.append(hi)
+            owners.append(iid)
+    return np.array(lows).reshape(-1, 3), np.array(highs).reshape(-1, 3), np.array(owners, dtype=int)
+
+
+def rays_blocked(origins: np.ndarray, targets: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """For R rays (origin -> target) and B boxes: bool R×B, True where the box cuts the segment."""
+    d = targets - origins
+    d = np.where(np.abs(d) < 1e-9, 1e-9, d)
+    inv = 1.0 / d
+    t1 = (lo[None, :, :] - origins[:, None, :]) * inv[:, None, :]
+    t2 = (hi[None, :, :] - origins[:, None, :]) * inv[:, None, :]
+    tmin = np.minimum(t1, t2).max(axis=2)
+    tmax = np.maximum(t1, t2).min(axis=2)
+    return (tmax >= np.maximum(tmin, 0.0)) & (tmin < 0.97)
+
+
+class NavGraph:
+    """BFS over (row, col, heading index) states of a layout's free lattice."""
+
+    def __init__(self, layout: Layout, rotate_step: float) -> None:
+        self.free = layout.free_lattice()
+        self.k = int(round(360.0 / rotate_step))
+        self.step = rotate_step
+
+    def state_of(self, x: float, y: float, heading: float) -> tuple[int, int, int]:
+        return int(round(y / GRID)), int(round(x / GRID)), int(round(heading / self.step)) % self.k
+
+    def bfs(self, start: tuple[int, int, int]) -> tuple[np.ndarray, dict]:
+        rows, cols = self.free.shape
+        dist = np.full((rows, cols, self.k), -1, dtype=np.int32)
+        parent: dict[tuple[int, int, int], tuple[tuple[int, int, int], str]] = {}
+        dist[start] = 0
+        queue = deque([start])
+        while queue:
+            r, c, k = queue.popleft()
+            here = dist[r, c, k]
+            nexts = [((r, c, (k + 1) % self.k), "RotateLeft"), ((r, c, (k - 1) % self.k), "RotateRight")]
+            heading = int(round(k * self.step)) % 360
+            if heading in _DIRS:
+                dr, dc = _DIRS[heading]
+                nr, nc = r + dr, c + dc
+                if 0 <= nr < rows and 0 <= nc < cols and self.free[nr, nc]:
+                    nexts.append(((nr, nc, k), "MoveAhead"))
+            for state, name in nexts:
+                if dist[state] < 0:
+                    dist[state] = here + 1
+                    parent[state] = ((r, c, k), name)
+                    queue.append(state)
+        return dist, parent
+
+    @staticmethod
+    def actions_to(parent: dict, start: tuple[int, int, int], goal: tuple[int, int, int]) -> list[str]:
+        out: list[str] = []
+        state = goal
+        while state != start:
+            state, name = parent[state]
+            out.append(name)
+        return out[::-1]
+
+
+def geodesic_to(layout: Layout, start: tuple[int, int], goal: np.ndarray) -> float | None:
+    """Shortest 4-connected lattice path length (m) from ``start`` (row, col) to any goal cell."""
+    free = layout.free_lattice()
+    rows, cols = free.shape
+    seen = np.zeros_like(free)
+    queue = deque([(start, 0)])
+    seen[start] = True
+    while queue:
+        (r, c), n = queue.popleft()
+        if goal[r, c]:
+            return n * GRID
+        for nr, nc in ((r + 1, c), (r - 1, c), (r, c + 1), (r, c - 1)):
+            if 0 <= nr < rows and 0 <= nc < cols and free[nr, nc] and not seen[nr, nc]:
+                seen[nr, nc] = True
+                queue.append(((nr, nc), n + 1))
+    return None
+
+
+def within_of(world: World, iids: list[int], radius: float) -> np.ndarray:
+    """Bool lattice grid: free points whose floor distance to any of ``iids`` is ≤ radius."""
+    free = world.layout.free_lattice()
+    rows, cols = free.shape
+    gx, gy = np.meshgrid(np.arange(cols) * GRID, np.arange(rows) * GRID)
+    out = np.zeros_like(free)
+    for iid in iids:
+        lo, hi = world.aabb(iid)
+        dx = np.maximum(np.maximum(lo[0] - gx, 0), gx - hi[0])
+        dy = np.maximum(np.maximum(lo[1] - gy, 0), gy - hi[1])
+        out |= np.hypot(dx, dy) <= radius
+    return out & free
+
+
+@dataclass
+class Expert:
+    """Closed-loop expert for one episode; :meth:`next_action` is None when the task is done."""
+
+    world: World
+    task_type: str
+    subgoals: list[tuple[str, str | None, str | None]]
+    subgoal_ids: list[int]
+    camera: CameraSpec
+    rotate_step: float
+    index: int = 0
+    queue: list[Action] = field(default_factory=list)
+    blacklist: set[tuple[int, int, int, int]] = field(default_factory=set)
+    pose_goal: tuple[int, int, int, float] | None = None
+    replans: int = 0
+    navigated: bool = False
+    failed: str = ""
+    _last: Action | None = None
+
+    def __post_init__(self) -> None:
+        self.graph = NavGraph(self.world.layout, self.rotate_step)
+        self.k_matrix = intrinsics(self.camera.width, self.camera.height, self.camera.hfov_deg)
+        self.lo, self.hi, self.owners = occluder_boxes(self.world.layout)
+
+    # -- feedback ----------------------------------------------------------------------
+
+    def notify(self, action: Action, success: bool) -> None:
+        """Told after every environment step; a deviation or a failure drops the queued plan."""
+        if self._last is None or action.name != self._last.name or not success:
+            self.queue.clear()
+        self._last = None
+
+    # -- geometry ----------------------------------------------------------------------
+
+    def _samples(self, iid: int) -> np.ndarray:
+        lo, hi = self.world.aabb(iid)
+        c = (lo + hi) / 2
+        top = hi[2] - 0.01
+        qx, qy = (hi[0] - lo[0]) / 4, (hi[1] - lo[1]) / 4
+        pts = [c, (c[0], c[1], top)] + [(c[0] + sx * qx, c[1] + sy * qy, top) for sx in (-1, 1) for sy in (-1, 1)]
+        return np.array(pts, dtype=float)
+
+    def _pitches(self) -> list[float]:
+        p0 = self.world.agent.pitch
+        out = []
+        for k in range(-8, 9):
+            p = p0 + k * PITCH_STEP
+            if PITCH_RANGE[0] - 1e-6 <= p <= PITCH_RANGE[1] + 1e-6:
+                out.append(round(p, 6))
+        return out
+
+    def candidates(self, iids: list[int], objectnav: bool = False) -> list[tuple[int, int, int, float, int]]:
+        """(row, col, heading index, pitch, visible samples) poses that see and reach a target."""
+        w, cam = self.world, self.camera
+        free = self.graph.free
+        rows, cols = free.shape
+        out = []
+        pitches = np.array(self._pitches())
+        mlo, mhi, mown = moving_boxes(w)
+        lows, highs = np.concatenate([self.lo, mlo]), np.concatenate([self.hi, mhi])
+        owners = np.concatenate([self.owners, mown])
+        headings = [k for k in range(self.graph.k) if int(round(k * self.rotate_step)) % 90 == 0]
+        for iid in iids:
+            lo, hi = w.aabb(iid)
+            radius = OBJECTNAV_SUCCESS_M - 0.05 if objectnav else w.reach_m
+            cells = np.argwhere(within_of(w, [iid], radius))
+            if len(cells) == 0:
+                continue
+            eyes = np.stack([cells[:, 1] * GRID, cells[:, 0] * GRID, np.full(len(cells), cam.eye_height)], axis=1)
+            if not objectnav:
+                dx = np.maximum(np.maximum(lo[0] - eyes[:, 0], 0.0), eyes[:, 0] - hi[0])
+                dy = np.maximum(np.maximum(lo[1] - eyes[:, 1], 0.0), eyes[:, 1] - hi[1])
+                dz = max(lo[2] - cam.eye_height, 0.0, ARM_LOW - hi[2])
+                ok = np.sqrt(dx * dx + dy * dy + dz * dz) <= w.reach_m - 0.05
+                cells, eyes = cells[ok], eyes[ok]
+                if len(cells) == 0:
+                    continue
+            samples = self._samples(iid)
+            keep = owners != iid
+            n, s = len(cells), len(samples)
+            origins = np.repeat(eyes, s, axis=0)
+            targets = np.tile(samples, (n, 1))
+            blocked = rays_blocked(origins, targets, lows[keep], highs[keep]).any(axis=1).reshape(n, s)
+            rel = samples[None, :, :] - eyes[:, None, :]  # n × s × 3
+            fx, cx, cy = self.k_matrix[0, 0], self.k_matrix[0, 2], self.k_matrix[1, 2]
+            for k in headings:
+                h = math.radians(k * self.rotate_step)
+                fwd_h = rel[..., 0] * math.cos(h) + rel[..., 1] * math.sin(h)
+                left = -rel[..., 0] * math.sin(h) + rel[..., 1] * math.cos(h)
+                for p in pitches:
+                    pr = math.radians(p)
+                    z = fwd_h * math.cos(pr) - rel[..., 2] * math.sin(pr)
+                    up = fwd_h * math.sin(pr) + rel[..., 2] * math.cos(pr)
+                    with np.errstate(divide="ignore", invalid="ignore"):
+                        u = cx - fx * left / z
+                        v = cy - fx * up / z
+                    inside = (z > 0.1) & (u > 0.06 * cam.width) & (u < 0.94 * cam.width) & (v > 0.06 * cam.height) & (v < 0.94 * cam.height)
+                    if w.held is not None:
+                        inside &= ~((u > 0.55 * cam.width) & (v > 0.6 * cam.height))
+                    seen = (inside & ~blocked).sum(axis=1)
+                    for idx in np.nonzero(seen)[0]:
+                        r, c = int(cells[idx, 0]), int(cells[idx, 1])
+                        out.append((r, c, k, float(p), int(seen[idx]), iid))
+        return [o for o in out if (o[0], o[1], o[2], o[5]) not in self.blacklist]
+
+    def plan_to(self, iids: list[int], objectnav: bool = False) -> bool:
+        """Queue the actions to the cheapest pose that sees one of ``iids``; False if none."""
+        a = self.world.agent
+        start = self.graph.state_of(a.x, a.y, a.heading)
+        dist, parent = self.graph.bfs(start)
+        best = None
+        for r, c, k, p, seen, iid in self.candidates(iids, objectnav):
+            d = dist[r, c, k]
+            if d < 0:
+                continue
+            cost = d + abs(p - a.pitch) / PITCH_STEP - 0.15 * seen
+            key = (round(cost, 6), r, c, k, p)
+            if best is None or key < best[0]:
+                best = (key, (r, c, k, p, iid))
+        if best is None:
+            return False
+        r, c, k, p, iid = best[1]
+        names = self.graph.actions_to(parent, start, (r, c, k))
+        look = "LookDown" if p > a.pitch else "LookUp"
+        names += [look] * int(round(abs(p - a.pitch) / PITCH_STEP))
+        self.queue = [Action(n) for n in names]
+        self.pose_goal = (r, c, k, p, iid)  # type: ignore[assignment]
+        return True
+
+    def _blacklist_current(self, iid: int) -> None:
+        """Give up the current cell and heading for ``iid`` (every pitch)."""
+        a = self.world.agent
+        r, c, k = self.graph.state_of(a.x, a.y, a.heading)
+        self.blacklist.add((r, c, k, iid))
+
+    # -- the policy --------------------------------------------------------------------
+
+    def _interactable(self, iid: int) -> bool:
+        w = self.world
+        return iid == w.held or (w.is_visible(iid) and w.distance_to(iid) <= w.reach_m)
+
+    def _objectnav_done(self, iids: list[int]) -> bool:
+        w = self.world
+        return any(w.floor_distance_to(i) <= OBJECTNAV_SUCCESS_M and w.is_visible(i) for i in iids)
+
+    def _emit(self) -> Action:
+        self._last = self.queue.pop(0)
+        return self._last
+
+    def next_action(self) -> Action | None:
+        """The next action, or None when every subgoal is done (or the expert gave up:
+        :attr:`failed` then says why)."""
+        w = self.world
+        while self.index < len(self.subgoals) and not self.failed:
+            if self.queue:
+                return self._emit()
+            action, target, _ = self.subgoals[self.index]
+            tid = self.subgoal_ids[self.index]
+            if action == "navigate":
+                if self.task_type == "objectnav":
+                    iids = sorted(i.iid for i in w.layout.instances.values() if i.category == target)
+                    if self._objectnav_done(iids):
+                        self.index += 1
+                        continue
+                    if self.navigated:
+                        self._blacklist_current(self.pose_goal[4] if self.pose_goal else tid)
+                    if self.replans >= MAX_REPLANS or not self.plan_to(iids, objectnav=True):
+                        self.failed = f"cannot reach a visible {target}"
+                        break
+                    self.replans += 1
+                    self.navigated = True
+                    continue
+                if self.navigated:
+                    self.index += 1
+                    self.navigated = False
+                    continue
+                if not self.plan_to([tid]):
+                    self.failed = f"no pose sees the {target}"
+                    break
+                self.navigated = True
+                continue
+            self.navigated = False
+            if not self._interactable(tid):
+                if self.pose_goal is not None and self.pose_goal[4] == tid:
+                    self._blacklist_current(tid)
+                if self.replans >= MAX_REPLANS or not self.plan_to([tid]):
+                    self.failed = f"cannot see the {target} to {action} it"
+                    break
+                self.replans += 1
+                continue
+            self.index += 1
+            self.replans = 0
+            self._last = Action(INTERACTION_OF[action], object_id=tid)
+            return self._last
+        return None

@@ -1,0 +1,290 @@
+"""Builds a layout as a SAPIEN 3 scene and renders the egocentric RGB-D + instance view.
+
+Everything is render-only except openables, which are real SAPIEN articulations (a fixed
+root link and a revolute door or prismatic drawer) driven by ``set_qpos``. Object poses come
+from :class:`~.world.World` and are pushed before every picture. One small anchor scene with a
+camera stays alive for the whole process so that a new episode's scene does not pay the
+shader compilation again (SAPIEN drops that work when its last scene goes away).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import sapien
+
+from .layout import WALL_HEIGHT, Instance, Layout
+from .shapes import Part
+from .world import World
+
+_ANCHOR: list[object] = []
+
+
+def _keep_render_context_alive() -> None:
+    if _ANCHOR:
+        return
+    scene = sapien.Scene()
+    camera = scene.add_camera("anchor", 8, 8, 1.0, 0.05, 10.0)
+    scene.update_render()
+    camera.take_picture()
+    _ANCHOR.extend([scene, camera])
+
+
+def _quat_zy(yaw_deg: float, pitch_deg: float = 0.0) -> list[float]:
+    """Quaternion (w, x, y, z) of a yaw about z followed by a pitch about the new y."""
+    h, p = math.radians(yaw_deg) / 2, math.radians(pitch_deg) / 2
+    cz, sz, cy, sy = math.cos(h), math.sin(h), math.cos(p), math.sin(p)
+    return [cz * cy, -sz * sy, cz * sy, sz * cy]
+
+
+def _quat_rpy(r: float, p: float, y: float) -> np.ndarray:
+    cr, sr = math.cos(math.radians(r) / 2), math.sin(math.radians(r) / 2)
+    cp, sp = math.cos(math.radians(p) / 2), math.sin(math.radians(p) / 2)
+    cy, sy = math.cos(math.radians(y) / 2), math.sin(math.radians(y) / 2)
+    return np.array([cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
+                     cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy])
+
+
+def _qmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    w1, x1, y1, z1 = a
+    w2, x2, y2, z2 = b
+    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
+
+
+_AXIS_Q = {"x": np.array([1.0, 0, 0, 0]), "z": _quat_rpy(0, -90, 0), "y": _quat_rpy(0, 0, 90)}
+
+
+def _material(part: Part) -> sapien.render.RenderMaterial:
+    color = [*part.color, 1.0]
+    mat = sapien.render.RenderMaterial(base_color=color, roughness=part.roughness, metallic=part.metallic)
+    if part.emission:
+        mat.set_emission([c * part.emission for c in part.color] + [1.0])
+    return mat
+
+
+def _shape(part: Part) -> sapien.render.RenderShape:
+    mat = _material(part)
+    if part.shape == "box":
+        shape = sapien.render.RenderShapeBox([s / 2 for s in part.size], mat)
+        q = np.array([1.0, 0, 0, 0])
+    elif part.shape == "sphere":
+        shape = sapien.render.RenderShapeSphere(part.size[0], mat)
+        q = np.array([1.0, 0, 0, 0])
+    elif part.shape == "cylinder":
+        shape = sapien.render.RenderShapeCylinder(part.size[0], part.size[1] / 2, mat)
+        q = _AXIS_Q[part.axis]
+    else:
+        shape = sapien.render.RenderShapeCapsule(part.size[0], part.size[1] / 2, mat)
+        q = _AXIS_Q[part.axis]
+    if any(part.rpy):
+        q = _qmul(_quat_rpy(*part.rpy), q)
+    shape.local_pose = sapien.Pose(list(part.pos), list(q))
+    return shape
+
+
+def _render_entity(scene: sapien.Scene, parts: list[Part], name: str, pose: sapien.Pose) -> sapien.Entity:
+    entity = sapien.Entity()
+    entity.name = name
+    body = sapien.render.RenderBodyComponent()
+    for part in parts:
+        body.attach(_shape(part))
+    entity.add_component(body)
+    entity.set_pose(pose)
+    scene.add_entity(entity)
+    return entity
+
+
+def _pose(x: float, y: float, z: float, yaw: float) -> sapien.Pose:
+    return sapien.Pose([x, y, z], _quat_zy(yaw))
+
+
+@dataclass
+class Frame:
+    """One rendered view."""
+
+    rgb: np.ndarray
+    depth: np.ndarray
+    instance_ids: np.ndarray
+
+
+@dataclass
+class _Handles:
+    main: list[sapien.Entity] = field(default_factory=list)
+    on: sapien.Entity | None = None
+    whole: sapien.Entity | None = None
+    sliced: sapien.Entity | None = None
+    articulation: object | None = None
+
+
+class SceneRenderer:
+    """The SAPIEN scene of one layout and its egocentric camera."""
+
+    def __init__(self, layout: Layout, width: int, height: int, hfov_deg: float) -> None:
+        _keep_render_context_alive()
+        self.layout = layout
+        self.width, self.height = width, height
+        self.fx = (width / 2) / math.tan(math.radians(hfov_deg) / 2)
+        fovy = 2 * math.atan((height / 2) / self.fx)
+        scene = sapien.Scene()
+        scene.set_ambient_light([0.45, 0.45, 0.45])
+        scene.add_directional_light([0.3, 0.45, -1.0], [0.75, 0.75, 0.72], shadow=False)
+        scene.add_directional_light([-0.5, -0.2, -0.6], [0.25, 0.25, 0.28], shadow=False)
+        self.scene = scene
+        self.handles: dict[int, _Handles] = {}
+        self._entity_iid: dict[int, int] = {}
+        self._build_structure()
+        for inst in layout.instances.values():
+            if inst.model.parts:
+                self._build_instance(inst)
+        self.camera = scene.add_camera("agent", width, height, fovy, 0.03, 30.0)
+        max_id = max(self._entity_iid) if self._entity_iid else 0
+        self._lut = np.zeros(max_id + 2, dtype=np.int32)
+        for eid, iid in self._entity_iid.items():
+            self._lut[eid] = iid
+
+    # -- building -------------------------------------------------------------------------
+
+    def _register(self, iid: int, entity: sapien.Entity) -> None:
+        self._entity_iid[entity.per_scene_id] = iid
+
+    def _build_structure(self) -> None:
+        layout = self.layout
+        ids = {(i.category, i.room): i.iid for i in layout.instances.values() if i.category in ("Floor", "Carpet", "Wall")
+               and not i.model.parts}
+        for room in layout.rooms:
+            x0, y0, x1, y1 = room.rect
+            floor_iid = ids.get(("Carpet" if room.carpeted else "Floor", room.index))
+            part = Part("box", (x1 - x0, y1 - y0, 0.02), ((x0 + x1) / 2, (y0 + y1) / 2, -0.01), room.floor_color,
+                        roughness=1.0 if room.carpeted else (0.35 if room.floor_tiles else 0.6))
+            self._register(floor_iid, _render_entity(self.scene, [part], f"floor{room.index}", sapien.Pose()))
+            walls = [Part("box", (r[2] - r[0], r[3] - r[1], WALL_HEIGHT), ((r[0] + r[2]) / 2, (r[1] + r[3]) / 2, WALL_HEIGHT / 2),
+                          room.wall_color, roughness=0.9) for r, k in layout.walls if k == room.index]
+            if walls:
+                self._register(ids[("Wall", room.index)], _render_entity(self.scene, walls, f"walls{room.index}", sapien.Pose()))
+        for door in layout.doors:  # a floor strip under each doorway belongs to the first room's floor
+            x0, y0, x1, y1 = door
+            room = next(r for r in layout.rooms if r.rect[0] <= (x0 + x1) / 2 <= r.rect[2] and r.rect[1] <= (y0 + y1) / 2 <= r.rect[3])
+            floor_iid = ids.get(("Carpet" if room.carpeted else "Floor", room.index))
+            part = Part("box", (x1 - x0, y1 - y0, 0.02), ((x0 + x1) / 2, (y0 + y1) / 2, -0.009), room.floor_color)
+            self._register(floor_iid, _render_entity(self.scene, [part], "doorstrip", sapien.Pose()))
+
+    def _build_instance(self, inst: Instance) -> None:
+        handles = _Handles()
+        groups: dict[str, list[Part]] = {}
+        for part in inst.model.parts:
+            groups.setdefault(part.link, []).append(part)
+        pose = _pose(inst.x, inst.y, inst.z, inst.yaw)
+        joint = inst.model.joint
+        if joint is not None:
+            builder = self.scene.create_articulation_builder()
+            root = builder.create_link_builder()
+            for part in groups.get("body", []):
+                root.visual_records.append(_visual_record(part))
+            child = builder.create_link_builder(root)
+            for part in groups.get(joint.link, []):
+                child.visual_records.append(_visual_record(part))
+            if joint.kind == "revolute":
+                frame = sapien.Pose(list(joint.origin), [0.7071068, 0.0, -0.7071068, 0.0])  # joint x -> local z
+                limits = [[min(0.0, joint.open_q), max(0.0, joint.open_q)]]
+            else:
+                frame = sapien.Pose(list(joint.origin), [0.7071068, 0.0, 0.0, -0.7071068])  # joint x -> local -y
+                limits = [[0.0, joint.open_q]]
+            child.set_joint_properties(joint.kind, limits=limits, pose_in_parent=frame, pose_in_child=frame)
+            art = builder.build(fix_root_link=True)
+            art.set_root_pose(pose)
+            art.set_qpos(np.zeros(1, dtype=np.float32))
+            handles.articulation = art
+            for link in art.links:
+                self._register(inst.iid, link.entity)
+        else:
+            body = groups.get("body", [])
+            if body:
+                entity = _render_entity(self.scene, body, inst.category, pose)
+                handles.main.append(entity)
+                self._register(inst.iid, entity)
+        for key in ("on", "whole", "sliced"):
+            if key in groups:
+                entity = _render_entity(self.scene, groups[key], f"{inst.category}:{key}", pose)
+                self._register(inst.iid, entity)
+                setattr(handles, key, entity)
+                if key in ("on", "sliced"):
+                    _set_visible(entity, False)
+        self.handles[inst.iid] = handles
+
+    # -- syncing and rendering -------------------------------------------------------------
+
+    def sync(self, world: World) -> None:
+        """Push the world's object poses and open/on/sliced states into the scene."""
+        for iid in world.objects:
+            x, y, z, yaw = world.pose(iid)
+            pose = _pose(x, y, z, yaw)
+            h = self.handles.get(iid)
+            if h is None:
+                continue
+            for entity in (*h.main, h.on, h.whole, h.sliced):
+                if entity is not None:
+                    entity.set_pose(pose)
+        for iid, h in self.handles.items():
+            if h.articulation is not None:
+                h.articulation.set_qpos(np.array([world.joint_q(iid)], dtype=np.float32))
+            if h.on is not None:
+                _set_visible(h.on, world.is_on.get(iid, False))
+            if h.sliced is not None:
+                sliced = iid in world.sliced
+                _set_visible(h.sliced, sliced)
+                if h.whole is not None:
+                    _set_visible(h.whole, not sliced)
+
+    def camera_pose(self, x: float, y: float, z: float, heading: float, pitch: float) -> sapien.Pose:
+        return sapien.Pose([x, y, z], _quat_zy(heading, pitch))
+
+    def render(self, world: World) -> Frame:
+        """Render the agent's view of ``world`` (and update its visible-pixel counts)."""
+        self.sync(world)
+        a = world.agent
+        self.camera.entity.set_pose(self.camera_pose(a.x, a.y, world.eye_height, a.heading, a.pitch))
+        self.scene.update_render()
+        self.camera.take_picture()
+        color = self.camera.get_picture("Color")
+        position = self.camera.get_picture("Position")
+        seg = self.camera.get_picture("Segmentation")
+        rgb = (np.clip(color[..., :3], 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
+        ids = seg[..., 1]
+        ids = self._lut[np.minimum(ids, len(self._lut) - 1)]
+        depth = np.where(ids > 0, -position[..., 2], 0.0).astype(np.float32)
+        counts = np.bincount(ids.ravel(), minlength=1)
+        world.visible_pixels = {int(i): int(c) for i, c in enumerate(counts) if c and i}
+        return Frame(rgb, depth, ids)
+
+    def intrinsics(self) -> np.ndarray:
+        return np.array([[self.fx, 0.0, self.width / 2], [0.0, self.fx, self.height / 2], [0.0, 0.0, 1.0]])
+
+    def close(self) -> None:
+        self.handles.clear()
+        self.scene = None  # type: ignore[assignment]
+        self.camera = None  # type: ignore[assignment]
+
+
+def _visual_record(part: Part):
+    from sapien.wrapper.actor_builder import VisualShapeRecord
+
+    q = np.array([1.0, 0, 0, 0])
+    if part.shape in ("cylinder", "capsule"):
+        q = _AXIS_Q[part.axis]
+    if any(part.rpy):
+        q = _qmul(_quat_rpy(*part.rpy), q)
+    pose = sapien.Pose(list(part.pos), list(q))
+    mat = _material(part)
+    if part.shape == "box":
+        return VisualShapeRecord(type="box", pose=pose, scale=[s / 2 for s in part.size], material=mat, name="")
+    if part.shape == "sphere":
+        return VisualShapeRecord(type="sphere", pose=pose, radius=part.size[0], material=mat, name="")
+    return VisualShapeRecord(type=part.shape, pose=pose, radius=part.size[0], length=part.size[1] / 2, material=mat, name="")
+
+
+def _set_visible(entity: sapien.Entity, visible: bool) -> None:
+    body = entity.find_component_by_type(sapien.render.RenderBodyComponent)
+    body.visibility = 1.0 if visible else 0.0

@@ -1,0 +1,209 @@
+"""Reproducible splits: episode generation from seeds, expert verification and episode files.
+
+Seeds (our choice, documented in docs/environment.md):
+
+* ``train`` episode k: layout seed k, object seed k;
+* ``valid_seen`` episode k: a train layout (seed (7k) mod n_train) with object seed 500000 + k,
+  so the scene is known but the placements and the task are new;
+* ``valid_unseen`` episode k: layout seed 1000000 + k, never used by train;
+* ``custom``: layout and object seed ``seed_start + k``.
+
+The room count of a layout is drawn from its seed within the rooms range; the task type of
+episode k cycles through the requested types. A candidate episode is kept only if the expert,
+run in the real simulator, reaches all its goal conditions; its action count is L*.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import random
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from step_framework.types import EpisodeSpec, Subgoal
+
+from . import layout as layout_mod
+from .expert import CameraSpec, Expert, geodesic_to, within_of
+from .sim import SimConfig, Simulator
+from .tasks import OBJECTNAV_SUCCESS_M, TaskGenerator, goal_conditions, instruction_texts
+from .world import AgentState, World
+
+FORMAT_VERSION = 1
+DEFAULT_SIZES = {"train": 200, "valid_seen": 40, "valid_unseen": 40, "custom": 20}
+MAX_ATTEMPTS = 12
+DEBUG = False
+
+
+@dataclass(frozen=True)
+class SplitConfig:
+    """What determines a split's episodes (its cache key)."""
+
+    split: str
+    episodes: int
+    seed_start: int
+    task_types: tuple[str, ...]
+    rooms_min: int
+    rooms_max: int
+    pitch: float
+    max_expert_steps: int
+    sim: SimConfig
+
+    def key(self) -> str:
+        blob = json.dumps({**self.__dict__, "sim": self.sim.__dict__, "v": FORMAT_VERSION}, sort_keys=True, default=list)
+        return hashlib.sha1(blob.encode()).hexdigest()[:12]
+
+    def n_train(self) -> int:
+        return DEFAULT_SIZES["train"]
+
+
+def seeds_for(config: SplitConfig, k: int, shift: int = 0) -> tuple[int, int]:
+    """(layout seed, object seed) of episode k; ``shift`` moves to another layout of the same
+    pool when the first cannot hold the task (e.g. no kitchen for a heating task)."""
+    if config.split == "train":
+        return (k + shift) % config.n_train(), k
+    if config.split == "valid_seen":
+        return (7 * k + shift) % config.n_train(), 500_000 + k
+    if config.split == "valid_unseen":
+        return 1_000_000 + k + 100_003 * shift, 1_000_000 + k
+    return config.seed_start + k + 100_003 * shift, config.seed_start + k
+
+
+def rooms_for(config: SplitConfig, layout_seed: int) -> int:
+    return random.Random(layout_seed * 31 + 7).randint(config.rooms_min, config.rooms_max)
+
+
+def start_pose(layout: layout_mod.Layout, rng: random.Random, pitch: float) -> AgentState:
+    free = np.argwhere(layout.free_lattice())
+    r, c = free[rng.randrange(len(free))]
+    return AgentState(float(c) * layout_mod.GRID, float(r) * layout_mod.GRID, float(rng.choice([0, 90, 180, 270])), pitch)
+
+
+def run_expert(sim: Simulator, expert: Expert, max_steps: int) -> list[dict[str, Any]]:
+    """Drive ``sim`` with ``expert`` until it stops; the executed actions."""
+    actions = []
+    for _ in range(max_steps):
+        action = expert.next_action()
+        if action is None:
+            break
+        result = sim.step(action)
+        expert.notify(action, result.success)
+        actions.append({"name": action.name, "object_id": action.object_id, "success": result.success})
+    return actions
+
+
+def make_episode(config: SplitConfig, k: int, verify: bool = True) -> EpisodeSpec | None:
+    """Episode k of the split, or None if no attempt gave a solvable task."""
+    task_type = config.task_types[k % len(config.task_types)]
+    for attempt in range(MAX_ATTEMPTS):
+        layout_seed, object_seed = seeds_for(config, k, attempt // 3)
+        n_rooms = rooms_for(config, layout_seed)
+        obj_seed = object_seed + attempt * 7_777_777
+        layout = layout_mod.generate(layout_seed, n_rooms, obj_seed)
+        rng = random.Random(f"{config.split}:{k}:{attempt}")
+        start = start_pose(layout, rng, config.pitch)
+        world = World.from_layout(layout, AgentState(start.x, start.y, start.heading, start.pitch))
+        task = TaskGenerator(world, rng).generate(task_type)
+        if task is None:
+            continue
+        info: dict[str, Any] = {
+            "layout_seed": layout_seed,
+            "object_seed": obj_seed,
+            "n_rooms": n_rooms,
+            "room_types": [r.kind for r in layout.rooms],
+            "start": [start.x, start.y, start.heading, start.pitch],
+            "task": task.to_info(),
+        }
+        expert_actions: list[dict[str, Any]] = []
+        if verify:
+            sim = Simulator(layout, AgentState(start.x, start.y, start.heading, start.pitch), config.sim)
+            expert = Expert(sim.world, task.task_type, task.subgoals, task.subgoal_ids,
+                            CameraSpec(config.sim.width, config.sim.height, config.sim.hfov_deg, config.sim.eye_height),
+                            config.sim.rotate_step_deg)
+            expert_actions = run_expert(sim, expert, config.max_expert_steps)
+            met, total = goal_conditions(sim.world, task.task_type, task.slots)
+            sim.close()
+            if expert.failed or met < total or not all(a["success"] for a in expert_actions):
+                if DEBUG:
+                    print(f"reject {config.split}-{k} attempt {attempt}: {task.task_type} {task.slots} "
+                          f"failed={expert.failed!r} gc={met}/{total} steps={len(expert_actions)} "
+                          f"bad={[a for a in expert_actions if not a['success']][:2]} sub={expert.index}/{len(task.subgoals)} {task.subgoals[min(expert.index, len(task.subgoals)-1)]}")
+                continue
+        goal, steps, template = instruction_texts(task, rng)
+        info.update(steps=steps, template=template, expert_actions=expert_actions)
+        r0, c0 = int(round(start.y / layout_mod.GRID)), int(round(start.x / layout_mod.GRID))
+        if task.task_type == "objectnav":
+            iids = [i.iid for i in layout.instances.values() if i.category == task.slots["obj"]]
+            shortest = geodesic_to(layout, (r0, c0), within_of(world, iids, OBJECTNAV_SUCCESS_M))
+        else:
+            moves = sum(1 for a in expert_actions if a["name"] == "MoveAhead")
+            shortest = moves * layout_mod.GRID if verify else None
+        subgoals = tuple(Subgoal(a, t, r, text) for (a, t, r), text in zip(task.subgoals, steps))
+        return EpisodeSpec(
+            episode_id=f"{config.split}-{k:04d}",
+            task_type=task.task_type,
+            instruction=goal,
+            subgoals=subgoals,
+            expert_length=len(expert_actions) if verify else None,
+            shortest_path_m=shortest,
+            seed=(layout_seed * 1_000_003 + obj_seed) % (2**31),
+            info=info,
+        )
+    return None
+
+
+def episode_to_dict(spec: EpisodeSpec) -> dict[str, Any]:
+    return {
+        "episode_id": spec.episode_id,
+        "task_type": spec.task_type,
+        "instruction": spec.instruction,
+        "subgoals": [s.to_dict() for s in spec.subgoals],
+        "expert_length": spec.expert_length,
+        "shortest_path_m": spec.shortest_path_m,
+        "seed": spec.seed,
+        "info": spec.info,
+    }
+
+
+def episode_from_dict(data: dict[str, Any]) -> EpisodeSpec:
+    return EpisodeSpec(
+        episode_id=data["episode_id"],
+        task_type=data["task_type"],
+        instruction=data["instruction"],
+        subgoals=tuple(Subgoal.from_dict(s) for s in data["subgoals"]),
+        expert_length=data["expert_length"],
+        shortest_path_m=data["shortest_path_m"],
+        seed=data["seed"],
+        info=data["info"],
+    )
+
+
+def build_split(config: SplitConfig, verify: bool = True) -> list[EpisodeSpec]:
+    """All episodes of a split (episodes with no solvable attempt are skipped)."""
+    out = []
+    for k in range(config.episodes):
+        spec = make_episode(config, k, verify)
+        if spec is not None:
+            out.append(spec)
+    return out
+
+
+def load_or_build(config: SplitConfig, directory: Path | None, verify: bool = True) -> list[EpisodeSpec]:
+    """The split from its episode file in ``directory`` (written on first use), or built in memory."""
+    if directory is None:
+        return build_split(config, verify)
+    path = directory / f"{config.split}-{config.key()}{'' if verify else '-unverified'}.jsonl"
+    if path.exists():
+        with path.open() as f:
+            return [episode_from_dict(json.loads(line)) for line in f if line.strip()]
+    episodes = build_split(config, verify)
+    directory.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    with tmp.open("w") as f:
+        for spec in episodes:
+            f.write(json.dumps(episode_to_dict(spec), sort_keys=True) + "\n")
+    tmp.replace(path)
+    return episodes

@@ -1,0 +1,336 @@
+"""The simulator's state and rules: agent motion, object placement, interactions, state changes.
+
+Pure Python (no SAPIEN): the renderer reads poses from here, and this module reads visibility
+(pixel counts of the last segmentation) from the renderer through :attr:`World.visible_pixels`.
+Rules follow ALFRED: an interaction needs its target visible and within ``reach_m`` of the
+camera; one object is held at a time; Put needs an open receptacle with room; Slice needs a
+held knife; a running faucet cleans what is in its sink, a running closed microwave heats what
+is in it, a closed fridge cools what is in it (a burner heats what is in a pan or pot on it).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .layout import GRID, Instance, Layout, point_free
+from .vocabulary import (
+    INFO,
+    MOVABLE_RECEPTACLES,
+    OPENABLE,
+    SLICERS,
+    TOGGLEABLE,
+)
+
+MOVE_STEP = GRID
+PITCH_STEP = 15.0
+PITCH_RANGE = (-30.0, 60.0)
+#: Where the held object is carried, in the agent's body frame (forward, left, height).
+HOLD_OFFSET = (0.32, -0.2, 0.95)
+
+
+ARM_LOW = 0.5  # the body axis the reach is measured from starts this high
+
+
+def reach_distance(lo: np.ndarray, hi: np.ndarray, x: float, y: float, eye_height: float) -> float:
+    dx = max(lo[0] - x, 0.0, x - hi[0])
+    dy = max(lo[1] - y, 0.0, y - hi[1])
+    dz = max(lo[2] - eye_height, 0.0, ARM_LOW - hi[2])
+    return math.sqrt(dx * dx + dy * dy + dz * dz)
+
+
+@dataclass
+class AgentState:
+    x: float
+    y: float
+    heading: float  # degrees, 0 = +x, CCW
+    pitch: float  # degrees, positive looks down
+
+
+@dataclass
+class ObjectState:
+    """Where a movable object is: in a slot of ``parent`` (or held when parent is None)."""
+
+    parent: int | None
+    slot: int | None
+    rel_yaw: float
+
+
+@dataclass
+class ActionResult:
+    success: bool
+    message: str = ""
+
+
+@dataclass
+class World:
+    """Mutable state of one episode's scene."""
+
+    layout: Layout
+    agent: AgentState
+    eye_height: float = 1.5
+    rotate_step: float = 90.0
+    reach_m: float = 1.5
+    objects: dict[int, ObjectState] = field(default_factory=dict)
+    held: int | None = None
+    is_open: dict[int, bool] = field(default_factory=dict)
+    is_on: dict[int, bool] = field(default_factory=dict)
+    sliced: set[int] = field(default_factory=set)
+    clean: set[int] = field(default_factory=set)
+    hot: set[int] = field(default_factory=set)
+    cold: set[int] = field(default_factory=set)
+    #: pixel count of each instance in the last rendered frame (set by the renderer)
+    visible_pixels: dict[int, int] = field(default_factory=dict)
+    min_visible_pixels: int = 4
+
+    @classmethod
+    def from_layout(cls, layout: Layout, agent: AgentState, **kw) -> World:
+        world = cls(layout, agent, **kw)
+        for inst in layout.instances.values():
+            if inst.slot is not None and INFO[inst.category].pickupable:
+                host = layout.instances[inst.parent]  # type: ignore[index]
+                world.objects[inst.iid] = ObjectState(inst.parent, inst.slot, inst.yaw - host.yaw)
+            if inst.category in OPENABLE:
+                world.is_open[inst.iid] = False
+            if inst.category in TOGGLEABLE:
+                world.is_on[inst.iid] = False
+        return world
+
+    # -- geometry -----------------------------------------------------------------------
+
+    def inst(self, iid: int) -> Instance:
+        return self.layout.instances[iid]
+
+    def joint_q(self, iid: int) -> float:
+        joint = self.inst(iid).model.joint
+        if joint is None:
+            return 0.0
+        return joint.open_q if self.is_open.get(iid) else 0.0
+
+    def pose(self, iid: int) -> tuple[float, float, float, float]:
+        """World (x, y, z, yaw_deg) of an instance's local frame, following parents and the hand."""
+        state = self.objects.get(iid)
+        if state is None:
+            inst = self.inst(iid)
+            return inst.x, inst.y, inst.z, inst.yaw
+        if state.parent is None:  # held
+            a = self.agent
+            h = math.radians(a.heading)
+            f, l, z = HOLD_OFFSET
+            return (a.x + f * math.cos(h) - l * math.sin(h), a.y + f * math.sin(h) + l * math.cos(h), z,
+                    a.heading + state.rel_yaw)
+        px, py, pz, pyaw = self.pose(state.parent)
+        host = self.inst(state.parent)
+        slot = host.model.slots[state.slot]  # type: ignore[index]
+        sx, sy, sz = slot.pos
+        if slot.link != "body" and host.model.joint is not None and host.model.joint.kind == "prismatic":
+            sy -= self.joint_q(state.parent)
+        a = math.radians(pyaw)
+        return (px + math.cos(a) * sx - math.sin(a) * sy, py + math.sin(a) * sx + math.cos(a) * sy, pz + sz,
+                pyaw + state.rel_yaw)
+
+    def aabb(self, iid: int) -> tuple[np.ndarray, np.ndarray]:
+        """World axis-aligned bounding box (lo, hi) of an instance's model."""
+        x, y, z, yaw = self.pose(iid)
+        w, d, h = self.inst(iid).model.extent
+        a = math.radians(yaw)
+        c, s = abs(math.cos(a)), abs(math.sin(a))
+        hx, hy = (c * w + s * d) / 2, (s * w + c * d) / 2
+        return np.array([x - hx, y - hy, z]), np.array([x + hx, y + hy, z + h])
+
+    def camera_position(self) -> np.ndarray:
+        return np.array([self.agent.x, self.agent.y, self.eye_height])
+
+    def distance_to(self, iid: int) -> float:
+        """Reach distance (m): from the agent's body axis (a vertical segment from
+        ``ARM_LOW`` up to the eye) to the closest point of the instance's box."""
+        lo, hi = self.aabb(iid)
+        return reach_distance(lo, hi, self.agent.x, self.agent.y, self.eye_height)
+
+    def floor_distance_to(self, iid: int) -> float:
+        """Horizontal agent-to-closest-point distance (m), for ObjectNav."""
+        lo, hi = self.aabb(iid)
+        p = np.array([self.agent.x, self.agent.y])
+        return float(np.linalg.norm(np.clip(p, lo[:2], hi[:2]) - p))
+
+    def is_visible(self, iid: int) -> bool:
+        return self.visible_pixels.get(iid, 0) >= self.min_visible_pixels
+
+    def contents(self, iid: int) -> list[int]:
+        """Objects directly in ``iid``'s slots."""
+        return [o for o, s in self.objects.items() if s.parent == iid]
+
+    def contents_deep(self, iid: int) -> list[int]:
+        out = []
+        for o in self.contents(iid):
+            out.append(o)
+            out += self.contents_deep(o)
+        return out
+
+    def receptacle_of(self, iid: int) -> int | None:
+        state = self.objects.get(iid)
+        return state.parent if state else None
+
+    def enclosed(self, iid: int) -> bool:
+        """Whether the object is inside a closed openable (directly or through a container)."""
+        parent = self.receptacle_of(iid)
+        while parent is not None:
+            if parent in self.is_open and not self.is_open[parent]:
+                return True
+            parent = self.receptacle_of(parent)
+        return False
+
+    # -- navigation ---------------------------------------------------------------------
+
+    def move_ahead(self) -> ActionResult:
+        h = math.radians(self.agent.heading)
+        nx = round(self.agent.x + MOVE_STEP * math.cos(h), 6)
+        ny = round(self.agent.y + MOVE_STEP * math.sin(h), 6)
+        mx, my = (self.agent.x + nx) / 2, (self.agent.y + ny) / 2
+        if not (point_free(self.layout, nx, ny) and point_free(self.layout, mx, my)):
+            return ActionResult(False, "blocked: something is in the way")
+        self.agent.x, self.agent.y = nx, ny
+        return ActionResult(True)
+
+    def rotate(self, sign: float) -> ActionResult:
+        self.agent.heading = (self.agent.heading + sign * self.rotate_step) % 360.0
+        return ActionResult(True)
+
+    def look(self, delta: float) -> ActionResult:
+        pitch = self.agent.pitch + delta
+        if not PITCH_RANGE[0] - 1e-6 <= pitch <= PITCH_RANGE[1] + 1e-6:
+            return ActionResult(False, f"cannot look further (pitch limits {PITCH_RANGE[0]:.0f}..{PITCH_RANGE[1]:.0f} degrees)")
+        self.agent.pitch = pitch
+        return ActionResult(True)
+
+    # -- interactions -------------------------------------------------------------------
+
+    def check_target(self, iid: int | None, action: str) -> ActionResult | None:
+        """A failure if ``iid`` cannot be interacted with now, else None."""
+        if iid is None or iid not in self.layout.instances:
+            return ActionResult(False, f"{action}: no valid target")
+        inst = self.inst(iid)
+        if INFO[inst.category].kind == "structure":
+            return ActionResult(False, f"{action}: a {inst.category} cannot be interacted with")
+        if iid == self.held:
+            return None
+        if not self.is_visible(iid):
+            return ActionResult(False, f"{action}: the {inst.category} is not visible")
+        if self.distance_to(iid) > self.reach_m:
+            return ActionResult(False, f"{action}: the {inst.category} is out of reach ({self.distance_to(iid):.2f} m > {self.reach_m} m)")
+        return None
+
+    def pickup(self, iid: int) -> ActionResult:
+        name = self.inst(iid).category
+        if not INFO[name].pickupable:
+            return ActionResult(False, f"PickupObject: a {name} cannot be picked up")
+        if self.held is not None:
+            return ActionResult(False, f"PickupObject: hands are full (holding a {self.inst(self.held).category})")
+        if self.enclosed(iid):
+            return ActionResult(False, f"PickupObject: the {name} is inside something closed")
+        state = self.objects[iid]
+        state.parent, state.slot = None, None
+        state.rel_yaw = 0.0
+        self.held = iid
+        return ActionResult(True)
+
+    def free_slot(self, receptacle: int, obj: int) -> int | None:
+        host = self.inst(receptacle)
+        model = self.inst(obj).model
+        taken = {s.slot for s in self.objects.values() if s.parent == receptacle}
+        width = max(model.extent[0], model.extent[1])
+        options = [k for k, s in enumerate(host.model.slots)
+                   if k not in taken and model.extent[2] <= s.max_height and width <= s.max_width]
+        if not options:
+            return None
+        rx, ry, _, ryaw = self.pose(receptacle)
+        a = math.radians(ryaw)
+
+        def dist(k: int) -> float:
+            sx, sy, _ = host.model.slots[k].pos
+            wx, wy = rx + math.cos(a) * sx - math.sin(a) * sy, ry + math.sin(a) * sx + math.cos(a) * sy
+            return math.hypot(wx - self.agent.x, wy - self.agent.y)
+
+        return min(options, key=lambda k: (round(dist(k), 3), k))
+
+    def put(self, receptacle: int) -> ActionResult:
+        name = self.inst(receptacle).category
+        if self.held is None:
+            return ActionResult(False, "PutObject: not holding anything")
+        if receptacle == self.held or not INFO[name].receptacle:
+            return ActionResult(False, f"PutObject: cannot put anything in/on a {name}")
+        if name in MOVABLE_RECEPTACLES and self.receptacle_of(receptacle) is None:
+            return ActionResult(False, f"PutObject: the {name} must stand somewhere first")
+        if receptacle in self.is_open and not self.is_open[receptacle]:
+            return ActionResult(False, f"PutObject: the {name} is closed")
+        if self.enclosed(receptacle):
+            return ActionResult(False, f"PutObject: the {name} is inside something closed")
+        slot = self.free_slot(receptacle, self.held)
+        if slot is None:
+            return ActionResult(False, f"PutObject: no room for the {self.inst(self.held).category} in/on the {name}")
+        state = self.objects[self.held]
+        state.parent, state.slot = receptacle, slot
+        state.rel_yaw = round((self.agent.heading - self.pose(receptacle)[3]) % 360.0, 3)
+        self.held = None
+        return ActionResult(True)
+
+    def open_close(self, iid: int, opening: bool) -> ActionResult:
+        name = self.inst(iid).category
+        verb = "OpenObject" if opening else "CloseObject"
+        if name not in OPENABLE:
+            return ActionResult(False, f"{verb}: a {name} cannot be opened or closed")
+        if self.is_open[iid] == opening:
+            return ActionResult(False, f"{verb}: the {name} is already {'open' if opening else 'closed'}")
+        self.is_open[iid] = opening
+        if opening and self.is_on.get(iid):
+            self.is_on[iid] = False  # opening a running microwave stops it
+        return ActionResult(True)
+
+    def toggle(self, iid: int, on: bool) -> ActionResult:
+        name = self.inst(iid).category
+        verb = "ToggleObjectOn" if on else "ToggleObjectOff"
+        if name not in TOGGLEABLE:
+            return ActionResult(False, f"{verb}: a {name} cannot be switched")
+        if self.is_on[iid] == on:
+            return ActionResult(False, f"{verb}: the {name} is already {'on' if on else 'off'}")
+        if on and self.is_open.get(iid):
+            return ActionResult(False, f"{verb}: close the {name} first")
+        self.is_on[iid] = on
+        return ActionResult(True)
+
+    def slice(self, iid: int) -> ActionResult:
+        name = self.inst(iid).category
+        if not INFO[name].sliceable:
+            return ActionResult(False, f"SliceObject: a {name} cannot be sliced")
+        if self.held is None or self.inst(self.held).category not in SLICERS:
+            return ActionResult(False, "SliceObject: needs a knife in hand")
+        if iid == self.held:
+            return ActionResult(False, f"SliceObject: put the {name} down first")
+        if iid in self.sliced:
+            return ActionResult(False, f"SliceObject: the {name} is already sliced")
+        self.sliced.add(iid)
+        return ActionResult(True)
+
+    # -- state rules --------------------------------------------------------------------
+
+    def apply_rules(self) -> None:
+        """ALFRED's state changes, applied after every action."""
+        for iid, on in self.is_on.items():
+            inst = self.inst(iid)
+            if not on:
+                continue
+            if inst.category == "Faucet" and inst.faucet_of is not None:
+                self.clean.update(self.contents_deep(inst.faucet_of))
+            elif inst.category == "Microwave" and not self.is_open[iid]:
+                self.hot.update(self.contents_deep(iid))
+            elif inst.category == "Toaster":
+                self.hot.update(self.contents_deep(iid))
+            elif inst.category == "StoveBurner":
+                for pan in self.contents(iid):
+                    self.hot.update(self.contents_deep(pan))
+        for iid, is_open in self.is_open.items():
+            if self.inst(iid).category == "Fridge" and not is_open:
+                self.cold.update(self.contents_deep(iid))
+
