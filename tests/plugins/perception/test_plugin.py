@@ -50,3 +50,6 @@ def test_every_param_is_described_and_documented(model):
     for name, field in model.model_fields.items():
         assert field.description, f"{model.__name__}.{name} has no description"
         assert f"| `{name}` |" in text, f"{model.__name__}.{name} is missing from docs/perception.md"
+        if name != "coarse_categories":
+            default = field.default_factory() if field.default_factory else field.default
+            assert f"| `{name}` | `{default}` |" in text, f"{model.__name__}.{name}: default in the docs is stale"
