@@ -2,36 +2,19 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from step_framework.types import Action, BaseAction, Interaction
 
 from .layout import Layout
+from .params import SimConfig
 from .scene import Frame, SceneRenderer
 from .vocabulary import is_interactable
 from .world import PITCH_STEP, ActionResult, AgentState, World
 
 
-@dataclass(frozen=True)
-class SimConfig:
-    """Camera and motion settings of a simulation."""
-
-    width: int = 320
-    height: int = 240
-    hfov_deg: float = 90.0
-    eye_height: float = 1.5
-    rotate_step_deg: float = 90.0
-    reach_m: float = 1.5
-
-    @property
-    def min_visible_pixels(self) -> int:
-        return max(3, round(self.width * self.height / 19200))
-
-
 class Simulator:
-    """Steps a :class:`World` and renders it after every successful action."""
+    """Steps a :class:`World`; the view is re-rendered lazily after every successful action."""
 
     def __init__(self, layout: Layout, start: AgentState, config: SimConfig) -> None:
         self.config = config
@@ -41,7 +24,20 @@ class Simulator:
         )
         self.world.min_visible_pixels = config.min_visible_pixels
         self.renderer = SceneRenderer(layout, config.width, config.height, config.hfov_deg)
-        self.frame: Frame = self.renderer.render(self.world)
+        self._frame: Frame = self.renderer.render(self.world)
+        self._dirty = False
+        self.world.refresh = self._refresh
+
+    @property
+    def frame(self) -> Frame:
+        """The current view, rendered on demand (every change marks it stale)."""
+        if self._dirty:
+            self._frame = self.renderer.render(self.world)
+            self._dirty = False
+        return self._frame
+
+    def _refresh(self) -> None:
+        self.frame  # noqa: B018 - renders if stale
 
     def resolve_target(self, action: Action) -> int | None:
         """The instance an interaction names: its id, else the interactable instance that covers
@@ -67,6 +63,7 @@ class Simulator:
 
     def _interact(self, action: Action) -> ActionResult:
         w = self.world
+        self._refresh()
         iid = self.resolve_target(action)
         failure = w.check_target(iid, action.name)
         if failure is not None:
@@ -105,7 +102,7 @@ class Simulator:
             result = ActionResult(False, f"unknown action {name!r}")
         if result.success and name != "Stop":
             w.apply_rules()
-            self.frame = self.renderer.render(w)
+            self._dirty = True
         return result
 
     def close(self) -> None:

@@ -28,12 +28,12 @@ from step_framework.types import EpisodeSpec, Subgoal
 
 from . import layout as layout_mod
 from .expert import CameraSpec, Expert, geodesic_to, within_of
-from .sim import SimConfig, Simulator
+from .params import DEFAULT_SIZES, SimConfig
+from .sim import Simulator
 from .tasks import OBJECTNAV_SUCCESS_M, TaskGenerator, goal_conditions, instruction_texts
 from .world import AgentState, World
 
 FORMAT_VERSION = 1
-DEFAULT_SIZES = {"train": 200, "valid_seen": 40, "valid_unseen": 40, "custom": 20}
 MAX_ATTEMPTS = 12
 DEBUG = False
 

@@ -11,11 +11,13 @@ is in it, a closed fridge cools what is in it (a burner heats what is in a pan o
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .layout import GRID, Instance, Layout, point_free
+from .params import PITCH_RANGE, PITCH_STEP
 from .vocabulary import (
     INFO,
     MOVABLE_RECEPTACLES,
@@ -25,8 +27,6 @@ from .vocabulary import (
 )
 
 MOVE_STEP = GRID
-PITCH_STEP = 15.0
-PITCH_RANGE = (-30.0, 60.0)
 #: Where the held object is carried, in the agent's body frame (forward, left, height).
 HOLD_OFFSET = (0.32, -0.2, 0.95)
 
@@ -84,6 +84,8 @@ class World:
     #: pixel count of each instance in the last rendered frame (set by the renderer)
     visible_pixels: dict[int, int] = field(default_factory=dict)
     min_visible_pixels: int = 4
+    #: called before visibility is read, so a lazily rendering owner can bring the view up to date
+    refresh: Callable[[], None] = field(default=lambda: None, repr=False)
 
     @classmethod
     def from_layout(cls, layout: Layout, agent: AgentState, **kw) -> World:
@@ -156,6 +158,7 @@ class World:
         return float(np.linalg.norm(np.clip(p, lo[:2], hi[:2]) - p))
 
     def is_visible(self, iid: int) -> bool:
+        self.refresh()
         return self.visible_pixels.get(iid, 0) >= self.min_visible_pixels
 
     def contents(self, iid: int) -> list[int]:

@@ -1,0 +1,142 @@
+"""The ``sapien`` environment stage: the household benchmark behind the core Environment protocol."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from step_framework.stages import BuildContext
+from step_framework.types import Action, EpisodeSpec, GoalStatus, Observation, Pose2D
+
+from . import layout as layout_mod
+from .camera import camera_to_world, intrinsics
+from .expert import CameraSpec, Expert
+from .params import SapienEnvParams
+from .sim import Simulator
+from .splits import load_or_build
+from .tasks import goal_conditions
+from .topdown import occupancy, render
+from .vocabulary import CATEGORIES
+from .world import AgentState
+
+
+class SapienEnvironment:
+    """Procedural SAPIEN apartments with ALFRED-style tasks and ObjectNav.
+
+    Besides the Environment protocol it offers privileged helpers: :meth:`expert_next_action`
+    (the expert planner's backend), :meth:`ground_truth_occupancy` and :meth:`top_down_image`.
+    """
+
+    def __init__(self, params: SapienEnvParams) -> None:
+        self.params = params
+        self.config = params.sim_config()
+        self._episodes: list[EpisodeSpec] | None = None
+        self.sim: Simulator | None = None
+        self.episode: EpisodeSpec | None = None
+        self._expert: Expert | None = None
+        self._categories: dict[int, str] = {}
+        self.steps = 0
+
+    # -- protocol ---------------------------------------------------------------------
+
+    def episodes(self) -> list[EpisodeSpec]:
+        if self._episodes is None:
+            self._episodes = load_or_build(self.params.split_config(), self.params.cache_dir(), self.params.verify)
+        return list(self._episodes)
+
+    def categories(self) -> tuple[str, ...]:
+        return CATEGORIES
+
+    def reset(self, episode: EpisodeSpec) -> Observation:
+        info = episode.info
+        layout = layout_mod.generate(int(info["layout_seed"]), int(info["n_rooms"]), int(info["object_seed"]))
+        x, y, heading, pitch = info["start"]
+        previous = self.sim
+        self.sim = Simulator(layout, AgentState(float(x), float(y), float(heading), float(pitch)), self.config)
+        if previous is not None:  # the old scene goes only after the new one exists (render context)
+            previous.close()
+        self.episode = episode
+        self.steps = 0
+        self._expert = None
+        self._categories = {iid: inst.category for iid, inst in layout.instances.items()}
+        return self._observation(True, "")
+
+    def step(self, action: Action) -> Observation:
+        sim = self._require()
+        result = sim.step(action)
+        self.steps += 1
+        if self._expert is not None:
+            self._expert.notify(action, result.success)
+        return self._observation(result.success, result.message)
+
+    def goal_status(self) -> GoalStatus:
+        sim, episode = self._require(), self.episode
+        assert episode is not None
+        met, total = goal_conditions(sim.world, episode.task_type, episode.info["task"]["slots"])
+        return GoalStatus(met, total, met == total)
+
+    def close(self) -> None:
+        if self.sim is not None:
+            self.sim.close()
+            self.sim = None
+
+    # -- privileged helpers -------------------------------------------------------------
+
+    def expert_next_action(self) -> Action | None:
+        """The expert's next action from the current state (None when it is done)."""
+        sim, episode = self._require(), self.episode
+        assert episode is not None
+        if self._expert is None:
+            task = episode.info["task"]
+            self._expert = Expert(
+                sim.world, episode.task_type, [(s.action, s.target, s.receptacle) for s in episode.subgoals],
+                list(task["subgoal_ids"]),
+                CameraSpec(self.config.width, self.config.height, self.config.hfov_deg, self.config.eye_height),
+                self.config.rotate_step_deg,
+            )
+        return self._expert.next_action()
+
+    def ground_truth_occupancy(self, resolution: float, origin: tuple[float, float], shape: tuple[int, int]) -> np.ndarray:
+        """Bool (rows, cols), row = y and col = x as in SemanticMap: cells that walls or furniture
+        block at agent-body height."""
+        return occupancy(self._require().layout, resolution, origin, shape)
+
+    def top_down_image(self, px_per_m: int = 40, labels: bool = True) -> np.ndarray:
+        """A ground-truth RGB top-down map of the current scene with the agent drawn on it."""
+        sim = self._require()
+        a = sim.world.agent
+        return render(sim.layout, px_per_m, agent=(a.x, a.y, a.heading), labels=labels)
+
+    # -- internals ----------------------------------------------------------------------
+
+    def _require(self) -> Simulator:
+        if self.sim is None:
+            raise RuntimeError("call reset(episode) before stepping the sapien environment")
+        return self.sim
+
+    def _observation(self, success: bool, message: str) -> Observation:
+        sim = self._require()
+        frame = sim.frame
+        w = sim.world
+        a = w.agent
+        held = sim.layout.instances[w.held].category if w.held is not None else None
+        return Observation(
+            rgb=frame.rgb,
+            depth=frame.depth,
+            intrinsics=intrinsics(self.config.width, self.config.height, self.config.hfov_deg),
+            camera_to_world=camera_to_world(a.x, a.y, self.config.eye_height, a.heading, a.pitch),
+            pose=Pose2D(a.x, a.y, a.heading),
+            instance_ids=frame.instance_ids,
+            instance_categories=dict(self._categories),
+            held_object=held,
+            last_action_success=success,
+            last_action_message=message,
+            camera_pitch_deg=a.pitch,
+            step=self.steps,
+            info={"held_id": w.held, "episode_id": self.episode.episode_id if self.episode else ""},
+        )
+
+
+def build(params: SapienEnvParams, context: BuildContext) -> SapienEnvironment:
+    """Factory of the ``sapien`` environment."""
+    return SapienEnvironment(params)
+
