@@ -1,7 +1,8 @@
 """Whole episodes through `step-run` with the qwen_vl planner on tiny checkpoints from disk.
 
-The environment is the test suite's toy grid world (tests/toy); the planner is the real
-qwen_vl stage: prompt building, processor, generate, parsing, token counting.
+The planner is the real qwen_vl stage (prompt building, processor, generate, parsing, token
+counting). One test runs recipes/step-7b.yaml on the SAPIEN environment with the full
+perception stack; the others use the suite's toy grid world (tests/toy) for speed.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from pathlib import Path
 import pytest
 
 TOY_PLUGIN = Path(__file__).resolve().parents[2] / "toy" / "toy_plugin.py"
+STEP_7B = Path(__file__).resolve().parents[3] / "recipes" / "step-7b.yaml"
 
 
 @pytest.fixture(scope="module")
@@ -72,3 +74,22 @@ def test_missing_checkpoint_fails_at_start_with_a_clear_message(run_step, write_
     done = run_step([str(recipe), "-q"], cwd=tmp_path)
     assert done.returncode == 2
     assert "needs params.model" in done.stderr
+
+
+def test_step_7b_on_sapien_walks_to_a_marker(run_step, tmp_path):
+    """recipes/step-7b.yaml, one SAPIEN episode: 'Marker 1' is walked to through FMM."""
+    from step_plugins.vlm import tiny
+
+    model = tiny.build_tiny_qwen_vl(tmp_path / "qwen", answer="Thought: the floor ahead is free.\nDecision: Marker 1")
+    overrides = [
+        f"planner.params.model={model}", "planner.params.generation.max_new_tokens=32",
+        "environment.params.width=160", "environment.params.height=120",
+        "run.episodes=1", "run.max_steps=8", f"run.out_dir={tmp_path / 'run'}",
+    ]
+    done = run_step([str(STEP_7B), "-q", *overrides], cwd=tmp_path, timeout=300)
+    assert done.returncode == 0, done.stderr
+    (result,) = _results(tmp_path)
+    assert result["error"] is None
+    assert result["planner_calls"] >= 1 and result["parse_failures"] == 0
+    assert result["steps"] > 0 and result["path_length_m"] > 0  # the marker goal moved the agent
+    assert result["tokens_in"] > 300 * result["planner_calls"]  # two images and the text

@@ -40,3 +40,11 @@ def test_step_7b_takes_the_checkpoint_from_an_override(tiny_models):
 def test_served_recipe_uses_the_openai_planner():
     spec, params = _planner_params("step-7b-served.yaml")
     assert spec.name == "openai" and params.model == "step-7b" and params.api_key_env == "OPENAI_API_KEY"
+
+
+@pytest.mark.parametrize("name", ["step-7b.yaml", "step-7b-served.yaml"])
+def test_every_stage_of_the_recipe_validates(name):
+    from step_framework.recipe import validate_stages
+
+    loaded = validate_stages(load_recipe(RECIPES / name, ["planner.params.model=/models/STEP-7B"]), REGISTRY)
+    assert loaded.recipe.environment.type == "sapien" and loaded.recipe.local_planner.type == "fmm"
