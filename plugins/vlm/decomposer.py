@@ -12,6 +12,7 @@ import logging
 import re
 from collections.abc import Callable, Iterable, Sequence
 
+from step_framework.errors import UserError
 from step_framework.stages import BuildContext, StageBase
 from step_framework.types import EpisodeSpec, Subgoal
 
@@ -122,23 +123,34 @@ def parse_subgoals(text: str, categories: Iterable[str] = ()) -> list[Subgoal]:
 
 
 class VLMTaskDecomposer(StageBase):
-    """Asks a chat backend to decompose each episode's instruction."""
+    """Asks a chat backend to decompose each episode's instruction.
+
+    ``backend_provider`` returns the backend on first use: the planner's backend exists only
+    once the planner is built, after this stage.
+    """
 
     def __init__(
         self,
-        backend: ChatBackend,
+        backend_provider: Callable[[], ChatBackend],
         generation: GenerationParams,
         categories: Sequence[str] = (),
         max_subgoals: int = 32,
         on_close: Callable[[], None] | None = None,
     ) -> None:
-        self.backend = backend
+        self._provider = backend_provider
+        self._backend: ChatBackend | None = None
         self.generation = generation
         self.categories = tuple(categories)
         self.max_subgoals = max_subgoals
         self._on_close = on_close
         self.last_text = ""
         self.last_parse_failed = False
+
+    @property
+    def backend(self) -> ChatBackend:
+        if self._backend is None:
+            self._backend = self._provider()
+        return self._backend
 
     def prompt_text(self, instruction: str) -> str:
         lines = [f"Instruction: {instruction}"]
@@ -165,12 +177,31 @@ class VLMTaskDecomposer(StageBase):
             self._on_close = None
 
 
+def _planner_backend(stages: dict[str, object]) -> Callable[[], ChatBackend]:
+    def source() -> ChatBackend:
+        planner = stages.get("planner")
+        backend = getattr(planner, "backend", None)
+        if backend is None or not hasattr(backend, "complete"):
+            raise UserError(
+                f"task_decomposer vlm with backend=planner needs a qwen_vl or openai planner, "
+                f"but the planner is {type(planner).__name__}",
+                hint="set task_decomposer.params.backend=qwen_vl and task_decomposer.params.qwen_vl.model=..."
+                " (or backend=openai with its openai settings)",
+            )
+        return backend
+
+    return source
+
+
 def make_vlm_decomposer(params: VLMDecomposerParams, context: BuildContext) -> VLMTaskDecomposer:
     """Factory of the ``vlm`` task decomposer."""
-    settings = backends.backend_settings(params.qwen_vl if params.backend == "qwen_vl" else params.openai)
-    backend = backends.acquire(settings)
     environment = context.stages.get("environment")
     categories: tuple[str, ...] = tuple(environment.categories()) if environment is not None else ()
+    if params.backend == "planner":
+        return VLMTaskDecomposer(_planner_backend(context.stages), params.generation, categories, params.max_subgoals)
+    settings = backends.backend_settings(params.qwen_vl if params.backend == "qwen_vl" else params.openai)
+    backend = backends.acquire(settings)
     return VLMTaskDecomposer(
-        backend, params.generation, categories, params.max_subgoals, on_close=lambda: backends.release(settings)
+        lambda: backend, params.generation, categories, params.max_subgoals,
+        on_close=lambda: backends.release(settings),
     )

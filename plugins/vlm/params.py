@@ -102,13 +102,14 @@ class OpenAIPlannerParams(OpenAIBackendParams):
 class VLMDecomposerParams(BaseModel):
     """The ``vlm`` task decomposer: asks a model for a numbered list of primitive subgoals.
 
-    ``backend`` picks which of ``qwen_vl`` / ``openai`` is used; a planner configured with the
-    same backend settings shares the loaded model (or HTTP client) in-process.
+    ``backend`` picks the model: ``planner`` (default) uses the recipe's ``qwen_vl`` or
+    ``openai`` planner's own backend (one model, configured once); ``qwen_vl`` / ``openai`` use
+    the settings given here (a planner with the same settings still shares the loaded model).
     """
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    backend: Literal["qwen_vl", "openai"] = Field("qwen_vl", description="which backend answers")
+    backend: Literal["planner", "qwen_vl", "openai"] = Field("planner", description="which backend answers")
     qwen_vl: QwenVLBackendParams = Field(default_factory=QwenVLBackendParams, description="qwen_vl backend")
     openai: OpenAIBackendParams = Field(default_factory=OpenAIBackendParams, description="openai backend")
     generation: GenerationParams = Field(

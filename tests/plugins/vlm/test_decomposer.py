@@ -59,7 +59,7 @@ def test_fuzz_never_raises(text):
 def test_tiny_model_decomposition_falls_back_to_the_instruction(tiny_models):
     spec = REGISTRY_SPEC
     params = spec.params.model_validate(
-        {"qwen_vl": {"model": str(tiny_models.qwen_vl)}, "generation": {"max_new_tokens": 16}}
+        {"backend": "qwen_vl", "qwen_vl": {"model": str(tiny_models.qwen_vl)}, "generation": {"max_new_tokens": 16}}
     )
     decomposer = spec.build(params, BuildContext(seed=0))
     try:

@@ -54,7 +54,7 @@ def test_scripted_model_reasons_and_stops(run_step, write_recipe, tmp_path, scri
 
 
 def test_random_model_with_vlm_decomposer_runs_to_the_end(run_step, write_recipe, tmp_path, tiny_models):
-    extra = f"task_decomposer: {{type: vlm, params: {{qwen_vl: {{model: '{tiny_models.qwen_vl}'}}}}}}\n"
+    extra = "task_decomposer: {type: vlm}\n"  # borrows the planner's model
     recipe = _recipe(write_recipe, tmp_path, tiny_models.qwen_vl, extra=extra, max_steps=3)
     done = run_step([str(recipe), "-q"], cwd=tmp_path)
     assert done.returncode == 0, done.stderr

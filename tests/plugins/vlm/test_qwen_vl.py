@@ -87,7 +87,8 @@ def test_planner_and_decomposer_share_one_model(tiny_models):
     planner = _planner(tiny_models.qwen_vl)
     spec = REGISTRY.get("task_decomposer", "vlm")
     decomposer = spec.build(
-        spec.params.model_validate({"qwen_vl": {"model": str(tiny_models.qwen_vl)}}), BuildContext(seed=0)
+        spec.params.model_validate({"backend": "qwen_vl", "qwen_vl": {"model": str(tiny_models.qwen_vl)}}),
+        BuildContext(seed=0),
     )
     backend = planner.backend
     try:
@@ -141,3 +142,23 @@ def test_release_file_layout_loads(tiny_models, tmp_path, make_planner_input):
         assert planner.decide(make_planner_input()).tokens_in > 100
     finally:
         planner.close()
+
+
+def test_decomposer_borrows_the_planners_backend_by_default(tiny_models):
+    context = BuildContext(seed=0)
+    spec = REGISTRY.get("task_decomposer", "vlm")
+    context.stages["task_decomposer"] = decomposer = spec.build(spec.params(), context)  # built first
+    context.stages["planner"] = planner = _planner(tiny_models.qwen_vl)
+    try:
+        assert decomposer.backend is planner.backend
+    finally:
+        decomposer.close()
+        planner.close()
+
+
+def test_decomposer_without_a_model_planner_is_a_clear_error():
+    context = BuildContext(seed=0, stages={"planner": object()})
+    spec = REGISTRY.get("task_decomposer", "vlm")
+    decomposer = spec.build(spec.params(), context)
+    with pytest.raises(UserError, match="needs a qwen_vl or openai planner"):
+        decomposer.backend
