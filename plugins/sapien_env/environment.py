@@ -34,6 +34,7 @@ class SapienEnvironment:
         self.episode: EpisodeSpec | None = None
         self._expert: Expert | None = None
         self._categories: dict[int, str] = {}
+        self._last_frame: object | None = None
         self.steps = 0
 
     # -- protocol ---------------------------------------------------------------------
@@ -116,16 +117,20 @@ class SapienEnvironment:
     def _observation(self, success: bool, message: str) -> Observation:
         sim = self._require()
         frame = sim.frame
+        rgb, depth, ids = frame.rgb, frame.depth, frame.instance_ids
+        if frame is self._last_frame:  # nothing changed: never hand out the same arrays twice
+            rgb, depth, ids = rgb.copy(), depth.copy(), ids.copy()
+        self._last_frame = frame
         w = sim.world
         a = w.agent
         held = sim.layout.instances[w.held].category if w.held is not None else None
         return Observation(
-            rgb=frame.rgb,
-            depth=frame.depth,
+            rgb=rgb,
+            depth=depth,
             intrinsics=intrinsics(self.config.width, self.config.height, self.config.hfov_deg),
             camera_to_world=camera_to_world(a.x, a.y, self.config.eye_height, a.heading, a.pitch),
             pose=Pose2D(a.x, a.y, a.heading),
-            instance_ids=frame.instance_ids,
+            instance_ids=ids,
             instance_categories=dict(self._categories),
             held_object=held,
             last_action_success=success,
