@@ -4,6 +4,7 @@
 # The API key (if the server wants one) is read from $OPENAI_API_KEY (planner.params.api_key_env).
 extends: full.yaml
 name: step-7b-served
+task_decomposer: {type: vlm, params: {backend: planner}}
 planner:
   type: openai
   params:

@@ -5,6 +5,8 @@
 # Paper-style perception instead of oracle segmentation (GroundingDINO + SAM checkpoints):
 #   ... segmenter.type=grounded_sam segmenter.params.detector=/models/grounding-dino-base \
 #       segmenter.params.sam=/models/sam-vit-huge
+# The model also breaks the instruction into subgoals (task_decomposer vlm, sharing the planner's
+# model); the rule-based parser instead: task_decomposer.type=rules; ground truth: ...type=oracle.
 # Ablation ladder (Tab. 3): planner.params.prompt.use_cot=false, ...use_map=false,
 #   ...use_markers=false, ...use_rgb=false.  A served model instead: recipes/step-7b-served.yaml.
 # Without weights, a tiny random checkpoint runs the same code path (answers are noise):
@@ -13,7 +15,8 @@ extends: full.yaml
 name: step-7b
 description: >
   SAPIEN valid_unseen; oracle segmentation, Set-of-Mark markers, voxel map, Annotated Semantic
-  Map, rule-based task breakdown, FMM; Qwen2.5-VL (STEP-7B) plans markers with a chain of thought.
+  Map, FMM; Qwen2.5-VL (STEP-7B) breaks the task down and plans markers with a chain of thought.
+task_decomposer: {type: vlm, params: {backend: planner}}
 planner:
   type: qwen_vl
   params:
