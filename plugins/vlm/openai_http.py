@@ -112,7 +112,10 @@ class OpenAIChatBackend:
                 with urllib.request.urlopen(self._request(data), timeout=self.params.timeout_s) as response:
                     return json.loads(response.read().decode("utf-8"))
             except urllib.error.HTTPError as exc:
-                detail = exc.read()[:300].decode("utf-8", "replace")
+                try:
+                    detail = exc.read()[:300].decode("utf-8", "replace")
+                except OSError:
+                    detail = ""
                 last = f"HTTP {exc.code} {exc.reason}: {detail}"
                 if exc.code not in RETRY_STATUS:
                     break
