@@ -10,6 +10,7 @@ shader compilation again (SAPIEN drops that work when its last scene goes away).
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -20,15 +21,31 @@ from .shapes import Part
 from .world import World
 
 _ANCHOR: list[object] = []
+#: SAPIEN's forward "minimal" shader: one pass, colour plus a PositionSegmentation target
+#: (camera-space position in mm and the entity id), about twice as fast on lavapipe as "default".
+SHADER = os.path.join(os.path.dirname(sapien.__file__), "vulkan_shader", "minimal")
+
+
+def add_camera(scene: sapien.Scene, name: str, width: int, height: int, fovy: float, near: float, far: float):
+    """A camera with this module's shader (set per camera, so other SAPIEN users are unaffected)."""
+    mount = sapien.Entity()
+    camera = sapien.render.RenderCameraComponent(width, height, SHADER)
+    camera.set_fovy(fovy, compute_x=True)
+    camera.near, camera.far = near, far
+    mount.add_component(camera)
+    mount.name = camera.name = name
+    scene.add_entity(mount)
+    return camera
 
 
 def _keep_render_context_alive() -> None:
     if _ANCHOR:
         return
     scene = sapien.Scene()
-    camera = scene.add_camera("anchor", 8, 8, 1.0, 0.05, 10.0)
+    camera = add_camera(scene, "anchor", 8, 8, 1.0, 0.05, 10.0)
     scene.update_render()
     camera.take_picture()
+    camera.get_picture("Color")
     _ANCHOR.extend([scene, camera])
 
 
@@ -139,7 +156,7 @@ class SceneRenderer:
         for inst in layout.instances.values():
             if inst.model.parts:
                 self._build_instance(inst)
-        self.camera = scene.add_camera("agent", width, height, fovy, 0.03, 30.0)
+        self.camera = add_camera(scene, "agent", width, height, fovy, 0.03, 30.0)
         max_id = max(self._entity_iid) if self._entity_iid else 0
         self._lut = np.zeros(max_id + 2, dtype=np.int32)
         for eid, iid in self._entity_iid.items():
@@ -249,12 +266,10 @@ class SceneRenderer:
         self.scene.update_render()
         self.camera.take_picture()
         color = self.camera.get_picture("Color")
-        position = self.camera.get_picture("Position")
-        seg = self.camera.get_picture("Segmentation")
+        pos_seg = self.camera.get_picture("PositionSegmentation")  # int32: xyz in mm (OpenGL), entity id
         rgb = (np.clip(color[..., :3], 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
-        ids = seg[..., 1]
-        ids = self._lut[np.minimum(ids, len(self._lut) - 1)]
-        depth = np.where(ids > 0, -position[..., 2], 0.0).astype(np.float32)
+        ids = self._lut[np.clip(pos_seg[..., 3], 0, len(self._lut) - 1)]
+        depth = np.where(ids > 0, pos_seg[..., 2].astype(np.float32) * np.float32(-0.001), np.float32(0.0))
         counts = np.bincount(ids.ravel(), minlength=1)
         world.visible_pixels = {int(i): int(c) for i, c in enumerate(counts) if c and i}
         return Frame(rgb, depth, ids)

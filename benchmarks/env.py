@@ -1,0 +1,92 @@
+"""Cost of the sapien environment on this machine.
+
+Prints two lines:
+
+* ``env_step median_ms=<x> p90_ms=<y>``: one ``env.step`` in a 4-room apartment at 320×240
+  (state update, RGB-D + instance segmentation render, observation assembly); a walk that moves
+  ahead when it can and turns or looks otherwise. Target on 2 cores: median ≤ 15 ms.
+* ``scene_build median_ms=<x> p90_ms=<y>``: generating a 4-room layout and building its SAPIEN
+  scene up to the first rendered frame (the process-wide shader compilation is paid once
+  before timing, as the environment keeps its render context alive). Target ≤ 2 s.
+
+    .venv/bin/python benchmarks/env.py [--steps 300] [--scenes 10]
+"""
+
+from __future__ import annotations
+
+import argparse
+import random
+import time
+
+import numpy as np
+
+from step_framework.types import Action
+from step_plugins.sapien_env import layout
+from step_plugins.sapien_env.environment import SapienEnvironment
+from step_plugins.sapien_env.params import SapienEnvParams
+from step_plugins.sapien_env.scene import SceneRenderer, _keep_render_context_alive
+from step_plugins.sapien_env.splits import start_pose
+from step_plugins.sapien_env.world import World
+
+
+def _report(name: str, seconds: list[float]) -> None:
+    ms = np.array(seconds) * 1000.0
+    print(f"{name} median_ms={np.median(ms):.2f} p90_ms={np.percentile(ms, 90):.2f}")
+
+
+def bench_step(steps: int) -> list[float]:
+    params = SapienEnvParams(split="custom", episodes=1, seed_start=4242, rooms_min=4, rooms_max=4,
+                             task_types=("objectnav",), episodes_dir=None)
+    env = SapienEnvironment(params)
+    env.reset(env.episodes()[0])
+    rng = random.Random(0)
+    times = []
+    pitch_moves = ["LookDown", "LookUp"]
+    for i in range(steps + 10):
+        if i % 25 == 24:
+            action = pitch_moves[(i // 25) % 2]
+        elif rng.random() < 0.7:
+            action = "MoveAhead"
+        else:
+            action = rng.choice(["RotateLeft", "RotateRight"])
+        t0 = time.perf_counter()
+        obs = env.step(Action(action))
+        elapsed = time.perf_counter() - t0
+        if not obs.last_action_success:
+            env.step(Action("RotateLeft"))
+        if i >= 10:  # warm-up
+            times.append(elapsed)
+    env.close()
+    return times
+
+
+def bench_build(scenes: int) -> list[float]:
+    _keep_render_context_alive()
+    times = []
+    previous = None
+    for k in range(scenes):
+        t0 = time.perf_counter()
+        lay = layout.generate(2_000_000 + k, 4)
+        world = World.from_layout(lay, start_pose(lay, random.Random(k), 30.0))
+        renderer = SceneRenderer(lay, 320, 240, 90.0)
+        renderer.render(world)
+        times.append(time.perf_counter() - t0)
+        if previous is not None:
+            previous.close()
+        previous = renderer
+    return times
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=300)
+    parser.add_argument("--scenes", type=int, default=10)
+    args = parser.parse_args()
+    step_times = bench_step(args.steps)
+    build_times = bench_build(args.scenes)
+    _report("env_step", step_times)
+    _report("scene_build", build_times)
+
+
+if __name__ == "__main__":
+    main()
