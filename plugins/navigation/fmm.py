@@ -2,7 +2,8 @@
 
 Per call: crop the map to a window around the agent and the goal, dilate the obstacles, free
 the visited cells and the agent's own cell, block the collision strips recorded where a
-MoveAhead failed, run ``skfmm.distance`` from the goal cells with obstacles masked, then pick
+MoveAhead failed, run ``skfmm.travel_time`` from the goal cells with obstacles masked (slower
+near obstacles, so paths keep clear of furniture), then pick
 the move that descends the distance field the most: for every heading the agent can reach with
 rotation steps, the landing cell one move ahead (its straight segment must be free). The chosen
 heading is the current one -> ``MoveAhead``; another -> the rotation towards it. A goal not
@@ -45,6 +46,7 @@ class _Field:
 class _EpisodeState:
     collisions: list[tuple[float, float]] = field(default_factory=list)  # world points blocked
     visited: list[tuple[float, float]] = field(default_factory=list)
+    carrying: list[tuple[float, float]] = field(default_factory=list)  # where it stood holding something
     last_action: str | None = None
     last_step: int = -1
     last_pose: tuple[float, float] | None = None
@@ -95,6 +97,8 @@ class FmmLocalPlanner(StageBase):
         here = (pose.x, pose.y)
         if not s.visited or math.dist(s.visited[-1], here) > 1e-6:
             s.visited.append(here)
+        if observation.held_object is not None and (not s.carrying or math.dist(s.carrying[-1], here) > 1e-6):
+            s.carrying.append(here)
         follows_our_move = s.last_action == BaseAction.MOVE_AHEAD.value and observation.step == s.last_step + 1
         didnt_move = s.last_pose is not None and math.dist(s.last_pose, here) < 0.5 * self.params.move_step_m
         if follows_our_move and not observation.last_action_success and didnt_move:
@@ -171,6 +175,11 @@ class FmmLocalPlanner(StageBase):
         rs, cs = window
         res = semantic_map.resolution
         obstacle = np.asarray(semantic_map.obstacle[rs, cs]).astype(bool)
+        if p.held_object_clearance_m > 0 and self._state.carrying:
+            # A carried object hangs in front of the camera and is mapped as an obstacle wherever
+            # the agent went with it: do not trust obstacles that close to where it stood.
+            carried = self._rasterize(semantic_map, self._state.carrying, window)
+            obstacle &= ~_dilate(carried, int(round(p.held_object_clearance_m / semantic_map.resolution)))
         bumped = self._rasterize(semantic_map, self._state.collisions, window)
         free = ~_dilate(obstacle | bumped, p.dilation_cells)  # what the agent bumped into is an obstacle too
         visited = self._rasterize(semantic_map, self._state.visited, window)
@@ -200,7 +209,11 @@ class FmmLocalPlanner(StageBase):
             free |= targets
         phi = np.ones(free.shape, dtype=np.float64)
         phi[targets] = 0.0
-        dist = skfmm.distance(np.ma.MaskedArray(phi, ~free), dx=1.0)
+        # Cells just outside the dilation are slow: paths keep clear of furniture when they can.
+        speed = np.ones(free.shape, dtype=np.float64)
+        if p.slow_band_cells > 0:
+            speed[_dilate(obstacle | bumped, p.dilation_cells + p.slow_band_cells)] = p.slow_speed
+        dist = skfmm.travel_time(np.ma.MaskedArray(phi, ~free), speed, dx=1.0)
         dist = np.ma.filled(dist.astype(np.float64), np.inf)
         dist[targets] = 0.0
         dist[~free] = np.inf

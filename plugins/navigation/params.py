@@ -10,7 +10,11 @@ class FmmParams(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    dilation_cells: int = Field(4, ge=0, le=20, description="Obstacle dilation radius in map cells.")
+    dilation_cells: int = Field(3, ge=0, le=20, description="Obstacle dilation radius in map cells.")
+    slow_band_cells: int = Field(
+        3, ge=0, le=20, description="Width (cells) of the band beyond the dilation where travel is slow."
+    )
+    slow_speed: float = Field(0.35, gt=0, le=1, description="Relative speed in that band (1 = no penalty).")
     point_tolerance_m: float = Field(
         0.25, gt=0, description="A point goal (marker) counts as reached within this distance."
     )
@@ -34,6 +38,12 @@ class FmmParams(BaseModel):
         2.0, ge=0, description="Margin around the agent and goal of the window the FMM runs on."
     )
     agent_radius_cells: int = Field(1, ge=0, description="Radius around the agent's cell always treated as free.")
+    held_object_clearance_m: float = Field(
+        0.5,
+        ge=0,
+        description="Ignore mapped obstacles this close to where the agent stood while holding an object "
+        "(the object in front of the camera is mapped as an obstacle); 0 disables. Bumps still count.",
+    )
     max_no_progress: int = Field(
         8, ge=2, description="Calls without getting closer to the same goal before it is reported unreachable."
     )

@@ -26,7 +26,7 @@ import numpy as np
 from step_framework.stages import BuildContext, StageBase
 from step_framework.types import BaseAction, Decision, EpisodeSpec, Interaction, PlannerInput, Subgoal
 
-from .affordances import PICKUPABLE, USUAL_PLACES, containers_to_search
+from .affordances import OPENABLE, PICKUPABLE, USUAL_PLACES, containers_to_search
 from .params import HeuristicParams
 from .scene import (
     STRUCTURE,
@@ -71,6 +71,13 @@ class _Memory:
     explores: int = 0  # exploration decisions for this subgoal
     already: bool = False  # the environment said the subgoal's state already holds
     searched: list[tuple[float, float]] = field(default_factory=list)  # containers looked into
+    tilts: int = 0  # camera tilts to retry an interaction, this subgoal
+    near_tries: int = 0  # decisions spent next to a mapped target that stays out of view
+    blocked: list[tuple[float, float]] = field(default_factory=list)  # marker points found unreachable
+    avoid: dict[str, list[tuple[float, float]]] = field(default_factory=dict)  # per category: places to skip
+    last_marker: tuple[float, float] | None = None
+    last_put: tuple[str, tuple[float, float]] | None = None  # (object, where) of the last PutObject
+    last_target_world: tuple[float, float] | None = None  # where the last interaction's target was
     opened: tuple[str, tuple[float, float], str] | None = None  # (container, where, looked for)
 
 
@@ -98,8 +105,11 @@ class HeuristicPlanner(StageBase):
         decision.reasoning = " ".join(thoughts)
         decision.raw_text = f"Reasoning: {decision.reasoning}\nDecision: {decision.describe()}"
         decision.latency_ms = (time.perf_counter() - started) * 1000.0
+        m = self.memory
+        m.last_marker = None
         if decision.kind == "marker" and decision.marker_id in planner_input.markers:
-            self.memory.walked.append(marker_xy(planner_input.markers[decision.marker_id]))
+            m.last_marker = marker_xy(planner_input.markers[decision.marker_id])
+            m.walked.append(m.last_marker)
         return decision
 
     def _decide(self, inp: PlannerInput, thoughts: list[str]) -> Decision:
@@ -116,7 +126,7 @@ class HeuristicPlanner(StageBase):
         key = (inp.subgoal_index, subgoal)
         if key != m.subgoal_key:
             m.subgoal_key, m.subgoal_decisions, m.failures, m.looked, m.turns_to_face = key, 0, 0, 0, 0
-            m.explores, m.already = 0, False
+            m.explores, m.already, m.tilts, m.near_tries = 0, False, 0, 0
         m.subgoal_decisions += 1
         target = target_of(subgoal)
         if subgoal.action == "put" and target is None and seg is not None:
@@ -143,11 +153,14 @@ class HeuristicPlanner(StageBase):
             thoughts.append(f"The environment says the {target} already is as the subgoal wants; moving on.")
             return Decision("stop")
 
-        seen = sight(inp.observation, seg, target, self.params.min_target_pixels) if seg is not None else None
+        avoid = m.avoid.get(target, [])
+        seen = sight(inp.observation, seg, target, self.params.min_target_pixels, avoid) if seg is not None else None
         if seen is not None and seen.pixels < self.params.min_target_pixels:
             seen = None
-        mapped = self._mapped(inp, target)
+        mapped = self._mapped(inp, target, avoid)
         thoughts.append(self._where(target, seen, mapped))
+        if avoid:
+            thoughts.append(f"I skip the {target} at {len(avoid)} place(s) I already dealt with.")
         tidy = self._close_after_search(inp, subgoal, target, seen, thoughts)
         if tidy is not None:
             return tidy
@@ -174,21 +187,36 @@ class HeuristicPlanner(StageBase):
     # -- feedback and knowledge --------------------------------------------------------------
 
     def _note_feedback(self, inp: PlannerInput, target: str) -> None:
-        if not inp.feedback or not inp.history:
+        m = self.memory
+        if not inp.history:
             return
         last = inp.history[-1]
+        if m.last_put is not None and last.kind == "interaction" and last.action == Interaction.PUT.value:
+            if not inp.feedback:  # it stands there now: fetching "another one" must not take it back
+                obj, where = m.last_put
+                placed = sight(inp.observation, inp.segmentation, obj) if inp.segmentation is not None else None
+                if placed is not None and placed.world is not None and math.dist(placed.world, where) < 1.5:
+                    where = placed.world
+                m.avoid.setdefault(obj, []).append(where)
+            m.last_put = None
+        if not inp.feedback:
+            return
         if last.kind == "interaction" and "already" in inp.feedback:
-            self.memory.already = last.completes_subgoal
+            m.already = last.completes_subgoal
         elif last.kind == "interaction":
-            self.memory.failures += 1
+            m.failures += 1
+            if "no room" in inp.feedback and last.target and m.last_target_world is not None:
+                m.avoid.setdefault(last.target, []).append(m.last_target_world)  # try another one
         elif last.kind == "navigate" and last.target:
-            self.memory.unreachable[last.target] = self.memory.unreachable.get(last.target, 0) + 1
+            m.unreachable[last.target] = m.unreachable.get(last.target, 0) + 1
+        elif last.kind == "marker" and m.last_marker is not None:
+            m.blocked.append(m.last_marker)
 
-    def _mapped(self, inp: PlannerInput, target: str) -> MapTarget | None:
+    def _mapped(self, inp: PlannerInput, target: str, avoid: list[tuple[float, float]]) -> MapTarget | None:
         """The target on the map — only when the planner was shown the map."""
         if inp.semantic_map is None or inp.rendered_map is None:
             return None
-        return locate_on_map(inp.semantic_map, inp.rendered_map, target, inp.observation)
+        return locate_on_map(inp.semantic_map, inp.rendered_map, target, inp.observation, avoid)
 
     @staticmethod
     def _where(target: str, seen: Sighting | None, mapped: MapTarget | None) -> str:
@@ -218,13 +246,19 @@ class HeuristicPlanner(StageBase):
         if m.failures > p.max_interaction_retries:
             thoughts.append(f"{action} on {target} failed {m.failures} times; I give this subgoal up.")
             return Decision("stop")
-        if m.failures and m.failures % 2 == 1 and abs(m.looked) < 2:
+        if "is closed" in inp.feedback and target in OPENABLE and action == Interaction.PUT.value:
+            thoughts.append(f"The {target} is closed; I open it first.")
+            return Decision("interaction", action=Interaction.OPEN.value, target=target, target_pixel=seen.pixel)
+        if m.failures and m.failures % 2 == 1 and m.tilts < 2 and "not visible" in inp.feedback:
             # Retry from a better view: tilt towards the target's row in the image.
             look = BaseAction.LOOK_DOWN if seen.pixel[1] > inp.observation.height / 2 else BaseAction.LOOK_UP
-            m.looked += 1 if look is BaseAction.LOOK_DOWN else -1
+            m.tilts += 1
             thoughts.append(f"The last {action} failed; I tilt the camera ({look.value}) to see {target} better.")
             return Decision("base_action", action=look.value)
         thoughts.append(f"{target} is within reach ({seen.range_m:.1f} m from the camera), so I {action} it.")
+        m.last_target_world = seen.world
+        if action == Interaction.PUT.value and subgoal.target and seen.world is not None:
+            m.last_put = (subgoal.target, seen.world)
         return Decision("interaction", action=action, target=target, target_pixel=seen.pixel, completes_subgoal=True)
 
     def _approach(
@@ -249,16 +283,35 @@ class HeuristicPlanner(StageBase):
         if mapped is not None:
             near = mapped.distance_m <= max(p.navigate_done_m, p.reach_m) + 0.3
             if near or m.unreachable.get(target, 0) >= 2:
+                m.near_tries += 1
                 if abs(mapped.bearing_deg) > FACE_TOLERANCE_DEG and m.turns_to_face < 3:
                     m.turns_to_face += 1
                     turn = BaseAction.ROTATE_LEFT if mapped.bearing_deg > 0 else BaseAction.ROTATE_RIGHT
                     thoughts.append(f"It is close but {direction_words(mapped.bearing_deg)}; I turn to face it.")
                     return Decision("base_action", action=turn.value)
-                if seen is None and abs(self.memory.looked) < 2:
+                if seen is None and m.looked < 2:
                     m.looked += 1
                     thoughts.append("It should be right in front of me but is not in view; I look down.")
                     return Decision("base_action", action=BaseAction.LOOK_DOWN.value)
+                if seen is None and m.looked < 4:
+                    m.looked += 1
+                    thoughts.append("Looking down did not show it; I look up.")
+                    return Decision("base_action", action=BaseAction.LOOK_UP.value)
+                choice = self._marker_towards(inp, mapped.world, mapped.distance_m + 0.6)
+                if choice is not None and m.near_tries <= 8:
+                    thoughts.append(f"I try it from marker {choice[0]}, {choice[1]:.1f} m from where the map has it.")
+                    return Decision("marker", marker_id=choice[0])
+                m.near_tries, m.looked, m.turns_to_face = 0, 0, 0
+                if target in PICKUPABLE:
+                    thoughts.append(f"The {target} the map shows here stays out of view; I look for another one.")
+                    m.avoid.setdefault(target, []).append(mapped.world)
+                else:
+                    thoughts.append(f"I cannot get the {target} into view from here; I move elsewhere.")
+                    m.unreachable[target] = 0
+                return self._explore(inp, thoughts)
             if m.unreachable.get(target, 0) < 2:
+                if m.avoid.get(target) and not self._nearest_is(inp, target, mapped.world):
+                    return self._go_to(inp, target, mapped.world, mapped.distance_m, thoughts)
                 thoughts.append(f"I walk to the {target} on the map; the local planner finds the path.")
                 return Decision("navigate", target=target)
             thoughts.append(f"The way to the {target} is blocked on the map; I explore instead.")
@@ -272,8 +325,32 @@ class HeuristicPlanner(StageBase):
             search = self._search(inp, target, thoughts)
             if search is not None:
                 return search
-        m.explores += 1
         return self._explore(inp, thoughts)
+
+    def _nearest_is(self, inp: PlannerInput, category: str, where: tuple[float, float]) -> bool:
+        """Whether the map's nearest region of ``category`` is the one at ``where``."""
+        if inp.semantic_map is None:
+            return False
+        pose = inp.observation.pose
+        nearest = instances_on_map(inp.semantic_map, category, pose.x, pose.y)
+        if not nearest:
+            return False
+        region = np.asarray(nearest[0][0])
+        others = instances_on_map(inp.semantic_map, category, where[0], where[1])
+        return bool(others) and float(np.linalg.norm(np.asarray(others[0][0]) - region)) < 0.6
+
+    def _go_to(
+        self, inp: PlannerInput, category: str, where: tuple[float, float], distance: float, thoughts: list[str]
+    ) -> Decision:
+        """Head for one particular place: a marker towards it, else turn towards it."""
+        choice = self._marker_towards(inp, where, distance)
+        if choice is not None:
+            thoughts.append(f"Marker {choice[0]} leads towards that {category} ({choice[1]:.1f} m from it).")
+            return Decision("marker", marker_id=choice[0])
+        bearing = self._bearing(inp, where)
+        turn = BaseAction.ROTATE_LEFT if bearing > 0 else BaseAction.ROTATE_RIGHT
+        thoughts.append(f"No marker leads there; I turn {direction_words(bearing)} towards it.")
+        return Decision("base_action", action=turn.value)
 
     # -- looking inside closed containers ----------------------------------------------------
 
@@ -307,27 +384,33 @@ class HeuristicPlanner(StageBase):
             thoughts.append(f"The {target} may be inside the {category} in front of me; I open it to look.")
             return Decision("interaction", action=Interaction.OPEN.value, target=category, target_pixel=seen.pixel)
         distance = math.hypot(where[0] - pose.x, where[1] - pose.y)
+        bearing = self._bearing(inp, where)
         thoughts.append(
             f"I explored without finding the {target}; it may be inside a closed {category}, "
-            f"{distance:.1f} m {direction_words(self._bearing(inp, where))} of me."
+            f"{distance:.1f} m {direction_words(bearing)} of me."
         )
+        if distance <= p.reach_m + 0.3 and not here:
+            m.near_tries += 1
+            if m.near_tries > 4:  # cannot get a view of it: skip this one
+                m.searched.append(where)
+                m.near_tries = 0
+                thoughts.append(f"I cannot get that {category} into view; I skip it.")
+                return Decision("base_action", action=BaseAction.ROTATE_LEFT.value)
+            if abs(bearing) > FACE_TOLERANCE_DEG:
+                turn = BaseAction.ROTATE_LEFT if bearing > 0 else BaseAction.ROTATE_RIGHT
+                thoughts.append("It is right next to me; I turn to face it.")
+                return Decision("base_action", action=turn.value)
+            thoughts.append("It should be in front of me; I look down at it.")
+            return Decision("base_action", action=BaseAction.LOOK_DOWN.value)
         if seen is not None and seen.world is not None and here:
             choice = self._marker_towards(inp, seen.world, seen.distance_m)
             if choice is not None:
                 thoughts.append(f"Marker {choice[0]} is next to it ({choice[1]:.1f} m away).")
                 return Decision("marker", marker_id=choice[0])
-        nearest = instances_on_map(inp.semantic_map, category, pose.x, pose.y) if inp.semantic_map is not None else []
-        if nearest and math.dist(nearest[0][0], where) < 0.6 and m.unreachable.get(category, 0) < 2:
+        if self._nearest_is(inp, category, where) and m.unreachable.get(category, 0) < 2:
             thoughts.append(f"I walk to that {category}.")
             return Decision("navigate", target=category)
-        choice = self._marker_towards(inp, where, distance)
-        if choice is not None:
-            thoughts.append(f"Marker {choice[0]} leads towards it.")
-            return Decision("marker", marker_id=choice[0])
-        bearing = self._bearing(inp, where)
-        turn = BaseAction.ROTATE_LEFT if bearing > 0 else BaseAction.ROTATE_RIGHT
-        thoughts.append("I turn towards it.")
-        return Decision("base_action", action=turn.value)
+        return self._go_to(inp, category, where, distance, thoughts)
 
     def _close_after_search(
         self, inp: PlannerInput, subgoal: Subgoal, target: str, seen: Sighting | None, thoughts: list[str]
@@ -362,6 +445,8 @@ class HeuristicPlanner(StageBase):
         best: tuple[float, int, float] | None = None
         for marker_id, marker in inp.markers.items():
             mx, my = marker_xy(marker)
+            if self._blocked(mx, my):
+                continue
             gap = math.hypot(mx - goal[0], my - goal[1])
             if gap > own_distance - 0.2:
                 continue
@@ -369,6 +454,9 @@ class HeuristicPlanner(StageBase):
             if best is None or score < best[0]:
                 best = (score, marker_id, gap)
         return (best[1], best[2]) if best else None
+
+    def _blocked(self, x: float, y: float) -> bool:
+        return any(math.hypot(x - bx, y - by) < 0.3 for bx, by in self.memory.blocked)
 
     def _explore(self, inp: PlannerInput, thoughts: list[str]) -> Decision:
         p = self.params
@@ -382,12 +470,15 @@ class HeuristicPlanner(StageBase):
                 return self._step_blind(inp, thoughts)
             thoughts.append("No markers are on the floor ahead (facing an obstacle); I turn left.")
             return Decision("base_action", action=BaseAction.ROTATE_LEFT.value)
+        m.explores += 1
         sm = inp.semantic_map if inp.rendered_map is not None else None  # only a map the planner was shown
         frontier = frontier_cells(sm) if sm is not None else np.zeros((0, 2))
         pose = inp.observation.pose
         best: tuple[float, int, int, float] | None = None
         for marker_id, marker in inp.markers.items():
             mx, my = marker_xy(marker)
+            if self._blocked(mx, my):
+                continue
             unknown = unexplored_near(sm, mx, my, p.frontier_radius_m) if sm is not None else 0
             to_frontier = float(np.min(np.hypot(frontier[:, 0] - mx, frontier[:, 1] - my))) if len(frontier) else 0.0
             revisit = sum(1 for wx, wy in m.walked if math.hypot(wx - mx, wy - my) < 0.75)
@@ -396,7 +487,9 @@ class HeuristicPlanner(StageBase):
             score += 0.3 * reach - 0.5 * to_frontier - 2.0 * revisit
             if best is None or score > best[0]:
                 best = (score, marker_id, unknown, to_frontier)
-        assert best is not None
+        if best is None:
+            thoughts.append("Every marker in view led nowhere before; I turn left to look elsewhere.")
+            return Decision("base_action", action=BaseAction.ROTATE_LEFT.value)
         _, marker_id, unknown, to_frontier = best
         if unknown:
             why = f"{unknown} unexplored cells lie within {p.frontier_radius_m:.1f} m of it"

@@ -28,7 +28,7 @@ class HeuristicParams(BaseModel):
     navigate_done_m: float = Field(
         1.0, gt=0, description="A navigate subgoal is done when its target is visible this close (horizontal)."
     )
-    min_target_pixels: int = Field(30, ge=1, description="Pixels a category needs to count as visible.")
+    min_target_pixels: int = Field(8, ge=1, description="Pixels a category needs to count as visible.")
     marker_standoff_m: float = Field(
         0.6, ge=0, description="Preferred distance between a chosen marker and a visible target."
     )
@@ -40,7 +40,7 @@ class HeuristicParams(BaseModel):
         4, ge=0, description="Rotations in place to look around before walking when nothing is known."
     )
     search_after_explores: int = Field(
-        6, ge=0, description="Exploration decisions without finding an object before opening containers to look inside."
+        8, ge=0, description="Exploration decisions without finding an object before opening containers to look inside."
     )
     max_subgoal_decisions: int = Field(
         40, ge=1, description="Decisions spent on one subgoal before it is skipped (stop)."

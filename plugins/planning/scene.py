@@ -66,47 +66,10 @@ def visible_categories(segmentation: Segmentation) -> dict[str, int]:
     return dict(sorted(pairs, key=lambda p: -p[1]))
 
 
-def _nearest_instance(mask: np.ndarray, segmentation: Segmentation, depth: np.ndarray, min_pixels: int) -> np.ndarray:
-    """The mask of the nearest instance of the category (the whole mask without instance ids)."""
-    ids = segmentation.instance_ids
-    if ids is None:
-        return mask
-    inside = ids[mask]
-    values, counts = np.unique(inside[inside > 0], return_counts=True)
-    best: tuple[float, int] | None = None
-    for value, n in zip(values, counts):
-        if n < min_pixels and len(values) > 1:
-            continue
-        d = depth[mask & (ids == value)]
-        d = d[d > 0]
-        near = float(np.percentile(d, 10)) if d.size else math.inf
-        if best is None or near < best[0]:
-            best = (near, int(value))
-    return mask & (ids == best[1]) if best is not None else mask
-
-
-def sight(
-    observation: Observation, segmentation: Segmentation, category: str, min_pixels: int = 1
-) -> Sighting | None:
-    """Where the nearest instance of ``category`` is in the view (None if not visible).
-
-    ``pixels`` counts the whole category; the rest describes its nearest instance, and
-    ``pixel`` is one of that instance's own pixels (the one nearest its median).
-    """
-    mask = segmentation.mask_of(category)
-    count = int(mask.sum())
-    if count == 0:
-        return None
-    mask = _nearest_instance(mask, segmentation, observation.depth, min_pixels)
-    vs, us = np.nonzero(mask)
-    mu, mv = np.median(us), np.median(vs)
-    i = int(np.argmin((us - mu) ** 2 + (vs - mv) ** 2))
-    pixel = (int(us[i]), int(vs[i]))
+def _back_project(observation: Observation, us: np.ndarray, vs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Camera-frame and world points (N, 3) of pixels with valid depth (subsampled)."""
     depth = observation.depth[vs, us]
     valid = depth > 0
-    pose = observation.pose
-    if not valid.any():
-        return Sighting(category, count, math.inf, math.inf, None, math.inf, 0.0, pixel)
     us, vs, depth = us[valid], vs[valid], depth[valid]
     if us.size > _MAX_POINTS:
         pick = np.linspace(0, us.size - 1, _MAX_POINTS).astype(int)
@@ -114,25 +77,76 @@ def sight(
     k = np.asarray(observation.intrinsics, dtype=np.float64)
     cam = np.stack([(us - k[0, 2]) / k[0, 0] * depth, (vs - k[1, 2]) / k[1, 1] * depth, depth], axis=1)
     t = np.asarray(observation.camera_to_world, dtype=np.float64)
-    world = cam @ t[:3, :3].T + t[:3, 3]
-    horizontal = np.hypot(world[:, 0] - pose.x, world[:, 1] - pose.y)
-    wx, wy = float(np.median(world[:, 0])), float(np.median(world[:, 1]))
-    return Sighting(
-        category,
-        count,
-        float(np.percentile(depth, 10)),
-        float(np.percentile(np.linalg.norm(cam, axis=1), 10)),
-        (wx, wy),
-        float(np.percentile(horizontal, 10)),
-        relative_bearing(pose.x, pose.y, pose.heading_deg, wx, wy),
-        pixel,
-    )
+    return cam, cam @ t[:3, :3].T + t[:3, 3]
+
+
+def sight(
+    observation: Observation,
+    segmentation: Segmentation,
+    category: str,
+    min_pixels: int = 1,
+    avoid: list[tuple[float, float]] | None = None,
+    avoid_radius_m: float = 0.5,
+) -> Sighting | None:
+    """Where the nearest instance of ``category`` is in the view (None if not visible).
+
+    Instances whose middle lies within ``avoid_radius_m`` of an ``avoid`` point (e.g. one the
+    agent just put there) are skipped; so are instances under ``min_pixels`` when there are
+    others. ``pixels`` counts the chosen instance (the whole category without instance ids);
+    ``pixel`` is one of its own pixels, the one nearest its median.
+    """
+    mask = segmentation.mask_of(category)
+    if not mask.any():
+        return None
+    ids = segmentation.instance_ids
+    if ids is not None:
+        values, counts = np.unique(ids[mask], return_counts=True)
+        groups = [(mask & (ids == v), int(n)) for v, n in zip(values, counts) if v > 0]
+        groups = [g for g in groups if g[1] >= min_pixels] or groups
+    else:
+        groups = [(mask, int(mask.sum()))]
+    best: tuple[float, Sighting] | None = None
+    pose = observation.pose
+    for group, count in groups:
+        vs, us = np.nonzero(group)
+        mu, mv = np.median(us), np.median(vs)
+        i = int(np.argmin((us - mu) ** 2 + (vs - mv) ** 2))
+        pixel = (int(us[i]), int(vs[i]))
+        cam, world = _back_project(observation, us, vs)
+        if not len(cam):
+            candidate = Sighting(category, count, math.inf, math.inf, None, math.inf, 0.0, pixel)
+            near = math.inf
+        else:
+            wx, wy = float(np.median(world[:, 0])), float(np.median(world[:, 1]))
+            if avoid and any(math.hypot(wx - ax, wy - ay) < avoid_radius_m for ax, ay in avoid):
+                continue
+            horizontal = np.hypot(world[:, 0] - pose.x, world[:, 1] - pose.y)
+            near = float(np.percentile(np.linalg.norm(cam, axis=1), 10))
+            candidate = Sighting(
+                category,
+                count,
+                float(np.percentile(cam[:, 2], 10)),
+                near,
+                (wx, wy),
+                float(np.percentile(horizontal, 10)),
+                relative_bearing(pose.x, pose.y, pose.heading_deg, wx, wy),
+                pixel,
+            )
+        if best is None or near < best[0]:
+            best = (near, candidate)
+    return best[1] if best else None
 
 
 def locate_on_map(
-    semantic_map: SemanticMap, rendered: RenderedMap | None, category: str, observation: Observation
+    semantic_map: SemanticMap,
+    rendered: RenderedMap | None,
+    category: str,
+    observation: Observation,
+    avoid: list[tuple[float, float]] | None = None,
+    avoid_radius_m: float = 0.5,
 ) -> MapTarget | None:
-    """The mapped cell of ``category`` nearest to the agent (None if it is not mapped)."""
+    """The mapped cell of ``category`` nearest to the agent, away from ``avoid`` points (None if
+    it is not mapped)."""
     channel = semantic_map.category_channel(category)
     if channel is None:
         return None
@@ -142,6 +156,12 @@ def locate_on_map(
     pose = observation.pose
     xs = semantic_map.origin[0] + (cols + 0.5) * semantic_map.resolution
     ys = semantic_map.origin[1] + (rows + 0.5) * semantic_map.resolution
+    keep = np.ones(xs.shape, dtype=bool)
+    for ax, ay in avoid or ():
+        keep &= np.hypot(xs - ax, ys - ay) >= avoid_radius_m
+    if not keep.any():
+        return None
+    xs, ys = xs[keep], ys[keep]
     d = np.hypot(xs - pose.x, ys - pose.y)
     i = int(np.argmin(d))
     label = None
