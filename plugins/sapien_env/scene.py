@@ -179,6 +179,9 @@ class SceneRenderer:
             self._register(floor_iid, _render_entity(self.scene, [part], f"floor{room.index}", sapien.Pose()))
             walls = [Part("box", (r[2] - r[0], r[3] - r[1], WALL_HEIGHT), ((r[0] + r[2]) / 2, (r[1] + r[3]) / 2, WALL_HEIGHT / 2),
                           room.wall_color, roughness=0.9) for r, k in layout.walls if k == room.index]
+            # the ceiling belongs to the room's Wall instance (it is above every mapper's height band)
+            walls.append(Part("box", (x1 - x0, y1 - y0, 0.02), ((x0 + x1) / 2, (y0 + y1) / 2, WALL_HEIGHT + 0.01),
+                              (0.93, 0.93, 0.92), roughness=1.0))
             if walls:
                 self._register(ids[("Wall", room.index)], _render_entity(self.scene, walls, f"walls{room.index}", sapien.Pose()))
         for door in layout.doors:  # a floor strip under each doorway belongs to the first room's floor

@@ -53,11 +53,25 @@ class SplitConfig:
     sim: SimConfig
 
     def key(self) -> str:
-        blob = json.dumps({**self.__dict__, "sim": self.sim.__dict__, "v": FORMAT_VERSION}, sort_keys=True, default=list)
+        """Changes with the config and with the code that generates episodes (stale files are
+        never reused after the generator changes)."""
+        blob = json.dumps({**self.__dict__, "sim": self.sim.__dict__, "v": FORMAT_VERSION, "code": _code_hash()},
+                          sort_keys=True, default=list)
         return hashlib.sha1(blob.encode()).hexdigest()[:12]
 
     def n_train(self) -> int:
         return DEFAULT_SIZES["train"]
+
+
+_GENERATOR_MODULES = ("layout", "shapes", "vocabulary", "instructions", "tasks", "world", "expert", "splits", "params")
+
+
+def _code_hash() -> str:
+    here = Path(__file__).parent
+    digest = hashlib.sha1()
+    for name in _GENERATOR_MODULES:
+        digest.update((here / f"{name}.py").read_bytes())
+    return digest.hexdigest()[:12]
 
 
 def seeds_for(config: SplitConfig, k: int, shift: int = 0) -> tuple[int, int]:
@@ -83,7 +97,7 @@ def start_pose(layout: layout_mod.Layout, rng: random.Random, pitch: float) -> A
 
 
 def run_expert(sim: Simulator, expert: Expert, max_steps: int) -> list[dict[str, Any]]:
-    """Drive ``sim`` with ``expert`` until it stops; the executed actions."""
+    """Drive ``sim`` with ``expert`` until it stops; the executed actions with the pose after each."""
     actions = []
     for _ in range(max_steps):
         action = expert.next_action()
@@ -91,7 +105,9 @@ def run_expert(sim: Simulator, expert: Expert, max_steps: int) -> list[dict[str,
             break
         result = sim.step(action)
         expert.notify(action, result.success)
-        actions.append({"name": action.name, "object_id": action.object_id, "success": result.success})
+        a = sim.world.agent
+        actions.append({"name": action.name, "object_id": action.object_id, "success": result.success,
+                        "pose": [a.x, a.y, a.heading, a.pitch]})
     return actions
 
 
