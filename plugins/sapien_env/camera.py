@@ -8,9 +8,11 @@ import numpy as np
 
 
 def intrinsics(width: int, height: int, hfov_deg: float) -> np.ndarray:
-    """3×3 K with square pixels and the principal point at the image centre."""
+    """3×3 K with square pixels and the principal point at the image centre, in the OpenCV
+    convention that pixel *centres* sit at integer (u, v): cx = (W - 1) / 2 (SAPIEN's own matrix
+    puts pixel corners at integers, cx = W / 2)."""
     fx = (width / 2) / math.tan(math.radians(hfov_deg) / 2)
-    return np.array([[fx, 0.0, width / 2], [0.0, fx, height / 2], [0.0, 0.0, 1.0]])
+    return np.array([[fx, 0.0, (width - 1) / 2], [0.0, fx, (height - 1) / 2], [0.0, 0.0, 1.0]])
 
 
 def vfov_deg(width: int, height: int, hfov_deg: float) -> float:

@@ -51,15 +51,16 @@ def test_observation_follows_the_framework_conventions(env, episodes):
     cam = env.sim.renderer.camera
     gl_to_cv = np.diag([1.0, -1.0, -1.0, 1.0])
     assert np.allclose(cam.get_model_matrix() @ gl_to_cv, obs.camera_to_world, atol=1e-5)
-    assert np.allclose(cam.get_intrinsic_matrix(), obs.intrinsics, atol=1e-3)
+    corner_to_centre = np.array([[0, 0, -0.5], [0, 0, -0.5], [0, 0, 0]])  # pixel centres at integers
+    assert np.allclose(cam.get_intrinsic_matrix() + corner_to_centre, obs.intrinsics, atol=1e-3)
     # floor pixels back-project onto z = 0
     floor_ids = [i for i, c in obs.instance_categories.items() if c in ("Floor", "Carpet")]
     rows, cols = np.nonzero(np.isin(obs.instance_ids, floor_ids) & (obs.depth > 0))
     assert len(rows) > 100
     z = obs.depth[rows, cols]
-    rays = np.linalg.inv(obs.intrinsics) @ np.stack([cols + 0.5, rows + 0.5, np.ones_like(z)])
+    rays = np.linalg.inv(obs.intrinsics) @ np.stack([cols, rows, np.ones_like(z)])
     world = obs.camera_to_world[:3, :3] @ (rays * z) + obs.camera_to_world[:3, 3:4]
-    assert np.percentile(np.abs(world[2] - 0.0), 95) < 0.03
+    assert np.percentile(np.abs(world[2] - 0.0), 95) < 0.01
     assert abs(obs.pose.x - obs.camera_to_world[0, 3]) < 1e-9
 
 
