@@ -108,7 +108,8 @@ class VoxelParams(BaseModel):
     resolution_m: float = Field(0.05, gt=0.0, le=1.0, description="cell size in x, y and height (metres)")
     shape: tuple[int, int] = Field((480, 480), description="map size in cells (rows = y, cols = x)")
     origin: Literal["start", "fixed"] = Field(
-        "start", description="'start': the map is centred on the agent's first pose of the episode; "
+        "start", description="'start': the agent's first position (snapped to the resolution lattice) is the "
+        "centre of the middle cell; "
         "'fixed': cell (0, 0)'s corner is at fixed_origin"
     )
     fixed_origin: tuple[float, float] = Field((-12.0, -12.0), description="world (x, y) of cell (0, 0) with origin: fixed")
@@ -118,7 +119,15 @@ class VoxelParams(BaseModel):
         0.1, description="obstacle band top = camera height + this (SemExp uses +1 cm)"
     )
     max_depth_m: float = Field(5.0, gt=0.0, description="ignore depth readings farther than this")
+    segmented_obstacles: bool = Field(
+        True, description="points the segmenter labels with a non-traversable category are obstacles at any "
+        "height up to the band top (the low inside of a bathtub or a bin is not free floor)"
+    )
     pixel_stride: int = Field(1, ge=1, le=16, description="use every n-th pixel in u and v (subsampling)")
+    fill_gaps_m: float = Field(
+        0.5, ge=0.0, le=5.0, description="sample the cells between vertically adjacent pixels of one horizontal "
+        "surface up to this far apart (far tops and floor seen at a grazing angle); 0 = off"
+    )
     min_points: int = Field(1, ge=1, description="points a cell needs in the band to become an obstacle")
     categories: tuple[str, ...] = Field(
         (), description="category channels; empty = the environment's non-structural categories "

@@ -49,16 +49,16 @@ class Scene:
     def occupancy(
         self, resolution: float, origin: tuple[float, float], shape: tuple[int, int], band: tuple[float, float]
     ) -> np.ndarray:
-        """Cells (row = y, col = x) whose centre lies in a box reaching into the height band."""
+        """Cells (row = y, col = x) that a box reaching into the height band overlaps."""
         rows, cols = shape
-        xs = origin[0] + (np.arange(cols) + 0.5) * resolution
-        ys = origin[1] + (np.arange(rows) + 0.5) * resolution
+        x0 = origin[0] + np.arange(cols) * resolution
+        y0 = origin[1] + np.arange(rows) * resolution
         out = np.zeros(shape, dtype=bool)
         for b in self.boxes:
             if b.hi[2] < band[0] or b.lo[2] > band[1]:
                 continue
-            in_x = (xs >= b.lo[0]) & (xs < b.hi[0])
-            in_y = (ys >= b.lo[1]) & (ys < b.hi[1])
+            in_x = (x0 < b.hi[0]) & (x0 + resolution > b.lo[0])
+            in_y = (y0 < b.hi[1]) & (y0 + resolution > b.lo[1])
             out |= in_y[:, None] & in_x[None, :]
         return out
 

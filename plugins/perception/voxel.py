@@ -5,13 +5,15 @@ camera pose, binned into cubes of ``resolution_m`` in x, y and height, and proje
 height: a cell is an *obstacle* when a point falls in the height band
 [``obstacle_min_height_m``, camera height + ``obstacle_above_camera_m``] above the floor,
 *explored* when any point falls in it, and carries category c when a point labelled c falls in
-it at or below the band's top. Only the cells the frame hits are written (flat-index
+it at or below the band's top. With a segmentation, a point of any non-traversable category
+below the band's top is an obstacle too, whatever its height (``segmented_obstacles``): the low
+inside of a bathtub, a bin or a sink is not free floor. Only the cells the frame hits are written (flat-index
 assignment into the one persistent array); nothing is copied or rescanned per frame.
 
 Channels: 0 obstacle, 1 explored, then one per non-structural category (``Floor``, ``Carpet``,
 ``Wall`` and ``Door`` get none: walls are obstacles, floor is explored free space).
-The map is centred on the episode's first pose (``origin: start``, snapped to the cell grid)
-or anchored at ``fixed_origin``.
+The map is centred on the episode's first pose (``origin: start``: that position, snapped to
+the ``resolution_m`` lattice, is the centre of the middle cell) or anchored at ``fixed_origin``.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from step_framework.types import EpisodeSpec, Observation, Pose2D, Segmentation,
 
 from .geometry import pixel_rays
 from .params import VoxelParams
-from .vocabulary import STRUCTURAL
+from .vocabulary import STRUCTURAL, TRAVERSABLE
 
 
 class VoxelMapper(StageBase):
@@ -39,6 +41,7 @@ class VoxelMapper(StageBase):
         self._rx = self._ry = np.zeros(0, dtype=np.float32)
         self._lut_key: tuple[str, ...] | None = None
         self._lut = np.zeros(1, dtype=np.int64)
+        self._solid = np.zeros(1, dtype=bool)
 
     # -- episode life cycle ------------------------------------------------------------
 
@@ -52,9 +55,12 @@ class VoxelMapper(StageBase):
         if p.origin == "fixed":
             origin = (float(p.fixed_origin[0]), float(p.fixed_origin[1]))
         else:
+            # the start position, snapped to the res lattice, is the centre of cell
+            # (rows // 2, cols // 2): cell edges then sit half a cell off the lattice, so
+            # lattice-aligned walls and furniture faces fall inside a cell, never on an edge
             origin = (
-                round((pose.x - cols * res / 2) / res) * res,
-                round((pose.y - rows * res / 2) / res) * res,
+                round(pose.x / res) * res - (cols // 2 + 0.5) * res,
+                round(pose.y / res) * res - (rows // 2 + 0.5) * res,
             )
         grid = np.zeros((len(categories) + 2, rows, cols), dtype=np.uint8)
         return SemanticMap(
@@ -80,16 +86,55 @@ class VoxelMapper(StageBase):
             self._rays_key = key
         return self._rx, self._ry
 
-    def _channel_lut(self, seg_categories: tuple[str, ...], map_categories: tuple[str, ...]) -> np.ndarray:
-        """Segmentation class index → map channel (−1: none); index −1 (unlabelled) → −1."""
+    def _luts(self, seg_categories: tuple[str, ...], map_categories: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
+        """Segmentation class index → map channel (−1: none) and → solid (not traversable);
+        index −1 (unlabelled) maps to the last entry: no channel, not solid."""
         if seg_categories != self._lut_key:
             where = {c: i for i, c in enumerate(map_categories)}
             lut = np.full(len(seg_categories) + 1, -1, dtype=np.int64)
+            solid = np.zeros(len(seg_categories) + 1, dtype=bool)
             for i, name in enumerate(seg_categories):
                 if name in where:
                     lut[i] = 2 + where[name]
-            self._lut, self._lut_key = lut, seg_categories
-        return self._lut
+                solid[i] = name not in TRAVERSABLE
+            self._lut, self._solid, self._lut_key = lut, solid, seg_categories
+        return self._lut, self._solid
+
+    @staticmethod
+    def _fill_gaps(fx, fy, fz, cls, valid, width, segmentation, max_gap, stride):
+        """Add points between vertically adjacent pixels of one horizontal surface.
+
+        A far table top or floor seen at a grazing angle has image rows several cells apart;
+        when two pixels, one above the other, lie within one height cell of each other (a
+        horizontal surface), on the same instance when instance ids are known, and 1 to
+        ``max_gap`` cells apart, the cells between them are sampled too (each new point takes
+        the lower pixel's class).
+        """
+        a = np.flatnonzero(valid[:-width] & valid[width:])
+        b = a + width
+        gap = np.maximum(np.abs(fx[a] - fx[b]), np.abs(fy[a] - fy[b]))
+        ok = (gap > 1.0) & (gap <= max_gap) & (np.abs(fz[a] - fz[b]) <= 1.0)
+        if segmentation is not None and segmentation.instance_ids is not None:
+            ids = segmentation.instance_ids
+            ids = (ids[::stride, ::stride] if stride > 1 else ids).ravel()
+            ok &= (ids[a] == ids[b]) & (ids[a] > 0)
+        elif cls is not None:
+            ok &= cls[a] == cls[b]
+        a, b, gap = a[ok], b[ok], gap[ok]
+        if a.size == 0:
+            return fx, fy, fz, cls, valid
+        count = np.ceil(gap).astype(np.int64) - 1  # new points per pair
+        src = np.repeat(np.arange(a.size), count)
+        starts = np.cumsum(count) - count
+        frac = ((np.arange(src.size) - starts[src] + 1) / (count[src] + 1)).astype(np.float32)
+        pa, pb = a[src], b[src]
+        fx = np.concatenate([fx, fx[pa] + (fx[pb] - fx[pa]) * frac])
+        fy = np.concatenate([fy, fy[pa] + (fy[pb] - fy[pa]) * frac])
+        fz = np.concatenate([fz, fz[pa] + (fz[pb] - fz[pa]) * frac])
+        if cls is not None:
+            cls = np.concatenate([cls, cls[pb]])
+        valid = np.concatenate([valid, np.ones(src.size, dtype=bool)])
+        return fx, fy, fz, cls, valid
 
     # -- the update --------------------------------------------------------------------
 
@@ -108,21 +153,27 @@ class VoxelMapper(StageBase):
         stride = p.pixel_stride
 
         rx, ry = self._rays(observation)
-        depth = observation.depth[::stride, ::stride].ravel() if stride > 1 else observation.depth.ravel()
+        depth = observation.depth[::stride, ::stride] if stride > 1 else observation.depth
+        width = depth.shape[1]
+        depth = depth.ravel()
         c2w = np.asarray(observation.camera_to_world, dtype=np.float64)
         r, t = c2w[:3, :3], c2w[:3, 3]
         valid = (depth > 0) & (depth < p.max_depth_m)
-        sel = np.flatnonzero(valid)
-        d = depth[sel]
-        rxs, rys = rx[sel], ry[sel]
-        # world = t + d · R · (rx, ry, 1); cell coordinates directly, in float32
-        fx = (d * (rxs * np.float32(r[0, 0] * inv) + rys * np.float32(r[0, 1] * inv) + np.float32(r[0, 2] * inv))
+        # world = t + d · R · (rx, ry, 1), as cell coordinates directly (float32)
+        d = np.where(valid, depth, np.float32(0))
+        fx = (d * (rx * np.float32(r[0, 0] * inv) + ry * np.float32(r[0, 1] * inv) + np.float32(r[0, 2] * inv))
               + np.float32((t[0] - m.origin[0]) * inv))
-        fy = (d * (rxs * np.float32(r[1, 0] * inv) + rys * np.float32(r[1, 1] * inv) + np.float32(r[1, 2] * inv))
+        fy = (d * (rx * np.float32(r[1, 0] * inv) + ry * np.float32(r[1, 1] * inv) + np.float32(r[1, 2] * inv))
               + np.float32((t[1] - m.origin[1]) * inv))
-        fz = (d * (rxs * np.float32(r[2, 0] * inv) + rys * np.float32(r[2, 1] * inv) + np.float32(r[2, 2] * inv))
+        fz = (d * (rx * np.float32(r[2, 0] * inv) + ry * np.float32(r[2, 1] * inv) + np.float32(r[2, 2] * inv))
               + np.float32((t[2] - p.floor_z) * inv))
-        inside = (fx >= 0) & (fx < cols) & (fy >= 0) & (fy < rows)
+        cls = None
+        if segmentation is not None:
+            cls = segmentation.class_ids[::stride, ::stride].ravel() if stride > 1 else segmentation.class_ids.ravel()
+        if p.fill_gaps_m > 0:
+            fx, fy, fz, cls, valid = self._fill_gaps(
+                fx, fy, fz, cls, valid, width, segmentation, p.fill_gaps_m * inv, stride)
+        inside = valid & (fx >= 0) & (fx < cols) & (fy >= 0) & (fy < rows)
         keep = np.flatnonzero(inside)
         flat = fy[keep].astype(np.int64) * cols + fx[keep].astype(np.int64)
         hbin = np.floor(fz[keep])  # height bin of each point (cubes of res in height)
@@ -134,18 +185,22 @@ class VoxelMapper(StageBase):
         camera_height = t[2] - p.floor_z
         lo_bin = math.floor(p.obstacle_min_height_m * inv + 1e-6)
         hi_bin = math.floor((camera_height + p.obstacle_above_camera_m) * inv + 1e-6)
-        band = (hbin >= lo_bin) & (hbin <= hi_bin)
+        below_top = hbin <= hi_bin
+        band = (hbin >= lo_bin) & below_top
+        if cls is not None:
+            lut, solid = self._luts(tuple(segmentation.categories), m.categories)
+            cls = cls[keep]
+            if p.segmented_obstacles:
+                band |= solid[cls] & below_top
         obstacle_cells = flat[band]
         if p.min_points > 1 and obstacle_cells.size:
             counts = np.bincount(obstacle_cells, minlength=plane)
             obstacle_cells = np.flatnonzero(counts >= p.min_points)
         cells[obstacle_cells] = 1  # channel 0 starts at offset 0
 
-        if segmentation is not None and m.categories:
-            lut = self._channel_lut(tuple(segmentation.categories), m.categories)
-            cls = segmentation.class_ids[::stride, ::stride].ravel() if stride > 1 else segmentation.class_ids.ravel()
-            channel = lut[cls[sel][keep]]
-            labelled = (channel >= 0) & (hbin <= hi_bin)
+        if cls is not None and m.categories:
+            channel = lut[cls]
+            labelled = (channel >= 0) & below_top
             cells[channel[labelled] * plane + flat[labelled]] = 1
 
         pose = observation.pose

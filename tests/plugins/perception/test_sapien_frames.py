@@ -12,12 +12,11 @@ from step_plugins.perception.voxel import VoxelMapper
 
 
 def _scene() -> synthetic.Scene:
-    # cell edges fall on multiples of 5 cm for a map started at (0.1, 0.1); faces lie 1 cm
-    # inside cells so that a surface point and the ground truth agree on the cell
-    scene = synthetic.room(6.02, wall=0.03)
-    scene.add((1.01, -0.49, 0.0), (1.64, 0.54, 0.9), "DiningTable")
-    scene.add((-1.99, 1.01, 0.0), (-1.56, 1.44, 0.8), "Chair")
-    scene.add((0.51, 2.01, 0.0), (1.24, 2.59, 1.8), "Fridge")
+    # faces on the 5 cm lattice lie mid-cell; walls are thinner than a cell
+    scene = synthetic.room(6.0, wall=0.02)
+    scene.add((1.0, -0.5, 0.0), (1.65, 0.55, 0.9), "DiningTable")
+    scene.add((-2.0, 1.0, 0.0), (-1.55, 1.45, 0.8), "Chair")
+    scene.add((0.5, 2.0, 0.0), (1.25, 2.6, 1.8), "Fridge")
     return scene
 
 

@@ -14,14 +14,14 @@ EPISODE = EpisodeSpec("e", "objectnav", "find the apple")
 
 def _wall_scene(distance: float) -> synthetic.Scene:
     scene = synthetic.Scene()
-    scene.add((0.025 + distance, -3.0, 0.0), (0.025 + distance + 0.1, 3.0, 2.5), "Wall")
+    scene.add((distance, -3.0, 0.0), (distance + 0.1, 3.0, 2.5), "Wall")
     return scene
 
 
 def test_flat_wall_two_metres_ahead_is_a_line_forty_cells_ahead():
     mapper = VoxelMapper(VoxelParams())
     mapper.reset(EPISODE)
-    pose = Pose2D(0.025, 0.025, 0.0)  # the centre of a cell
+    pose = Pose2D(0.0, 0.0, 0.0)  # the centre of the map's middle cell
     obs = synthetic.render(_wall_scene(2.0), pose, pitch_down_deg=30.0)  # floor seen from 0.64 m on
     m = mapper.update(obs, None)
     row, col = m.world_to_cell(pose.x, pose.y)
@@ -37,9 +37,9 @@ def test_flat_wall_two_metres_ahead_is_a_line_forty_cells_ahead():
 
 def test_wall_heading_north_and_subsampled():
     mapper = VoxelMapper(VoxelParams(pixel_stride=4))
-    pose = Pose2D(0.025, 0.025, 90.0)
+    pose = Pose2D(0.0, 0.0, 90.0)
     scene = synthetic.Scene()
-    scene.add((-3.0, 1.525, 0.0), (3.0, 1.625, 2.5), "Wall")
+    scene.add((-3.0, 1.5, 0.0), (3.0, 1.6, 2.5), "Wall")
     m = mapper.update(synthetic.render(scene, pose, pitch_down_deg=0.0), None)
     row, col = m.world_to_cell(pose.x, pose.y)
     rows, cols = np.nonzero(m.obstacle)
@@ -93,6 +93,15 @@ def test_persistent_in_place_and_local_updates(kitchen, categories):
     assert fresh is not m and np.array_equal(fresh.grid, snapshot)
 
 
+def test_start_position_is_the_middle_cell_centre():
+    for x, y in ((0.0, 0.0), (1.25, -3.5), (0.013, 0.49)):
+        mapper = VoxelMapper(VoxelParams())
+        m = mapper.update(synthetic.render(_wall_scene(2.0), Pose2D(x, y, 0.0)), None)
+        assert m.world_to_cell(x, y) == (240, 240)
+        cx, cy = m.cell_to_world(240, 240)
+        assert (cx, cy) == pytest.approx((round(x / 0.05) * 0.05, round(y / 0.05) * 0.05))
+
+
 def test_origin_modes():
     scene = _wall_scene(2.0)
     start = VoxelMapper(VoxelParams(shape=(100, 200), resolution_m=0.1))
@@ -105,18 +114,17 @@ def test_origin_modes():
 
 
 def test_min_points_filters_sparse_cells():
-    obs = synthetic.render(_wall_scene(4.0), Pose2D(0.025, 0.025, 0.0), pitch_down_deg=0.0)
+    obs = synthetic.render(_wall_scene(4.0), Pose2D(0.0, 0.0, 0.0), pitch_down_deg=0.0)
     dense = VoxelMapper(VoxelParams()).update(obs, None).obstacle.sum()
     sparse = VoxelMapper(VoxelParams(min_points=1000)).update(obs, None).obstacle.sum()
     assert dense > 0 and sparse == 0
 
 
 def test_full_turn_matches_the_ground_truth_occupancy():
-    # cell edges fall on multiples of 5 cm here; every face lies 1 cm inside a cell so that a
-    # surface point and the ground truth agree on the cell (walls are thinner than a cell)
-    scene = synthetic.room(6.02, wall=0.03)
-    scene.add((1.01, -0.49, 0.0), (1.64, 0.54, 0.9), "DiningTable")
-    scene.add((-1.99, 1.01, 0.0), (-1.56, 1.44, 0.8), "Chair")
+    # faces on the 5 cm lattice lie mid-cell; walls are thinner than a cell
+    scene = synthetic.room(6.0, wall=0.02)
+    scene.add((1.0, -0.5, 0.0), (1.65, 0.55, 0.9), "DiningTable")
+    scene.add((-2.0, 1.0, 0.0), (-1.55, 1.45, 0.8), "Chair")
     mapper = VoxelMapper(VoxelParams())
     for pose in synthetic.turn_poses(0.1, 0.1, steps=4):
         m = mapper.update(synthetic.render(scene, pose), None)
