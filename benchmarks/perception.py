@@ -9,12 +9,13 @@ Frames come from the ``sapien`` environment when it is installed (its first epis
 and turning), else from a furnished room rendered with SAPIEN directly
 (:mod:`step_plugins.perception.sapien_room`). Rendering is not timed.
 
-    .venv/bin/python benchmarks/perception.py [--frames 40] [--source auto|env|room]
+    .venv/bin/python benchmarks/perception.py [--frames 40] [--source auto|env|room] [--clock wall|cpu]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -76,7 +77,10 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=40)
     parser.add_argument("--repeat", type=int, default=3, help="passes over the frames per stage")
     parser.add_argument("--source", choices=("auto", "env", "room"), default="auto")
+    parser.add_argument("--clock", choices=("wall", "cpu"), default="wall",
+                        help="wall time, or this process's CPU time (steadier on a shared machine)")
     args = parser.parse_args()
+    clock = time.perf_counter if args.clock == "wall" else time.process_time
 
     frames = None
     if args.source in ("auto", "env"):
@@ -90,7 +94,8 @@ def main() -> None:
         frames, vocabulary, source = _room_frames(args.frames)
     channels = tuple(c for c in vocabulary if c not in STRUCTURAL)[:N_CATEGORIES]
     h, w = frames[0].depth.shape
-    print(f"# {len(frames)} frames {w}x{h} from {source}; map 480x480 at 0.05 m, {len(channels)} categories")
+    print(f"# {len(frames)} frames {w}x{h} from {source}; map 480x480 at 0.05 m, {len(channels)} categories; "
+          f"{args.clock} clock, load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
 
     segmenter = GtSegmenter(vocabulary)
     segmentations = [segmenter.segment(f) for f in frames]
@@ -100,15 +105,15 @@ def main() -> None:
     for _ in range(args.repeat):
         mapper = VoxelMapper(VoxelParams(shape=(480, 480), resolution_m=0.05), channels)
         for frame, seg in zip(frames, segmentations):
-            t0 = time.perf_counter()
+            t0 = clock()
             segmenter.segment(frame)
-            t1 = time.perf_counter()
+            t1 = clock()
             prompter.prompt(frame, seg)
-            t2 = time.perf_counter()
+            t2 = clock()
             semantic_map = mapper.update(frame, seg)
-            t3 = time.perf_counter()
+            t3 = clock()
             renderer.render(semantic_map, focus=channels[:2])
-            t4 = time.perf_counter()
+            t4 = clock()
             times["gt"].append(t1 - t0)
             times["som"].append(t2 - t1)
             times["voxel"].append(t3 - t2)

@@ -110,17 +110,18 @@ class VoxelMapper(StageBase):
         ``max_gap`` cells apart, the cells between them are sampled too (each new point takes
         the lower pixel's class).
         """
-        a = np.flatnonzero(valid[:-width] & valid[width:])
-        b = a + width
-        gap = np.maximum(np.abs(fx[a] - fx[b]), np.abs(fy[a] - fy[b]))
-        ok = (gap > 1.0) & (gap <= max_gap) & (np.abs(fz[a] - fz[b]) <= 1.0)
+        # pixel i and the one below it, i + width, as shifted views (no gathers on the full image)
+        gap = np.maximum(np.abs(fx[:-width] - fx[width:]), np.abs(fy[:-width] - fy[width:]))
+        ok = (gap > 1.0) & (gap <= max_gap) & valid[:-width] & valid[width:]
+        ok &= np.abs(fz[:-width] - fz[width:]) <= 1.0
         if segmentation is not None and segmentation.instance_ids is not None:
             ids = segmentation.instance_ids
             ids = (ids[::stride, ::stride] if stride > 1 else ids).ravel()
-            ok &= (ids[a] == ids[b]) & (ids[a] > 0)
+            ok &= (ids[:-width] == ids[width:]) & (ids[:-width] > 0)
         elif cls is not None:
-            ok &= cls[a] == cls[b]
-        a, b, gap = a[ok], b[ok], gap[ok]
+            ok &= cls[:-width] == cls[width:]
+        a = np.flatnonzero(ok)
+        b, gap = a + width, gap[a]
         if a.size == 0:
             return fx, fy, fz, cls, valid
         count = np.ceil(gap).astype(np.int64) - 1  # new points per pair
@@ -159,8 +160,9 @@ class VoxelMapper(StageBase):
         c2w = np.asarray(observation.camera_to_world, dtype=np.float64)
         r, t = c2w[:3, :3], c2w[:3, 3]
         valid = (depth > 0) & (depth < p.max_depth_m)
-        # world = t + d · R · (rx, ry, 1), as cell coordinates directly (float32)
-        d = np.where(valid, depth, np.float32(0))
+        # world = t + d · R · (rx, ry, 1), as cell coordinates directly (float32); invalid
+        # pixels get meaningless coordinates and are masked out by ``valid`` below
+        d = depth
         fx = (d * (rx * np.float32(r[0, 0] * inv) + ry * np.float32(r[0, 1] * inv) + np.float32(r[0, 2] * inv))
               + np.float32((t[0] - m.origin[0]) * inv))
         fy = (d * (rx * np.float32(r[1, 0] * inv) + ry * np.float32(r[1, 1] * inv) + np.float32(r[1, 2] * inv))
@@ -176,7 +178,7 @@ class VoxelMapper(StageBase):
         inside = valid & (fx >= 0) & (fx < cols) & (fy >= 0) & (fy < rows)
         keep = np.flatnonzero(inside)
         flat = fy[keep].astype(np.int64) * cols + fx[keep].astype(np.int64)
-        hbin = np.floor(fz[keep])  # height bin of each point (cubes of res in height)
+        height = fz[keep]  # in cells: point k lies in height bin floor(height[k])
 
         plane = rows * cols
         cells = m.grid.reshape(-1)
@@ -185,8 +187,8 @@ class VoxelMapper(StageBase):
         camera_height = t[2] - p.floor_z
         lo_bin = math.floor(p.obstacle_min_height_m * inv + 1e-6)
         hi_bin = math.floor((camera_height + p.obstacle_above_camera_m) * inv + 1e-6)
-        below_top = hbin <= hi_bin
-        band = (hbin >= lo_bin) & below_top
+        below_top = height < hi_bin + 1  # bin ≤ hi_bin
+        band = (height >= lo_bin) & below_top
         if cls is not None:
             lut, solid = self._luts(tuple(segmentation.categories), m.categories)
             cls = cls[keep]
