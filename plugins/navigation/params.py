@@ -10,9 +10,9 @@ class FmmParams(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    dilation_cells: int = Field(3, ge=0, le=20, description="Obstacle dilation radius in map cells.")
+    dilation_cells: int = Field(2, ge=0, le=20, description="Obstacle dilation radius in map cells.")
     slow_band_cells: int = Field(
-        3, ge=0, le=20, description="Width (cells) of the band beyond the dilation where travel is slow."
+        4, ge=0, le=20, description="Width (cells) of the band beyond the dilation where travel is slow."
     )
     slow_speed: float = Field(0.35, gt=0, le=1, description="Relative speed in that band (1 = no penalty).")
     point_tolerance_m: float = Field(

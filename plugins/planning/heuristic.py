@@ -75,9 +75,11 @@ class _Memory:
     near_tries: int = 0  # decisions spent next to a mapped target that stays out of view
     blocked: list[tuple[float, float]] = field(default_factory=list)  # marker points found unreachable
     avoid: dict[str, list[tuple[float, float]]] = field(default_factory=dict)  # per category: places to skip
+    placed: dict[str, list[tuple[float, float]]] = field(default_factory=dict)  # where it put objects down
     last_marker: tuple[float, float] | None = None
     last_put: tuple[str, tuple[float, float]] | None = None  # (object, where) of the last PutObject
     last_target_world: tuple[float, float] | None = None  # where the last interaction's target was
+    last_step: int = -1  # low-level step count at the previous decision
     opened: tuple[str, tuple[float, float], str] | None = None  # (container, where, looked for)
 
 
@@ -106,6 +108,7 @@ class HeuristicPlanner(StageBase):
         decision.raw_text = f"Reasoning: {decision.reasoning}\nDecision: {decision.describe()}"
         decision.latency_ms = (time.perf_counter() - started) * 1000.0
         m = self.memory
+        m.last_step = planner_input.step
         m.last_marker = None
         if decision.kind == "marker" and decision.marker_id in planner_input.markers:
             m.last_marker = marker_xy(planner_input.markers[decision.marker_id])
@@ -129,7 +132,13 @@ class HeuristicPlanner(StageBase):
             m.explores, m.already, m.tilts, m.near_tries = 0, False, 0, 0
         m.subgoal_decisions += 1
         target = target_of(subgoal)
-        if subgoal.action == "put" and target is None and seg is not None:
+        held = inp.observation.held_object
+        if subgoal.action == "put" and subgoal.target and held is None:
+            # Nothing in hand (the pickup was skipped or failed): fetch the object first.
+            thoughts.append(f"I am not holding the {subgoal.target}; I must pick it up before I can put it.")
+            subgoal = Subgoal("pickup", subgoal.target, None, subgoal.text)
+            target = subgoal.target
+        elif subgoal.action == "put" and target is None and seg is not None:
             target = self._surface_in_view(inp, subgoal.target)
             if target is not None:
                 thoughts.append(f"The subgoal says put the {subgoal.target} down; the {target} in front of me will do.")
@@ -153,7 +162,7 @@ class HeuristicPlanner(StageBase):
             thoughts.append(f"The environment says the {target} already is as the subgoal wants; moving on.")
             return Decision("stop")
 
-        avoid = m.avoid.get(target, [])
+        avoid = self._avoid(inp, subgoal, target)
         seen = sight(inp.observation, seg, target, self.params.min_target_pixels, avoid) if seg is not None else None
         if seen is not None and seen.pixels < self.params.min_target_pixels:
             seen = None
@@ -197,7 +206,7 @@ class HeuristicPlanner(StageBase):
                 placed = sight(inp.observation, inp.segmentation, obj) if inp.segmentation is not None else None
                 if placed is not None and placed.world is not None and math.dist(placed.world, where) < 1.5:
                     where = placed.world
-                m.avoid.setdefault(obj, []).append(where)
+                m.placed.setdefault(obj, []).append(where)
             m.last_put = None
         if not inp.feedback:
             return
@@ -211,6 +220,24 @@ class HeuristicPlanner(StageBase):
             m.unreachable[last.target] = m.unreachable.get(last.target, 0) + 1
         elif last.kind == "marker" and m.last_marker is not None:
             m.blocked.append(m.last_marker)
+
+    def _avoid(self, inp: PlannerInput, subgoal: Subgoal | None, target: str) -> list[tuple[float, float]]:
+        """Places of ``target`` to skip: ones that proved useless, and — when fetching another one
+        (navigate X, pickup X after X was put somewhere) — the ones it put down itself."""
+        m = self.memory
+        avoid = list(m.avoid.get(target, []))
+        fetching = subgoal is not None and (
+            subgoal.action == "navigate"
+            or (
+                subgoal.action == "pickup"
+                and inp.subgoal_index > 0
+                and inp.subgoals[inp.subgoal_index - 1].action == "navigate"
+                and inp.subgoals[inp.subgoal_index - 1].target == target
+            )
+        )
+        if fetching:
+            avoid += m.placed.get(target, [])
+        return avoid
 
     def _mapped(self, inp: PlannerInput, target: str, avoid: list[tuple[float, float]]) -> MapTarget | None:
         """The target on the map — only when the planner was shown the map."""
@@ -259,7 +286,8 @@ class HeuristicPlanner(StageBase):
         m.last_target_world = seen.world
         if action == Interaction.PUT.value and subgoal.target and seen.world is not None:
             m.last_put = (subgoal.target, seen.world)
-        return Decision("interaction", action=action, target=target, target_pixel=seen.pixel, completes_subgoal=True)
+        completes = inp.subgoal is not None and INTERACTIONS.get(inp.subgoal.action) == action
+        return Decision("interaction", action=action, target=target, target_pixel=seen.pixel, completes_subgoal=completes)
 
     def _approach(
         self, inp: PlannerInput, target: str, seen: Sighting | None, mapped: MapTarget | None, thoughts: list[str]
@@ -277,9 +305,17 @@ class HeuristicPlanner(StageBase):
                     f"({gap:.1f} m from it), so walking there brings it within reach."
                 )
                 return Decision("marker", marker_id=marker_id)
-            if inp.semantic_map is not None and m.unreachable.get(target, 0) < 2:
+            idle = bool(inp.history) and inp.history[-1].kind == "navigate" and inp.history[-1].target == target \
+                and m.last_step == inp.step
+            if inp.semantic_map is not None and m.unreachable.get(target, 0) < 2 and not idle:
                 thoughts.append(f"No marker gets me closer; I walk to the {target} on the map.")
                 return Decision("navigate", target=target)
+            if abs(seen.bearing_deg) > FACE_TOLERANCE_DEG / 2:
+                turn = BaseAction.ROTATE_LEFT if seen.bearing_deg > 0 else BaseAction.ROTATE_RIGHT
+                thoughts.append(f"Walking there did not bring me closer; I turn {direction_words(seen.bearing_deg)} to face it.")
+                return Decision("base_action", action=turn.value)
+            thoughts.append("It is straight ahead, just out of reach; I step forward.")
+            return Decision("base_action", action=BaseAction.MOVE_AHEAD.value)
         if mapped is not None:
             near = mapped.distance_m <= max(p.navigate_done_m, p.reach_m) + 0.3
             if near or m.unreachable.get(target, 0) >= 2:
@@ -310,7 +346,7 @@ class HeuristicPlanner(StageBase):
                     m.unreachable[target] = 0
                 return self._explore(inp, thoughts)
             if m.unreachable.get(target, 0) < 2:
-                if m.avoid.get(target) and not self._nearest_is(inp, target, mapped.world):
+                if self._avoid(inp, inp.subgoal, target) and not self._nearest_is(inp, target, mapped.world):
                     return self._go_to(inp, target, mapped.world, mapped.distance_m, thoughts)
                 thoughts.append(f"I walk to the {target} on the map; the local planner finds the path.")
                 return Decision("navigate", target=target)

@@ -23,7 +23,7 @@ class HeuristicParams(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     reach_m: float = Field(
-        1.3, gt=0, le=1.5, description="An interaction target's nearest visible part must be this close to the camera."
+        1.45, gt=0, le=1.5, description="An interaction target's nearest visible part must be this close to the camera."
     )
     navigate_done_m: float = Field(
         1.0, gt=0, description="A navigate subgoal is done when its target is visible this close (horizontal)."

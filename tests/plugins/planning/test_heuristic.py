@@ -173,7 +173,7 @@ def test_pickup_the_apple_on_the_table_from_the_rules_decomposer():
     assert result.stop_reason == "subgoals_done"
 
 
-def _input(markers, seen_category: str | None, subgoal: Subgoal, depth_m: float = 3.0) -> PlannerInput:
+def _input(markers, seen_category: str | None, subgoal: Subgoal, depth_m: float = 3.0, held: str | None = None) -> PlannerInput:
     """A hand-built view: a 40×40 patch of ``seen_category`` straight ahead at ``depth_m``."""
     from step_framework.types import Segmentation
 
@@ -189,7 +189,7 @@ def _input(markers, seen_category: str | None, subgoal: Subgoal, depth_m: float 
         class_ids[40:80, 60:100] = categories.index(seen_category)
         depth[40:80, 60:100] = depth_m
     seg = Segmentation(class_ids, categories, class_ids == 0)
-    obs = Observation(np.zeros((h, w, 3), np.uint8), depth, k, c2w, Pose2D(0, 0, 0))
+    obs = Observation(np.zeros((h, w, 3), np.uint8), depth, k, c2w, Pose2D(0, 0, 0), held_object=held)
     episode = EpisodeSpec("x", "t", "")
     return PlannerInput("", obs, episode, subgoal=subgoal, subgoals=(subgoal,), markers=markers,
                         prompted_view=obs.rgb, segmentation=seg)
@@ -213,8 +213,17 @@ def test_target_in_reach_gives_the_interaction_that_completes_the_subgoal():
     decision = planner.decide(_input(_markers((0.5, 0.0)), "Apple", Subgoal("pickup", "Apple"), depth_m=0.9))
     assert decision.kind == "interaction" and decision.action == "PickupObject"
     assert decision.target == "Apple" and decision.completes_subgoal
-    put = planner.decide(_input({}, "Fridge", Subgoal("put", "Apple", "Fridge"), depth_m=1.0))
+    put = planner.decide(_input({}, "Fridge", Subgoal("put", "Apple", "Fridge"), depth_m=1.0, held="Apple"))
     assert put.kind == "interaction" and put.action == "PutObject" and put.target == "Fridge"
+    assert put.completes_subgoal
+
+
+def test_put_without_the_object_in_hand_picks_it_up_first():
+    planner = HeuristicPlanner(HeuristicParams())
+    decision = planner.decide(_input({}, "Apple", Subgoal("put", "Apple", "Fridge"), depth_m=1.0, held=None))
+    assert decision.kind == "interaction" and decision.action == "PickupObject" and decision.target == "Apple"
+    assert not decision.completes_subgoal  # the put is still to do
+    assert "not holding the Apple" in decision.reasoning
 
 
 def test_navigate_is_done_when_the_target_is_close_and_visible():
