@@ -32,7 +32,7 @@ class DemoResult:
 
 
 def run(environment: str = "synthetic", turns: int = 5, focus: tuple[str, ...] = ("Apple", "DiningTable")) -> DemoResult:
-    """Perceive ``turns`` views (90° apart, the last one facing the first heading's right)."""
+    """Perceive ``turns`` views 90° apart; the result shows the view with the most markers."""
     env = None
     if environment in ("synthetic", "sapien_room"):
         scene = synthetic.kitchen()
@@ -59,13 +59,19 @@ def run(environment: str = "synthetic", turns: int = 5, focus: tuple[str, ...] =
     try:
         segmenter = GtSegmenter(categories)
         mapper = VoxelMapper(VoxelParams(), categories)
+        prompter = SomPrompter(SomParams())
+        best: tuple[int, Observation, Segmentation, MarkerSet] | None = None
         for obs in observations:
             seg = segmenter.segment(obs)
             semantic_map = mapper.update(obs, seg)
-        markers = SomPrompter(SomParams()).prompt(observations[-1], seg)
+            markers = prompter.prompt(obs, seg)
+            if best is None or len(markers.markers) > best[0]:
+                best = (len(markers.markers), obs, seg, markers)
+        assert best is not None
         present = tuple(f for f in focus if f in semantic_map.categories)
         rendered = AsmRenderer(AsmParams()).render(semantic_map, focus=present)
-        return DemoResult(observations[-1], seg, markers, semantic_map, rendered, present)
+        # the view shown is the one with the most markers; the map has seen every view
+        return DemoResult(best[1], best[2], best[3], semantic_map, rendered, present)
     finally:
         if env is not None:
             env.close()
