@@ -75,8 +75,9 @@ def _angle_diff(a: float, b: float) -> float:
 class FmmLocalPlanner(StageBase):
     """Local planner on the semantic map with the Fast Marching Method (scikit-fmm)."""
 
-    def __init__(self, params: FmmParams) -> None:
+    def __init__(self, params: FmmParams, rotation_step_deg: float = 90.0) -> None:
         self.params = params
+        self.rotation_step_deg = params.rotation_step_deg or rotation_step_deg
         self._state = _EpisodeState()
 
     # -- life cycle ----------------------------------------------------------------------
@@ -260,10 +261,10 @@ class FmmLocalPlanner(StageBase):
         sr, sc = self._short_term_goal(f, local)
         sx, sy = semantic_map.cell_to_world(sr + f.offset[0], sc + f.offset[1])
         bearing = math.degrees(math.atan2(sy - pose.y, sx - pose.x))
-        turns_per_side = int(round(180.0 / p.rotation_step_deg))
+        turns_per_side = int(round(180.0 / self.rotation_step_deg))
         candidates: list[tuple[float, int, float, int]] = []  # (landing, |turns|, off-bearing, signed turns)
         for k in range(-turns_per_side, turns_per_side + 1):
-            heading = pose.heading_deg + k * p.rotation_step_deg
+            heading = pose.heading_deg + k * self.rotation_step_deg
             landing = self._landing_distance(f, semantic_map, pose.x, pose.y, heading)
             if math.isfinite(landing):
                 candidates.append((round(landing, 6), abs(k), abs(_angle_diff(heading, bearing)), k))
@@ -354,5 +355,6 @@ class FmmLocalPlanner(StageBase):
 
 
 def build(params: FmmParams, context: BuildContext) -> FmmLocalPlanner:
-    """Factory registered as local_planner ``fmm``."""
-    return FmmLocalPlanner(params)
+    """Factory registered as local_planner ``fmm``; the rotation step defaults to the environment's."""
+    env_params = getattr(context.stages.get("environment"), "params", None)
+    return FmmLocalPlanner(params, float(getattr(env_params, "rotate_step_deg", 90.0) or 90.0))

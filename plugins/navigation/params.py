@@ -22,8 +22,12 @@ class FmmParams(BaseModel):
         1.0, gt=0, description="A category goal counts as reached within this distance of its cells."
     )
     move_step_m: float = Field(0.25, gt=0, description="Length of one MoveAhead in metres.")
-    rotation_step_deg: float = Field(
-        90.0, gt=0, le=180, description="Angle of one RotateLeft/RotateRight in degrees."
+    rotation_step_deg: float | None = Field(
+        None,
+        gt=0,
+        le=180,
+        description="Angle of one RotateLeft/RotateRight in degrees; None = the environment's "
+        "rotate_step_deg when it has one, else 90.",
     )
     collision_width_m: float = Field(
         0.4, gt=0, description="Width of the strip blocked in front of the agent after a failed move."
