@@ -148,3 +148,40 @@ def test_params_are_validated_and_build_uses_the_environment():
     mapper = build(VoxelParams(), BuildContext(seed=0, stages={"environment": Env()}))
     obs = synthetic.render(_wall_scene(2.0), Pose2D(0.0, 0.0, 0.0))
     assert mapper.update(obs, None).categories == ("Apple", "Sofa")
+
+
+def test_segmented_obstacles_catch_low_solid_things():
+    scene = synthetic.room(10.0)
+    scene.add((1.0, -0.5, 0.0), (1.5, 0.5, 0.06), "Bathtub")  # lower than the 0.1 m band
+    categories = ("Floor", "Wall", "Bathtub")
+    obs = synthetic.render(scene, Pose2D(0.0, 0.0, 0.0))
+    seg = GtSegmenter(categories).segment(obs)
+    m = VoxelMapper(VoxelParams(), categories).update(obs, seg)
+    r0, c0 = m.world_to_cell(1.05, -0.45)
+    r1, c1 = m.world_to_cell(1.45, 0.45)
+    assert m.obstacle[r0:r1 + 1, c0:c1 + 1].mean() > 0.9
+    height_only = VoxelMapper(VoxelParams(segmented_obstacles=False), categories).update(obs, seg)
+    assert not height_only.obstacle[r0:r1 + 1, c0:c1 + 1].any()
+    no_segmenter = VoxelMapper(VoxelParams()).update(obs, None)
+    assert not no_segmenter.obstacle[r0:r1 + 1, c0:c1 + 1].any()
+
+
+def test_gap_filling_makes_far_tops_solid_but_never_bridges_floor():
+    scene = synthetic.room(14.0)
+    scene.add((4.0, -1.0, 0.0), (5.0, -0.2, 0.9), "CounterTop")
+    scene.add((4.0, 0.2, 0.0), (5.0, 1.0, 0.9), "CounterTop")  # a floor gap of 0.4 m between
+    categories = ("Floor", "Wall", "CounterTop")
+    obs = synthetic.render(scene, Pose2D(0.0, 0.0, 0.0), pitch_down_deg=15.0)
+    seg = GtSegmenter(categories).segment(obs)
+    maps = {gap: VoxelMapper(VoxelParams(fill_gaps_m=gap, max_depth_m=8.0), categories).update(obs, seg)
+            for gap in (0.0, 0.5)}
+    m = maps[0.5]
+    r0, c0 = m.world_to_cell(4.05, -0.95)
+    r1, c1 = m.world_to_cell(4.95, -0.25)
+    sparse = maps[0.0].obstacle[r0:r1 + 1, c0:c1 + 1].mean()
+    solid = m.obstacle[r0:r1 + 1, c0:c1 + 1].mean()
+    assert sparse < 0.5 and solid > 0.9, (sparse, solid)
+    # the floor strip between the two counters stays free (its points are 0.9 m lower)
+    g0, gc0 = m.world_to_cell(4.1, -0.15)
+    g1, gc1 = m.world_to_cell(4.9, 0.15)
+    assert not m.obstacle[g0:g1 + 1, gc0:gc1 + 1].any()
