@@ -22,7 +22,8 @@ from step_framework.types import Action
 from .camera import intrinsics
 from .layout import GRID, Layout
 from .tasks import OBJECTNAV_SUCCESS_M
-from .world import ARM_LOW, PITCH_RANGE, PITCH_STEP, World
+from .params import PITCH_RANGE, PITCH_STEP
+from .world import ARM_LOW, World
 
 INTERACTION_OF = {
     "pickup": "PickupObject",
@@ -110,6 +111,22 @@ def moving_boxes(world: World) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             lows.append(lo)
             highs.append(hi)
             owners.append(iid)
+    return np.array(lows).reshape(-1, 3), np.array(highs).reshape(-1, 3), np.array(owners, dtype=int)
+
+
+def container_boxes(world: World, iids: list[int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Boxes of the movable containers (bowls, pots, boxes...) that hold any of ``iids``."""
+    lows, highs, owners = [], [], []
+    for iid in iids:
+        parent = world.receptacle_of(iid)
+        while parent is not None and parent in world.objects:
+            x, y, z, yaw = world.pose(parent)
+            for part in world.inst(parent).model.parts:
+                lo, hi = _part_box(part, x, y, z, yaw)
+                lows.append(lo)
+                highs.append(hi)
+                owners.append(parent)
+            parent = world.receptacle_of(parent)
     return np.array(lows).reshape(-1, 3), np.array(highs).reshape(-1, 3), np.array(owners, dtype=int)
 
 
@@ -214,7 +231,7 @@ class Expert:
     index: int = 0
     queue: list[Action] = field(default_factory=list)
     blacklist: set[tuple[int, int, int, int]] = field(default_factory=set)
-    pose_goal: tuple[int, int, int, float] | None = None
+    pose_goal: tuple[int, int, int, float, int] | None = None
     replans: int = 0
     navigated: bool = False
     failed: str = ""
@@ -252,16 +269,18 @@ class Expert:
                 out.append(round(p, 6))
         return out
 
-    def candidates(self, iids: list[int], objectnav: bool = False) -> list[tuple[int, int, int, float, int]]:
-        """(row, col, heading index, pitch, visible samples) poses that see and reach a target."""
+    def candidates(self, iids: list[int], objectnav: bool = False) -> list[tuple[int, int, int, float, int, int]]:
+        """(row, col, heading index, pitch, visible samples, target) poses that see and reach a
+        target (ObjectNav: that see it from within the success distance)."""
         w, cam = self.world, self.camera
         free = self.graph.free
         rows, cols = free.shape
         out = []
         pitches = np.array(self._pitches())
         mlo, mhi, mown = moving_boxes(w)
-        lows, highs = np.concatenate([self.lo, mlo]), np.concatenate([self.hi, mhi])
-        owners = np.concatenate([self.owners, mown])
+        clo, chi, cown = container_boxes(w, iids)
+        lows, highs = np.concatenate([self.lo, mlo, clo]), np.concatenate([self.hi, mhi, chi])
+        owners = np.concatenate([self.owners, mown, cown])
         headings = [k for k in range(self.graph.k) if int(round(k * self.rotate_step)) % 90 == 0]
         for iid in iids:
             lo, hi = w.aabb(iid)
@@ -327,7 +346,7 @@ class Expert:
         look = "LookDown" if p > a.pitch else "LookUp"
         names += [look] * int(round(abs(p - a.pitch) / PITCH_STEP))
         self.queue = [Action(n) for n in names]
-        self.pose_goal = (r, c, k, p, iid)  # type: ignore[assignment]
+        self.pose_goal = (r, c, k, p, iid)
         return True
 
     def _blacklist_current(self, iid: int) -> None:

@@ -28,6 +28,7 @@ WALL_HEIGHT = 2.5
 DOOR_WIDTH = 1.0
 COUNTER_H = 0.9
 UNIT_W = 0.6
+CENTRE_GAP = 0.8  # free-standing tables keep this much floor to any other piece
 
 Rect = tuple[float, float, float, float]  # x0, y0, x1, y1
 
@@ -284,6 +285,7 @@ class _Builder:
         self.instances: dict[int, Instance] = {}
         self.next_id = 1
         self.keepout: list[Rect] = []
+        self.centre: set[int] = set()
 
     def add(self, category: str, room: int, x: float, y: float, z: float, yaw: float, model: Model, **kw) -> Instance:
         inst = Instance(self.next_id, category, room, round(x, 4), round(y, 4), round(z, 4), yaw, model, **kw)
@@ -338,6 +340,10 @@ class _Builder:
 
     # -- furniture placement -------------------------------------------------------------
 
+    def _gap(self, where: str, other: Instance) -> float:
+        """Clearance to keep from ``other``: a walkable lane around free-standing pieces."""
+        return CENTRE_GAP if where == "centre" or other.iid in self.centre else 0.02
+
     def _connected_ok(self) -> bool:
         """All free lattice points form one component and every piece can be reached."""
         free = self.layout.free_lattice()
@@ -386,9 +392,11 @@ class _Builder:
             rect = footprint_rect(x, y, yaw, w, d)
             if any(overlaps(rect, k) for k in self.keepout):
                 continue
-            if any(i.footprint and overlaps(rect, i.footprint, 0.02) for i in self.instances.values()):
+            if any(i.footprint and overlaps(rect, i.footprint, self._gap(where, i)) for i in self.instances.values()):
                 continue
             inst = self.add(category, room.index, x, y, z, yaw, model, footprint=rect)
+            if where == "centre":
+                self.centre.add(inst.iid)
             if self._connected_ok():
                 return inst
             del self.instances[inst.iid]
@@ -452,8 +460,7 @@ class _Builder:
         rng.shuffle(plain)
         for category, ux in zip(appliances, plain):
             model = shapes.FURNITURE_SHAPES[category](rng)
-            inst = self.on_top(counter, category, model, (ux, 0.05, COUNTER_H))
-            inst.slot = None
+            self.on_top(counter, category, model, (ux, 0.05, COUNTER_H))
             self._clear_slots_under(counter, ux, model.extent[0] / 2)
         return True
 

@@ -162,7 +162,8 @@ def _container(r: float, h: float, inner: float) -> Callable[[random.Random], Mo
     def make(rng: random.Random) -> Model:
         c = jitter(rng, rng.choice([WHITE, (0.3, 0.45, 0.7), (0.7, 0.3, 0.25), (0.85, 0.75, 0.4), (0.4, 0.6, 0.45)]))
         parts = [cyl(0, 0, 0, r, h, c), cyl(0, 0, h - 0.002, r * inner, 0.004, jitter(rng, c, 0.15))]
-        return Model(parts, (2 * r, 2 * r, h), [Slot((0.0, 0.0, 0.01), max_width=2.2 * r)])
+        # contents rest near the rim (the body is a solid cylinder), so they show above it
+        return Model(parts, (2 * r, 2 * r, h), [Slot((0.0, 0.0, round(max(0.01, h - 0.03), 4)), max_width=2.2 * r)])
 
     return make
 
@@ -190,7 +191,7 @@ def _pot(rng: random.Random) -> Model:
     c = jitter(rng, rng.choice([METAL, (0.6, 0.2, 0.15), DARK]), 0.05)
     parts = [cyl(0, 0, 0, 0.11, 0.13, c, metallic=0.6), cyl(0, 0, 0.128, 0.1, 0.003, DARK),
              box(0.125, 0, 0.1, 0.04, 0.03, 0.015, DARK), box(-0.125, 0, 0.1, 0.04, 0.03, 0.015, DARK)]
-    return Model(parts, (0.29, 0.22, 0.13), [Slot((0.0, 0.0, 0.01), max_width=0.24)])
+    return Model(parts, (0.29, 0.22, 0.13), [Slot((0.0, 0.0, 0.1), max_width=0.24)])
 
 
 def _kettle(rng: random.Random) -> Model:
@@ -411,10 +412,9 @@ def fridge(rng: random.Random) -> Model:
     parts = [box(0, d / 2 - t / 2, 0, w, t, h, c), box(-w / 2 + t / 2, 0, 0, t, d, h, c), box(w / 2 - t / 2, 0, 0, t, d, h, c),
              box(0, 0, h - t, w, d, t, c), box(0, 0, 0, w, d, 0.08, c)]
     slots = []
-    for z in (0.08, 0.62, 1.12):
-        if z > 0.1:
-            parts.append(box(0, 0.02, z - 0.015, w - 2 * t, d - t - 0.04, 0.015, inner, roughness=0.2))
-        slots += [Slot((-0.15, 0.05, z), max_height=0.42, max_width=0.32), Slot((0.15, 0.05, z), max_height=0.42, max_width=0.32)]
+    for z in (0.62, 1.12):  # the bottom level cannot be seen from where one stands: no slots there
+        parts.append(box(0, 0.02, z - 0.015, w - 2 * t, d - t - 0.04, 0.015, inner, roughness=0.2))
+        slots += [Slot((-0.15, 0.0, z), max_height=0.42, max_width=0.32), Slot((0.15, 0.0, z), max_height=0.42, max_width=0.32)]
     parts += [box(0, -d / 2 - 0.02, 0, w, 0.04, h, c, link="door"), box(w / 2 - 0.06, -d / 2 - 0.06, 0.9, 0.03, 0.03, 0.4, METAL, link="door")]
     joint = Joint("revolute", (-w / 2, -d / 2 - 0.02, 0.0), -1.75, "door")
     return Model(parts, (w, d + 0.04, h), slots, joint)

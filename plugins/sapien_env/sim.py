@@ -10,7 +10,8 @@ from .layout import Layout
 from .params import SimConfig
 from .scene import Frame, SceneRenderer
 from .vocabulary import is_interactable
-from .world import PITCH_STEP, ActionResult, AgentState, World
+from .params import PITCH_STEP
+from .world import ActionResult, AgentState, World
 
 
 class Simulator:

@@ -148,13 +148,19 @@ class TaskGenerator:
         options = [o for o in self.objects if categories is None or self.world.inst(o).category in categories]
         return self.rng.choice(options) if options else None
 
-    def _first(self, category: str) -> list[int]:
+    def _all_of(self, category: str) -> list[int]:
         return sorted(i.iid for i in self.world.layout.instances.values() if i.category == category)
 
     # -- task types ----------------------------------------------------------------------
 
-    def generate(self, task_type: str) -> Task | None:
-        return getattr(self, "_" + task_type)()
+    def generate(self, task_type: str, tries: int = 12) -> Task | None:
+        """A feasible task of ``task_type`` (each try draws new objects), or None."""
+        make = getattr(self, "_" + task_type)
+        for _ in range(tries):
+            task = make()
+            if task is not None:
+                return task
+        return None
 
     def _start(self, task_type: str, obj: int, **slots: Any) -> Task:
         return Task(task_type, {"obj": self.world.inst(obj).category, "sliced": False, **slots})
@@ -205,7 +211,7 @@ class TaskGenerator:
         return task
 
     def _state_change(self, task_type: str, objects: frozenset[str], station_cat: str) -> Task | None:
-        stations = self._first(station_cat)
+        stations = self._all_of(station_cat)
         obj = self._pick(objects)
         if not stations or obj is None:
             return None

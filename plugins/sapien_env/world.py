@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .layout import GRID, Instance, Layout, point_free
-from .params import PITCH_RANGE, PITCH_STEP
+from .params import PITCH_RANGE
 from .vocabulary import (
     INFO,
     MOVABLE_RECEPTACLES,
