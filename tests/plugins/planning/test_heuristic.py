@@ -249,3 +249,47 @@ def test_params_are_validated(bad):
 
     with pytest.raises(pydantic.ValidationError):
         HeuristicParams(**bad)
+
+
+def test_a_marker_reported_unreachable_is_not_chosen_again():
+    planner = HeuristicPlanner(HeuristicParams())
+    markers = _markers((1.0, 1.0), (2.25, 0.0), (1.0, -1.0))
+    first = planner.decide(_input(markers, "Fridge", Subgoal("navigate", "Fridge"), depth_m=3.0))
+    assert first.kind == "marker" and first.marker_id == 2
+    again = _input(markers, "Fridge", Subgoal("navigate", "Fridge"), depth_m=3.0)
+    again.history, again.feedback = [first], "no path to point (2.25, 0.00): it is walled off on the current map"
+    second = planner.decide(again)
+    assert not (second.kind == "marker" and second.marker_id == 2)
+    assert "walled off" in second.reasoning
+
+
+def test_an_unseen_object_is_looked_for_inside_a_closed_container():
+    planner = HeuristicPlanner(HeuristicParams(max_scan_rotations=0, search_after_explores=1))
+    markers = _markers((0.5, 0.5))
+    subgoal = Subgoal("navigate", "Apple")
+    explore = planner.decide(_input(markers, None, subgoal))
+    assert explore.kind == "marker"  # explores first
+    cabinet = _input(markers, None, subgoal)
+    cabinet.segmentation.categories = ("Floor", "Wall", "Fridge", "Apple", "Cabinet")
+    cabinet.segmentation.class_ids[40:80, 60:100] = 4
+    cabinet.observation.depth[40:80, 60:100] = 1.0
+    decision = planner.decide(cabinet)
+    assert decision.kind == "interaction" and decision.action == "OpenObject" and decision.target == "Cabinet"
+    assert not decision.completes_subgoal
+    assert "inside the Cabinet" in decision.reasoning
+    # the Apple is not inside: it closes the cabinet again before searching on
+    after = _input(markers, None, subgoal)
+    after.segmentation.categories = cabinet.segmentation.categories
+    after.segmentation.class_ids[40:80, 60:100] = 4
+    after.observation.depth[40:80, 60:100] = 1.0
+    after.history = [decision]
+    close = planner.decide(after)
+    assert close.kind == "interaction" and close.action == "CloseObject" and close.target == "Cabinet"
+
+
+def test_without_markers_it_turns_towards_a_visible_target_and_steps_ahead():
+    planner = HeuristicPlanner(HeuristicParams())
+    inp = _input({}, "Fridge", Subgoal("navigate", "Fridge"), depth_m=3.0)
+    inp.prompted_view = None  # rgb-only: no markers drawn
+    decision = planner.decide(inp)
+    assert decision.kind == "base_action" and decision.action == "MoveAhead"
