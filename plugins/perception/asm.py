@@ -235,7 +235,10 @@ class AsmRenderer(StageBase):
             u, v = centre + (u - centre) * reach, centre + (v - centre) * reach
         return (float(u), float(v)), (float(xs[k]), float(ys[k]))
 
-    def _sampled_regions(self, small, is_category, step, px_per_cell, m, focus):
+    def _sampled_regions(
+        self, small: np.ndarray, is_category: np.ndarray, step: int, px_per_cell: float, m: SemanticMap,
+        focus: Sequence[str],
+    ) -> list:
         p = self.params
         n_blobs, blobs, stats, _ = cv2.connectedComponentsWithStats(is_category, connectivity=8)
         n_codes = len(m.categories) + CATEGORY
@@ -271,7 +274,10 @@ class AsmRenderer(StageBase):
             per_category[name] = per_category.get(name, 0) + 1
         return found
 
-    def _labels(self, image, codes, m, a, focus, agent_box) -> list[MapLabel]:
+    def _labels(
+        self, image: np.ndarray, codes: np.ndarray, m: SemanticMap, a: np.ndarray, focus: Sequence[str],
+        agent_box: tuple[float, float, float, float],
+    ) -> list[MapLabel]:
         regions = self._regions(codes, m, a, focus)
         if not regions:
             return []
@@ -308,7 +314,9 @@ class AsmRenderer(StageBase):
                                    ((box[0] + box[2]) / 2, (box[1] + box[3]) / 2), tuple(box), world_point))
         return labels
 
-    def _legend(self, image, codes, m, lut, focus) -> np.ndarray:
+    def _legend(
+        self, image: np.ndarray, codes: np.ndarray, m: SemanticMap, lut: np.ndarray, focus: Sequence[str]
+    ) -> np.ndarray:
         p = self.params
         size = image.shape[0]
         panel = np.full((size, p.legend_width_px, 3), 255, dtype=np.uint8)

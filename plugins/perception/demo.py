@@ -10,10 +10,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from step_framework.stages import BuildContext
 from step_framework.types import Action, MarkerSet, Observation, Pose2D, RenderedMap, Segmentation, SemanticMap
 
-from . import synthetic
+from . import palette, synthetic
 from .asm import AsmRenderer
 from .gt import GtSegmenter
 from .params import AsmParams, SomParams, VoxelParams
@@ -77,12 +79,8 @@ def run(environment: str = "synthetic", turns: int = 5, focus: tuple[str, ...] =
             env.close()
 
 
-def raw_map_image(semantic_map: SemanticMap, crop_m: float = 12.0):
+def raw_map_image(semantic_map: SemanticMap, crop_m: float = 12.0) -> np.ndarray:
     """The raw map M_t as an RGB image (north up): obstacles dark, explored light, categories coloured."""
-    import numpy as np
-
-    from . import palette
-
     m = semantic_map
     colours = palette.category_colours(len(m.categories))
     image = np.empty(m.grid.shape[1:] + (3,), dtype=np.uint8)
