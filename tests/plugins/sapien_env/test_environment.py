@@ -55,8 +55,12 @@ def test_observation_follows_the_framework_conventions(env, episodes):
     assert np.allclose(cam.get_intrinsic_matrix() + corner_to_centre, obs.intrinsics, atol=1e-3)
     # floor pixels back-project onto z = 0
     floor_ids = [i for i, c in obs.instance_categories.items() if c in ("Floor", "Carpet")]
-    rows, cols = np.nonzero(np.isin(obs.instance_ids, floor_ids) & (obs.depth > 0))
-    assert len(rows) > 100
+    for _ in range(4):  # turn until a good part of the view is floor
+        rows, cols = np.nonzero(np.isin(obs.instance_ids, floor_ids) & (obs.depth > 0))
+        if len(rows) > 2000:
+            break
+        obs = env.step(Action("RotateLeft"))
+    assert len(rows) > 2000
     z = obs.depth[rows, cols]
     rays = np.linalg.inv(obs.intrinsics) @ np.stack([cols, rows, np.ones_like(z)])
     world = obs.camera_to_world[:3, :3] @ (rays * z) + obs.camera_to_world[:3, 3:4]
