@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import random
 from dataclasses import dataclass
 from pathlib import Path
@@ -217,7 +218,7 @@ def load_or_build(config: SplitConfig, directory: Path | None, verify: bool = Tr
             return [episode_from_dict(json.loads(line)) for line in f if line.strip()]
     episodes = build_split(config, verify)
     directory.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp")
+    tmp = path.with_suffix(f".{os.getpid()}.tmp")  # concurrent writers never share a temp file
     with tmp.open("w") as f:
         for spec in episodes:
             f.write(json.dumps(episode_to_dict(spec), sort_keys=True) + "\n")
