@@ -361,6 +361,27 @@ class Expert:
         w = self.world
         return iid == w.held or (w.is_visible(iid) and w.distance_to(iid) <= w.reach_m)
 
+    def _already_done(self, action: str, tid: int) -> bool:
+        """Whether an interaction subgoal's effect already holds (so the expert can take over
+        an episode that another policy started, e.g. for relabelling)."""
+        w = self.world
+        if action == "pickup":
+            return w.held == tid
+        if action == "put":
+            return w.held is None and self._put_done(tid)
+        if action in ("open", "close"):
+            return w.is_open.get(tid) == (action == "open")
+        if action in ("toggle_on", "toggle_off"):
+            return w.is_on.get(tid) == (action == "toggle_on")
+        if action == "slice":
+            return tid in w.sliced
+        return False
+
+    def _put_done(self, receptacle: int) -> bool:
+        target = self.subgoals[self.index][1]
+        return any(self.world.receptacle_of(o) == receptacle and self.world.inst(o).category == target
+                   for o in self.world.objects)
+
     def _objectnav_done(self, iids: list[int]) -> bool:
         w = self.world
         return any(w.floor_distance_to(i) <= OBJECTNAV_SUCCESS_M and w.is_visible(i) for i in iids)
@@ -392,7 +413,7 @@ class Expert:
                     self.replans += 1
                     self.navigated = True
                     continue
-                if self.navigated:
+                if self.navigated or tid == w.held:  # arrived, or the target is already in hand
                     self.index += 1
                     self.navigated = False
                     continue
@@ -402,6 +423,9 @@ class Expert:
                 self.navigated = True
                 continue
             self.navigated = False
+            if self._already_done(action, tid):
+                self.index += 1
+                continue
             if not self._interactable(tid):
                 if self.pose_goal is not None and self.pose_goal[4] == tid:
                     self._blacklist_current(tid)

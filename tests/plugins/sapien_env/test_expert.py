@@ -70,3 +70,22 @@ def test_expert_factory_needs_the_sapien_environment(env):
     assert isinstance(build(None, BuildContext(seed=0, stages={"environment": env})), ExpertPlanner)
     with pytest.raises(TypeError, match="sapien"):
         build(None, BuildContext(seed=0, stages={"environment": object()}))
+
+
+def test_expert_takes_over_an_episode_another_policy_started(env, episodes):
+    episode = next(e for e in episodes if e.task_type.startswith("pick_") and e.expert_length > 20)
+    env.reset(episode)
+    recorded = []
+    while (action := env.expert_next_action()) is not None:
+        env.step(action)
+        recorded.append(action)
+    env.reset(episode)  # another policy plays the first 60 %, then the expert takes over
+    cut = int(len(recorded) * 0.6)
+    for action in recorded[:cut]:
+        assert env.step(action).last_action_success
+    env._expert = None
+    steps = cut
+    while (action := env.expert_next_action()) is not None:
+        assert env.step(action).last_action_success
+        steps += 1
+    assert env.goal_status().success and steps == episode.expert_length
