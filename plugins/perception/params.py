@@ -91,6 +91,13 @@ class SomParams(BaseModel):
     clearance_px: int = Field(
         2, ge=0, le=20, description="every pixel within this radius of a marker must be traversable"
     )
+    overhead_check: bool = Field(
+        True, description="drop a point when the view shows a surface in the column above it, up to the camera "
+        "height (floor seen under a table; furniture or a wall within overhead_radius_m)"
+    )
+    overhead_radius_m: float = Field(
+        0.1, ge=0.0, le=1.0, description="horizontal radius of the column checked above each point"
+    )
     min_spacing_px: float | None = Field(
         None, ge=0.0, description="minimum distance between two markers in pixels; None = 2.4 × marker radius"
     )

@@ -4,9 +4,10 @@ The ground grid ``(n·s, m·s, floor)`` is laid out in the agent's floor frame (
 m to the left, |m·s| ≤ ``max_lateral_m``), placed in the world with ``observation.pose`` and
 projected with ``λ u = K T_c⁻¹ P``. A point is kept when it lands inside the image, every
 pixel within ``clearance_px`` of it is traversable (without a segmentation: when the observed
-depth matches the floor there), and it is not occluded (the observed depth at its pixel is
-not shorter than its own by more than the tolerance). Points are then thinned to
-``min_spacing_px`` greedily in id order.
+depth matches the floor there), it is not occluded (the observed depth at its pixel is not
+shorter than its own by more than the tolerance), and, with ``overhead_check``, the column
+above it up to the camera shows no surface (the floor seen under a table is not a place to
+walk to). Points are then thinned to ``min_spacing_px`` greedily in id order.
 
 Numbering: ids start at 1, ordered by depth index n (nearest row first), then left to right
 in the image (m from the largest to the smallest). Each mark is a filled white disc with a
@@ -73,7 +74,45 @@ class SomPrompter(StageBase):
         else:
             walkable = np.abs(observed - zc) <= tolerance
         idx = idx[visible & walkable]
+        if p.overhead_check and idx.size:
+            idx = idx[self._free_above(observation, world[idx])]
         return self._thin(pixels[idx], idx, self._spacing(w)), world, pixels
+
+    def _free_above(self, observation: Observation, ground: np.ndarray) -> np.ndarray:
+        """Whether the column above each ground point, up to the camera height, is empty.
+
+        The column from 0.1 m above the point to the camera height is projected into the image;
+        the observed surfaces at 32 pixels along that segment are back-projected, and one lying
+        within ``overhead_radius_m`` of the column (horizontally) and inside its height range
+        means the column is occupied: a table top above floor seen under it, or furniture or a
+        wall too close to the point for the agent to stand there.
+        """
+        p = self.params
+        h, w = observation.depth.shape
+        c2w = np.asarray(observation.camera_to_world, dtype=np.float64)
+        top = float(c2w[2, 3])
+        n, k = len(ground), 32
+        ends = np.concatenate([ground, ground])
+        ends[:n, 2] = p.floor_z + 0.1
+        ends[n:, 2] = top
+        pix, z = project_points(ends, observation.intrinsics, c2w)
+        pix = np.where((z > 1e-6)[:, None] & np.isfinite(pix), np.clip(pix, -1e4, 1e4), np.nan)
+        t = np.linspace(0.0, 1.0, k)
+        seg = pix[:n, None, :] + (pix[n:, None, :] - pix[:n, None, :]) * t[None, :, None]  # n × k × 2
+        seg = seg.reshape(-1, 2)
+        inside = np.isfinite(seg).all(axis=1)
+        inside[inside] = (seg[inside, 0] > -0.5) & (seg[inside, 0] < w - 0.5) & (seg[inside, 1] > -0.5) & (
+            seg[inside, 1] < h - 0.5)
+        u = np.rint(np.where(inside, seg[:, 0], 0)).astype(np.int64)
+        v = np.rint(np.where(inside, seg[:, 1], 0)).astype(np.int64)
+        d = np.where(inside, observation.depth[v, u], 0.0).astype(np.float64)
+        rays = np.stack([u, v, np.ones_like(u)], axis=1) @ np.linalg.inv(observation.intrinsics).T
+        points = (rays * d[:, None]) @ c2w[:3, :3].T + c2w[:3, 3]
+        centre = np.repeat(ground[:, :2], k, axis=0)
+        near = np.hypot(points[:, 0] - centre[:, 0], points[:, 1] - centre[:, 1]) <= p.overhead_radius_m
+        in_height = (points[:, 2] >= p.floor_z + 0.1) & (points[:, 2] <= top)
+        blocked = inside & (d > 0) & near & in_height
+        return ~blocked.reshape(n, k).any(axis=1)
 
     def _thin(self, pixels: np.ndarray, idx: np.ndarray, spacing: float) -> list[int]:
         """Greedy thinning in id order: drop a point closer than ``spacing`` to a kept one."""

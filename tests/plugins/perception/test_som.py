@@ -90,15 +90,37 @@ def test_ids_order_spacing_and_grid():
 
 def test_occluded_points_are_dropped_by_the_depth_check():
     scene = synthetic.room(10.0)
-    scene.add((1.5, -3.0, 0.0), (1.6, 3.0, 1.4), "Wall")  # a wall 1.5 m ahead, below the camera
-    obs = synthetic.render(scene, Pose2D(0.0, 0.0, 0.0), pitch_down_deg=10.0)
+    scene.add((2.0, -3.0, 0.0), (2.1, 3.0, 1.4), "Wall")  # a wall 2 m ahead, below the camera
+    obs = synthetic.render(scene, Pose2D(0.0, 0.0, 0.0), pitch_down_deg=20.0)
     everything = Segmentation(np.zeros(obs.depth.shape, np.int32), ("Floor",), np.ones(obs.depth.shape, bool))
-    prompter = SomPrompter(SomParams(min_spacing_px=0, clearance_px=0))
+    prompter = SomPrompter(SomParams(min_spacing_px=0, clearance_px=0, overhead_check=False))
     markers = prompter.prompt(obs, everything).markers
     world, pixels, z = prompter.candidates(obs)
     inside = (pixels[:, 0] >= 0) & (pixels[:, 0] < 320) & (pixels[:, 1] >= 0) & (pixels[:, 1] < 240) & (z > 0)
-    assert (world[inside, 0] > 1.6).any()  # far grid points do project into the image ...
-    assert markers and all(m.world[0] <= 1.5 + 1e-9 for m in markers.values())  # ... but are hidden
+    assert (world[inside, 0] > 2.1).any()  # far grid points do project into the image ...
+    assert markers and all(m.world[0] <= 2.0 + 1e-9 for m in markers.values())  # ... but are hidden
+    # the column check also drops the points at the foot of the wall (no room to stand there)
+    checked = SomPrompter(SomParams(min_spacing_px=0, clearance_px=0)).prompt(obs, everything).markers
+    assert checked and all(m.world[0] < 2.0 - 0.1 for m in checked.values())
+
+
+def test_floor_seen_under_a_table_gets_no_marker():
+    scene = synthetic.room(10.0)
+    top = scene.add((1.0, -1.0, 0.72), (1.8, 1.0, 0.76), "DiningTable")  # a top on thin legs
+    for x, y in ((1.0, -1.0), (1.75, -1.0), (1.0, 0.95), (1.75, 0.95)):
+        scene.add((x, y, 0.0), (x + 0.05, y + 0.05, 0.72), "DiningTable")
+    obs = synthetic.render(scene, Pose2D(0.0, 0.0, 0.0), pitch_down_deg=30.0)
+    seg = GtSegmenter(("Floor", "Wall", "DiningTable")).segment(obs)
+    under = [i for i, name in obs.instance_categories.items() if name == "Floor"]
+    assert top and np.isin(obs.instance_ids, under).any()
+    loose = SomPrompter(SomParams(overhead_check=False, min_spacing_px=0)).prompt(obs, seg).markers
+    strict = SomPrompter(SomParams(min_spacing_px=0)).prompt(obs, seg).markers
+
+    def below_top(m):
+        return 1.0 <= m.world[0] <= 1.8 and -1.0 <= m.world[1] <= 1.0
+
+    assert any(below_top(m) for m in loose.values())  # the floor under the top is visible ...
+    assert strict and not any(below_top(m) for m in strict.values())  # ... but not a place to go
 
 
 def test_drawing_scales_with_resolution_and_leaves_the_input_alone():
