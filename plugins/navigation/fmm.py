@@ -39,6 +39,7 @@ class _Field:
     dist: np.ndarray  # float, cells; inf where unreachable or masked
     free: np.ndarray  # bool
     goal_region: np.ndarray  # bool, where the goal counts as reached
+    clearance: np.ndarray  # metres from each cell to the nearest obstacle or bumped cell
     offset: tuple[int, int]  # (row, col) of the window's corner in the map
 
 
@@ -218,12 +219,17 @@ class FmmLocalPlanner(StageBase):
         dist = np.ma.filled(dist.astype(np.float64), np.inf)
         dist[targets] = 0.0
         dist[~free] = np.inf
-        return _Field(dist, free, goal_region, (rs.start, cs.start))
+        blocked = (obstacle | bumped).astype(np.uint8)
+        clearance = cv2.distanceTransform((1 - blocked).astype(np.uint8), cv2.DIST_L2, 5) * semantic_map.resolution
+        return _Field(dist, free, goal_region, clearance, (rs.start, cs.start))
 
     # -- choosing the move -------------------------------------------------------------------
 
-    def _landing_distance(self, f: _Field, semantic_map: SemanticMap, x: float, y: float, heading: float) -> float:
-        """Distance-field value one move ahead along ``heading``; inf if the segment is blocked."""
+    def _landing_distance(
+        self, f: _Field, semantic_map: SemanticMap, x: float, y: float, heading: float, clearance_m: float
+    ) -> float:
+        """Distance-field value one move ahead along ``heading``; inf if the segment is blocked or
+        its middle or end is closer than ``clearance_m`` to an obstacle."""
         h = math.radians(heading)
         step = self.params.move_step_m
         n = max(int(math.ceil(step / (semantic_map.resolution * 0.5))), 2)
@@ -233,6 +239,8 @@ class FmmLocalPlanner(StageBase):
             row, col = semantic_map.world_to_cell(x + t * math.cos(h), y + t * math.sin(h))
             lr, lc = row - f.offset[0], col - f.offset[1]
             if not (0 <= lr < f.dist.shape[0] and 0 <= lc < f.dist.shape[1]) or not f.free[lr, lc]:
+                return math.inf
+            if (i == n or 2 * i == n) and f.clearance[lr, lc] < clearance_m:
                 return math.inf
             value = float(f.dist[lr, lc])
         return value
@@ -263,11 +271,14 @@ class FmmLocalPlanner(StageBase):
         bearing = math.degrees(math.atan2(sy - pose.y, sx - pose.x))
         turns_per_side = int(round(180.0 / self.rotation_step_deg))
         candidates: list[tuple[float, int, float, int]] = []  # (landing, |turns|, off-bearing, signed turns)
-        for k in range(-turns_per_side, turns_per_side + 1):
-            heading = pose.heading_deg + k * self.rotation_step_deg
-            landing = self._landing_distance(f, semantic_map, pose.x, pose.y, heading)
-            if math.isfinite(landing):
-                candidates.append((round(landing, 6), abs(k), abs(_angle_diff(heading, bearing)), k))
+        for clearance in (p.move_clearance_m, 0.0):  # relaxed only when no move keeps the clearance
+            for k in range(-turns_per_side, turns_per_side + 1):
+                heading = pose.heading_deg + k * self.rotation_step_deg
+                landing = self._landing_distance(f, semantic_map, pose.x, pose.y, heading, clearance)
+                if math.isfinite(landing):
+                    candidates.append((round(landing, 6), abs(k), abs(_angle_diff(heading, bearing)), k))
+            if candidates:
+                break
         if not candidates:
             return None, False
         # Prefer a move that descends; in a pocket (the descent runs diagonally between lattice

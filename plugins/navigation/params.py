@@ -15,6 +15,12 @@ class FmmParams(BaseModel):
         4, ge=0, le=20, description="Width (cells) of the band beyond the dilation where travel is slow."
     )
     slow_speed: float = Field(0.35, gt=0, le=1, description="Relative speed in that band (1 = no penalty).")
+    move_clearance_m: float = Field(
+        0.15,
+        ge=0,
+        description="The middle and end of a move must be this far from mapped obstacles and bumps "
+        "(cell centre to centre); relaxed when no move qualifies.",
+    )
     point_tolerance_m: float = Field(
         0.25, gt=0, description="A point goal (marker) counts as reached within this distance."
     )

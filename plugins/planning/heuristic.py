@@ -80,6 +80,7 @@ class _Memory:
     last_put: tuple[str, tuple[float, float]] | None = None  # (object, where) of the last PutObject
     last_target_world: tuple[float, float] | None = None  # where the last interaction's target was
     last_step: int = -1  # low-level step count at the previous decision
+    initial_pitch: float | None = None  # camera pitch at the episode's start (the walking pitch)
     opened: tuple[str, tuple[float, float], str] | None = None  # (container, where, looked for)
 
 
@@ -117,6 +118,8 @@ class HeuristicPlanner(StageBase):
 
     def _decide(self, inp: PlannerInput, thoughts: list[str]) -> Decision:
         m = self.memory
+        if m.initial_pitch is None:
+            m.initial_pitch = inp.observation.camera_pitch_deg
         seg = inp.segmentation
         if seg is not None:
             seen = [c for c in visible_categories(seg) if c not in STRUCTURE][:6]
@@ -143,12 +146,11 @@ class HeuristicPlanner(StageBase):
             if target is not None:
                 thoughts.append(f"The subgoal says put the {subgoal.target} down; the {target} in front of me will do.")
             else:
-                look = m.looked < 2
-                m.looked += int(look)
+                look = self._look(inp, down=True) if m.looked < 2 else None
+                m.looked += int(look is not None)
                 thoughts.append(f"I must put the {subgoal.target} down but see no surface in reach; I "
                                 + ("look down." if look else "turn."))
-                action = BaseAction.LOOK_DOWN if look else BaseAction.ROTATE_LEFT
-                return Decision("base_action", action=action.value)
+                return look or Decision("base_action", action=BaseAction.ROTATE_LEFT.value)
         thoughts.append(f"Subgoal {inp.subgoal_index + 1}/{len(inp.subgoals)}: {subgoal.action} {target}.")
         if target is None:
             thoughts.append("The subgoal names no target, so I consider it done.")
@@ -278,10 +280,11 @@ class HeuristicPlanner(StageBase):
             return Decision("interaction", action=Interaction.OPEN.value, target=target, target_pixel=seen.pixel)
         if m.failures and m.failures % 2 == 1 and m.tilts < 2 and "not visible" in inp.feedback:
             # Retry from a better view: tilt towards the target's row in the image.
-            look = BaseAction.LOOK_DOWN if seen.pixel[1] > inp.observation.height / 2 else BaseAction.LOOK_UP
+            tilt = self._look(inp, down=seen.pixel[1] > inp.observation.height / 2)
             m.tilts += 1
-            thoughts.append(f"The last {action} failed; I tilt the camera ({look.value}) to see {target} better.")
-            return Decision("base_action", action=look.value)
+            if tilt is not None:
+                thoughts.append(f"The last {action} failed; I tilt the camera ({tilt.action}) to see {target} better.")
+                return tilt
         thoughts.append(f"{target} is within reach ({seen.range_m:.1f} m from the camera), so I {action} it.")
         m.last_target_world = seen.world
         if action == Interaction.PUT.value and subgoal.target and seen.world is not None:
@@ -327,12 +330,16 @@ class HeuristicPlanner(StageBase):
                     return Decision("base_action", action=turn.value)
                 if seen is None and m.looked < 2:
                     m.looked += 1
-                    thoughts.append("It should be right in front of me but is not in view; I look down.")
-                    return Decision("base_action", action=BaseAction.LOOK_DOWN.value)
+                    look = self._look(inp, down=True)
+                    if look is not None:
+                        thoughts.append("It should be right in front of me but is not in view; I look down.")
+                        return look
                 if seen is None and m.looked < 4:
                     m.looked += 1
-                    thoughts.append("Looking down did not show it; I look up.")
-                    return Decision("base_action", action=BaseAction.LOOK_UP.value)
+                    look = self._look(inp, down=False)
+                    if look is not None:
+                        thoughts.append("Looking down did not show it; I look up.")
+                        return look
                 choice = self._marker_towards(inp, mapped.world, mapped.distance_m + 0.6)
                 if choice is not None and m.near_tries <= 8:
                     thoughts.append(f"I try it from marker {choice[0]}, {choice[1]:.1f} m from where the map has it.")
@@ -436,8 +443,11 @@ class HeuristicPlanner(StageBase):
                 turn = BaseAction.ROTATE_LEFT if bearing > 0 else BaseAction.ROTATE_RIGHT
                 thoughts.append("It is right next to me; I turn to face it.")
                 return Decision("base_action", action=turn.value)
-            thoughts.append("It should be in front of me; I look down at it.")
-            return Decision("base_action", action=BaseAction.LOOK_DOWN.value)
+            look = self._look(inp, down=True)
+            if look is not None:
+                thoughts.append("It should be in front of me; I look down at it.")
+                return look
+            m.near_tries = 99  # cannot tilt further: skip it next time
         if seen is not None and seen.world is not None and here:
             choice = self._marker_towards(inp, seen.world, seen.distance_m)
             if choice is not None:
@@ -459,6 +469,11 @@ class HeuristicPlanner(StageBase):
         still_looking = subgoal.action in ("navigate", "pickup") and target == looked_for
         if still_looking and seen is not None:
             return None  # found it inside: take it first
+        if still_looking and inp.history and inp.history[-1].action == Interaction.OPEN.value:
+            look = self._look(inp, down=True)
+            if look is not None:
+                thoughts.append(f"The {looked_for} is not in sight yet; I look down into the {category}.")
+                return look
         m.opened = None
         if inp.segmentation is None:
             return None
@@ -491,12 +506,32 @@ class HeuristicPlanner(StageBase):
                 best = (score, marker_id, gap)
         return (best[1], best[2]) if best else None
 
+    def _look(self, inp: PlannerInput, down: bool) -> Decision | None:
+        """LookDown/LookUp if the camera can tilt further that way (ALFRED: -30..60 degrees)."""
+        pitch = inp.observation.camera_pitch_deg
+        p = self.params
+        if (down and pitch + 15 > p.max_pitch_deg) or (not down and pitch - 15 < p.min_pitch_deg):
+            return None
+        return Decision("base_action", action=(BaseAction.LOOK_DOWN if down else BaseAction.LOOK_UP).value)
+
+    def _level_camera(self, inp: PlannerInput, thoughts: list[str]) -> Decision | None:
+        """Back to the walking pitch before moving on (markers need the floor in view)."""
+        start = self.memory.initial_pitch
+        pitch = inp.observation.camera_pitch_deg
+        if start is None or abs(pitch - start) < 15:
+            return None
+        thoughts.append(f"My camera is tilted ({pitch:.0f}° instead of {start:.0f}°); I level it before walking on.")
+        return self._look(inp, down=pitch < start)
+
     def _blocked(self, x: float, y: float) -> bool:
         return any(math.hypot(x - bx, y - by) < 0.3 for bx, by in self.memory.blocked)
 
     def _explore(self, inp: PlannerInput, thoughts: list[str]) -> Decision:
         p = self.params
         m = self.memory
+        level = self._level_camera(inp, thoughts)
+        if level is not None:
+            return level
         if m.scans < p.max_scan_rotations:
             m.scans += 1
             thoughts.append(f"I look around first (turn {m.scans} of {p.max_scan_rotations}) to map the room.")

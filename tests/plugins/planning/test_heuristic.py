@@ -283,6 +283,9 @@ def test_an_unseen_object_is_looked_for_inside_a_closed_container():
     after.segmentation.class_ids[40:80, 60:100] = 4
     after.observation.depth[40:80, 60:100] = 1.0
     after.history = [decision]
+    look = planner.decide(after)
+    assert look.describe() == "LookDown" and "look down into the Cabinet" in look.reasoning
+    after.history = [decision, look]
     close = planner.decide(after)
     assert close.kind == "interaction" and close.action == "CloseObject" and close.target == "Cabinet"
 
