@@ -314,7 +314,7 @@ class _Builder:
             carpeted = kind in ("LivingRoom", "Bedroom") and rng.random() < 0.35
             floor = rng.choice(CARPET_COLORS) if carpeted else rng.choice(FLOOR_COLORS[kind])
             rooms.append(Room(i, kind, rect, jitter(rng, rng.choice(ROOM_COLORS[kind]), 0.03), jitter(rng, floor, 0.04),
-                              carpeted, kind in ("Kitchen", "Bathroom") and rng.random() < 0.6))
+                              carpeted, kind == "Bathroom" or (kind == "Kitchen" and rng.random() < 0.6)))
         doors = []
         for a, b, axis in cuts:
             door = _doorway(rects[a], rects[b], axis, rng)

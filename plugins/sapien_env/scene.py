@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import sapien
 
-from .layout import WALL_HEIGHT, Instance, Layout
+from .layout import WALL_HEIGHT, Instance, Layout, Room
 from .shapes import Part
 from .world import World
 
@@ -114,6 +114,61 @@ def _render_entity(scene: sapien.Scene, parts: list[Part], name: str, pose: sapi
     return entity
 
 
+TEXTURE_M = 1.0  # one floor texture repeat covers 1 m × 1 m
+
+
+def floor_texture(room: Room, seed: int, size: int = 128) -> np.ndarray:
+    """An RGBA uint8 texture for a room's floor: tiles, wooden planks or carpet, in its colour."""
+    rng = np.random.default_rng(seed * 131 + room.index)
+    base = np.array(room.floor_color, dtype=np.float64)
+    img = np.ones((size, size, 3)) * base
+    v, u = np.mgrid[0:size, 0:size]
+    if room.carpeted:
+        img *= 0.92 + 0.16 * rng.random((size, size, 1))
+    elif room.floor_tiles:  # 2 × 2 tiles of 0.5 m with grout and slightly different shades
+        half = size // 2
+        shade = 0.94 + 0.12 * rng.random((2, 2))
+        img *= shade[v // half, u // half][..., None]
+        grout = (u % half < 2) | (v % half < 2)
+        img[grout] = base * 0.6
+    else:  # planks 0.2 m wide along x, with seams and grain
+        plank = size // 5
+        shade = 0.85 + 0.3 * rng.random(5)
+        img *= shade[np.minimum(v // plank, 4)][..., None]
+        img *= (0.95 + 0.05 * np.sin(u * 0.9 + rng.random() * 6.0) * np.cos(v * 0.3))[..., None]
+        img[(v % plank) < 1] = base * 0.55
+        offsets = rng.integers(0, size, 5)
+        seam = ((u + offsets[np.minimum(v // plank, 4)]) % size) < 1
+        img[seam] = base * 0.6
+    rgba = np.concatenate([np.clip(img, 0.0, 1.0) * 255.0, np.full((size, size, 1), 255.0)], axis=2)
+    return np.ascontiguousarray(rgba.round().astype(np.uint8))
+
+
+def _floor_material(room: Room, seed: int) -> sapien.render.RenderMaterial:
+    texture = sapien.render.RenderTexture2D(floor_texture(room, seed), "R8G8B8A8Unorm", address_mode="repeat")
+    roughness = 1.0 if room.carpeted else (0.35 if room.floor_tiles else 0.6)
+    material = sapien.render.RenderMaterial(base_color=[1.0, 1.0, 1.0, 1.0], roughness=roughness)
+    material.set_base_color_texture(texture)
+    return material
+
+
+def _floor_entity(scene: sapien.Scene, rect: tuple[float, float, float, float], material: sapien.render.RenderMaterial,
+                  name: str, z: float = 0.0) -> sapien.Entity:
+    """A textured floor quad (world-aligned UVs so tiles line up across rooms and doorways)."""
+    x0, y0, x1, y1 = rect
+    vertices = np.array([[x0, y0, z], [x1, y0, z], [x1, y1, z], [x0, y1, z]], dtype=np.float32)
+    triangles = np.array([[0, 1, 2], [0, 2, 3]], dtype=np.uint32)
+    normals = np.tile(np.array([[0.0, 0.0, 1.0]], dtype=np.float32), (4, 1))
+    uvs = (vertices[:, :2] / TEXTURE_M).astype(np.float32)
+    entity = sapien.Entity()
+    entity.name = name
+    body = sapien.render.RenderBodyComponent()
+    body.attach(sapien.render.RenderShapeTriangleMesh(vertices, triangles, normals, uvs, material))
+    entity.add_component(body)
+    scene.add_entity(entity)
+    return entity
+
+
 def _pose(x: float, y: float, z: float, yaw: float) -> sapien.Pose:
     return sapien.Pose([x, y, z], _quat_zy(yaw))
 
@@ -171,12 +226,11 @@ class SceneRenderer:
         layout = self.layout
         ids = {(i.category, i.room): i.iid for i in layout.instances.values() if i.category in ("Floor", "Carpet", "Wall")
                and not i.model.parts}
+        materials = {room.index: _floor_material(room, layout.seed) for room in layout.rooms}
         for room in layout.rooms:
             x0, y0, x1, y1 = room.rect
             floor_iid = ids.get(("Carpet" if room.carpeted else "Floor", room.index))
-            part = Part("box", (x1 - x0, y1 - y0, 0.02), ((x0 + x1) / 2, (y0 + y1) / 2, -0.01), room.floor_color,
-                        roughness=1.0 if room.carpeted else (0.35 if room.floor_tiles else 0.6))
-            self._register(floor_iid, _render_entity(self.scene, [part], f"floor{room.index}", sapien.Pose()))
+            self._register(floor_iid, _floor_entity(self.scene, room.rect, materials[room.index], f"floor{room.index}"))
             walls = [Part("box", (r[2] - r[0], r[3] - r[1], WALL_HEIGHT), ((r[0] + r[2]) / 2, (r[1] + r[3]) / 2, WALL_HEIGHT / 2),
                           room.wall_color, roughness=0.9) for r, k in layout.walls if k == room.index]
             # the ceiling belongs to the room's Wall instance (it is above every mapper's height band)
@@ -188,8 +242,7 @@ class SceneRenderer:
             x0, y0, x1, y1 = door
             room = next(r for r in layout.rooms if r.rect[0] <= (x0 + x1) / 2 <= r.rect[2] and r.rect[1] <= (y0 + y1) / 2 <= r.rect[3])
             floor_iid = ids.get(("Carpet" if room.carpeted else "Floor", room.index))
-            part = Part("box", (x1 - x0, y1 - y0, 0.02), ((x0 + x1) / 2, (y0 + y1) / 2, -0.009), room.floor_color)
-            self._register(floor_iid, _render_entity(self.scene, [part], "doorstrip", sapien.Pose()))
+            self._register(floor_iid, _floor_entity(self.scene, door, materials[room.index], "doorstrip", z=0.0005))
 
     def _build_instance(self, inst: Instance) -> None:
         handles = _Handles()
