@@ -273,8 +273,6 @@ class Expert:
         """(row, col, heading index, pitch, visible samples, target) poses that see and reach a
         target (ObjectNav: that see it from within the success distance)."""
         w, cam = self.world, self.camera
-        free = self.graph.free
-        rows, cols = free.shape
         out = []
         pitches = np.array(self._pitches())
         mlo, mhi, mown = moving_boxes(w)
