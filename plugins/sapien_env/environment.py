@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import numpy as np
 
 from step_framework.stages import BuildContext
@@ -83,7 +85,10 @@ class SapienEnvironment:
     # -- privileged helpers -------------------------------------------------------------
 
     def expert_next_action(self) -> Action | None:
-        """The expert's next action from the current state (None when it is done)."""
+        """The expert's next action from the current state (None when it is done).
+
+        It may take over an episode another policy started: subgoals whose effect already holds
+        are skipped and navigation is planned from wherever the agent stands."""
         sim, episode = self._require(), self.episode
         assert episode is not None
         if self._expert is None:
@@ -95,6 +100,14 @@ class SapienEnvironment:
                 self.config.rotate_step_deg,
             )
         return self._expert.next_action()
+
+    def replay_expert(self, episode: EpisodeSpec) -> Iterator[tuple[Action, Observation]]:
+        """Reset to ``episode`` and replay its stored expert actions, yielding each action with
+        the observation after it (what the STEP-CoT data engine consumes)."""
+        self.reset(episode)
+        for record in episode.info.get("expert_actions", []):
+            action = Action(record["name"], object_id=record["object_id"])
+            yield action, self.step(action)
 
     def ground_truth_occupancy(self, resolution: float, origin: tuple[float, float], shape: tuple[int, int]) -> np.ndarray:
         """Bool (rows, cols), row = y and col = x as in SemanticMap: cells that walls or furniture
