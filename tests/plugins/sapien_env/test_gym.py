@@ -20,3 +20,15 @@ def test_gym_wrapper_passes_the_env_checker(episodes, small_params):
     assert terminated
     assert isinstance(gym_env.render(), np.ndarray)
     gym_env.close()
+
+
+def test_gym_make_builds_the_registered_env():
+    import gymnasium
+
+    import step_plugins.sapien_env.gym_env as gym_env
+
+    env = gymnasium.make(gym_env.GYM_ID, params={"split": "custom", "episodes": 1, "seed_start": 11,
+                                                 "task_types": ["objectnav"], "episodes_dir": None})
+    obs, info = env.reset(seed=0)
+    assert obs["rgb"].shape == (240, 320, 3) and info["instruction"]
+    env.close()
