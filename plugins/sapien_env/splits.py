@@ -31,7 +31,7 @@ from . import layout as layout_mod
 from .expert import CameraSpec, Expert, geodesic_to, within_of
 from .params import DEFAULT_SIZES, SimConfig
 from .sim import Simulator
-from .tasks import OBJECTNAV_SUCCESS_M, TaskGenerator, goal_conditions, instruction_texts
+from .tasks import OBJECTNAV_SUCCESS_M, TaskGenerator, condition_names, goal_conditions, instruction_texts
 from .world import AgentState, World
 
 FORMAT_VERSION = 1
@@ -134,11 +134,12 @@ def make_episode(config: SplitConfig, k: int, verify: bool = True) -> EpisodeSpe
             "start": [start.x, start.y, start.heading, start.pitch],
             "task": task.to_info(),
         }
+        info["goal_conditions"] = condition_names(task.task_type, task.slots)
         expert_actions: list[dict[str, Any]] = []
+        camera = CameraSpec(config.sim.width, config.sim.height, config.sim.hfov_deg, config.sim.eye_height)
         if verify:
             sim = Simulator(layout, AgentState(start.x, start.y, start.heading, start.pitch), config.sim)
-            expert = Expert(sim.world, task.task_type, task.subgoals, task.subgoal_ids,
-                            CameraSpec(config.sim.width, config.sim.height, config.sim.hfov_deg, config.sim.eye_height),
+            expert = Expert(sim.world, task.task_type, task.subgoals, task.subgoal_ids, camera,
                             config.sim.rotate_step_deg)
             expert_actions = run_expert(sim, expert, config.max_expert_steps)
             met, total = goal_conditions(sim.world, task.task_type, task.slots)
@@ -152,9 +153,15 @@ def make_episode(config: SplitConfig, k: int, verify: bool = True) -> EpisodeSpe
         goal, steps, template = instruction_texts(task, rng)
         info.update(steps=steps, template=template, expert_actions=expert_actions)
         r0, c0 = int(round(start.y / layout_mod.GRID)), int(round(start.x / layout_mod.GRID))
-        if task.task_type == "objectnav":
+        if task.task_type == "objectnav":  # to the nearest point within 1 m that can see the target
             iids = [i.iid for i in layout.instances.values() if i.category == task.slots["obj"]]
-            shortest = geodesic_to(layout, (r0, c0), within_of(world, iids, OBJECTNAV_SUCCESS_M))
+            planner = Expert(world, task.task_type, task.subgoals, task.subgoal_ids, camera, config.sim.rotate_step_deg)
+            success_cells = np.zeros_like(layout.free_lattice())
+            for row, col, *_ in planner.candidates(iids, objectnav=True):
+                success_cells[row, col] = True
+            if not success_cells.any():
+                success_cells = within_of(world, iids, OBJECTNAV_SUCCESS_M)
+            shortest = geodesic_to(layout, (r0, c0), success_cells)
         else:
             moves = sum(1 for a in expert_actions if a["name"] == "MoveAhead")
             shortest = moves * layout_mod.GRID if verify else None

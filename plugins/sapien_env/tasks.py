@@ -318,6 +318,26 @@ def _in(world: World, obj: int, category: str) -> bool:
     return parent is not None and world.inst(parent).category == category
 
 
+def condition_names(task_type: str, slots: dict[str, Any]) -> list[str]:
+    """Human-readable goal conditions of a task, in the order :func:`goal_conditions` counts them."""
+    obj, recep = slots.get("obj"), slots.get("recep")
+    names = [f"a {obj} is sliced"] if slots.get("sliced") else []
+    state = {"pick_clean_then_place_in_recep": "clean", "pick_heat_then_place_in_recep": "hot",
+             "pick_cool_then_place_in_recep": "cold"}.get(task_type)
+    if task_type == "objectnav":
+        return [f"a visible {obj} within {OBJECTNAV_SUCCESS_M:.1f} m"]
+    if task_type == "pick_and_place_simple":
+        return names + [f"a {obj} in/on a {recep}"]
+    if task_type == "pick_two_obj_and_place":
+        return names + [f"a {obj} in/on a {recep}", f"a second {obj} in/on a {recep}"]
+    if task_type == "look_at_obj_in_light":
+        return names + [f"a {obj} is held", f"a {slots.get('lamp')} is on"]
+    if state is not None:
+        return names + [f"a {obj} in/on a {recep}", f"a {obj} is {state}", f"a {state} {obj} in/on a {recep}"]
+    mrecep = slots.get("mrecep")
+    return names + [f"a {obj} in a {mrecep}", f"a {mrecep} in/on a {recep}", f"a {obj} in a {mrecep} in/on a {recep}"]
+
+
 def goal_conditions(world: World, task_type: str, slots: dict[str, Any]) -> tuple[int, int]:
     """(conditions met, conditions total), ALFRED's counts."""
     obj, sliced = slots.get("obj"), bool(slots.get("sliced"))

@@ -23,6 +23,7 @@ def test_same_seed_gives_the_same_episodes(small_params, episodes):
     assert {e.task_type for e in episodes} == set(small_params.task_types)
     for e in episodes:
         assert e.subgoals and e.expert_length and e.expert_length > 0 and e.info["steps"]
+        assert len(e.info["goal_conditions"]) >= 1
 
 
 def test_same_episode_renders_byte_identical_frames(env, episodes, small_params):

@@ -184,3 +184,15 @@ def test_objectnav_needs_distance_and_visibility(kitchen_world):
     assert goal_conditions(w, "objectnav", {"obj": "Fridge"}) == (1, 1)
     w.visible_pixels = {}
     assert goal_conditions(w, "objectnav", {"obj": "Fridge"}) == (0, 1)
+
+
+def test_condition_names_match_the_counts(kitchen_world):
+    from step_plugins.sapien_env.tasks import TASK_TYPES, condition_names
+
+    slots = {"obj": "Apple", "recep": "CounterTop", "mrecep": "Bowl", "lamp": "FloorLamp"}
+    for task_type in TASK_TYPES:
+        for sliced in (False, True):
+            if task_type == "objectnav" and sliced:
+                continue
+            s = {**slots, "sliced": sliced}
+            assert len(condition_names(task_type, s)) == goal_conditions(kitchen_world, task_type, s)[1]
