@@ -51,6 +51,12 @@ class SapienEnvironment:
 
     def reset(self, episode: EpisodeSpec) -> Observation:
         info = episode.info
+        missing = [k for k in ("layout_seed", "object_seed", "n_rooms", "start", "task") if k not in info]
+        if missing:
+            raise ValueError(
+                f"episode {episode.episode_id!r} was not made by the sapien environment (its info lacks "
+                f"{', '.join(missing)}); use the episodes of SapienEnvironment.episodes()"
+            )
         layout = layout_mod.generate(int(info["layout_seed"]), int(info["n_rooms"]), int(info["object_seed"]))
         x, y, heading, pitch = info["start"]
         previous = self.sim

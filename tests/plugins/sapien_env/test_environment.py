@@ -121,3 +121,12 @@ def test_debug_helpers(env, episodes):
     assert image.ndim == 3 and image.dtype == np.uint8
     occ = env.ground_truth_occupancy(0.05, (-1.0, -1.0), (300, 300))
     assert occ.shape == (300, 300) and occ.any() and not occ.all()
+
+
+def test_foreign_episodes_are_refused_with_a_clear_message(env):
+    import pytest
+
+    from step_framework.types import EpisodeSpec
+
+    with pytest.raises(ValueError, match="not made by the sapien environment"):
+        env.reset(EpisodeSpec("x", "objectnav", "Find the sofa."))
