@@ -1,6 +1,6 @@
 # The full STEP pipeline with the embedded defaults: no model weights, runs on a fresh machine.
-#   step-run recipes/full.yaml                 (about 3-5 minutes on 2 CPU cores)
-#   step-run recipes/full.yaml run.episodes=70 (every task type several times)
+#   step-run recipes/full.yaml                 (24 episodes, 3 per task type: about 3 minutes on 2 CPU cores)
+#   step-run recipes/full.yaml run.episodes=40 (the whole valid_unseen split, 5 per task type)
 name: full
 seed: 0
 description: >
@@ -14,4 +14,4 @@ map_renderer: {type: asm}
 task_decomposer: {type: rules}
 local_planner: {type: fmm}
 planner: {type: heuristic}
-run: {episodes: 16, max_steps: 1000, max_failed_actions: 10, max_local_steps: 40, workers: 1, record: false}
+run: {episodes: 24, max_steps: 1000, max_failed_actions: 10, max_local_steps: 40, workers: 1, record: false}

@@ -67,6 +67,19 @@ def _dilate(mask: np.ndarray, radius: int) -> np.ndarray:
     return cv2.dilate(mask.astype(np.uint8), _disk(radius)).astype(bool)
 
 
+def _geodesic_dilate(seed: np.ndarray, passable: np.ndarray, radius: int) -> np.ndarray:
+    """Cells within about ``radius`` steps of ``seed`` without crossing non-``passable`` cells
+    (a category goal is not reached through a wall). Alternating cross and square steps
+    approximate a Euclidean disk."""
+    out = seed.astype(np.uint8)
+    keep = passable.astype(np.uint8)
+    cross = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
+    square = np.ones((3, 3), np.uint8)
+    for i in range(radius):
+        out = cv2.dilate(out, square if i % 2 else cross) & keep
+    return out.astype(bool)
+
+
 def _angle_diff(a: float, b: float) -> float:
     """Signed smallest difference a - b in degrees, in (-180, 180]."""
     d = (a - b + 180.0) % 360.0 - 180.0
@@ -172,6 +185,7 @@ class FmmLocalPlanner(StageBase):
         tolerance_m: float,
         agent: tuple[int, int],
         window: tuple[slice, slice],
+        category: bool = False,
     ) -> _Field:
         p = self.params
         rs, cs = window
@@ -203,7 +217,10 @@ class FmmLocalPlanner(StageBase):
 
         goal_local = goal_cells[rs, cs]
         tol_cells = max(int(round(tolerance_m / res)), 0)
-        goal_region = _dilate(goal_local, tol_cells)
+        if category:
+            goal_region = _geodesic_dilate(goal_local, ~obstacle | goal_local, tol_cells)
+        else:
+            goal_region = _dilate(goal_local, tol_cells)
         targets = goal_region & free
         if not targets.any():
             # The goal lies inside dilated obstacles: aim at its own cells instead.
@@ -322,7 +339,7 @@ class FmmLocalPlanner(StageBase):
         # Grow the window until the agent is connected to the goal (or the whole map is used).
         for scale in (1.0, 3.0, math.inf):
             window = self._window(semantic_map, goal_cells, agent, scale)
-            f = self._field(semantic_map, goal_cells, tolerance_m, agent, window)
+            f = self._field(semantic_map, goal_cells, tolerance_m, agent, window, goal.category is not None)
             local = (agent[0] - f.offset[0], agent[1] - f.offset[1])
             whole = window == (slice(0, h), slice(0, w))
             if math.isfinite(f.dist[local]) or whole:

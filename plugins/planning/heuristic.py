@@ -81,6 +81,9 @@ class _Memory:
     last_target_world: tuple[float, float] | None = None  # where the last interaction's target was
     last_step: int = -1  # low-level step count at the previous decision
     initial_pitch: float | None = None  # camera pitch at the episode's start (the walking pitch)
+    arrived: str | None = None  # category the local planner last brought the agent to
+    checked: list[tuple[float, float]] = field(default_factory=list)  # usual places already looked at
+    prior_trips: int = 0  # trips to usual places for the current subgoal
     opened: tuple[str, tuple[float, float], str] | None = None  # (container, where, looked for)
 
 
@@ -132,7 +135,7 @@ class HeuristicPlanner(StageBase):
         key = (inp.subgoal_index, subgoal)
         if key != m.subgoal_key:
             m.subgoal_key, m.subgoal_decisions, m.failures, m.looked, m.turns_to_face = key, 0, 0, 0, 0
-            m.explores, m.already, m.tilts, m.near_tries = 0, False, 0, 0
+            m.explores, m.already, m.tilts, m.near_tries, m.prior_trips = 0, False, 0, 0, 0
         m.subgoal_decisions += 1
         target = target_of(subgoal)
         held = inp.observation.held_object
@@ -202,6 +205,10 @@ class HeuristicPlanner(StageBase):
         if not inp.history:
             return
         last = inp.history[-1]
+        if last.kind == "navigate":
+            m.arrived = last.target if not inp.feedback else None
+        elif last.kind == "marker":
+            m.arrived = None
         if m.last_put is not None and last.kind == "interaction" and last.action == Interaction.PUT.value:
             if not inp.feedback:  # it stands there now: fetching "another one" must not take it back
                 obj, where = m.last_put
@@ -320,7 +327,8 @@ class HeuristicPlanner(StageBase):
             thoughts.append("It is straight ahead, just out of reach; I step forward.")
             return Decision("base_action", action=BaseAction.MOVE_AHEAD.value)
         if mapped is not None:
-            near = mapped.distance_m <= max(p.navigate_done_m, p.reach_m) + 0.3
+            # Close on the map and brought here by the local planner (not through a wall).
+            near = mapped.distance_m <= max(p.navigate_done_m, p.reach_m) + 0.3 and m.arrived == target
             if near or m.unreachable.get(target, 0) >= 2:
                 m.near_tries += 1
                 if abs(mapped.bearing_deg) > FACE_TOLERANCE_DEG and m.turns_to_face < 3:
@@ -358,17 +366,59 @@ class HeuristicPlanner(StageBase):
                 thoughts.append(f"I walk to the {target} on the map; the local planner finds the path.")
                 return Decision("navigate", target=target)
             thoughts.append(f"The way to the {target} is blocked on the map; I explore instead.")
-        elif (
-            seen is None
-            and target in PICKUPABLE
-            and inp.subgoal is not None
-            and inp.subgoal.action in ("navigate", "pickup")
-            and m.explores >= p.search_after_explores
-        ):
-            search = self._search(inp, target, thoughts)
-            if search is not None:
-                return search
+        elif seen is None and m.scans >= p.max_scan_rotations:
+            prior = self._where_it_usually_is(inp, target, thoughts)
+            if prior is not None:
+                return prior
+            if (
+                target in PICKUPABLE
+                and self._will_pick_up(inp, target)
+                and m.explores >= p.search_after_explores
+            ):
+                search = self._search(inp, target, thoughts)
+                if search is not None:
+                    return search
         return self._explore(inp, thoughts)
+
+    @staticmethod
+    def _will_pick_up(inp: PlannerInput, target: str) -> bool:
+        """Whether a remaining subgoal picks ``target`` up (an ObjectNav target is never hidden)."""
+        return any(s.action == "pickup" and s.target == target for s in inp.subgoals[inp.subgoal_index :]) or (
+            inp.subgoal is not None and inp.subgoal.action == "pickup"
+        )
+
+    def _where_it_usually_is(self, inp: PlannerInput, target: str, thoughts: list[str]) -> Decision | None:
+        """Go and look at the nearest mapped place where ``target`` usually is, not yet checked."""
+        m = self.memory
+        if inp.semantic_map is None or inp.rendered_map is None:
+            return None
+        pose = inp.observation.pose
+        if inp.history and inp.history[-1].kind == "navigate" and inp.history[-1].target in USUAL_PLACES.get(target, ()):
+            # just went to look at one: it did not show the target
+            here = instances_on_map(inp.semantic_map, inp.history[-1].target, pose.x, pose.y)
+            if here and here[0][1] < 2.0:
+                m.checked.append(here[0][0])
+        options: list[tuple[float, str, tuple[float, float], float]] = []
+        for rank, place in enumerate(USUAL_PLACES.get(target, ())):
+            if place in OPENABLE and not self._will_pick_up(inp, target):
+                continue
+            for where, distance in instances_on_map(inp.semantic_map, place, pose.x, pose.y)[:3]:
+                if any(math.dist(where, done) < 1.0 for done in m.checked) or distance < 1.0:
+                    continue
+                options.append((distance + 1.5 * rank, place, where, distance))
+        if not options or m.prior_trips >= self.params.max_prior_trips:
+            return None
+        _, place, where, distance = min(options)
+        m.prior_trips += 1
+        thoughts.append(
+            f"{target}s are usually on or in a {place}; the map shows one {distance:.1f} m "
+            f"{direction_words(self._bearing(inp, where))} of me that I have not checked."
+        )
+        if self._nearest_is(inp, place, where) and m.unreachable.get(place, 0) < 2:
+            thoughts.append(f"I walk to that {place} to look.")
+            return Decision("navigate", target=place)
+        m.checked.append(where)  # one visit by marker is enough
+        return self._go_to(inp, place, where, distance, thoughts)
 
     def _nearest_is(self, inp: PlannerInput, category: str, where: tuple[float, float]) -> bool:
         """Whether the map's nearest region of ``category`` is the one at ``where``."""

@@ -42,6 +42,9 @@ class HeuristicParams(BaseModel):
     search_after_explores: int = Field(
         8, ge=0, description="Exploration decisions without finding an object before opening containers to look inside."
     )
+    max_prior_trips: int = Field(
+        6, ge=0, description="Trips per subgoal to mapped places where the target usually is, before exploring."
+    )
     min_pitch_deg: float = Field(-30.0, description="Highest the camera can look (negative = up), ALFRED's limit.")
     max_pitch_deg: float = Field(60.0, description="Lowest the camera can look (degrees down), ALFRED's limit.")
     max_subgoal_decisions: int = Field(

@@ -206,3 +206,15 @@ def test_params_reject_bad_values():
         FmmParams(dilation_cells=-1)
     with pytest.raises(pydantic.ValidationError):
         FmmParams(unknown=1)
+
+
+def test_category_goal_is_not_reached_through_a_wall():
+    obstacle = np.zeros((SIZE, SIZE), dtype=bool)
+    obstacle[:, 78:82] = True  # a wall at x = 4 m
+    obstacle[150:, 78:82] = False  # the way round is far away (y > 7.5 m)
+    sink = np.zeros_like(obstacle)
+    sink[40:44, 84:90] = True  # just behind the wall, 0.3 m from it
+    obstacle |= sink
+    pose = Pose2D(3.5, 2.1, 0.0)  # 0.5 m from the wall, about 0.7 m from the sink through it
+    plan = fresh().plan(make_map(obstacle, pose, {"Sink": sink}), NavigationGoal(category="Sink"), observation(pose, 0))
+    assert plan.status == "move" and plan.distance_m > 5.0

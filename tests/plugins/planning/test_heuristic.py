@@ -270,6 +270,7 @@ def test_an_unseen_object_is_looked_for_inside_a_closed_container():
     explore = planner.decide(_input(markers, None, subgoal))
     assert explore.kind == "marker"  # explores first
     cabinet = _input(markers, None, subgoal)
+    cabinet.subgoals = (subgoal, Subgoal("pickup", "Apple"))  # it has to be picked up: worth opening things
     cabinet.segmentation.categories = ("Floor", "Wall", "Fridge", "Apple", "Cabinet")
     cabinet.segmentation.class_ids[40:80, 60:100] = 4
     cabinet.observation.depth[40:80, 60:100] = 1.0
@@ -279,6 +280,7 @@ def test_an_unseen_object_is_looked_for_inside_a_closed_container():
     assert "inside the Cabinet" in decision.reasoning
     # the Apple is not inside: it closes the cabinet again before searching on
     after = _input(markers, None, subgoal)
+    after.subgoals = cabinet.subgoals
     after.segmentation.categories = cabinet.segmentation.categories
     after.segmentation.class_ids[40:80, 60:100] = 4
     after.observation.depth[40:80, 60:100] = 1.0
