@@ -83,6 +83,7 @@ class _Memory:
     initial_pitch: float | None = None  # camera pitch at the episode's start (the walking pitch)
     arrived: str | None = None  # category the local planner last brought the agent to
     checked: list[tuple[float, float]] = field(default_factory=list)  # usual places already looked at
+    inside_looks: int = 0  # camera tilts to look into the container just opened
     prior_trips: int = 0  # trips to usual places for the current subgoal
     opened: tuple[str, tuple[float, float], str] | None = None  # (container, where, looked for)
 
@@ -472,6 +473,10 @@ class HeuristicPlanner(StageBase):
         seen = sight(inp.observation, inp.segmentation, category, p.min_target_pixels) if inp.segmentation else None
         here = seen is not None and seen.world is not None and math.dist(seen.world, where) < 1.0
         if here and seen is not None and seen.range_m <= p.reach_m:
+            level = self._level_camera(inp, thoughts)
+            if level is not None:
+                return level
+            m.inside_looks = 0
             m.searched.append(where)
             m.opened = (category, where, target)
             thoughts.append(f"The {target} may be inside the {category} in front of me; I open it to look.")
@@ -519,10 +524,15 @@ class HeuristicPlanner(StageBase):
         still_looking = subgoal.action in ("navigate", "pickup") and target == looked_for
         if still_looking and seen is not None:
             return None  # found it inside: take it first
-        if still_looking and inp.history and inp.history[-1].action == Interaction.OPEN.value:
-            look = self._look(inp, down=True)
+        if still_looking and m.inside_looks < 3:
+            # look inside from the walking pitch: down first, then up
+            start = m.initial_pitch if m.initial_pitch is not None else 30.0
+            down = m.inside_looks == 0
+            m.inside_looks += 1
+            look = self._look(inp, down=down and inp.observation.camera_pitch_deg <= start)
             if look is not None:
-                thoughts.append(f"The {looked_for} is not in sight yet; I look down into the {category}.")
+                m.opened = (category, where, looked_for)
+                thoughts.append(f"The {looked_for} is not in sight yet; I tilt the camera to look into the {category}.")
                 return look
         m.opened = None
         if inp.segmentation is None:

@@ -285,10 +285,15 @@ def test_an_unseen_object_is_looked_for_inside_a_closed_container():
     after.segmentation.class_ids[40:80, 60:100] = 4
     after.observation.depth[40:80, 60:100] = 1.0
     after.history = [decision]
-    look = planner.decide(after)
-    assert look.describe() == "LookDown" and "look down into the Cabinet" in look.reasoning
-    after.history = [decision, look]
-    close = planner.decide(after)
+    looks = []
+    for _ in range(4):
+        next_decision = planner.decide(after)
+        after.history.append(next_decision)
+        if next_decision.kind != "base_action":
+            break
+        looks.append(next_decision.describe())
+    assert looks and looks[0] == "LookDown" and "look into the Cabinet" in after.history[1].reasoning
+    close = after.history[-1]
     assert close.kind == "interaction" and close.action == "CloseObject" and close.target == "Cabinet"
 
 
