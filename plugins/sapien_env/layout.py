@@ -472,10 +472,14 @@ class _Builder:
         units = ["sink", "stove", "cabinet", "drawer"] + [rng.choice(["cabinet", "drawer", "plain", "cabinet"]) for _ in range(n - 4)]
         rng.shuffle(units)
         appliances = ["Microwave"] + [a for a in ("Toaster", "CoffeeMachine") if rng.random() < 0.7]
-        appliances = appliances[: max(1, sum(u not in ("sink", "stove") for u in units) - 1)]
-        while n >= 4 and not self.counter_run(room, units, appliances):
-            n -= 1
-            units = [u for u in units if u in ("sink", "stove", "cabinet", "drawer")][:n] or units[:n]
+        while True:
+            fitting = appliances[: max(1, sum(u not in ("sink", "stove") for u in units) - 1)]
+            if self.counter_run(room, units, fitting) or n <= 3:
+                break
+            n -= 1  # too long for this kitchen: drop a unit, never the sink or the stove
+            rest = [u for u in units if u not in ("sink", "stove")][: n - 2]
+            units = ["sink", "stove", *rest]
+            rng.shuffle(units)
         self.place(room, "Fridge", shapes.fridge(rng), "wall")
         if rng.random() < 0.8:
             self.place(room, "DiningTable", shapes.dining_table(rng), "centre")

@@ -92,9 +92,18 @@ def rooms_for(config: SplitConfig, layout_seed: int) -> int:
 
 
 def start_pose(layout: layout_mod.Layout, rng: random.Random, pitch: float) -> AgentState:
-    free = np.argwhere(layout.free_lattice())
+    """A random free lattice point, facing open floor (at least 5 free steps ahead when possible)."""
+    grid = layout.free_lattice()
+    free = np.argwhere(grid)
     r, c = free[rng.randrange(len(free))]
-    return AgentState(float(c) * layout_mod.GRID, float(r) * layout_mod.GRID, float(rng.choice([0, 90, 180, 270])), pitch)
+    runs = {}
+    for heading, (dr, dc) in ((0, (0, 1)), (90, (1, 0)), (180, (0, -1)), (270, (-1, 0))):
+        n = 0
+        while 0 <= r + (n + 1) * dr < grid.shape[0] and 0 <= c + (n + 1) * dc < grid.shape[1] and grid[r + (n + 1) * dr, c + (n + 1) * dc]:
+            n += 1
+        runs[heading] = n
+    open_headings = [h for h, n in runs.items() if n >= 5] or [max(runs, key=lambda h: (runs[h], -h))]
+    return AgentState(float(c) * layout_mod.GRID, float(r) * layout_mod.GRID, float(rng.choice(open_headings)), pitch)
 
 
 def run_expert(sim: Simulator, expert: Expert, max_steps: int) -> list[dict[str, Any]]:
