@@ -66,3 +66,17 @@ def test_expert_solves_the_same_episodes(tmp_path, cache_dir):
     assert metrics["errors"] == 0
     assert metrics["sr"] == 1.0 and metrics["gc"] == 1.0
     assert all(r["steps"] == r["expert_length"] for r in results)
+
+
+@pytest.mark.parametrize("name", ["full", "oracle-goal", "no-map", "rgb-only", "noisy-seg"])
+def test_recipes_validate(name):
+    from step_framework.runner import prepare
+
+    _, loaded = prepare(ROOT / "recipes" / f"{name}.yaml")
+    recipe = loaded.recipe
+    assert recipe.name == name and recipe.planner.type == "heuristic"
+    assert recipe.environment.params.get("split") == "valid_unseen"
+    if name == "oracle-goal":
+        assert recipe.task_decomposer.type == "oracle"
+    if name == "rgb-only":
+        assert recipe.marker_prompter is None and recipe.map_renderer is None
