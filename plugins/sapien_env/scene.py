@@ -323,7 +323,7 @@ class SceneRenderer:
         self.camera.take_picture()
         color = self.camera.get_picture("Color")
         pos_seg = self.camera.get_picture("PositionSegmentation")  # int32: xyz in mm (OpenGL), entity id
-        rgb = (np.clip(color[..., :3], 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
+        rgb = (color[..., :3] * np.float32(255.0) + np.float32(0.5)).astype(np.uint8)  # shader output is in [0, 1]
         ids = self._lut[np.clip(pos_seg[..., 3], 0, len(self._lut) - 1)]
         depth = np.where(ids > 0, pos_seg[..., 2].astype(np.float32) * np.float32(-0.001), np.float32(0.0))
         counts = np.bincount(ids.ravel(), minlength=1)

@@ -86,6 +86,7 @@ class World:
     min_visible_pixels: int = 4
     #: called before visibility is read, so a lazily rendering owner can bring the view up to date
     refresh: Callable[[], None] = field(default=lambda: None, repr=False)
+    _lattice: np.ndarray | None = field(default=None, repr=False)
 
     @classmethod
     def from_layout(cls, layout: Layout, agent: AgentState, **kw) -> World:
@@ -187,12 +188,20 @@ class World:
 
     # -- navigation ---------------------------------------------------------------------
 
+    def _free_at(self, x: float, y: float) -> bool:
+        r, c = y / GRID, x / GRID
+        if abs(r - round(r)) < 1e-6 and abs(c - round(c)) < 1e-6:  # a lattice point: look it up
+            if self._lattice is None:
+                self._lattice = self.layout.free_lattice()
+            r, c = int(round(r)), int(round(c))
+            return 0 <= r < self._lattice.shape[0] and 0 <= c < self._lattice.shape[1] and bool(self._lattice[r, c])
+        return point_free(self.layout, x, y)
+
     def move_ahead(self) -> ActionResult:
         h = math.radians(self.agent.heading)
         nx = round(self.agent.x + MOVE_STEP * math.cos(h), 6)
         ny = round(self.agent.y + MOVE_STEP * math.sin(h), 6)
-        mx, my = (self.agent.x + nx) / 2, (self.agent.y + ny) / 2
-        if not (point_free(self.layout, nx, ny) and point_free(self.layout, mx, my)):
+        if not self._free_at(nx, ny):
             return ActionResult(False, "blocked: something is in the way")
         self.agent.x, self.agent.y = nx, ny
         return ActionResult(True)
