@@ -29,3 +29,11 @@ def test_bad_params_are_clear_validation_errors(bad):
 def test_params_have_descriptions():
     for name, field in SapienEnvParams.model_fields.items():
         assert field.description, name
+
+
+def test_every_param_is_documented_in_docs_environment_md():
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[3] / "docs" / "environment.md").read_text()
+    missing = [name for name in SapienEnvParams.model_fields if f"`{name}`" not in text]
+    assert not missing, f"docs/environment.md does not document: {missing}"
