@@ -292,6 +292,18 @@ class Subgoal:
         return cls(**data)
 
 
+#: The interaction that carries out each primitive subgoal action (navigate needs none).
+SUBGOAL_INTERACTIONS: dict[str, str] = {
+    "pickup": Interaction.PICKUP.value,
+    "put": Interaction.PUT.value,
+    "open": Interaction.OPEN.value,
+    "close": Interaction.CLOSE.value,
+    "toggle_on": Interaction.TOGGLE_ON.value,
+    "toggle_off": Interaction.TOGGLE_OFF.value,
+    "slice": Interaction.SLICE.value,
+}
+
+
 @dataclass(frozen=True)
 class EpisodeSpec:
     """One task of a split: what to do and where, plus what the benchmark knows about it.

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from step_framework.types import Action
+from step_framework.types import SUBGOAL_INTERACTIONS, Action
 
 from .camera import intrinsics
 from .layout import GRID, Layout
@@ -25,15 +25,6 @@ from .tasks import OBJECTNAV_SUCCESS_M
 from .params import PITCH_RANGE, PITCH_STEP
 from .world import ARM_LOW, World
 
-INTERACTION_OF = {
-    "pickup": "PickupObject",
-    "put": "PutObject",
-    "open": "OpenObject",
-    "close": "CloseObject",
-    "toggle_on": "ToggleObjectOn",
-    "toggle_off": "ToggleObjectOff",
-    "slice": "SliceObject",
-}
 MAX_REPLANS = 10
 _DIRS = {0: (0, 1), 90: (1, 0), 180: (0, -1), 270: (-1, 0)}  # heading -> (d_row, d_col)
 
@@ -434,6 +425,6 @@ class Expert:
                 continue
             self.index += 1
             self.replans = 0
-            self._last = Action(INTERACTION_OF[action], object_id=tid)
+            self._last = Action(SUBGOAL_INTERACTIONS[action], object_id=tid)
             return self._last
         return None

@@ -21,17 +21,6 @@ from step_framework.types import Decision, PlannerInput, Subgoal
 
 from .params import PromptParams
 
-#: Interaction phrases the planner may answer with, and the Interaction each means.
-INTERACTION_VERBS: dict[str, str] = {
-    "pickup": "PickupObject",
-    "put": "PutObject",
-    "open": "OpenObject",
-    "close": "CloseObject",
-    "toggle_on": "ToggleObjectOn",
-    "toggle_off": "ToggleObjectOff",
-    "slice": "SliceObject",
-}
-
 
 @dataclass
 class Prompt:
