@@ -16,7 +16,7 @@ class FmmParams(BaseModel):
     )
     slow_speed: float = Field(0.35, gt=0, le=1, description="Relative speed in that band (1 = no penalty).")
     move_clearance_m: float = Field(
-        0.15,
+        0.2,
         ge=0,
         description="The middle and end of a move must be this far from mapped obstacles and bumps "
         "(cell centre to centre); relaxed when no move qualifies.",

@@ -137,6 +137,7 @@ class HeuristicPlanner(StageBase):
         if key != m.subgoal_key:
             m.subgoal_key, m.subgoal_decisions, m.failures, m.looked, m.turns_to_face = key, 0, 0, 0, 0
             m.explores, m.already, m.tilts, m.near_tries, m.prior_trips = 0, False, 0, 0, 0
+            m.unreachable = {}  # the map has grown since: give every place another chance
         m.subgoal_decisions += 1
         target = target_of(subgoal)
         held = inp.observation.held_object
@@ -330,7 +331,12 @@ class HeuristicPlanner(StageBase):
         if mapped is not None:
             # Close on the map and brought here by the local planner (not through a wall).
             near = mapped.distance_m <= max(p.navigate_done_m, p.reach_m) + 0.3 and m.arrived == target
-            if near or m.unreachable.get(target, 0) >= 2:
+            if not near and m.unreachable.get(target, 0) >= 2:
+                thoughts.append(f"The local planner finds no path to the {target} on the map; I head towards it.")
+                m.unreachable[target] = 0 if m.near_tries > 6 else m.unreachable[target]
+                m.near_tries += 1
+                return self._go_to(inp, target, mapped.world, mapped.distance_m, thoughts)
+            if near:
                 m.near_tries += 1
                 if abs(mapped.bearing_deg) > FACE_TOLERANCE_DEG and m.turns_to_face < 3:
                     m.turns_to_face += 1
