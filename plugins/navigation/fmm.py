@@ -218,7 +218,10 @@ class FmmLocalPlanner(StageBase):
         goal_local = goal_cells[rs, cs]
         tol_cells = max(int(round(tolerance_m / res)), 0)
         if category:
-            goal_region = _geodesic_dilate(goal_local, ~obstacle | goal_local, tol_cells)
+            # Grow over furniture (an apple on a table is reached from beside the table) but not
+            # through walls, which are obstacles no category channel claims.
+            labelled = np.asarray(semantic_map.grid[2:, rs, cs]).any(axis=0) if semantic_map.grid.shape[0] > 2 else goal_local
+            goal_region = _geodesic_dilate(goal_local, ~obstacle | labelled | goal_local, tol_cells)
         else:
             goal_region = _dilate(goal_local, tol_cells)
         targets = goal_region & free

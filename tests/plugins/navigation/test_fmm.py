@@ -218,3 +218,15 @@ def test_category_goal_is_not_reached_through_a_wall():
     pose = Pose2D(3.5, 2.1, 0.0)  # 0.5 m from the wall, about 0.7 m from the sink through it
     plan = fresh().plan(make_map(obstacle, pose, {"Sink": sink}), NavigationGoal(category="Sink"), observation(pose, 0))
     assert plan.status == "move" and plan.distance_m > 5.0
+
+
+def test_category_goal_on_furniture_is_reached_from_beside_it():
+    obstacle = np.zeros((SIZE, SIZE), dtype=bool)
+    table = np.zeros_like(obstacle)
+    table[60:90, 60:90] = True  # a 1.5 m table
+    apple = np.zeros_like(obstacle)
+    apple[74:76, 74:76] = True  # in its middle, 0.7 m from every edge
+    obstacle |= table
+    world = GridWorld(obstacle, Pose2D(1.0, 1.0, 0.0))
+    plan, _ = drive(fresh(), world, obstacle, NavigationGoal(category="Apple"), {"DiningTable": table, "Apple": apple})
+    assert plan.status == "reached"
