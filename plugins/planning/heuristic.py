@@ -24,7 +24,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from step_framework.stages import BuildContext, StageBase
-from step_framework.types import BaseAction, Decision, EpisodeSpec, Interaction, PlannerInput, Subgoal
+from step_framework.types import (
+    SUBGOAL_INTERACTIONS,
+    BaseAction,
+    Decision,
+    EpisodeSpec,
+    Interaction,
+    PlannerInput,
+    Subgoal,
+)
 
 from .affordances import OPENABLE, PICKUPABLE, USUAL_PLACES, containers_to_search
 from .params import HeuristicParams
@@ -43,16 +51,8 @@ from .scene import (
     visible_categories,
 )
 
-#: Subgoal action -> the interaction that completes it.
-INTERACTIONS: dict[str, str] = {
-    "pickup": Interaction.PICKUP.value,
-    "put": Interaction.PUT.value,
-    "open": Interaction.OPEN.value,
-    "close": Interaction.CLOSE.value,
-    "toggle_on": Interaction.TOGGLE_ON.value,
-    "toggle_off": Interaction.TOGGLE_OFF.value,
-    "slice": Interaction.SLICE.value,
-}
+#: Subgoal action -> the interaction that completes it (the core's table).
+INTERACTIONS: dict[str, str] = SUBGOAL_INTERACTIONS
 FACE_TOLERANCE_DEG = 40.0
 NO_SUBGOAL_EXPLORE = 6
 
