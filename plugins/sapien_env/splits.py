@@ -133,8 +133,8 @@ def make_episode(config: SplitConfig, k: int, verify: bool = True) -> EpisodeSpe
         start = start_pose(layout, rng, config.pitch)
         world = World.from_layout(layout, AgentState(start.x, start.y, start.heading, start.pitch))
         task = TaskGenerator(world, rng).generate(task_type)
-        if task is None:
-            continue
+        if task is None or goal_conditions(world, task.task_type, task.slots)[0] > 0:
+            continue  # no feasible task, or one whose goal is (partly) met before the agent acts
         info: dict[str, Any] = {
             "layout_seed": layout_seed,
             "object_seed": obj_seed,
@@ -148,6 +148,9 @@ def make_episode(config: SplitConfig, k: int, verify: bool = True) -> EpisodeSpe
         camera = CameraSpec(config.sim.width, config.sim.height, config.sim.hfov_deg, config.sim.eye_height)
         if verify:
             sim = Simulator(layout, AgentState(start.x, start.y, start.heading, start.pitch), config.sim)
+            if goal_conditions(sim.world, task.task_type, task.slots)[0] > 0:  # rendered check (ObjectNav)
+                sim.close()
+                continue
             expert = Expert(sim.world, task.task_type, task.subgoals, task.subgoal_ids, camera,
                             config.sim.rotate_step_deg)
             expert_actions = run_expert(sim, expert, config.max_expert_steps)

@@ -99,3 +99,15 @@ def test_stored_expert_actions_replay_to_success(env, episodes):
     poses = [a["pose"] for a in episode.info["expert_actions"]]
     assert [(o.pose.x, o.pose.y, o.pose.heading_deg, o.camera_pitch_deg) for _, o in steps] == [tuple(p) for p in poses]
     assert env.goal_status().success
+
+
+class StopAtOnce(StageBase):
+    """Declares victory before acting: it must score nothing."""
+
+    def decide(self, planner_input):
+        return Decision(kind="stop")
+
+
+def test_no_episode_is_won_or_partly_won_before_acting(env, episodes, hook, tmp_path):
+    results = _run(env, StopAtOnce(), episodes, hook, tmp_path)
+    assert [(r.episode_id, r.conditions_met) for r in results if r.conditions_met] == []
