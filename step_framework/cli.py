@@ -1,6 +1,6 @@
 """``step-run``: run a recipe, print the resolved recipe, or list the installed plugins.
 
-Exit codes: 0 done, 1 an episode failed under ``--fail-fast``, 2 a user error (bad recipe,
+Exit codes: 0 done, 1 an episode failed under ``--fail-fast`` or the run was aborted, 2 a user error (bad recipe,
 unknown stage, bad override), 130 interrupted (what was written is kept; ``--resume``).
 """
 
@@ -11,7 +11,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any, TextIO
 
-from .errors import UserError
+from .errors import RunAborted, UserError
 
 EXIT_OK, EXIT_EPISODE_FAILED, EXIT_USER_ERROR, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -138,6 +138,9 @@ def main(argv: Sequence[str] | None = None, out: TextIO | None = None, err: Text
         if exc.hint:
             err.write(f"  hint: {exc.hint}\n")
         return EXIT_USER_ERROR
+    except RunAborted as exc:
+        err.write(f"error: {exc}\n")
+        return EXIT_EPISODE_FAILED
     except KeyboardInterrupt:
         err.write("interrupted\n")
         return EXIT_INTERRUPTED

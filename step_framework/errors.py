@@ -19,3 +19,7 @@ class UserError(Exception):
 
     def __str__(self) -> str:
         return f"{self.message}\n  hint: {self.hint}" if self.hint else self.message
+
+
+class RunAborted(Exception):
+    """The run could not go on (a worker process died or failed to start); written results stay."""

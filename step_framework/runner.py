@@ -12,21 +12,27 @@ import multiprocessing
 import random
 import signal
 import sys
+import threading
+import traceback
 from collections.abc import Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .errors import RunAborted, UserError
 from .loop import EpisodeRunner, Limits, Stages
 from .metrics import CORE_KEYS
 from .plugins import Plugins, load_plugins
 from .recipe import LoadedRecipe, Recipe, load_recipe, validate_stages
 from .run_folder import LOG_FILE, RunFolder, provenance
+from .progress import Progress
 from .run_info import RunInfo
 from .stages import STAGE_KINDS, BuildContext, protocol_methods
-from .progress import Progress
 from .types import EpisodeResult, EpisodeSpec
 
 log = logging.getLogger("step_framework.run")
@@ -120,17 +126,57 @@ def _worker_init(recipe_data: dict[str, Any], modules: list[str], run_dir: str, 
     with counter.get_lock():
         counter.value += 1
         index = counter.value
-    recipe = Recipe.model_validate(recipe_data)
-    plugins = load_plugins(modules)
-    stages = build_stages(recipe, plugins)
-    run = RunInfo(recipe, Path(run_dir), worker=index)
-    plugins.hook.step_run_start(run=run)
-    _worker.update(recipe=recipe, runner=EpisodeRunner(stages, plugins.hook, run, _limits(recipe)))
+    try:
+        recipe = Recipe.model_validate(recipe_data)
+        plugins = load_plugins(modules)
+        stages = build_stages(recipe, plugins)
+        run = RunInfo(recipe, Path(run_dir), worker=index)
+        plugins.hook.step_run_start(run=run)
+        _worker.update(recipe=recipe, runner=EpisodeRunner(stages, plugins.hook, run, _limits(recipe)))
+    except BaseException as exc:  # reported back through the first episode this worker takes
+        if isinstance(exc, UserError):
+            _worker["error"] = {"user_error": exc.message, "hint": exc.hint}
+        else:
+            _worker["error"] = {"traceback": traceback.format_exc()}
 
 
 def _worker_run(episode: EpisodeSpec) -> dict[str, Any]:
+    if "error" in _worker:
+        return {"worker_error": _worker["error"]}
     seed_everything(_episode_seed(_worker["recipe"], episode))
     return _worker["runner"].run_episode(episode).to_dict()
+
+
+class StopRequest:
+    """Set by the first Ctrl-C: the runner finishes the running episode(s), then stops."""
+
+    def __init__(self) -> None:
+        self.requested = False
+
+
+@contextmanager
+def graceful_interrupt(stream: Any = None) -> Iterator[StopRequest]:
+    """First Ctrl-C asks to stop after the running episode; a second one stops at once.
+
+    Stopping between episodes keeps simulators and models from being torn down half-way
+    (a SAPIEN scene collected in the middle of a reset can crash the process).
+    """
+    stop = StopRequest()
+    if threading.current_thread() is not threading.main_thread():
+        yield stop
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        if stop.requested:
+            raise KeyboardInterrupt
+        stop.requested = True
+        (stream or sys.stderr).write("\nstopping after the running episode; press Ctrl-C again to stop now\n")
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield stop
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 # --------------------------------------------------------------------------- the run
@@ -173,31 +219,53 @@ def run_recipe(
     show_progress: bool = True,
     argv: Sequence[str] = (),
 ) -> RunOutcome:
-    """Run a validated recipe to the end (or until Ctrl-C / the first error with fail_fast)."""
+    """Run a validated recipe to the end, to the first Ctrl-C, or to the first error with fail_fast."""
     recipe = loaded.recipe
-    folder = RunFolder(recipe.out_dir)
-    distributions = [info.distribution for info in plugins.infos]
-    folder.prepare(loaded.to_dict(), provenance(distributions, list(argv)), resume=resume, overwrite=overwrite)
-    handler = _attach_log(folder.path)
-    run = RunInfo(recipe, folder.path, worker=0)
     in_process = recipe.run.workers == 1
+    # Build before touching the run folder: a stage that cannot be built leaves nothing behind.
     stages = build_stages(recipe, plugins) if in_process else build_stages(recipe, plugins, ["environment"])
     try:
         episodes = _select(stages.environment.episodes(), recipe)
-        order = {e.episode_id: i for i, e in enumerate(episodes)}
-        done = {k: v for k, v in folder.finished().items() if k in order}
-        todo = [e for e in episodes if e.episode_id not in done]
-        log.info("run %s: %d episodes, %d already done, workers=%d", recipe.name, len(episodes), len(done), recipe.run.workers)
-        progress = Progress(len(episodes), list(done.values()), enabled=show_progress)
-        outcome = RunOutcome(folder.path, {})
-        finished = dict(done)
+        if not in_process:
+            close_stages(stages)
+        folder = RunFolder(recipe.out_dir)
+        distributions = [info.distribution for info in plugins.infos]
+        folder.prepare(loaded.to_dict(), provenance(distributions, list(argv)), resume=resume, overwrite=overwrite)
+        handler = _attach_log(folder.path)
         try:
-            if in_process:
-                plugins.hook.step_run_start(run=run)
-                results = _run_here(EpisodeRunner(stages, plugins.hook, run, _limits(recipe)), recipe, todo)
+            return _run_episodes(plugins, loaded, stages, folder, episodes, fail_fast, show_progress)
+        finally:
+            log.removeHandler(handler)
+            handler.close()
+    finally:
+        if in_process:
+            close_stages(stages)
+
+
+def _run_episodes(
+    plugins: Plugins,
+    loaded: LoadedRecipe,
+    stages: Stages,
+    folder: RunFolder,
+    episodes: list[EpisodeSpec],
+    fail_fast: bool,
+    show_progress: bool,
+) -> RunOutcome:
+    recipe = loaded.recipe
+    run = RunInfo(recipe, folder.path, worker=0)
+    order = {e.episode_id: i for i, e in enumerate(episodes)}
+    finished = {k: v for k, v in folder.finished().items() if k in order}
+    todo = [e for e in episodes if e.episode_id not in finished]
+    log.info("run %s: %d episodes, %d already done, workers=%d", recipe.name, len(episodes), len(finished), recipe.run.workers)
+    progress = Progress(len(episodes), list(finished.values()), enabled=show_progress)
+    outcome = RunOutcome(folder.path, {})
+    plugins.hook.step_run_start(run=run)
+    try:
+        with graceful_interrupt() as stop:
+            if recipe.run.workers == 1:
+                results = _run_here(EpisodeRunner(stages, plugins.hook, run, _limits(recipe)), recipe, todo, stop)
             else:
-                close_stages(stages)
-                results = _run_in_workers(loaded, plugins, folder.path, todo)
+                results = _run_in_workers(loaded, plugins, folder.path, todo, stop)
             for result in results:
                 folder.append(result)
                 finished[result.episode_id] = result
@@ -209,22 +277,18 @@ def run_recipe(
                         outcome.failed_fast = result
                         break
                 folder.write_metrics(_final_metrics(plugins, finished, order, complete=False))
-        except KeyboardInterrupt:
-            outcome.interrupted = True
-            log.warning("interrupted after %d/%d episodes", len(finished), len(episodes))
-        finally:
-            progress.close()
-        outcome.results = sorted(finished.values(), key=lambda r: order[r.episode_id])
-        complete = len(finished) == len(episodes)
-        outcome.metrics = _final_metrics(plugins, finished, order, complete=complete)
-        folder.write_metrics(outcome.metrics)
-        plugins.hook.step_run_end(run=run, metrics=outcome.metrics)
-        return outcome
+            outcome.interrupted = stop.requested and len(finished) < len(episodes)
+    except KeyboardInterrupt:
+        outcome.interrupted = True
     finally:
-        if in_process:
-            close_stages(stages)
-        log.removeHandler(handler)
-        handler.close()
+        progress.close()
+        if outcome.interrupted:
+            log.warning("interrupted after %d/%d episodes", len(finished), len(episodes))
+        outcome.results = sorted(finished.values(), key=lambda r: order[r.episode_id])
+        outcome.metrics = _final_metrics(plugins, finished, order, complete=len(finished) == len(episodes))
+        folder.write_metrics(outcome.metrics)
+    plugins.hook.step_run_end(run=run, metrics=outcome.metrics)
+    return outcome
 
 
 def _final_metrics(
@@ -245,14 +309,22 @@ def _summary(result: EpisodeResult) -> str:
     )
 
 
-def _run_here(runner: EpisodeRunner, recipe: Recipe, todo: list[EpisodeSpec]) -> Iterator[EpisodeResult]:
+def _run_here(
+    runner: EpisodeRunner, recipe: Recipe, todo: list[EpisodeSpec], stop: StopRequest
+) -> Iterator[EpisodeResult]:
     for episode in todo:
+        if stop.requested:
+            return
         seed_everything(_episode_seed(recipe, episode))
         yield runner.run_episode(episode)
 
 
+def _succeeded(future: Any) -> bool:
+    return future.done() and not future.cancelled() and future.exception() is None
+
+
 def _run_in_workers(
-    loaded: LoadedRecipe, plugins: Plugins, run_dir: Path, todo: list[EpisodeSpec]
+    loaded: LoadedRecipe, plugins: Plugins, run_dir: Path, todo: list[EpisodeSpec], stop: StopRequest
 ) -> Iterator[EpisodeResult]:
     if not todo:
         return
@@ -260,16 +332,36 @@ def _run_in_workers(
     counter = ctx.Value("i", 0)
     modules = [info.module for info in plugins.infos if info.distribution == "" and info.module]
     workers = min(loaded.recipe.run.workers, len(todo))
-    pool = ctx.Pool(workers, _worker_init, (loaded.to_dict(), modules, str(run_dir), counter))
+    pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init,
+                               initargs=(loaded.to_dict(), modules, str(run_dir), counter))
+    futures = {pool.submit(_worker_run, episode): episode for episode in todo}
+    cancelled = False
     try:
-        for data in pool.imap_unordered(_worker_run, todo):
+        for future in as_completed(futures):
+            if stop.requested and not cancelled:
+                cancelled = True
+                for pending in futures:
+                    pending.cancel()
+            if future.cancelled():
+                continue
+            try:
+                data = future.result()
+            except BrokenProcessPool as exc:
+                lost = sorted(e.episode_id for f, e in futures.items() if not _succeeded(f))
+                raise RunAborted(
+                    f"a worker process died while running episode(s) {', '.join(lost[:8])}"
+                    f"{' …' if len(lost) > 8 else ''}; finished episodes are kept, continue with --resume"
+                ) from exc
+            if "worker_error" in data:
+                error = data["worker_error"]
+                if "user_error" in error:
+                    raise UserError(error["user_error"], hint=error["hint"])
+                raise RunAborted("a worker process failed to build its stages:\n" + error["traceback"])
             yield EpisodeResult.from_dict(data)
-        pool.close()
-    except BaseException:
-        pool.terminate()
-        raise
     finally:
-        pool.join()
+        for pending in futures:
+            pending.cancel()
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def run_file(

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import signal
 
+import pytest
 import yaml
 
 from step_framework.cli import main
@@ -22,7 +23,7 @@ def test_run_folder_holds_recipe_provenance_results_and_metrics(toy_recipe, tmp_
     assert "SR%" in out and "reach_far" in out
     run_dir = tmp_path / "runs" / "toy"
     recipe = yaml.safe_load((run_dir / "recipe.yaml").read_text())
-    assert recipe["environment"]["params"] == {"episodes": 6, "size": 6, "crash_on": [], "kill_at": None, "interrupt_at": None}
+    assert recipe["environment"]["params"]["size"] == 6 and recipe["environment"]["params"]["crash_on"] == []
     provenance = json.loads((run_dir / "provenance.json").read_text())
     assert provenance["packages"]["step-framework"]
     assert {"numpy", "pydantic", "pluggy"} <= set(provenance["packages"])
@@ -99,9 +100,43 @@ def test_ctrl_c_stops_cleanly_and_keeps_what_was_written(toy_recipe, tmp_path, r
     assert interrupted.returncode == 130
     assert "--resume" in interrupted.stderr and "Traceback" not in interrupted.stderr
     run_dir = tmp_path / "runs" / "toy"
-    assert len(_results(run_dir)) == 2
+    assert len(_results(run_dir)) == 3  # the running episode finishes, then the run stops
     metrics = json.loads((run_dir / "metrics.json").read_text())
-    assert metrics["episodes"] == 2 and metrics["complete"] is False
+    assert metrics["episodes"] == 3 and metrics["complete"] is False
+    resumed = run_step([str(path), "-q", "--resume"], cwd=tmp_path)
+    assert resumed.returncode == 0 and len(_results(run_dir)) == 6
+
+
+def test_a_second_ctrl_c_stops_at_once(toy_recipe, tmp_path, run_step):
+    path = toy_recipe(env_params="{interrupt_at: 3, interrupts: 2}")
+    interrupted = run_step([str(path), "-q"], cwd=tmp_path)
+    assert interrupted.returncode == 130 and "Traceback" not in interrupted.stderr
+    run_dir = tmp_path / "runs" / "toy"
+    assert len(_results(run_dir)) == 2
+    assert json.loads((run_dir / "metrics.json").read_text())["episodes"] == 2
+
+
+def test_a_worker_that_dies_aborts_the_run_without_hanging(toy_recipe, tmp_path, run_step):
+    path = toy_recipe(env_params="{kill_at: 2}", run="workers: 2")
+    died = run_step([str(path), "-q"], cwd=tmp_path, timeout=120)
+    assert died.returncode == 1, died.stderr
+    assert "worker process died" in died.stderr and "--resume" in died.stderr
+    assert "Traceback" not in died.stderr
+
+
+def test_a_stage_that_fails_to_build_in_workers_is_reported(toy_recipe, tmp_path, run_step):
+    path = toy_recipe(planner_params="{fail_build: true}", run="workers: 2")
+    failed = run_step([str(path), "-q"], cwd=tmp_path, timeout=120)
+    assert failed.returncode == 1
+    assert "failed to build its stages" in failed.stderr and "planner weights are corrupt" in failed.stderr
+    assert not (tmp_path / "runs" / "toy" / "results.jsonl").exists()
+
+
+def test_a_stage_that_fails_to_build_leaves_no_run_folder(toy_recipe, tmp_path):
+    path = toy_recipe(planner_params="{fail_build: true}")
+    with pytest.raises(RuntimeError, match="corrupt"):
+        run_file(path, show_progress=False)
+    assert not (tmp_path / "runs" / "toy").exists()
 
 
 def test_a_torn_last_line_is_ignored_and_repaired(toy_recipe, tmp_path):

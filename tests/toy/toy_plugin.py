@@ -38,6 +38,7 @@ class GridParams(BaseModel):
     crash_on: list[str] = Field(default_factory=list, description="episode ids whose reset raises")
     kill_at: int | None = Field(None, description="SIGKILL this process when resetting episode number N")
     interrupt_at: int | None = Field(None, description="SIGINT this process when resetting episode number N")
+    interrupts: int = Field(1, ge=1, description="how many SIGINTs interrupt_at sends")
 
 
 class GridWorld(StageBase):
@@ -89,7 +90,8 @@ class GridWorld(StageBase):
         if self.params.kill_at is not None and self.resets == self.params.kill_at:
             os.kill(os.getpid(), signal.SIGKILL)
         if self.params.interrupt_at is not None and self.resets == self.params.interrupt_at:
-            os.kill(os.getpid(), signal.SIGINT)
+            for _ in range(self.params.interrupts):
+                os.kill(os.getpid(), signal.SIGINT)
         if episode.episode_id in self.params.crash_on:
             raise RuntimeError(f"scene of {episode.episode_id} failed to load")
         self.cell = (1, 1)
@@ -125,12 +127,15 @@ class GreedyParams(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
     detour_probability: float = Field(0.0, ge=0, le=1, description="chance of a random turn each step")
+    fail_build: bool = Field(False, description="raise while being built (tests start-up failures)")
 
 
 class GreedyPlanner(StageBase):
     """Turns towards the goal and walks; randomness comes from the seeded global numpy RNG."""
 
     def __init__(self, params: GreedyParams, context: BuildContext) -> None:
+        if params.fail_build:
+            raise RuntimeError("planner weights are corrupt")
         self.params = params
 
     def decide(self, planner_input: PlannerInput) -> Decision:
