@@ -133,16 +133,20 @@ class EpisodeRunner:
                 return now, ""
             if plan.status == "unreachable":
                 return now, plan.message or "goal unreachable on the current map"
-            now = self._act(episode, Action(str(plan.action)), now, c)
-        return now, ""
+            if not plan.action:
+                raise RuntimeError(f"local planner {type(local).__name__} answered 'move' without an action")
+            now = self._act(episode, Action(plan.action), now, c)
+        return now, f"goal not reached after {self.limits.max_local_steps} moves"
 
     def _interaction_action(self, decision: Decision, now: _Perception) -> Action:
         mask = None
         seg = now.segmentation
         if decision.target_id is None and seg is not None:
-            if decision.target_pixel is not None and seg.instance_ids is not None:
-                u, v = decision.target_pixel
-                instance = int(seg.instance_ids[v, u])
+            height, width = seg.class_ids.shape
+            pixel = decision.target_pixel
+            if pixel is not None and seg.instance_ids is not None:
+                u, v = pixel
+                instance = int(seg.instance_ids[v, u]) if 0 <= u < width and 0 <= v < height else 0
                 mask = seg.instance_ids == instance if instance else None
             elif decision.target:
                 category_mask = seg.mask_of(decision.target)
@@ -204,7 +208,11 @@ class EpisodeRunner:
         result.tokens_out = c.tokens_out
         result.parse_failures = c.parse_failures
         result.duration_s = round(time.perf_counter() - started, 3)
-        self.hook.step_episode_end(run=self.run, episode=episode, result=result)
+        try:
+            self.hook.step_episode_end(run=self.run, episode=episode, result=result)
+        except Exception:  # an observer's bug is this episode's error, not the run's end
+            result.error = (result.error or "") + "in step_episode_end:\n" + traceback.format_exc()
+            result.success = False
         return result
 
     def _loop(self, episode: EpisodeSpec, c: _Counters) -> str:
@@ -247,7 +255,10 @@ class EpisodeRunner:
                 feedback=feedback,
                 step=c.steps,
             )
+            asked = time.perf_counter()
             decision = s.planner.decide(planner_input)
+            if not decision.latency_ms:  # planners that do not time themselves are timed here
+                decision.latency_ms = (time.perf_counter() - asked) * 1000.0
             c.planner_calls += 1
             c.latency_ms += decision.latency_ms
             c.tokens_in += decision.tokens_in

@@ -83,3 +83,51 @@ def test_completes_subgoal_advances_after_success(tmp_path):
     runner, episode = _runner(planner, tmp_path, decomposer=TwoSubgoals())
     result = runner.run_episode(episode)
     assert result.stop_reason == "subgoals_done" and result.planner_calls == 2
+
+
+class Spinner(StageBase):
+    """A local planner that never arrives."""
+
+    def plan(self, semantic_map, goal, observation):
+        from step_framework.types import LocalPlan
+
+        return LocalPlan(status="move", action="RotateLeft")
+
+
+class FakeMapper(StageBase):
+    def update(self, observation, segmentation):
+        from step_framework.types import SemanticMap
+
+        import numpy as np
+
+        return SemanticMap(np.zeros((2, 4, 4), np.uint8), (), 0.25, (0.0, 0.0), observation.pose)
+
+
+def test_running_out_of_local_steps_is_a_failure_fed_back(tmp_path):
+    planner = Scripted([Decision(kind="navigate", target="Goal", completes_subgoal=True)])
+    runner, episode = _runner(planner, tmp_path, limits=Limits(max_local_steps=5), decomposer=TwoSubgoals())
+    runner.stages.local_planner = Spinner()
+    runner.stages.mapper = FakeMapper()
+    result = runner.run_episode(episode)
+    assert planner.seen[1] == (0, "goal not reached after 5 moves")  # not advanced to subgoal 1
+    assert result.steps == 5
+
+
+def test_planner_latency_is_measured_when_the_planner_does_not_report_it(tmp_path):
+    planner = Scripted([Decision(kind="base_action", action="RotateLeft")])
+    runner, episode = _runner(planner, tmp_path)
+    result = runner.run_episode(episode)
+    assert result.planner_calls == 2 and result.planner_latency_ms > 0
+
+
+def test_an_observer_error_at_episode_end_is_recorded_in_the_result(tmp_path):
+    class Broken:
+        @staticmethod
+        def step_episode_end(run, episode, result):
+            raise ValueError("recorder disk full")
+
+    runner, episode = _runner(Scripted([]), tmp_path)
+    runner.hook = type("Hook", (), {"step_episode_start": lambda **k: None, "step_after_decision": lambda **k: None,
+                                    "step_after_action": lambda **k: None, "step_episode_end": Broken.step_episode_end})
+    result = runner.run_episode(episode)
+    assert "recorder disk full" in result.error and result.success is False
