@@ -37,7 +37,7 @@ METRICS_FILE = "metrics.json"
 LOG_FILE = "run.log"
 
 #: Settings that change how a run is executed but not its results; a resumed run may differ in them.
-EXECUTION_ONLY = (("run", "workers"), ("run", "episodes"), ("run", "record"))
+EXECUTION_ONLY = (("run", "workers"), ("run", "episodes"), ("run", "record"), ("run", "out_dir"))
 
 #: Distributions whose versions every provenance file records (besides the plugins').
 TRACKED_DISTRIBUTIONS = (
@@ -131,29 +131,59 @@ class RunFolder:
         return self.results_path.exists() and self.results_path.stat().st_size > 0
 
     def prepare(self, recipe: dict[str, Any], prov: dict[str, Any], resume: bool, overwrite: bool) -> None:
-        """Create the folder, or check that a resumed one holds the same recipe."""
+        """Create the folder, or check that a resumed one holds the same recipe.
+
+        A folder without results counts as fresh. On resume the original provenance is kept
+        and this start is appended to its ``resumed`` list.
+        """
         recipe_path = self.path / RECIPE_FILE
-        if self.path.exists() and (self.has_results() or recipe_path.exists()):
-            if overwrite:
-                for name in (RESULTS_FILE, METRICS_FILE, RECIPE_FILE, PROVENANCE_FILE, LOG_FILE):
-                    (self.path / name).unlink(missing_ok=True)
-            elif not resume:
-                raise UserError(
-                    f"run folder {self.path} already holds a run",
-                    hint="pass --resume to finish it, --overwrite to start again, "
-                    "or choose another folder with run.out_dir=...",
-                )
-            else:
-                stored = yaml.safe_load(recipe_path.read_text(encoding="utf-8")) if recipe_path.exists() else None
-                if stored is not None and _strip(stored, EXECUTION_ONLY) != _strip(recipe, EXECUTION_ONLY):
-                    raise UserError(
-                        f"cannot resume {self.path}: its recipe.yaml differs from this recipe",
-                        hint="resume with the same recipe and overrides (compare with --print-recipe), "
-                        "or pick another run.out_dir",
-                    )
-        self.path.mkdir(parents=True, exist_ok=True)
-        write_atomic(recipe_path, yaml.safe_dump(recipe, sort_keys=False, allow_unicode=True))
-        write_atomic(self.path / PROVENANCE_FILE, json.dumps(prov, indent=2) + "\n")
+        provenance_path = self.path / PROVENANCE_FILE
+        if self.path.exists() and not self.path.is_dir():
+            raise UserError(f"run.out_dir {self.path} is a file", hint="choose a folder with run.out_dir=...")
+        if self.has_results() and overwrite:
+            for name in (RESULTS_FILE, METRICS_FILE, RECIPE_FILE, PROVENANCE_FILE, LOG_FILE):
+                (self.path / name).unlink(missing_ok=True)
+        elif self.has_results() and not resume:
+            raise UserError(
+                f"run folder {self.path} already holds a run",
+                hint="pass --resume to finish it, --overwrite to start again, "
+                "or choose another folder with run.out_dir=...",
+            )
+        elif self.has_results():
+            self._check_same_recipe(recipe_path, recipe)
+            try:
+                previous = json.loads(provenance_path.read_text(encoding="utf-8"))
+                prov = {**previous, "resumed": [*previous.get("resumed", []), prov]}
+            except (OSError, ValueError):
+                pass
+        try:
+            self.path.mkdir(parents=True, exist_ok=True)
+            write_atomic(recipe_path, yaml.safe_dump(recipe, sort_keys=False, allow_unicode=True))
+            write_atomic(provenance_path, json.dumps(prov, indent=2) + "\n")
+        except OSError as exc:
+            raise UserError(
+                f"cannot write the run folder {self.path}: {exc.strerror or exc}",
+                hint="choose a writable folder with run.out_dir=...",
+            ) from exc
+
+    def _check_same_recipe(self, recipe_path: Path, recipe: dict[str, Any]) -> None:
+        try:
+            stored = yaml.safe_load(recipe_path.read_text(encoding="utf-8"))
+        except (OSError, yaml.YAMLError) as exc:
+            raise UserError(
+                f"cannot resume {self.path}: its {RECIPE_FILE} is missing or unreadable ({exc})",
+                hint="a folder without its recipe cannot be resumed safely; use --overwrite or another run.out_dir",
+            ) from exc
+        if not isinstance(stored, dict):
+            raise UserError(f"cannot resume {self.path}: its {RECIPE_FILE} is not a recipe", hint="use --overwrite")
+        differ = _differences(_strip(stored, EXECUTION_ONLY), _strip(recipe, EXECUTION_ONLY))
+        if differ:
+            shown = ", ".join(differ[:6]) + (" …" if len(differ) > 6 else "")
+            raise UserError(
+                f"cannot resume {self.path}: the recipe differs from its {RECIPE_FILE} at {shown}",
+                hint="resume with the same recipe and overrides (compare with --print-recipe), "
+                "or pick another run.out_dir",
+            )
 
     def finished(self) -> dict[str, EpisodeResult]:
         """Results already written, by episode id (a torn last line is ignored)."""
@@ -162,9 +192,10 @@ class RunFolder:
             return done
         for line in self.results_path.read_text(encoding="utf-8").splitlines():
             try:
-                result = EpisodeResult.from_dict(json.loads(line))
-            except (json.JSONDecodeError, TypeError):
-                continue
+                data = json.loads(line)
+                result = EpisodeResult.from_dict(data)
+            except (json.JSONDecodeError, TypeError, AttributeError):
+                continue  # a torn or foreign line
             done[result.episode_id] = result
         return done
 
@@ -174,7 +205,9 @@ class RunFolder:
         self._repair_torn_tail()
         fd = os.open(self.results_path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
         try:
-            os.write(fd, line)
+            written = 0
+            while written < len(line):
+                written += os.write(fd, line[written:])
             os.fsync(fd)
         finally:
             os.close(fd)
@@ -193,6 +226,16 @@ class RunFolder:
 
     def write_metrics(self, metrics: dict[str, Any]) -> None:
         write_atomic(self.path / METRICS_FILE, json.dumps(metrics, indent=2, default=_jsonable) + "\n")
+
+
+def _differences(a: Any, b: Any, prefix: str = "") -> list[str]:
+    """Dotted key paths where two nested mappings differ."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        found: list[str] = []
+        for key in sorted(set(a) | set(b), key=str):
+            found += _differences(a.get(key), b.get(key), f"{prefix}{key}.")
+        return found
+    return [] if a == b else [prefix.rstrip(".") or "(top level)"]
 
 
 def _jsonable(value: Any) -> Any:

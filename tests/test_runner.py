@@ -9,6 +9,7 @@ import pytest
 import yaml
 
 from step_framework.cli import main
+from step_framework.errors import UserError
 from step_framework.runner import run_file
 
 
@@ -42,7 +43,7 @@ def test_the_frozen_recipe_reproduces_the_run(toy_recipe, tmp_path):
     first = run_file(toy_recipe(planner_params="{detour_probability: 0.3}"), show_progress=False)
     frozen = first.run_dir / "recipe.yaml"
     second = run_file(frozen, [f"run.out_dir={tmp_path / 'again'}"], show_progress=False)
-    strip = lambda rs: [{k: v for k, v in r.to_dict().items() if k != "duration_s"} for r in rs]  # noqa: E731
+    strip = lambda rs: [{k: v for k, v in r.to_dict().items() if k not in ("duration_s", "planner_latency_ms")} for r in rs]  # noqa: E731
     assert strip(first.results) == strip(second.results)
 
 
@@ -154,7 +155,38 @@ def test_workers_give_the_same_results_as_one_process(toy_recipe, tmp_path):
     path = toy_recipe(planner_params="{detour_probability: 0.3}", env_params="{episodes: 6}")
     one = run_file(path, [f"run.out_dir={tmp_path / 'one'}"], show_progress=False)
     two = run_file(path, [f"run.out_dir={tmp_path / 'two'}", "run.workers=2"], show_progress=False)
-    strip = lambda rs: [{k: v for k, v in r.to_dict().items() if k != "duration_s"} for r in rs]  # noqa: E731
+    strip = lambda rs: [{k: v for k, v in r.to_dict().items() if k not in ("duration_s", "planner_latency_ms")} for r in rs]  # noqa: E731
     assert strip(one.results) == strip(two.results)
-    drop = lambda m: {k: v for k, v in m.items() if k != "planner_latency_ms_mean"}  # noqa: E731
+    def drop(metrics: dict) -> dict:  # latency is wall time: the one figure that may differ
+        kept = {k: v for k, v in metrics.items() if k != "planner_latency_ms_mean"}
+        if "by_task_type" in kept:
+            kept["by_task_type"] = {t: drop(m) for t, m in kept["by_task_type"].items()}
+        return kept
+
     assert drop(one.metrics) == drop(two.metrics)
+
+
+def test_resume_lists_what_differs_and_keeps_the_first_provenance(toy_recipe, tmp_path):
+    path = toy_recipe()
+    first = run_file(path, ["run.episodes=2"], show_progress=False)
+    started = json.loads((first.run_dir / "provenance.json").read_text())["started"]
+    with pytest.raises(UserError, match="differs from its recipe.yaml at environment.params.size, seed"):
+        run_file(path, ["run.episodes=3", "seed=9", "environment.params.size=7"], show_progress=False, resume=True)
+    run_file(path, ["run.episodes=3"], show_progress=False, resume=True)
+    provenance = json.loads((first.run_dir / "provenance.json").read_text())
+    assert provenance["started"] == started and len(provenance["resumed"]) == 1
+
+
+def test_resume_without_the_stored_recipe_is_refused(toy_recipe, tmp_path):
+    first = run_file(toy_recipe(), ["run.episodes=2"], show_progress=False)
+    (first.run_dir / "recipe.yaml").unlink()
+    with pytest.raises(UserError, match="missing or unreadable"):
+        run_file(toy_recipe(), show_progress=False, resume=True)
+
+
+def test_an_out_dir_that_is_a_file_is_a_user_error(toy_recipe, tmp_path):
+    (tmp_path / "taken").write_text("")
+    with pytest.raises(UserError, match="is a file"):
+        run_file(toy_recipe(), [f"run.out_dir={tmp_path / 'taken'}"], show_progress=False)
+    with pytest.raises(UserError, match="cannot write the run folder"):
+        run_file(toy_recipe(), [f"run.out_dir={tmp_path / 'taken' / 'sub'}"], show_progress=False)
