@@ -160,9 +160,6 @@ class HeuristicPlanner(StageBase):
         if target is None:
             thoughts.append("The subgoal names no target, so I consider it done.")
             return Decision("stop")
-        if m.subgoal_decisions > self.params.max_subgoal_decisions:
-            thoughts.append(f"I spent {m.subgoal_decisions - 1} decisions on it without success; moving on.")
-            return Decision("stop")
         self._note_feedback(inp, target)
 
         if m.already:
@@ -173,6 +170,10 @@ class HeuristicPlanner(StageBase):
         seen = sight(inp.observation, seg, target, self.params.min_target_pixels, avoid) if seg is not None else None
         if seen is not None and seen.pixels < self.params.min_target_pixels:
             seen = None
+        in_reach = seen is not None and seen.range_m <= self.params.reach_m
+        if m.subgoal_decisions > self.params.max_subgoal_decisions and not in_reach:
+            thoughts.append(f"I spent {m.subgoal_decisions - 1} decisions on it without success; moving on.")
+            return Decision("stop")
         mapped = self._mapped(inp, target, avoid)
         thoughts.append(self._where(target, seen, mapped))
         if avoid:
