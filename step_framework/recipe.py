@@ -102,14 +102,35 @@ class LoadedRecipe:
 # --------------------------------------------------------------------------- YAML files
 
 
+class _StrictLoader(yaml.SafeLoader):
+    """safe_load that refuses a key given twice in one mapping (YAML would keep the last)."""
+
+
+def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+    seen: set[Any] = set()
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=True)
+        if key in seen:
+            raise yaml.constructor.ConstructorError(None, None, f"key {key!r} is given twice", key_node.start_mark)
+        seen.add(key)
+    return loader.construct_mapping(node, deep=deep)
+
+
+_StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+
+
 def _read_yaml(path: Path, asked_by: str) -> dict[str, Any]:
+    if path.is_dir():
+        raise UserError(f"{asked_by}{path} is a folder, not a recipe file", hint="name a .yaml file")
     if not path.is_file():
         raise UserError(
             f"{asked_by}recipe file not found: {path}",
             hint="check the path (extends: paths are relative to the file that names them)",
         )
     try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        data = yaml.load(path.read_text(encoding="utf-8"), Loader=_StrictLoader)  # noqa: S506 (safe loader)
+    except RecursionError as exc:
+        raise UserError(f"{path}: a YAML alias refers to itself", hint="remove the recursive &anchor / *alias") from exc
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f":{mark.line + 1}:{mark.column + 1}" if mark else ""
@@ -130,11 +151,22 @@ def _read_yaml(path: Path, asked_by: str) -> dict[str, Any]:
     return data
 
 
+def _replaces(old: Any, new: Any) -> bool:
+    """Whether ``new`` replaces ``old`` instead of merging into it.
+
+    Mappings merge, except when they name a different ``type``: a stage's params belong to
+    its type, so ``planner: {type: expert}`` over a heuristic planner starts from no params.
+    """
+    if not (isinstance(old, dict) and isinstance(new, dict)):
+        return True
+    return "type" in new and "type" in old and new["type"] != old["type"]
+
+
 def _deep_merge(base: dict[str, Any], top: dict[str, Any]) -> dict[str, Any]:
     """Mappings merge key by key; anything else in ``top`` replaces what ``base`` had."""
     merged = dict(base)
     for key, value in top.items():
-        if isinstance(value, dict) and isinstance(merged.get(key), dict):
+        if key in merged and not _replaces(merged[key], value):
             merged[key] = _deep_merge(merged[key], value)
         else:
             merged[key] = copy.deepcopy(value)
@@ -150,10 +182,12 @@ def _paths(value: Any, path: KeyPath, origin: str) -> dict[KeyPath, str]:
     return found
 
 
-def _merge_origins(origins: dict[KeyPath, str], top: dict[KeyPath, str], top_data: dict[str, Any]) -> None:
-    """Update ``origins`` for ``top_data`` merged on top (replaced subtrees lose their keys)."""
-    for key_path in top:
-        if not isinstance(_get(top_data, key_path), dict):
+def _merge_origins(
+    origins: dict[KeyPath, str], top: dict[KeyPath, str], top_data: dict[str, Any], base_data: dict[str, Any]
+) -> None:
+    """Update ``origins`` for ``top_data`` merged onto ``base_data`` (replaced subtrees lose their keys)."""
+    for key_path in sorted(top, key=len):
+        if _replaces(_get(base_data, key_path), _get(top_data, key_path)):
             n = len(key_path)
             for known in [p for p in origins if len(p) > n and p[:n] == key_path]:
                 del origins[known]
@@ -187,14 +221,21 @@ def _resolve_extends(
     origins: dict[KeyPath, str] = {}
     for parent in parents:
         parent_data, parent_origins = _resolve_extends(path.parent / parent, (*chain, path), f"{path}: extends: ")
+        _merge_origins(origins, parent_origins, parent_data, merged)
         merged = _deep_merge(merged, parent_data)
-        _merge_origins(origins, parent_origins, parent_data)
-    merged = _deep_merge(merged, data)
     own: dict[KeyPath, str] = {}
     for key, value in data.items():
         own.update(_paths(value, (str(key),), str(path)))
-    _merge_origins(origins, own, data)
+    _merge_origins(origins, own, data, merged)
+    merged = _deep_merge(merged, data)
     return merged, origins
+
+
+def _nest(path: KeyPath, value: Any) -> dict[str, Any]:
+    """``{"a": {"b": value}}`` for path ("a", "b")."""
+    for key in reversed(path):
+        value = {key: value}
+    return value
 
 
 def _get(data: dict[str, Any], path: KeyPath) -> Any:
@@ -230,14 +271,17 @@ def parse_override(text: str) -> tuple[KeyPath, Any]:
 
 
 def apply_overrides(data: dict[str, Any], overrides: Iterable[str], origins: dict[KeyPath, str]) -> dict[str, Any]:
+    """Apply ``key.path=value`` overrides in order; a mapping value merges like ``extends``."""
     data = copy.deepcopy(data)
     for text in overrides:
         path, value = parse_override(text)
+        origin = f"command-line override {text!r}"
         node = data
         for depth, key in enumerate(path[:-1]):
             child = node.get(key)
             if child is None:
                 child = node[key] = {}
+                origins[path[: depth + 1]] = origin
             elif not isinstance(child, dict):
                 where = ".".join(path[: depth + 1])
                 raise UserError(
@@ -245,8 +289,14 @@ def apply_overrides(data: dict[str, Any], overrides: Iterable[str], origins: dic
                     hint=f"set {where} itself, or check the key path",
                 )
             node = child
-        node[path[-1]] = value
-        _merge_origins(origins, _paths(value, path, f"command-line override {text!r}"), data)
+        key = path[-1]
+        if key == "type" and len(path) == 2 and isinstance(node.get("type"), str) and node["type"] != value:
+            node.pop("params", None)  # params belong to the old type
+        _merge_origins(origins, _paths(value, path, origin), _nest(path, value), _nest(path, node.get(key)))
+        if key in node and not _replaces(node[key], value):
+            node[key] = _deep_merge(node[key], value)
+        else:
+            node[key] = value
     return data
 
 
@@ -291,7 +341,17 @@ def load_recipe(path: str | Path, overrides: Sequence[str] = ()) -> LoadedRecipe
     except pydantic.ValidationError as exc:
         raise _validation_error(exc, origins, str(source.resolve())) from None
     modules = [_plugin_module(entry, source, origins) for entry in recipe.plugins]
+    # the resolved recipe names plugin files by absolute path, so it runs from any folder
+    recipe = recipe.model_copy(update={"plugins": modules})
     return LoadedRecipe(recipe, source, origins, modules)
+
+
+def with_plugins(loaded: LoadedRecipe, modules: Sequence[str]) -> LoadedRecipe:
+    """The recipe with extra plugin modules (``-p``) added, so its frozen copy names them too."""
+    extra = [str(Path(m).resolve()) if m.endswith(".py") else m for m in modules]
+    merged = list(dict.fromkeys([*loaded.plugin_modules, *extra]))
+    recipe = loaded.recipe.model_copy(update={"plugins": merged})
+    return LoadedRecipe(recipe, loaded.source, loaded.origins, merged)
 
 
 def _plugin_module(entry: str, source: Path, origins: dict[KeyPath, str]) -> str:

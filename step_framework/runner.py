@@ -28,7 +28,7 @@ from .errors import RunAborted, UserError
 from .loop import EpisodeRunner, Limits, Stages
 from .metrics import CORE_KEYS
 from .plugins import Plugins, load_plugins
-from .recipe import LoadedRecipe, Recipe, load_recipe, validate_stages
+from .recipe import LoadedRecipe, Recipe, load_recipe, validate_stages, with_plugins
 from .run_folder import LOG_FILE, RunFolder, provenance
 from .progress import Progress
 from .run_info import RunInfo
@@ -42,8 +42,8 @@ def prepare(
     recipe_path: str | Path, overrides: Sequence[str] = (), extra_plugins: Sequence[str] = ()
 ) -> tuple[Plugins, LoadedRecipe]:
     """Load a recipe and its plugins and validate every stage; raises UserError on mistakes."""
-    loaded = load_recipe(recipe_path, overrides)
-    plugins = load_plugins([*extra_plugins, *loaded.plugin_modules])
+    loaded = with_plugins(load_recipe(recipe_path, overrides), extra_plugins)
+    plugins = load_plugins(loaded.plugin_modules)
     return plugins, validate_stages(loaded, plugins.stages)
 
 

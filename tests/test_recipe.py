@@ -184,3 +184,44 @@ def test_print_recipe_fills_defaults_and_round_trips(toy_recipe, capsys, tmp_pat
 
 def test_user_error_str_includes_hint():
     assert "hint: do this" in str(UserError("bad", hint="do this"))
+
+
+def test_a_new_stage_type_starts_from_no_params(write_recipe):
+    write_recipe(BASE, "base.yaml")
+    child = write_recipe("extends: base.yaml\nsegmenter: {type: seg_b}\n", "child.yaml")
+    assert load_recipe(child).recipe.segmenter.params == {}
+    base = write_recipe(BASE, "again.yaml")
+    assert load_recipe(base, ["segmenter.type=seg_c"]).recipe.segmenter.params == {}
+    assert load_recipe(base, ["segmenter.type=seg_a"]).recipe.segmenter.params["threshold"] == 0.5
+    kept = load_recipe(base, ["segmenter.type=seg_c", "segmenter.params.depth=2"]).recipe.segmenter
+    assert (kept.type, kept.params) == ("seg_c", {"depth": 2})
+
+
+def test_a_mapping_override_merges_like_extends(write_recipe):
+    path = write_recipe(BASE)
+    recipe = load_recipe(path, ["run={episodes: 2}", "environment={params: {size: 8}}"]).recipe
+    assert (recipe.run.episodes, recipe.run.max_steps) == (2, 50)
+    assert recipe.environment.params == {"episodes": 4, "size": 8}
+
+
+def test_keys_created_by_an_override_are_blamed_on_it(write_recipe, capsys):
+    path = write_recipe(BASE)
+    err = _cli_error([str(path), "planner.parms.x=1", "--print-recipe"], capsys)
+    assert "command-line override 'planner.parms.x=1': planner.parms: unknown field" in err
+
+
+def test_a_key_given_twice_is_an_error(write_recipe, capsys):
+    path = write_recipe(BASE + "seed: 2\n")
+    err = _cli_error([str(path)], capsys)
+    assert "'seed' is given twice" in err and ":7:" in err
+
+
+def test_a_recursive_alias_is_an_error(write_recipe, capsys):
+    path = write_recipe("name: x\nfoo: &a {b: *a}\n")
+    err = _cli_error([str(path)], capsys)
+    assert "recursive" in err and ":2:" in err
+
+
+def test_a_folder_is_not_a_recipe(tmp_path, capsys):
+    err = _cli_error([str(tmp_path)], capsys)
+    assert "is a folder" in err

@@ -190,3 +190,23 @@ def test_an_out_dir_that_is_a_file_is_a_user_error(toy_recipe, tmp_path):
         run_file(toy_recipe(), [f"run.out_dir={tmp_path / 'taken'}"], show_progress=False)
     with pytest.raises(UserError, match="cannot write the run folder"):
         run_file(toy_recipe(), [f"run.out_dir={tmp_path / 'taken' / 'sub'}"], show_progress=False)
+
+
+def test_the_frozen_recipe_names_command_line_plugins_and_runs_elsewhere(tmp_path, write_recipe):
+    from step_framework.runner import prepare, run_recipe
+
+    toy = tmp_path.parent / "toy_copy.py"
+    import shutil
+    from pathlib import Path
+
+    shutil.copy(Path(__file__).parent / "toy" / "toy_plugin.py", toy)
+    path = write_recipe(
+        f"name: p\nenvironment: {{type: toy_grid, params: {{episodes: 2}}}}\nplanner: {{type: toy_greedy}}\n"
+        f"run: {{out_dir: '{tmp_path / 'first'}'}}\n"
+    )
+    plugins, loaded = prepare(path, [], extra_plugins=[str(toy)])
+    first = run_recipe(plugins, loaded, show_progress=False)
+    frozen = yaml.safe_load((first.run_dir / "recipe.yaml").read_text())
+    assert frozen["plugins"] == [str(toy)]
+    again = run_file(first.run_dir / "recipe.yaml", [f"run.out_dir={tmp_path / 'second'}"], show_progress=False)
+    assert [r.steps for r in again.results] == [r.steps for r in first.results]
