@@ -32,13 +32,17 @@ class _Parser(argparse.ArgumentParser):
 
 def _parser() -> argparse.ArgumentParser:
     parser = _Parser(
-        prog="step-run", description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter
+        prog="step-run",
+        description=DESCRIPTION,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        allow_abbrev=False,
     )
     parser.add_argument("recipe", help="recipe YAML file, or 'plugins'")
     parser.add_argument("overrides", nargs="*", metavar="KEY.PATH=VALUE", help="override recipe values (YAML)")
     parser.add_argument("--print-recipe", action="store_true", help="print the resolved recipe and exit")
-    parser.add_argument("--resume", action="store_true", help="continue a run folder, skipping finished episodes")
-    parser.add_argument("--overwrite", action="store_true", help="start an existing run folder again")
+    folder = parser.add_mutually_exclusive_group()
+    folder.add_argument("--resume", action="store_true", help="continue a run folder, skipping finished episodes")
+    folder.add_argument("--overwrite", action="store_true", help="start an existing run folder again")
     parser.add_argument("--fail-fast", action="store_true", help="stop at the first episode that raises")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress display")
     parser.add_argument(
@@ -76,12 +80,12 @@ def _pct(value: Any) -> str:
 
 def format_metrics(metrics: dict[str, Any]) -> str:
     """A small table of the headline figures, overall and per task type."""
-    header = f"{'':34} {'n':>4} {'SR%':>6} {'GC%':>6} {'PLW-SR':>6} {'PLW-GC':>6} {'SPL%':>6} {'calls':>6} {'steps':>6}"
+    header = f"{'':36} {'n':>4} {'SR%':>6} {'GC%':>6} {'PLW-SR':>6} {'PLW-GC':>6} {'SPL%':>6} {'calls':>6} {'steps':>6}"
     rows = [header]
 
     def row(name: str, m: dict[str, Any]) -> str:
         return (
-            f"{name:34} {m.get('episodes', 0):>4} {_pct(m.get('sr'))} {_pct(m.get('gc'))} "
+            f"{name:36} {m.get('episodes', 0):>4} {_pct(m.get('sr'))} {_pct(m.get('gc'))} "
             f"{_pct(m.get('plw_sr'))} {_pct(m.get('plw_gc'))} {_pct(m.get('spl'))} "
             f"{m.get('planner_calls_mean', 0):6.1f} {m.get('steps_mean', 0):6.1f}"
         )
@@ -126,6 +130,8 @@ def main(argv: Sequence[str] | None = None, out: TextIO | None = None, err: Text
     out = out or sys.stdout
     err = err or sys.stderr
     try:
+        if not argv:
+            raise UserError("no recipe given", hint="step-run RECIPE.yaml [KEY.PATH=VALUE ...]; see step-run --help")
         args = _parser().parse_intermixed_args(argv)
         if args.recipe == "plugins":
             if args.overrides:

@@ -36,17 +36,21 @@ def step_compute_metrics(results: list[EpisodeResult]) -> dict[str, Any]:
     """Compute summary metrics over finished episodes.
 
     Every implementation's dict is merged into ``metrics.json`` (and into each
-    ``by_task_type`` entry, called once per task type). Keys must not collide with another
-    plugin's keys; a collision fails the run at the end with both plugin names.
+    ``by_task_type`` entry, called once per task type); metrics are recomputed after every
+    episode. Keys must not collide with another plugin's keys: a collision stops the run
+    after its first episode with an error naming both plugins.
 
-    :param results: the episodes to summarise, sorted by episode id (errors included).
+    :param results: the episodes to summarise, in split order (errored episodes included).
     :return: metric name → JSON-serialisable value.
     """
 
 
 @hookspec
 def step_run_start(run: RunInfo) -> None:
-    """Called once in each process, after the stages are built and before the first episode.
+    """Called once per process, after the stages are built and before the first episode.
+
+    The main process calls it with worker 0; with ``run.workers: N`` each worker process
+    calls it again with its own index (1…N).
 
     :param run: the run's recipe, folder and worker index.
     """

@@ -121,7 +121,7 @@ def load_plugins(modules: Sequence[str] = (), autoload: bool | None = None) -> P
                 ),
             )
     for module_name in modules:
-        register(_import_plugin(module_name, "named in the recipe"), PluginInfo(module_name, module_name))
+        register(_import_plugin(module_name, "named by the recipe or -p"), PluginInfo(module_name, module_name))
 
     try:
         manager.check_pending()

@@ -104,7 +104,10 @@ def compute_metrics(plugins: Plugins, results: list[EpisodeResult]) -> dict[str,
             values = impl.function(results=subset)
             for key, value in (values or {}).items():
                 if key in out:
-                    raise RuntimeError(f"metric {key!r} is computed by both {owner[key]} and {impl.plugin_name}")
+                    raise UserError(
+                        f"metric {key!r} is computed by both {owner[key]} and {impl.plugin_name}",
+                        hint="rename the metric in one plugin, or uninstall one of them",
+                    )
                 out[key], owner[key] = value, impl.plugin_name
         return {k: out[k] for k in CORE_KEYS if k in out} | {k: v for k, v in out.items() if k not in CORE_KEYS}
 

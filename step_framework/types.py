@@ -101,6 +101,7 @@ class Observation:
         instance_ids: optional H×W int32 ground-truth instance ids (0 = background / none).
         instance_categories: category name of each instance id in ``instance_ids``.
         held_object: category of the held object, or None.
+        held_object_id: instance id of the held object (in ``instance_ids``), or None.
         last_action_success: whether the previous action succeeded (True after reset).
         last_action_message: the environment's message for the previous action ('' if none).
         camera_pitch_deg: downward pitch of the camera (positive looks down).
@@ -116,6 +117,7 @@ class Observation:
     instance_ids: np.ndarray | None = None
     instance_categories: dict[int, str] = field(default_factory=dict)
     held_object: str | None = None
+    held_object_id: int | None = None
     last_action_success: bool = True
     last_action_message: str = ""
     camera_pitch_deg: float = 0.0

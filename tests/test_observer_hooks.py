@@ -7,6 +7,7 @@ from pathlib import Path
 
 import pytest
 
+from step_framework.errors import UserError
 from step_framework.runner import run_file
 
 OBSERVER = Path(__file__).parent / "toy" / "observer_plugin.py"
@@ -63,5 +64,5 @@ def test_plugin_metrics_are_merged_overall_and_per_task_type(toy_recipe, tmp_pat
 
 def test_colliding_metric_keys_name_both_plugins(toy_recipe):
     toy = Path(__file__).parent / "toy" / "toy_plugin.py"
-    with pytest.raises(RuntimeError, match="'sr' is computed by both"):
+    with pytest.raises(UserError, match="'sr' is computed by both"):
         run_file(toy_recipe(), [f"plugins=['{toy}', '{CLASH}']"], show_progress=False)

@@ -137,6 +137,18 @@ class VoxelMapper(StageBase):
         valid = np.concatenate([valid, np.ones(src.size, dtype=bool)])
         return fx, fy, fz, cls, valid
 
+    @staticmethod
+    def _held_pixels(observation: Observation, segmentation: Segmentation | None) -> np.ndarray | None:
+        """Pixels of the object the agent carries: its instance id when the observation has
+        one, else pixels of the held category within arm's reach (1 m)."""
+        if observation.held_object is None:
+            return None
+        if observation.held_object_id is not None and observation.instance_ids is not None:
+            return observation.instance_ids == observation.held_object_id
+        if segmentation is not None and observation.held_object in segmentation.categories:
+            return segmentation.mask_of(observation.held_object) & (observation.depth < 1.0)
+        return None
+
     # -- the update --------------------------------------------------------------------
 
     def update(self, observation: Observation, segmentation: Segmentation | None) -> SemanticMap:
@@ -160,6 +172,9 @@ class VoxelMapper(StageBase):
         c2w = np.asarray(observation.camera_to_world, dtype=np.float64)
         r, t = c2w[:3, :3], c2w[:3, 3]
         valid = (depth > 0) & (depth < p.max_depth_m)
+        held = self._held_pixels(observation, segmentation)
+        if held is not None:  # the carried object moves with the camera: it is not an obstacle
+            valid &= ~(held[::stride, ::stride].ravel() if stride > 1 else held.ravel())
         # world = t + d · R · (rx, ry, 1), as cell coordinates directly (float32); invalid
         # pixels get meaningless coordinates and are masked out by ``valid`` below
         d = depth

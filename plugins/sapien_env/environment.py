@@ -152,11 +152,12 @@ class SapienEnvironment:
             instance_ids=ids,
             instance_categories=dict(self._categories),
             held_object=held,
+            held_object_id=w.held,
             last_action_success=success,
             last_action_message=message,
             camera_pitch_deg=a.pitch,
             step=self.steps,
-            info={"held_id": w.held, "episode_id": self.episode.episode_id if self.episode else ""},
+            info={"episode_id": self.episode.episode_id if self.episode else ""},
         )
 
 

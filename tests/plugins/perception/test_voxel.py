@@ -185,3 +185,19 @@ def test_gap_filling_makes_far_tops_solid_but_never_bridges_floor():
     g0, gc0 = m.world_to_cell(4.1, -0.15)
     g1, gc1 = m.world_to_cell(4.9, 0.15)
     assert not m.obstacle[g0:g1 + 1, gc0:gc1 + 1].any()
+
+
+def test_the_held_object_is_not_mapped_as_an_obstacle():
+    scene = synthetic.Scene()
+    mug = scene.add((0.3, -0.1, 1.0), (0.45, 0.1, 1.3), "Mug")  # carried in front of the camera
+    pose = Pose2D(0.0, 0.0, 0.0)
+    seen = synthetic.render(scene, pose, pitch_down_deg=30.0)
+    assert (seen.instance_ids == mug).any()
+    free = VoxelMapper(VoxelParams()).update(seen, None)
+    assert free.obstacle.any()  # not held: an obstacle like any other
+    seen.held_object, seen.held_object_id = "Mug", mug
+    held = VoxelMapper(VoxelParams()).update(seen, None)
+    assert not held.obstacle.any()
+    seen.held_object_id = None  # a learned segmenter: the held category within reach is dropped
+    segmentation = GtSegmenter(("Floor", "Mug")).segment(seen)
+    assert not VoxelMapper(VoxelParams()).update(seen, segmentation).obstacle.any()
