@@ -47,8 +47,8 @@ def test_workers_call_run_start_in_each_process(toy_recipe, tmp_path, monkeypatc
     toy = Path(__file__).parent / "toy" / "toy_plugin.py"
     run_file(path, [f"plugins=['{toy}', '{OBSERVER}']", "run.workers=2"], show_progress=False)
     starts = [e for e in _events(log) if e["event"] == "run_start"]
-    assert sorted(e["worker"] for e in starts) == [1, 2]
-    assert len({e["pid"] for e in starts}) == 2
+    assert sorted(e["worker"] for e in starts) == [0, 1, 2]  # the main process, then each worker
+    assert len({e["pid"] for e in starts}) == 3
 
 
 def test_plugin_metrics_are_merged_overall_and_per_task_type(toy_recipe, tmp_path, monkeypatch):

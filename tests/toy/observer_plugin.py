@@ -7,11 +7,8 @@ import os
 
 from step_framework import hookimpl
 
-LOG = os.environ.get("STEP_TEST_OBSERVER_LOG", "observer.jsonl")
-
-
 def _write(event: str, **fields) -> None:
-    with open(LOG, "a", encoding="utf-8") as fh:
+    with open(os.environ.get("STEP_TEST_OBSERVER_LOG", "observer.jsonl"), "a", encoding="utf-8") as fh:
         fh.write(json.dumps({"event": event, "pid": os.getpid(), **fields}) + "\n")
 
 
