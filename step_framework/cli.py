@@ -80,12 +80,12 @@ def _pct(value: Any) -> str:
 
 def format_metrics(metrics: dict[str, Any]) -> str:
     """A small table of the headline figures, overall and per task type."""
-    header = f"{'':36} {'n':>4} {'SR%':>6} {'GC%':>6} {'PLW-SR':>6} {'PLW-GC':>6} {'SPL%':>6} {'calls':>6} {'steps':>6}"
+    header = f"{'':38} {'n':>4} {'SR%':>6} {'GC%':>6} {'PLW-SR':>6} {'PLW-GC':>6} {'SPL%':>6} {'calls':>6} {'steps':>6}"
     rows = [header]
 
     def row(name: str, m: dict[str, Any]) -> str:
         return (
-            f"{name:36} {m.get('episodes', 0):>4} {_pct(m.get('sr'))} {_pct(m.get('gc'))} "
+            f"{name:38} {m.get('episodes', 0):>4} {_pct(m.get('sr'))} {_pct(m.get('gc'))} "
             f"{_pct(m.get('plw_sr'))} {_pct(m.get('plw_gc'))} {_pct(m.get('spl'))} "
             f"{m.get('planner_calls_mean', 0):6.1f} {m.get('steps_mean', 0):6.1f}"
         )
