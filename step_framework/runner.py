@@ -49,7 +49,8 @@ def prepare(
 
 def build_stages(recipe: Recipe, plugins: Plugins, kinds: Sequence[str] = STAGE_KINDS) -> Stages:
     """Build the recipe's stages in order; each factory sees the stages built before it."""
-    context = BuildContext(seed=recipe.seed, recipe_name=recipe.name)
+    types = {kind: (config.type if (config := recipe.stage(kind)) else None) for kind in STAGE_KINDS}
+    context = BuildContext(seed=recipe.seed, recipe_name=recipe.name, stage_types=types)
     for kind in STAGE_KINDS:
         config = recipe.stage(kind)
         if config is None or kind not in kinds:

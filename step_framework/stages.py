@@ -51,12 +51,15 @@ class BuildContext:
         seed: the recipe's seed.
         stages: the stages built so far, by kind (the environment is always first).
         recipe_name: the recipe's ``name``.
+        stage_types: the registered name the recipe gives each stage kind (None when off),
+            so a factory can check at build time a stage that is built after it.
         extras: free-form values a runner passes to factories (e.g. a device string).
     """
 
     seed: int
     stages: dict[str, Any] = field(default_factory=dict)
     recipe_name: str = ""
+    stage_types: dict[str, str | None] = field(default_factory=dict)
     extras: dict[str, Any] = field(default_factory=dict)
 
 

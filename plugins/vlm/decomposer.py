@@ -177,6 +177,10 @@ class VLMTaskDecomposer(StageBase):
             self._on_close = None
 
 
+#: Planners of this package whose chat backend the decomposer can borrow.
+PLANNERS_WITH_BACKEND = frozenset({"qwen_vl", "openai"})
+
+
 def _planner_backend(stages: dict[str, object]) -> Callable[[], ChatBackend]:
     def source() -> ChatBackend:
         planner = stages.get("planner")
@@ -198,6 +202,14 @@ def make_vlm_decomposer(params: VLMDecomposerParams, context: BuildContext) -> V
     environment = context.stages.get("environment")
     categories: tuple[str, ...] = tuple(environment.categories()) if environment is not None else ()
     if params.backend == "planner":
+        planner_type = context.stage_types.get("planner")
+        if context.stage_types and planner_type not in PLANNERS_WITH_BACKEND:
+            raise UserError(
+                f"task_decomposer vlm with backend=planner needs a qwen_vl or openai planner, "
+                f"but the recipe's planner is {planner_type!r}",
+                hint="set task_decomposer.params.backend=qwen_vl and task_decomposer.params.qwen_vl.model=..."
+                " (or backend=openai with its openai settings)",
+            )
         return VLMTaskDecomposer(_planner_backend(context.stages), params.generation, categories, params.max_subgoals)
     settings = backends.backend_settings(params.qwen_vl if params.backend == "qwen_vl" else params.openai)
     backend = backends.acquire(settings)

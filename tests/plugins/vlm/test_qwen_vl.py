@@ -162,3 +162,10 @@ def test_decomposer_without_a_model_planner_is_a_clear_error():
     decomposer = spec.build(spec.params(), context)
     with pytest.raises(UserError, match="needs a qwen_vl or openai planner"):
         decomposer.backend
+
+
+def test_decomposer_without_a_model_planner_fails_at_build_when_the_recipe_says_so():
+    context = BuildContext(seed=0, stage_types={"planner": "heuristic", "task_decomposer": "vlm"})
+    spec = REGISTRY.get("task_decomposer", "vlm")
+    with pytest.raises(UserError, match="the recipe's planner is 'heuristic'"):
+        spec.build(spec.params(), context)
