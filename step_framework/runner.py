@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import logging
 import multiprocessing
+import multiprocessing.util
 import random
 import signal
 import sys
@@ -134,6 +135,8 @@ def _worker_init(recipe_data: dict[str, Any], modules: list[str], run_dir: str, 
         recipe = Recipe.model_validate(recipe_data)
         plugins = load_plugins(modules)
         stages = build_stages(recipe, plugins)
+        # closes simulators and models when the pool shuts this process down
+        multiprocessing.util.Finalize(None, close_stages, args=(stages,), exitpriority=10)
         run = RunInfo(recipe, Path(run_dir), worker=index)
         plugins.hook.step_run_start(run=run)
         _worker.update(recipe=recipe, runner=EpisodeRunner(stages, plugins.hook, run, _limits(recipe)))

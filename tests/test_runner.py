@@ -210,3 +210,10 @@ def test_the_frozen_recipe_names_command_line_plugins_and_runs_elsewhere(tmp_pat
     assert frozen["plugins"] == [str(toy)]
     again = run_file(first.run_dir / "recipe.yaml", [f"run.out_dir={tmp_path / 'second'}"], show_progress=False)
     assert [r.steps for r in again.results] == [r.steps for r in first.results]
+
+
+def test_stages_are_closed_in_every_process(toy_recipe, tmp_path, monkeypatch):
+    monkeypatch.setenv("STEP_TEST_CLOSE_DIR", str(tmp_path))
+    run_file(toy_recipe(), ["run.workers=2"], show_progress=False)
+    closed = list(tmp_path.glob("closed-*"))
+    assert len(closed) == 3  # the main process (which listed the split) and both workers

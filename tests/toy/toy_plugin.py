@@ -117,6 +117,11 @@ class GridWorld(StageBase):
             return self._observation(False, f"{action.name} is not supported here")
         return self._observation()
 
+    def close(self) -> None:
+        marker = os.environ.get("STEP_TEST_CLOSE_DIR")
+        if marker:
+            open(os.path.join(marker, f"closed-{os.getpid()}"), "w").close()
+
     def goal_status(self) -> GoalStatus:
         reached = self.cell == self.goal
         return GoalStatus(int(reached), 1, reached)
