@@ -41,7 +41,9 @@ class RunConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     episodes: int | None = Field(default=None, ge=1, description="first N episodes of the split (all if unset)")
-    max_steps: int = Field(default=1000, ge=1, description="low-level actions before an episode ends")
+    max_steps: int = Field(
+        default=1000, ge=1, description="low-level actions before an episode ends (also caps planner calls)"
+    )
     max_failed_actions: int = Field(default=10, ge=1, description="failed actions before an episode ends")
     max_local_steps: int = Field(default=40, ge=1, description="moves the local planner may take per decision")
     out_dir: str | None = Field(default=None, description="run folder (default runs/<name>)")

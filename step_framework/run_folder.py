@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 import os
 import platform
+import shutil
 import socket
 import subprocess
 import sys
@@ -143,6 +144,7 @@ class RunFolder:
         if self.has_results() and overwrite:
             for name in (RESULTS_FILE, METRICS_FILE, RECIPE_FILE, PROVENANCE_FILE, LOG_FILE):
                 (self.path / name).unlink(missing_ok=True)
+            shutil.rmtree(self.path / "episodes", ignore_errors=True)
         elif self.has_results() and not resume:
             raise UserError(
                 f"run folder {self.path} already holds a run",
