@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 import time
 import traceback
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 from .run_info import RunInfo
@@ -71,19 +71,6 @@ class _Perception:
     semantic_map: SemanticMap | None = None
 
 
-@dataclass
-class _Counters:
-    steps: int = 0
-    failed: int = 0
-    path_m: float = 0.0
-    planner_calls: int = 0
-    latency_ms: float = 0.0
-    tokens_in: int = 0
-    tokens_out: int = 0
-    parse_failures: int = 0
-    history: list[Decision] = field(default_factory=list)
-
-
 class EpisodeRunner:
     """Runs one episode with a fixed set of stages and reports its :class:`EpisodeResult`."""
 
@@ -103,23 +90,23 @@ class EpisodeRunner:
 
     # -- acting ------------------------------------------------------------------------
 
-    def _act(self, episode: EpisodeSpec, action: Action, now: _Perception, c: _Counters) -> _Perception:
-        if c.steps >= self.limits.max_steps:
+    def _act(self, episode: EpisodeSpec, action: Action, now: _Perception, r: EpisodeResult) -> _Perception:
+        if r.steps >= self.limits.max_steps:
             raise EpisodeAborted("max_steps")
         before = now.observation.pose
         observation = self.stages.environment.step(action)
-        c.steps += 1
+        r.steps += 1
         after = observation.pose
-        c.path_m += math.hypot(after.x - before.x, after.y - before.y)
+        r.path_length_m += math.hypot(after.x - before.x, after.y - before.y)
         if not observation.last_action_success:
-            c.failed += 1
+            r.failed_actions += 1
         self.hook.step_after_action(run=self.run, episode=episode, action=action, observation=observation)
-        if c.failed >= self.limits.max_failed_actions:
+        if r.failed_actions >= self.limits.max_failed_actions:
             raise EpisodeAborted("max_failed_actions")
         return self._perceive(observation)
 
     def _navigate(
-        self, episode: EpisodeSpec, goal: NavigationGoal, now: _Perception, c: _Counters
+        self, episode: EpisodeSpec, goal: NavigationGoal, now: _Perception, r: EpisodeResult
     ) -> tuple[_Perception, str]:
         """Follow the local planner towards ``goal``; returns the feedback for the planner."""
         local = self.stages.local_planner
@@ -135,7 +122,7 @@ class EpisodeRunner:
                 return now, plan.message or "goal unreachable on the current map"
             if not plan.action:
                 raise RuntimeError(f"local planner {type(local).__name__} answered 'move' without an action")
-            now = self._act(episode, Action(plan.action), now, c)
+            now = self._act(episode, Action(plan.action), now, r)
         return now, f"goal not reached after {self.limits.max_local_steps} moves"
 
     def _interaction_action(self, decision: Decision, now: _Perception) -> Action:
@@ -154,22 +141,22 @@ class EpisodeRunner:
         return Action(str(decision.action), object_id=decision.target_id, mask=mask)
 
     def _execute(
-        self, episode: EpisodeSpec, decision: Decision, markers: MarkerSet | None, now: _Perception, c: _Counters
+        self, episode: EpisodeSpec, decision: Decision, markers: MarkerSet | None, now: _Perception, r: EpisodeResult
     ) -> tuple[_Perception, bool, str]:
         """Execute a non-stop decision; returns (perception, succeeded, feedback)."""
         if decision.kind == "marker":
             if markers is None or decision.marker_id not in markers.markers:
                 return now, False, f"marker {decision.marker_id} is not on the current view"
             x, y, _ = markers.world_point(int(decision.marker_id))
-            now, feedback = self._navigate(episode, NavigationGoal(point=(x, y)), now, c)
+            now, feedback = self._navigate(episode, NavigationGoal(point=(x, y)), now, r)
             return now, not feedback, feedback
         if decision.kind == "navigate":
-            now, feedback = self._navigate(episode, NavigationGoal(category=decision.target), now, c)
+            now, feedback = self._navigate(episode, NavigationGoal(category=decision.target), now, r)
             return now, not feedback, feedback
         if decision.kind == "base_action":
-            now = self._act(episode, Action(str(decision.action)), now, c)
+            now = self._act(episode, Action(str(decision.action)), now, r)
         elif decision.kind == "interaction":
-            now = self._act(episode, self._interaction_action(decision, now), now, c)
+            now = self._act(episode, self._interaction_action(decision, now), now, r)
         else:
             raise ValueError(f"unknown decision kind {decision.kind!r}")
         ok = now.observation.last_action_success
@@ -180,12 +167,11 @@ class EpisodeRunner:
     def run_episode(self, episode: EpisodeSpec) -> EpisodeResult:
         """Run ``episode`` to its end; an exception inside it is recorded, not raised."""
         s = self.stages
-        c = _Counters()
         result = EpisodeResult(episode.episode_id, episode.task_type, expert_length=episode.expert_length,
                                shortest_path_m=episode.shortest_path_m)
         started = time.perf_counter()
         try:
-            result.stop_reason = self._loop(episode, c)
+            result.stop_reason = self._loop(episode, result)
         except EpisodeAborted as aborted:
             result.stop_reason = aborted.reason
         except Exception:  # one broken episode must not end the run
@@ -199,14 +185,8 @@ class EpisodeRunner:
         except Exception:
             if result.error is None:
                 result.error = traceback.format_exc()
-        result.steps = c.steps
-        result.failed_actions = c.failed
-        result.path_length_m = round(c.path_m, 4)
-        result.planner_calls = c.planner_calls
-        result.planner_latency_ms = round(c.latency_ms, 3)
-        result.tokens_in = c.tokens_in
-        result.tokens_out = c.tokens_out
-        result.parse_failures = c.parse_failures
+        result.path_length_m = round(result.path_length_m, 4)
+        result.planner_latency_ms = round(result.planner_latency_ms, 3)
         result.duration_s = round(time.perf_counter() - started, 3)
         try:
             self.hook.step_episode_end(run=self.run, episode=episode, result=result)
@@ -215,7 +195,8 @@ class EpisodeRunner:
             result.success = False
         return result
 
-    def _loop(self, episode: EpisodeSpec, c: _Counters) -> str:
+    def _loop(self, episode: EpisodeSpec, r: EpisodeResult) -> str:
+        """The decision loop; counts into ``r`` and returns the stop reason."""
         s = self.stages
         observation = s.environment.reset(episode)
         for stage in s.all():
@@ -226,10 +207,11 @@ class EpisodeRunner:
         self.hook.step_episode_start(run=self.run, episode=episode, observation=observation)
         now = self._perceive(observation)
         feedback = ""
+        history: list[Decision] = []
         while True:
-            if c.steps >= self.limits.max_steps:
+            if r.steps >= self.limits.max_steps:
                 return "max_steps"
-            if c.planner_calls >= self.limits.max_steps:
+            if r.planner_calls >= self.limits.max_steps:
                 return "max_decisions"
             markers = s.marker_prompter.prompt(now.observation, now.segmentation) if s.marker_prompter else None
             subgoal = subgoals[index] if index < len(subgoals) else None
@@ -251,20 +233,20 @@ class EpisodeRunner:
                 semantic_map=now.semantic_map,
                 rendered_map=rendered,
                 segmentation=now.segmentation,
-                history=list(c.history),
+                history=list(history),
                 feedback=feedback,
-                step=c.steps,
+                step=r.steps,
             )
             asked = time.perf_counter()
             decision = s.planner.decide(planner_input)
             if not decision.latency_ms:  # planners that do not time themselves are timed here
                 decision.latency_ms = (time.perf_counter() - asked) * 1000.0
-            c.planner_calls += 1
-            c.latency_ms += decision.latency_ms
-            c.tokens_in += decision.tokens_in
-            c.tokens_out += decision.tokens_out
-            c.parse_failures += int(decision.parse_failed)
-            c.history.append(decision)
+            r.planner_calls += 1
+            r.planner_latency_ms += decision.latency_ms
+            r.tokens_in += decision.tokens_in
+            r.tokens_out += decision.tokens_out
+            r.parse_failures += int(decision.parse_failed)
+            history.append(decision)
             self.hook.step_after_decision(run=self.run, episode=episode, planner_input=planner_input, decision=decision)
             if decision.kind == "stop":
                 feedback = ""
@@ -272,7 +254,7 @@ class EpisodeRunner:
                 if index >= len(subgoals):
                     return "stop"
                 continue
-            now, ok, feedback = self._execute(episode, decision, markers, now, c)
+            now, ok, feedback = self._execute(episode, decision, markers, now, r)
             if ok and decision.completes_subgoal:
                 index += 1
                 if subgoals and index >= len(subgoals):
