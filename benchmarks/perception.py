@@ -21,12 +21,12 @@ import time
 import numpy as np
 
 from step_framework.types import Action, Pose2D
+from step_framework.vocabulary import Vocabulary
 from step_plugins.perception import synthetic
 from step_plugins.perception.asm import AsmRenderer
 from step_plugins.perception.gt import GtSegmenter
 from step_plugins.perception.params import AsmParams, SomParams, VoxelParams
 from step_plugins.perception.som import SomPrompter
-from step_plugins.perception.vocabulary import STRUCTURAL
 from step_plugins.perception.voxel import VoxelMapper
 
 N_CATEGORIES = 40
@@ -47,7 +47,8 @@ def _room_frames(n: int):
     poses = [Pose2D(-2.0 + 0.1 * i, 0.05 * (i % 7), (i * 45.0) % 360) for i in range(n)]
     frames = [room.render(p) for p in poses]
     room.close()
-    return frames, ("Floor", "Wall", *names), "sapien_room"
+    vocabulary = Vocabulary(("Floor", "Wall", *names), structural={"Floor", "Wall"}, traversable={"Floor"})
+    return frames, vocabulary, "sapien_room"
 
 
 def _env_frames(n: int):
@@ -62,7 +63,7 @@ def _env_frames(n: int):
         pattern = ["MoveAhead", "MoveAhead", "RotateLeft", "MoveAhead", "RotateRight", "RotateRight"]
         while len(frames) < n:
             frames.append(env.step(Action(pattern[len(frames) % len(pattern)])))
-        return frames, tuple(env.categories()), "sapien environment"
+        return frames, env.vocabulary(), "sapien environment"
     finally:
         env.close()
 
@@ -92,18 +93,19 @@ def main() -> None:
             print(f"# sapien environment unavailable ({type(exc).__name__}: {exc}); using sapien_room")
     if frames is None:
         frames, vocabulary, source = _room_frames(args.frames)
-    channels = tuple(c for c in vocabulary if c not in STRUCTURAL)[:N_CATEGORIES]
+    channels = tuple(c for c in vocabulary.categories if c not in vocabulary.structural)[:N_CATEGORIES]
     h, w = frames[0].depth.shape
     print(f"# {len(frames)} frames {w}x{h} from {source}; map 480x480 at 0.05 m, {len(channels)} categories; "
           f"{args.clock} clock, load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
 
-    segmenter = GtSegmenter(vocabulary)
+    segmenter = GtSegmenter(vocabulary.categories, vocabulary.traversable)
     segmentations = [segmenter.segment(f) for f in frames]
     prompter = SomPrompter(SomParams())
-    renderer = AsmRenderer(AsmParams())
+    renderer = AsmRenderer(AsmParams(), vocabulary.large)
     times: dict[str, list[float]] = {"gt": [], "som": [], "voxel": [], "asm": []}
     for _ in range(args.repeat):
-        mapper = VoxelMapper(VoxelParams(shape=(480, 480), resolution_m=0.05), channels)
+        mapper = VoxelMapper(VoxelParams(shape=(480, 480), resolution_m=0.05), channels,
+                             vocabulary.structural, vocabulary.traversable)
         for frame, seg in zip(frames, segmentations):
             t0 = clock()
             segmenter.segment(frame)

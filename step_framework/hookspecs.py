@@ -14,7 +14,7 @@ import pluggy
 if TYPE_CHECKING:
     from .registry import StageRegistry
     from .run_info import RunInfo
-    from .types import Action, Decision, EpisodeResult, EpisodeSpec, Observation, PlannerInput
+    from .types import Action, EpisodeResult, EpisodeSpec, Observation, PlannerInput, PlannerReply
 
 hookspec = pluggy.HookspecMarker("step_framework")
 
@@ -68,14 +68,14 @@ def step_episode_start(run: RunInfo, episode: EpisodeSpec, observation: Observat
 
 @hookspec
 def step_after_decision(
-    run: RunInfo, episode: EpisodeSpec, planner_input: PlannerInput, decision: Decision
+    run: RunInfo, episode: EpisodeSpec, planner_input: PlannerInput, reply: PlannerReply
 ) -> None:
     """Called after each planner call, before the decision is executed.
 
     :param run: the run's recipe, folder and worker index.
     :param episode: the running episode.
     :param planner_input: everything the planner saw.
-    :param decision: what it chose.
+    :param reply: what it chose (``reply.decision``), its reasoning and the call's cost.
     """
 
 

@@ -11,15 +11,26 @@ from __future__ import annotations
 import math
 import time
 import traceback
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Any
 
 from .run_info import RunInfo
+from .stages import (
+    Environment,
+    LocalPlanner,
+    MapRenderer,
+    Mapper,
+    MarkerPrompter,
+    Planner,
+    Segmenter,
+    TaskDecomposer,
+)
 from .types import (
     Action,
     Decision,
     EpisodeResult,
     EpisodeSpec,
+    FailureCode,
     MarkerSet,
     NavigationGoal,
     Observation,
@@ -27,6 +38,7 @@ from .types import (
     Segmentation,
     SemanticMap,
     Subgoal,
+    ends_subgoal,
 )
 
 
@@ -51,17 +63,33 @@ class EpisodeAborted(Exception):
 class Stages:
     """The built stages of a run; any but ``environment`` and ``planner`` may be None."""
 
-    environment: Any
-    planner: Any = None
-    segmenter: Any = None
-    marker_prompter: Any = None
-    mapper: Any = None
-    map_renderer: Any = None
-    task_decomposer: Any = None
-    local_planner: Any = None
+    environment: Environment
+    planner: Planner
+    segmenter: Segmenter | None = None
+    marker_prompter: MarkerPrompter | None = None
+    mapper: Mapper | None = None
+    map_renderer: MapRenderer | None = None
+    task_decomposer: TaskDecomposer | None = None
+    local_planner: LocalPlanner | None = None
 
     def all(self) -> list[Any]:
-        return [s for s in vars(self).values() if s is not None]
+        """The stages that are on, in field order."""
+        return [stage for f in fields(self) if (stage := getattr(self, f.name)) is not None]
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """How a decision's execution went: ``failure`` is None when it succeeded."""
+
+    failure: FailureCode | None = None
+    feedback: str = ""
+
+    @property
+    def succeeded(self) -> bool:
+        return self.failure is None
+
+
+SUCCEEDED = Outcome()
 
 
 @dataclass
@@ -107,8 +135,8 @@ class EpisodeRunner:
 
     def _navigate(
         self, episode: EpisodeSpec, goal: NavigationGoal, now: _Perception, r: EpisodeResult
-    ) -> tuple[_Perception, str]:
-        """Follow the local planner towards ``goal``; returns the feedback for the planner."""
+    ) -> tuple[_Perception, Outcome]:
+        """Follow the local planner towards ``goal``; returns how it went."""
         local = self.stages.local_planner
         if local is None or now.semantic_map is None:
             raise RuntimeError(
@@ -117,13 +145,13 @@ class EpisodeRunner:
         for _ in range(self.limits.max_local_steps):
             plan = local.plan(now.semantic_map, goal, now.observation)
             if plan.status == "reached":
-                return now, ""
+                return now, SUCCEEDED
             if plan.status == "unreachable":
-                return now, plan.message or "goal unreachable on the current map"
+                return now, Outcome(FailureCode.UNREACHABLE, plan.message or "goal unreachable on the current map")
             if not plan.action:
                 raise RuntimeError(f"local planner {type(local).__name__} answered 'move' without an action")
             now = self._act(episode, Action(plan.action), now, r)
-        return now, f"goal not reached after {self.limits.max_local_steps} moves"
+        return now, Outcome(FailureCode.NOT_REACHED, f"goal not reached after {self.limits.max_local_steps} moves")
 
     def _interaction_action(self, decision: Decision, now: _Perception) -> Action:
         mask = None
@@ -142,25 +170,25 @@ class EpisodeRunner:
 
     def _execute(
         self, episode: EpisodeSpec, decision: Decision, markers: MarkerSet | None, now: _Perception, r: EpisodeResult
-    ) -> tuple[_Perception, bool, str]:
-        """Execute a non-stop decision; returns (perception, succeeded, feedback)."""
+    ) -> tuple[_Perception, Outcome]:
+        """Execute a non-stop decision; returns the new perception and how it went."""
         if decision.kind == "marker":
             if markers is None or decision.marker_id not in markers.markers:
-                return now, False, f"marker {decision.marker_id} is not on the current view"
+                return now, Outcome(FailureCode.MARKER_NOT_IN_VIEW, f"marker {decision.marker_id} is not on the current view")
             x, y, _ = markers.world_point(int(decision.marker_id))
-            now, feedback = self._navigate(episode, NavigationGoal(point=(x, y)), now, r)
-            return now, not feedback, feedback
+            return self._navigate(episode, NavigationGoal(point=(x, y)), now, r)
         if decision.kind == "navigate":
-            now, feedback = self._navigate(episode, NavigationGoal(category=decision.target), now, r)
-            return now, not feedback, feedback
+            return self._navigate(episode, NavigationGoal(category=decision.target), now, r)
         if decision.kind == "base_action":
             now = self._act(episode, Action(str(decision.action)), now, r)
         elif decision.kind == "interaction":
             now = self._act(episode, self._interaction_action(decision, now), now, r)
         else:
             raise ValueError(f"unknown decision kind {decision.kind!r}")
-        ok = now.observation.last_action_success
-        return now, ok, "" if ok else now.observation.last_action_message or "action failed"
+        observation = now.observation
+        if observation.last_action_success:
+            return now, SUCCEEDED
+        return now, Outcome(observation.last_action_failure, observation.last_action_message or "action failed")
 
     # -- the loop ----------------------------------------------------------------------
 
@@ -206,7 +234,7 @@ class EpisodeRunner:
         index = 0
         self.hook.step_episode_start(run=self.run, episode=episode, observation=observation)
         now = self._perceive(observation)
-        feedback = ""
+        outcome = SUCCEEDED
         history: list[Decision] = []
         while True:
             if r.steps >= self.limits.max_steps:
@@ -234,29 +262,28 @@ class EpisodeRunner:
                 rendered_map=rendered,
                 segmentation=now.segmentation,
                 history=list(history),
-                feedback=feedback,
+                failure=outcome.failure,
+                feedback=outcome.feedback,
                 step=r.steps,
             )
             asked = time.perf_counter()
-            decision = s.planner.decide(planner_input)
-            if not decision.latency_ms:  # planners that do not time themselves are timed here
-                decision.latency_ms = (time.perf_counter() - asked) * 1000.0
+            reply = s.planner.decide(planner_input)
+            latency_ms = reply.latency_ms
+            if latency_ms is None:  # planners that do not time themselves are timed here
+                latency_ms = (time.perf_counter() - asked) * 1000.0
+            decision = reply.decision
             r.planner_calls += 1
-            r.planner_latency_ms += decision.latency_ms
-            r.tokens_in += decision.tokens_in
-            r.tokens_out += decision.tokens_out
-            r.parse_failures += int(decision.parse_failed)
+            r.planner_latency_ms += latency_ms
+            r.tokens_in += reply.tokens_in
+            r.tokens_out += reply.tokens_out
+            r.parse_failures += int(reply.parse_failed)
             history.append(decision)
-            self.hook.step_after_decision(run=self.run, episode=episode, planner_input=planner_input, decision=decision)
+            self.hook.step_after_decision(run=self.run, episode=episode, planner_input=planner_input, reply=reply)
             if decision.kind == "stop":
-                feedback = ""
+                outcome = SUCCEEDED
+            else:
+                now, outcome = self._execute(episode, decision, markers, now, r)
+            if ends_subgoal(subgoal, decision, outcome.succeeded):
                 index += 1
                 if index >= len(subgoals):
-                    return "stop"
-                continue
-            now, ok, feedback = self._execute(episode, decision, markers, now, r)
-            if ok and decision.completes_subgoal:
-                index += 1
-                if subgoals and index >= len(subgoals):
-                    return "subgoals_done"
-
+                    return "stop" if decision.kind == "stop" else "subgoals_done"

@@ -48,24 +48,39 @@ def prepare(
     return plugins, validate_stages(loaded, plugins.stages)
 
 
-def build_stages(recipe: Recipe, plugins: Plugins, kinds: Sequence[str] = STAGE_KINDS) -> Stages:
+def build_stages(recipe: Recipe, plugins: Plugins) -> Stages:
     """Build the recipe's stages in order; each factory sees the stages built before it."""
-    types = {kind: (config.type if (config := recipe.stage(kind)) else None) for kind in STAGE_KINDS}
-    context = BuildContext(seed=recipe.seed, recipe_name=recipe.name, stage_types=types)
+    return Stages(**_build(recipe, plugins, STAGE_KINDS))
+
+
+def build_environment(recipe: Recipe, plugins: Plugins) -> Any:
+    """Build the recipe's environment alone (to list its episodes)."""
+    return _build(recipe, plugins, ["environment"])["environment"]
+
+
+def _build(recipe: Recipe, plugins: Plugins, kinds: Sequence[str]) -> dict[str, Any]:
+    configs = {kind: recipe.stage(kind) for kind in STAGE_KINDS}
+    specs = {kind: plugins.stages.get(kind, config.type) for kind, config in configs.items() if config is not None}
+    context = BuildContext(
+        seed=recipe.seed,
+        recipe_name=recipe.name,
+        registry=plugins.stages,
+        stage_types={kind: config.type if config else None for kind, config in configs.items()},
+        stage_params={kind: spec.params.model_validate(configs[kind].params) for kind, spec in specs.items()},
+    )
     for kind in STAGE_KINDS:
-        config = recipe.stage(kind)
-        if config is None or kind not in kinds:
+        if kind not in specs or kind not in kinds:
             continue
-        spec = plugins.stages.get(kind, config.type)
-        stage = spec.build(spec.params.model_validate(config.params), context)
+        spec = specs[kind]
+        stage = spec.build(context.stage_params[kind], context)
         missing = [m for m in protocol_methods(kind) if not callable(getattr(stage, m, None))]
         if missing:
             raise TypeError(
-                f"{kind} '{config.type}' (plugin {spec.plugin}) built a {type(stage).__name__} "
+                f"{kind} '{spec.name}' (plugin {spec.plugin}) built a {type(stage).__name__} "
                 f"without the method(s) {', '.join(missing)} of the {kind} protocol"
             )
         context.stages[kind] = stage
-    return Stages(**context.stages)
+    return context.stages
 
 
 def close_stages(stages: Stages) -> None:
@@ -230,11 +245,16 @@ def run_recipe(
     recipe = loaded.recipe
     in_process = recipe.run.workers == 1
     # Build before touching the run folder: a stage that cannot be built leaves nothing behind.
-    stages = build_stages(recipe, plugins) if in_process else build_stages(recipe, plugins, ["environment"])
+    stages = build_stages(recipe, plugins) if in_process else None
     try:
-        episodes = _select(stages.environment.episodes(), recipe)
-        if not in_process:
-            close_stages(stages)
+        if stages is not None:
+            episodes = _select(stages.environment.episodes(), recipe)
+        else:
+            environment = build_environment(recipe, plugins)
+            try:
+                episodes = _select(environment.episodes(), recipe)
+            finally:
+                environment.close()
         folder = RunFolder(recipe.out_dir)
         distributions = [info.distribution for info in plugins.infos]
         folder.prepare(loaded.to_dict(), provenance(distributions, list(argv)), resume=resume, overwrite=overwrite)
@@ -245,14 +265,14 @@ def run_recipe(
             log.removeHandler(handler)
             handler.close()
     finally:
-        if in_process:
+        if stages is not None:
             close_stages(stages)
 
 
 def _run_episodes(
     plugins: Plugins,
     loaded: LoadedRecipe,
-    stages: Stages,
+    stages: Stages | None,
     folder: RunFolder,
     episodes: list[EpisodeSpec],
     fail_fast: bool,
@@ -269,7 +289,7 @@ def _run_episodes(
     plugins.hook.step_run_start(run=run)
     try:
         with graceful_interrupt() as stop:
-            if recipe.run.workers == 1:
+            if stages is not None:
                 results = _run_here(EpisodeRunner(stages, plugins.hook, run, _limits(recipe)), recipe, todo, stop)
             else:
                 results = _run_in_workers(loaded, plugins, folder.path, todo, stop)

@@ -11,9 +11,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
 
+from pydantic import BaseModel
+
 from .types import (
     Action,
-    Decision,
     EpisodeSpec,
     GoalStatus,
     LocalPlan,
@@ -21,11 +22,13 @@ from .types import (
     NavigationGoal,
     Observation,
     PlannerInput,
+    PlannerReply,
     RenderedMap,
     Segmentation,
     SemanticMap,
     Subgoal,
 )
+from .vocabulary import Vocabulary
 
 #: Stage kinds in build order; earlier stages are visible to later factories.
 STAGE_KINDS: tuple[str, ...] = (
@@ -43,24 +46,42 @@ STAGE_KINDS: tuple[str, ...] = (
 REQUIRED_STAGES: frozenset[str] = frozenset({"environment", "planner"})
 
 
+class StageCatalogue(Protocol):
+    """The registered stages, as a factory sees them (a :class:`~step_framework.registry.StageRegistry`)."""
+
+    def get(self, kind: str, name: str, where: str = "") -> Any:
+        """The ``StageSpec`` of stage ``name`` of ``kind``; a UserError if there is none."""
+
+
 @dataclass
 class BuildContext:
     """What a stage factory may use besides its params.
 
+    The runner fills every field before the first factory runs, except ``stages``, which
+    grows as stages are built. A factory that needs another stage's settings reads
+    ``stage_params`` (available for every kind, whatever the build order), and one that
+    builds a stage inside itself (a wrapper) looks it up in ``registry``.
+
     Attributes:
         seed: the recipe's seed.
-        stages: the stages built so far, by kind (the environment is always first).
         recipe_name: the recipe's ``name``.
-        stage_types: the registered name the recipe gives each stage kind (None when off),
-            so a factory can check at build time a stage that is built after it.
-        extras: free-form values a runner passes to factories (e.g. a device string).
+        registry: every registered stage, to build nested stages with.
+        stage_types: the registered name the recipe gives each stage kind (None when off).
+        stage_params: the validated params of each stage kind the recipe turns on.
+        stages: the stages built so far, by kind (the environment is always first).
     """
 
     seed: int
-    stages: dict[str, Any] = field(default_factory=dict)
     recipe_name: str = ""
+    registry: StageCatalogue | None = None
     stage_types: dict[str, str | None] = field(default_factory=dict)
-    extras: dict[str, Any] = field(default_factory=dict)
+    stage_params: dict[str, BaseModel] = field(default_factory=dict)
+    stages: dict[str, Any] = field(default_factory=dict)
+
+    def vocabulary(self) -> Vocabulary | None:
+        """The built environment's household facts (None before it is built)."""
+        environment = self.stages.get("environment")
+        return environment.vocabulary() if environment is not None else None
 
 
 class StageBase:
@@ -80,9 +101,10 @@ class Environment(Protocol):
     def episodes(self) -> list[EpisodeSpec]:
         """The split's episodes in a fixed order."""
 
-    def categories(self) -> tuple[str, ...]:
-        """The benchmark's category vocabulary (objects, receptacles, structure such as
-        ``Floor``, ``Carpet``, ``Wall``), in a fixed order; segmenters and mappers use it."""
+    def vocabulary(self) -> Vocabulary:
+        """The benchmark's household facts: categories in a fixed order and what they afford.
+
+        The one source every other stage reads (segmenters, mappers, decomposers, planners)."""
 
     def reset(self, episode: EpisodeSpec) -> Observation:
         """Load the episode's scene and return the first observation."""
@@ -140,7 +162,7 @@ class Planner(Protocol):
 
     def reset(self, episode: EpisodeSpec) -> None: ...
 
-    def decide(self, planner_input: PlannerInput) -> Decision: ...
+    def decide(self, planner_input: PlannerInput) -> PlannerReply: ...
 
 
 @runtime_checkable

@@ -10,11 +10,61 @@ arrays are row-major (row, col).
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any, Literal, TypeVar
 
 import numpy as np
+
+R = TypeVar("R")
+
+# --------------------------------------------------------------------------- serialisation
+
+
+def _jsonable(value: Any) -> Any:
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return record_to_dict(value)
+    if isinstance(value, enum.Enum):
+        return value.value
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def record_to_dict(record: Any) -> dict[str, Any]:
+    """A record's JSON-ready fields: the one serialisation every record here uses.
+
+    Fields marked ``metadata={"serialize": False}`` (arrays, masks) are left out; enums become
+    their values, tuples lists, nested records dicts.
+    """
+    return {
+        f.name: _jsonable(getattr(record, f.name))
+        for f in dataclasses.fields(record)
+        if f.metadata.get("serialize", True)
+    }
+
+
+def record_from_dict(cls: type[R], data: dict[str, Any]) -> R:
+    """The record of type ``cls`` from :func:`record_to_dict`'s output; unknown keys are ignored."""
+    known = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    return cls(**{k: v for k, v in data.items() if k in known})
+
+
+class Record:
+    """Mixin: ``to_dict``/``from_dict`` through :func:`record_to_dict`/:func:`record_from_dict`."""
+
+    def to_dict(self) -> dict[str, Any]:
+        return record_to_dict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Any:
+        return record_from_dict(cls, data)
+
 
 # --------------------------------------------------------------------------- actions
 
@@ -41,28 +91,51 @@ class Interaction(str, enum.Enum):
     SLICE = "SliceObject"
 
 
-STOP = "Stop"
+class FailureCode(str, enum.Enum):
+    """Why an action or a decision failed: the machine-readable twin of the human message.
+
+    Stages branch on these codes, never on message text. Environments report the first
+    group through :attr:`Observation.last_action_failure`; the loop adds the last group for
+    decisions the local planner could not carry out.
+    """
+
+    BLOCKED = "blocked"  # something is in the way of a move
+    PITCH_LIMIT = "pitch_limit"  # the camera cannot tilt further
+    UNKNOWN_ACTION = "unknown_action"  # the environment has no such action
+    NO_TARGET = "no_target"  # the interaction names no valid instance
+    NOT_INTERACTABLE = "not_interactable"  # the target does not afford this interaction
+    NOT_VISIBLE = "not_visible"  # the target is not in view
+    OUT_OF_REACH = "out_of_reach"  # the target is too far away
+    HANDS_FULL = "hands_full"  # already holding something
+    NOT_HELD = "not_held"  # needs a held object (or a held tool) and there is none
+    TARGET_HELD = "target_held"  # the target is the held object itself
+    INSIDE_CLOSED = "inside_closed"  # the target is inside something closed
+    CLOSED = "closed"  # the receptacle is closed
+    OPEN = "open"  # the target must be closed first
+    NO_ROOM = "no_room"  # no free place in/on the receptacle
+    NOT_STANDING = "not_standing"  # a movable receptacle must stand somewhere first
+    ALREADY = "already"  # the target already is in the requested state
+    UNREACHABLE = "unreachable"  # the local planner finds no path to the goal
+    NOT_REACHED = "not_reached"  # the local planner ran out of moves before the goal
+    MARKER_NOT_IN_VIEW = "marker_not_in_view"  # the chosen marker is not on the current view
 
 
 @dataclass(frozen=True)
-class Action:
+class Action(Record):
     """One low-level action sent to the environment.
 
-    ``name`` is a :class:`BaseAction` or :class:`Interaction` value, or ``"Stop"``. An
-    interaction names its target by instance id, by a boolean pixel mask over the last
-    observation, or both; the environment decides whether the target is valid.
+    ``name`` is a :class:`BaseAction` or :class:`Interaction` value. An interaction names its
+    target by instance id, by a boolean pixel mask over the last observation, or both; the
+    environment decides whether the target is valid.
     """
 
     name: str
     object_id: int | None = None
-    mask: np.ndarray | None = field(default=None, compare=False, repr=False)
+    mask: np.ndarray | None = field(default=None, compare=False, repr=False, metadata={"serialize": False})
 
     @property
     def is_interaction(self) -> bool:
         return self.name in INTERACTION_NAMES
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"name": self.name, "object_id": self.object_id}
 
 
 BASE_ACTION_NAMES = frozenset(a.value for a in BaseAction)
@@ -73,7 +146,7 @@ INTERACTION_NAMES = frozenset(a.value for a in Interaction)
 
 
 @dataclass(frozen=True)
-class Pose2D:
+class Pose2D(Record):
     """Agent pose on the floor plane: position in metres, heading in degrees.
 
     Heading 0 points along world +x, 90 along +y (counter-clockwise, seen from above).
@@ -82,9 +155,6 @@ class Pose2D:
     x: float
     y: float
     heading_deg: float
-
-    def to_dict(self) -> dict[str, float]:
-        return {"x": self.x, "y": self.y, "heading_deg": self.heading_deg}
 
 
 @dataclass
@@ -103,7 +173,9 @@ class Observation:
         held_object: category of the held object, or None.
         held_object_id: instance id of the held object (in ``instance_ids``), or None.
         last_action_success: whether the previous action succeeded (True after reset).
-        last_action_message: the environment's message for the previous action ('' if none).
+        last_action_failure: why it failed (None when it succeeded); stages branch on this.
+        last_action_message: the environment's words for the previous action, for people
+            ('' if none); never parsed by stages.
         camera_pitch_deg: downward pitch of the camera (positive looks down).
         step: number of low-level actions taken so far in the episode.
         info: environment-specific extras (never required by other stages).
@@ -119,6 +191,7 @@ class Observation:
     held_object: str | None = None
     held_object_id: int | None = None
     last_action_success: bool = True
+    last_action_failure: FailureCode | None = None
     last_action_message: str = ""
     camera_pitch_deg: float = 0.0
     step: int = 0
@@ -196,6 +269,8 @@ class SemanticMap:
         origin: world (x, y) of cell (0, 0)'s corner.
         agent_pose: the agent's pose when the map was last updated.
         trajectory: past agent positions (world x, y).
+        visited: optional H×W bool mask of the cells the agent has stood on (known free, so
+            local planners may plan through them even where the map saw an obstacle).
     """
 
     grid: np.ndarray
@@ -205,7 +280,6 @@ class SemanticMap:
     agent_pose: Pose2D
     trajectory: list[tuple[float, float]] = field(default_factory=list)
     visited: np.ndarray | None = None
-    collisions: np.ndarray | None = None
 
     OBSTACLE = 0
     EXPLORED = 1
@@ -268,7 +342,7 @@ class RenderedMap:
 
 
 @dataclass(frozen=True)
-class Subgoal:
+class Subgoal(Record):
     """One step of a decomposed instruction, e.g. ``Subgoal("navigate", "Apple")``.
 
     ``action`` is one of navigate, pickup, put, open, close, toggle_on, toggle_off, slice,
@@ -280,18 +354,6 @@ class Subgoal:
     target: str | None = None
     receptacle: str | None = None
     text: str = ""
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "action": self.action,
-            "target": self.target,
-            "receptacle": self.receptacle,
-            "text": self.text,
-        }
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> Subgoal:
-        return cls(**data)
 
 
 #: The interaction that carries out each primitive subgoal action (navigate needs none).
@@ -307,7 +369,7 @@ SUBGOAL_INTERACTIONS: dict[str, str] = {
 
 
 @dataclass(frozen=True)
-class EpisodeSpec:
+class EpisodeSpec(Record):
     """One task of a split: what to do and where, plus what the benchmark knows about it.
 
     Attributes:
@@ -330,9 +392,15 @@ class EpisodeSpec:
     seed: int = 0
     info: dict[str, Any] = field(default_factory=dict, hash=False, compare=False)
 
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> EpisodeSpec:
+        spec = record_from_dict(cls, data)
+        subgoals = tuple(s if isinstance(s, Subgoal) else Subgoal.from_dict(s) for s in spec.subgoals)
+        return dataclasses.replace(spec, subgoals=subgoals)
+
 
 @dataclass(frozen=True)
-class GoalStatus:
+class GoalStatus(Record):
     """How far the episode's goal conditions are met right now."""
 
     conditions_met: int
@@ -364,8 +432,8 @@ class PlannerInput:
         rendered_map: the Annotated Semantic Map (None without a renderer).
         segmentation: the segmentation of ``observation`` (None without a segmenter).
         history: decisions taken so far in this episode, oldest first.
-        feedback: what happened to the previous decision, e.g. the local planner's
-            "unreachable" message or a failed interaction's message ('' if it went fine).
+        failure: why the previous decision failed (None if it went fine or there was none).
+        feedback: the same in words, for prompts and people ('' if it went fine).
         episode: the episode being run.
         step: low-level actions taken so far.
     """
@@ -382,13 +450,14 @@ class PlannerInput:
     rendered_map: RenderedMap | None = None
     segmentation: Segmentation | None = None
     history: list[Decision] = field(default_factory=list)
+    failure: FailureCode | None = None
     feedback: str = ""
     step: int = 0
 
 
-@dataclass
-class Decision:
-    """What the planner chose, with its reasoning and cost.
+@dataclass(frozen=True)
+class Decision(Record):
+    """What the planner chose: one of the paper's decisions (eq. 8).
 
     ``kind`` selects which field carries the choice:
 
@@ -399,8 +468,9 @@ class Decision:
     * ``navigate``: walk towards the mapped cells of category ``target`` (local planner);
     * ``stop``: the current subgoal is done (the episode ends after the last one).
 
-    ``completes_subgoal`` asks the loop to advance to the next subgoal once the choice has
-    been executed successfully.
+    A subgoal ends in one of two ways, both decided by :func:`ends_subgoal`: the planner
+    says ``stop``, or the interaction the subgoal names (:data:`SUBGOAL_INTERACTIONS`)
+    succeeds.
     """
 
     kind: DecisionKind
@@ -409,13 +479,6 @@ class Decision:
     target: str | None = None
     target_id: int | None = None
     target_pixel: tuple[int, int] | None = None
-    completes_subgoal: bool = False
-    reasoning: str = ""
-    raw_text: str = ""
-    parse_failed: bool = False
-    tokens_in: int = 0
-    tokens_out: int = 0
-    latency_ms: float = 0.0
 
     def describe(self) -> str:
         """Short human-readable form, e.g. ``marker 7`` or ``PickupObject Apple``."""
@@ -429,22 +492,50 @@ class Decision:
             return f"navigate {self.target}"
         return "stop"
 
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "kind": self.kind,
-            "marker_id": self.marker_id,
-            "action": self.action,
-            "target": self.target,
-            "target_id": self.target_id,
-            "target_pixel": list(self.target_pixel) if self.target_pixel else None,
-            "completes_subgoal": self.completes_subgoal,
-            "reasoning": self.reasoning,
-            "raw_text": self.raw_text,
-            "parse_failed": self.parse_failed,
-            "tokens_in": self.tokens_in,
-            "tokens_out": self.tokens_out,
-            "latency_ms": self.latency_ms,
-        }
+
+def ends_subgoal(subgoal: Subgoal | None, decision: Decision, succeeded: bool) -> bool:
+    """Whether ``decision`` finishes ``subgoal``: a stop, or the subgoal's own interaction done."""
+    if decision.kind == "stop":
+        return True
+    return (
+        succeeded
+        and subgoal is not None
+        and decision.kind == "interaction"
+        and SUBGOAL_INTERACTIONS.get(subgoal.action) == decision.action
+    )
+
+
+@dataclass(frozen=True)
+class PlannerReply(Record):
+    """One planner call: the decision, the reasoning behind it, and what the call cost.
+
+    Attributes:
+        decision: the choice.
+        reasoning: the chain of thought that led to it ('' if the planner writes none).
+        raw_text: the model's whole answer, as generated ('' for planners without one).
+        parse_failed: the answer could not be read and ``decision`` is a fallback.
+        tokens_in: prompt tokens (0 for planners without a model).
+        tokens_out: generated tokens.
+        latency_ms: how long the call took, if the planner timed itself (the loop times
+            the call when it is None).
+    """
+
+    decision: Decision
+    reasoning: str = ""
+    raw_text: str = ""
+    parse_failed: bool = False
+    tokens_in: int = 0
+    tokens_out: int = 0
+    latency_ms: float | None = None
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> PlannerReply:
+        reply = record_from_dict(cls, data)
+        decision = reply.decision
+        if isinstance(decision, dict):
+            pixel = decision.get("target_pixel")
+            decision = Decision.from_dict({**decision, "target_pixel": tuple(pixel) if pixel else None})
+        return dataclasses.replace(reply, decision=decision)
 
 
 @dataclass(frozen=True)
@@ -478,7 +569,7 @@ class LocalPlan:
 
 
 @dataclass
-class EpisodeResult:
+class EpisodeResult(Record):
     """One finished episode, as written to ``results.jsonl``."""
 
     episode_id: str
@@ -500,11 +591,3 @@ class EpisodeResult:
     duration_s: float = 0.0
     error: str | None = None
     extra: dict[str, Any] = field(default_factory=dict)
-
-    def to_dict(self) -> dict[str, Any]:
-        return dict(self.__dict__)
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> EpisodeResult:
-        known = {k: v for k, v in data.items() if k in cls.__dataclass_fields__}
-        return cls(**known)

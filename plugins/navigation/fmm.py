@@ -202,8 +202,6 @@ class FmmLocalPlanner(StageBase):
         if semantic_map.visited is not None and semantic_map.visited.shape == goal_cells.shape:
             visited |= np.asarray(semantic_map.visited[rs, cs]).astype(bool)
         free |= visited
-        if semantic_map.collisions is not None and semantic_map.collisions.shape == goal_cells.shape:
-            free &= ~np.asarray(semantic_map.collisions[rs, cs]).astype(bool)
         free &= ~bumped
         # The agent stands where it is: its own cells are free, and around it only what it
         # actually sees or bumped into blocks (not the dilation), so it can always step away.

@@ -18,7 +18,7 @@ integer (u, v), and a world point maps to the pixel it is drawn in.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 
 import cv2
 import numpy as np
@@ -54,9 +54,11 @@ def world_to_pixel_affine(
 class AsmRenderer(StageBase):
     """Renders a :class:`SemanticMap` into the image the planner sees."""
 
-    def __init__(self, params: AsmParams) -> None:
+    def __init__(self, params: AsmParams, coarse: Collection[str] = ()) -> None:
+        """``coarse``: the categories finer ones win a cell over (``params.coarse_categories``
+        when set)."""
         self.params = params
-        self._coarse = frozenset(params.coarse_categories)
+        self._coarse = frozenset(params.coarse_categories or coarse)
         self._colour_key: tuple[str, ...] | None = None
         self._lut = np.zeros((CATEGORY, 3), dtype=np.uint8)
         self._font_scale = 0.36 * params.image_px / 480.0
@@ -347,4 +349,5 @@ class AsmRenderer(StageBase):
 
 
 def build(params: AsmParams, context: BuildContext) -> AsmRenderer:
-    return AsmRenderer(params)
+    vocabulary = context.vocabulary()
+    return AsmRenderer(params, vocabulary.large if vocabulary else ())

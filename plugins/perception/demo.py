@@ -38,7 +38,7 @@ def run(environment: str = "synthetic", turns: int = 5, focus: tuple[str, ...] =
     env = None
     if environment in ("synthetic", "sapien_room"):
         scene = synthetic.kitchen()
-        categories = synthetic.KITCHEN_CATEGORIES
+        vocabulary = synthetic.KITCHEN_VOCABULARY
         poses = synthetic.turn_poses(-1.6, -0.4, steps=4, start_deg=180.0) + [Pose2D(-1.6, -0.4, 10.0)]
         if environment == "synthetic":
             observations = [synthetic.render(scene, p) for p in poses[:turns]]
@@ -54,13 +54,14 @@ def run(environment: str = "synthetic", turns: int = 5, focus: tuple[str, ...] =
         spec = load_plugins().stages.get("environment", environment)
         env = spec.build(spec.params(), BuildContext(seed=0))
         episode = env.episodes()[0]
-        categories = tuple(env.categories())
+        vocabulary = env.vocabulary()
         observations = [env.reset(episode)]
         for _ in range(turns - 1):
             observations.append(env.step(Action("RotateLeft")))
     try:
-        segmenter = GtSegmenter(categories)
-        mapper = VoxelMapper(VoxelParams(), categories)
+        categories = vocabulary.categories
+        segmenter = GtSegmenter(categories, vocabulary.traversable)
+        mapper = VoxelMapper(VoxelParams(), categories, vocabulary.structural, vocabulary.traversable)
         prompter = SomPrompter(SomParams())
         best: tuple[int, Observation, Segmentation, MarkerSet] | None = None
         for obs in observations:
@@ -71,7 +72,7 @@ def run(environment: str = "synthetic", turns: int = 5, focus: tuple[str, ...] =
                 best = (len(markers.markers), obs, seg, markers)
         assert best is not None
         present = tuple(f for f in focus if f in semantic_map.categories)
-        rendered = AsmRenderer(AsmParams()).render(semantic_map, focus=present)
+        rendered = AsmRenderer(AsmParams(), vocabulary.large).render(semantic_map, focus=present)
         # the view shown is the one with the most markers; the map has seen every view
         return DemoResult(best[1], best[2], best[3], semantic_map, rendered, present)
     finally:

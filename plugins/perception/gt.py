@@ -6,18 +6,21 @@ id → traversable) and applies them with ``np.take``; no per-instance loop touc
 
 from __future__ import annotations
 
+from collections.abc import Collection
+
 import numpy as np
+
+from step_framework.errors import UserError
 from step_framework.stages import BuildContext, StageBase
 from step_framework.types import Observation, Segmentation
 
 from .params import GtParams
-from .vocabulary import TRAVERSABLE
 
 
 class GtSegmenter(StageBase):
     """Exact per-pixel categories and traversability from ``observation.instance_ids``."""
 
-    def __init__(self, categories: tuple[str, ...], traversable: tuple[str, ...] = TRAVERSABLE) -> None:
+    def __init__(self, categories: tuple[str, ...], traversable: Collection[str]) -> None:
         if not categories:
             raise ValueError("the gt segmenter needs a non-empty category vocabulary")
         self.categories = tuple(categories)
@@ -56,17 +59,16 @@ class GtSegmenter(StageBase):
 
 
 def resolve_categories(explicit: tuple[str, ...], context: BuildContext, stage: str) -> tuple[str, ...]:
-    """``explicit`` if given, else the environment's ``categories()``; a clear error if neither."""
+    """``explicit`` if given, else the environment's vocabulary; a clear error if neither."""
     if explicit:
         return tuple(explicit)
-    env = context.stages.get("environment")
-    if env is not None and hasattr(env, "categories"):
-        return tuple(env.categories())
-    raise ValueError(
-        f"{stage}: no category vocabulary: set params.categories, or use an environment "
-        "that provides categories()"
-    )
+    vocabulary = context.vocabulary()
+    if vocabulary is None:
+        raise UserError(f"{stage}: no category vocabulary", hint="set params.categories, or name an environment")
+    return vocabulary.categories
 
 
 def build(params: GtParams, context: BuildContext) -> GtSegmenter:
-    return GtSegmenter(resolve_categories(params.categories, context, "segmenter 'gt'"), params.traversable)
+    vocabulary = context.vocabulary()
+    traversable = params.traversable or (vocabulary.traversable if vocabulary else ())
+    return GtSegmenter(resolve_categories(params.categories, context, "segmenter 'gt'"), traversable)

@@ -19,18 +19,19 @@ with ``persistence: episode`` the frame is left out so an instance stays missed 
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from typing import Any
 
 import cv2
 import numpy as np
 
+from step_framework.errors import UserError
 from step_framework.stages import BuildContext, StageBase
 from step_framework.types import EpisodeSpec, Observation, Segmentation
 
 from .params import NoisyParams
 
 _MISS, _CONFUSE, _CONFUSE_TO, _BOUNDARY, _FLOOR, _PATCH = range(6)
-_NON_OBJECT = frozenset({"Floor", "Carpet", "Wall", "Door"})
 
 
 def hashed_uniform(keys: np.ndarray, *salt: int) -> np.ndarray:
@@ -49,8 +50,10 @@ def hashed_uniform(keys: np.ndarray, *salt: int) -> np.ndarray:
 class NoisySegmenter(StageBase):
     """Wraps ``base`` and corrupts its segmentation as :class:`NoisyParams` describes."""
 
-    def __init__(self, base: Any, params: NoisyParams, seed: int) -> None:
+    def __init__(self, base: Any, params: NoisyParams, seed: int, structural: Collection[str] = ()) -> None:
+        """``structural`` categories (floor, walls) are never confused with objects."""
         self.base = base
+        self.structural = frozenset(structural)
         self.params = params
         self.seed = int(seed)
         self._episode_seed = 0
@@ -76,7 +79,7 @@ class NoisySegmenter(StageBase):
         class_ids = seg.class_ids.copy()
         traversable = seg.traversable.copy()
         categories = seg.categories
-        object_classes = np.array([i for i, c in enumerate(categories) if c not in _NON_OBJECT], dtype=np.int32)
+        object_classes = np.array([i for i, c in enumerate(categories) if c not in self.structural], dtype=np.int32)
         is_object_class = np.zeros(len(categories) + 1, dtype=bool)  # index -1 → last entry, False
         is_object_class[object_classes] = True
         instances = seg.instance_ids if seg.instance_ids is not None else class_ids + 1
@@ -154,12 +157,10 @@ class NoisySegmenter(StageBase):
 
 
 def build(params: NoisyParams, context: BuildContext) -> NoisySegmenter:
-    registry = context.extras.get("registry")
-    if registry is None:
-        from step_framework.plugins import load_plugins
-
-        registry = load_plugins().stages
-    spec = registry.get("segmenter", params.base, where="segmenter 'noisy' base: ")
+    if context.registry is None:
+        raise UserError("segmenter 'noisy' must be built by the runner (it builds its base from the registry)")
+    spec = context.registry.get("segmenter", params.base, where="segmenter 'noisy' base: ")
     base = spec.build(spec.params.model_validate(params.base_params), context)
     seed = context.seed if params.seed is None else params.seed
-    return NoisySegmenter(base, params, seed)
+    vocabulary = context.vocabulary()
+    return NoisySegmenter(base, params, seed, vocabulary.structural if vocabulary else ())

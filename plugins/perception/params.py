@@ -6,7 +6,6 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from .vocabulary import COARSE, TRAVERSABLE
 
 _CONFIG = ConfigDict(extra="forbid", frozen=True)
 
@@ -18,11 +17,11 @@ class GtParams(BaseModel):
 
     categories: tuple[str, ...] = Field(
         (),
-        description="category vocabulary; empty = the environment's categories() "
-        "(required when the recipe's environment does not provide them)",
+        description="category vocabulary; empty = the environment's vocabulary",
     )
     traversable: tuple[str, ...] = Field(
-        TRAVERSABLE, description="categories whose pixels are walkable (the paper's ground/carpet)"
+        (), description="categories whose pixels are walkable (the paper's ground/carpet); "
+        "empty = the environment's traversable categories"
     )
 
 
@@ -168,6 +167,7 @@ class AsmParams(BaseModel):
         False, description="Object Filtering: draw only the focus categories (task-critical entities)"
     )
     coarse_categories: tuple[str, ...] = Field(
-        COARSE, description="receptacles and furniture; finer categories win a cell over them"
+        (), description="receptacles and furniture; finer categories win a cell over them; "
+        "empty = the environment's large categories"
     )
     layout_iterations: int = Field(20, ge=0, le=2000, description="force-directed label layout iterations")

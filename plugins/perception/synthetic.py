@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from step_framework.types import Observation, Pose2D
+from step_framework.vocabulary import Vocabulary
 
 from .geometry import camera_pose, intrinsics_from_fov, pixel_rays
 
@@ -149,6 +150,16 @@ def distance(a: Pose2D, b: Pose2D) -> float:
 #: The vocabulary of :func:`kitchen` (structure first, then receptacles and objects).
 KITCHEN_CATEGORIES: tuple[str, ...] = (
     "Floor", "Carpet", "Wall", "DiningTable", "CounterTop", "Apple", "Bread", "Fridge", "Mug", "Chair",
+)
+#: What the synthetic kitchen's categories afford (its own small world, not the benchmark's).
+KITCHEN_VOCABULARY = Vocabulary(
+    KITCHEN_CATEGORIES,
+    structural=frozenset({"Floor", "Carpet", "Wall"}),
+    traversable=frozenset({"Floor", "Carpet"}),
+    pickupable=frozenset({"Apple", "Bread", "Mug"}),
+    receptacles=frozenset({"DiningTable", "CounterTop", "Fridge", "Mug"}),
+    openable=frozenset({"Fridge"}),
+    large=frozenset({"Floor", "Carpet", "Wall", "DiningTable", "CounterTop", "Fridge", "Chair"}),
 )
 
 

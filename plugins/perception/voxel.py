@@ -19,6 +19,7 @@ the ``resolution_m`` lattice, is the centre of the middle cell) or anchored at `
 from __future__ import annotations
 
 import math
+from collections.abc import Collection
 
 import numpy as np
 
@@ -27,15 +28,24 @@ from step_framework.types import EpisodeSpec, Observation, Pose2D, Segmentation,
 
 from .geometry import pixel_rays
 from .params import VoxelParams
-from .vocabulary import STRUCTURAL, TRAVERSABLE
 
 
 class VoxelMapper(StageBase):
     """Back-projects RGB-D + segmentation into a (C+2)×H×W uint8 map, in place."""
 
-    def __init__(self, params: VoxelParams, categories: tuple[str, ...] = ()) -> None:
+    def __init__(
+        self,
+        params: VoxelParams,
+        categories: tuple[str, ...] = (),
+        structural: Collection[str] = (),
+        traversable: Collection[str] = (),
+    ) -> None:
+        """``categories`` fixes the map's channels (else the first segmentation's); structural
+        categories get no channel, and pixels of traversable ones are never obstacles."""
         self.params = params
-        self._fixed_categories = tuple(c for c in categories if c not in STRUCTURAL)
+        self.structural = frozenset(structural)
+        self.traversable = frozenset(traversable)
+        self._fixed_categories = tuple(c for c in categories if c not in self.structural)
         self.map: SemanticMap | None = None
         self._rays_key: tuple | None = None
         self._rx = self._ry = np.zeros(0, dtype=np.float32)
@@ -96,7 +106,7 @@ class VoxelMapper(StageBase):
             for i, name in enumerate(seg_categories):
                 if name in where:
                     lut[i] = 2 + where[name]
-                solid[i] = name not in TRAVERSABLE
+                solid[i] = name not in self.traversable
             self._lut, self._solid, self._lut_key = lut, solid, seg_categories
         return self._lut, self._solid
 
@@ -156,7 +166,7 @@ class VoxelMapper(StageBase):
         if self.map is None:
             categories = self._fixed_categories
             if not categories and segmentation is not None:
-                categories = tuple(c for c in segmentation.categories if c not in STRUCTURAL)
+                categories = tuple(c for c in segmentation.categories if c not in self.structural)
                 self._fixed_categories = categories
             self.map = self._new_map(observation.pose, categories)
         m = self.map
@@ -231,8 +241,9 @@ class VoxelMapper(StageBase):
 
 
 def build(params: VoxelParams, context: BuildContext) -> VoxelMapper:
-    categories = tuple(params.categories)
-    env = context.stages.get("environment")
-    if not categories and env is not None and hasattr(env, "categories"):
-        categories = tuple(env.categories())
-    return VoxelMapper(params, categories)
+    vocabulary = context.vocabulary()
+    if vocabulary is None:
+        return VoxelMapper(params, tuple(params.categories))
+    return VoxelMapper(
+        params, tuple(params.categories) or vocabulary.categories, vocabulary.structural, vocabulary.traversable
+    )

@@ -5,7 +5,9 @@ from __future__ import annotations
 from step_framework.stages import BuildContext, StageBase
 from step_framework.types import EpisodeSpec, Subgoal
 
-from .language import Lexicon, default_lexicon, parse, parse_step
+from step_framework.errors import UserError
+
+from .language import Lexicon, parse, parse_step
 from .params import RulesParams
 from .subgoals import expand
 
@@ -34,7 +36,7 @@ class RulesDecomposer(StageBase):
 
     def _from_goal(self, text: str) -> list[Subgoal]:
         task = parse(text, self.lexicon)
-        return expand(task) if task else []
+        return expand(task, self.lexicon.vocabulary) if task else []
 
     def _from_steps(self, sentences: list[str]) -> list[Subgoal]:
         out: list[Subgoal] = []
@@ -53,6 +55,8 @@ def build_oracle(params: object, context: BuildContext) -> OracleDecomposer:
 
 def build_rules(params: RulesParams, context: BuildContext) -> RulesDecomposer:
     """Factory registered as task_decomposer ``rules``; uses the environment's vocabulary."""
-    env = context.stages.get("environment")
-    categories = env.categories() if env is not None and hasattr(env, "categories") else None
-    return RulesDecomposer(params, default_lexicon(categories))
+    vocabulary = context.vocabulary()
+    if vocabulary is None:
+        raise UserError("task_decomposer 'rules' needs an environment to read its vocabulary from",
+                        hint="name an environment in the recipe")
+    return RulesDecomposer(params, Lexicon(vocabulary))

@@ -2,17 +2,19 @@
 
 :func:`parse` turns an instruction such as "Rinse a mug and put it in the cabinet" into a
 :class:`TaskParse` (task type, object, receptacles, lamp, sliced). Object phrases come from
-the environment's synonym table when it is installed (``step_plugins.sapien_env.instructions``)
-plus CamelCase splits of every category in the vocabulary; the longest phrase wins.
+the environment's vocabulary (its phrases and plurals) plus CamelCase splits of every category;
+the longest phrase wins. What the task's tools are (the microwave of heat, the sink and faucet
+of clean) is read from the vocabulary's expansions, and lamps from its ``lamps``.
 """
 
 from __future__ import annotations
 
 import re
-from collections.abc import Callable, Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
 from step_framework.types import Subgoal
+from step_framework.vocabulary import Vocabulary
 
 #: Extra paraphrase phrases (beyond the environment's synonym table) -> category.
 EXTRA_PHRASES: dict[str, str] = {
@@ -53,9 +55,6 @@ SLICE_WORDS = ("sliced", "slice of", "slices of", "piece of", "pieces of", "cut 
 PUT_WORDS = ("put", "place", "set", "drop", "move", "bring", "carry", "deliver", "leave", "store", "deposit", "take")
 WITH_WORDS = ("with", "containing", "holding", "that has", "which has", "carrying")
 
-LAMP_CATEGORIES = ("FloorLamp", "DeskLamp")
-HEATER, COOLER, WASHER, FAUCET = "Microwave", "Fridge", "Sink", "Faucet"
-DEFAULT_KNIFE = "Knife"
 
 
 @dataclass(frozen=True)
@@ -107,27 +106,29 @@ def _singular_forms(phrase: str) -> list[str]:
     return forms
 
 
-class Lexicon:
-    """Phrase -> category over a vocabulary, matched longest phrase first on word boundaries."""
+def _plural(phrase: str, irregular: Mapping[str, str]) -> str:
+    if phrase in irregular:
+        return irregular[phrase]
+    return phrase + ("es" if phrase.endswith(("s", "x", "ch", "sh", "o")) else "s")
 
-    def __init__(
-        self,
-        categories: Iterable[str],
-        phrases: dict[str, str] | None = None,
-        plural: Callable[[str], str] | None = None,
-    ) -> None:
-        self.categories = tuple(categories)
+
+class Lexicon:
+    """Phrase -> category over an environment's vocabulary, matched longest phrase first."""
+
+    def __init__(self, vocabulary: Vocabulary) -> None:
+        self.vocabulary = vocabulary
+        self.categories = vocabulary.categories
         known = set(self.categories)
         table: dict[str, str] = {}
         for category in self.categories:
             table[split_camel(category)] = category
             table[category.lower()] = category
-        for phrase, category in {**EXTRA_PHRASES, **(phrases or {})}.items():
+        for phrase, category in {**EXTRA_PHRASES, **vocabulary.phrases}.items():
             if category in known:
                 table[phrase.lower()] = category
         self.table: dict[str, str] = {}
         for phrase, category in table.items():
-            for form in _singular_forms(phrase) + ([plural(phrase)] if plural else []):
+            for form in _singular_forms(phrase) + [_plural(phrase, vocabulary.plurals)]:
                 self.table.setdefault(form, category)
             self.table[phrase] = category
         ordered = sorted(self.table, key=len, reverse=True)
@@ -144,15 +145,6 @@ class Lexicon:
             phrase = match.group(1)
             found.append(Mention(match.start(1), match.end(1), self.table[phrase], phrase))
             position = match.end(1)
-
-
-def default_lexicon(categories: Iterable[str] | None = None) -> Lexicon:
-    """The lexicon over ``categories`` with the environment's synonyms when installed."""
-    try:
-        from step_plugins.sapien_env import instructions, vocabulary
-    except ImportError:
-        return Lexicon(tuple(categories or ()))
-    return Lexicon(tuple(categories or vocabulary.CATEGORIES), dict(instructions.PHRASES), instructions.plural)
 
 
 def _has(text: str, words: Iterable[str]) -> bool:
@@ -189,22 +181,24 @@ def parse(instruction: str, lexicon: Lexicon) -> TaskParse | None:
     if not mentions:
         return None
     sliced = _has(text, SLICE_WORDS)
-    lamps = [m for m in mentions if m.category in LAMP_CATEGORIES]
+    vocabulary = lexicon.vocabulary
+    lamps = [m for m in mentions if m.category in vocabulary.lamps]
     # Words that only name a tool ("in the microwave", "in the sink") are not task objects.
     if lamps and (_has(text, LOOK_WORDS) or _has(text, ("turn on", "switch on", "light", "lamp"))):
-        others = _distinct([m for m in mentions if m.category not in LAMP_CATEGORIES])
+        others = _distinct([m for m in mentions if m.category not in vocabulary.lamps])
         if others:
             return TaskParse("look_at_obj_in_light", obj=others[0].category, lamp=lamps[0].category, sliced=sliced)
 
     modifier = None
     if _has(text, HEAT_WORDS) or text.startswith(" microwave "):
-        modifier, tool = "heat", HEATER
+        modifier = "heat"
     elif _has(text, COOL_WORDS):
-        modifier, tool = "cool", COOLER
+        modifier = "cool"
     elif _has(text, CLEAN_WORDS):
-        modifier, tool = "clean", WASHER
+        modifier = "clean"
     if modifier is not None:
-        objects = _distinct([m for m in mentions if m.category not in (tool, FAUCET)])
+        tool = vocabulary.station(modifier)  # where the object goes: the microwave of heat
+        objects = _distinct([m for m in mentions if m.category not in vocabulary.tools(modifier)])
         if not objects:
             return None
         if len(objects) > 1:

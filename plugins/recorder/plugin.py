@@ -32,7 +32,7 @@ def step_episode_start(run: Any, episode: Any, observation: Any) -> None:
 
 
 @hookimpl
-def step_after_decision(run: Any, episode: Any, planner_input: Any, decision: Any) -> None:
+def step_after_decision(run: Any, episode: Any, planner_input: Any, reply: Any) -> None:
     if not _recording(run):
         return
     from .recorder import EpisodeRecording, compose
@@ -40,7 +40,7 @@ def step_after_decision(run: Any, episode: Any, planner_input: Any, decision: An
     recording = _OPEN.get(episode.episode_id)
     if recording is None:
         recording = _OPEN[episode.episode_id] = EpisodeRecording(run.episode_dir(episode.episode_id))
-    recording.add(compose(planner_input, decision, recording.frames))
+    recording.add(compose(planner_input, reply, recording.frames))
 
 
 @hookimpl

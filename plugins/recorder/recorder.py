@@ -15,7 +15,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from step_framework.types import Decision, PlannerInput
+from step_framework.types import PlannerInput, PlannerReply
 
 PANEL_HEIGHT = 360
 TEXT_WIDTH = 480
@@ -56,7 +56,7 @@ def _text_panel(lines: list[str], height: int, width: int) -> np.ndarray:
     return panel
 
 
-def compose(planner_input: PlannerInput, decision: Decision, index: int) -> np.ndarray:
+def compose(planner_input: PlannerInput, reply: PlannerReply, index: int) -> np.ndarray:
     """One RGB frame: view with markers | semantic map | reasoning and decision."""
     view = planner_input.prompted_view if planner_input.prompted_view is not None else planner_input.observation.rgb
     rendered = planner_input.rendered_map.image if planner_input.rendered_map is not None else None
@@ -70,7 +70,7 @@ def compose(planner_input: PlannerInput, decision: Decision, index: int) -> np.n
     ]
     if planner_input.feedback:
         header.append(f"Feedback: {planner_input.feedback}")
-    lines = header + [f"Reasoning: {decision.reasoning or decision.raw_text or '-'}", f"Decision: {decision.describe()}"]
+    lines = header + [f"Reasoning: {reply.reasoning or reply.raw_text or '-'}", f"Decision: {reply.decision.describe()}"]
     panels = [
         _fit(view, PANEL_HEIGHT, "view + markers" if planner_input.prompted_view is not None else "view"),
         _fit(rendered, PANEL_HEIGHT, "semantic map"),

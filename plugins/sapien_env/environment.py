@@ -7,6 +7,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from step_framework.stages import BuildContext
+from step_framework.vocabulary import Vocabulary
 from step_framework.types import Action, EpisodeSpec, GoalStatus, Observation, Pose2D
 
 from . import layout as layout_mod
@@ -17,8 +18,8 @@ from .sim import Simulator
 from .splits import load_or_build
 from .tasks import goal_conditions
 from .topdown import occupancy, render
-from .vocabulary import CATEGORIES
-from .world import AgentState
+from .vocabulary import VOCABULARY
+from .world import ActionResult, AgentState
 
 
 class SapienEnvironment:
@@ -46,8 +47,8 @@ class SapienEnvironment:
             self._episodes = load_or_build(self.params.split_config(), self.params.cache_dir(), self.params.verify)
         return list(self._episodes)
 
-    def categories(self) -> tuple[str, ...]:
-        return CATEGORIES
+    def vocabulary(self) -> Vocabulary:
+        return VOCABULARY
 
     def reset(self, episode: EpisodeSpec) -> Observation:
         info = episode.info
@@ -67,7 +68,7 @@ class SapienEnvironment:
         self.steps = 0
         self._expert = None
         self._categories = {iid: inst.category for iid, inst in layout.instances.items()}
-        return self._observation(True, "")
+        return self._observation(ActionResult(True))
 
     def step(self, action: Action) -> Observation:
         sim = self._require()
@@ -75,7 +76,7 @@ class SapienEnvironment:
         self.steps += 1
         if self._expert is not None:
             self._expert.notify(action, result.success)
-        return self._observation(result.success, result.message)
+        return self._observation(result)
 
     def goal_status(self) -> GoalStatus:
         sim, episode = self._require(), self.episode
@@ -133,7 +134,7 @@ class SapienEnvironment:
             raise RuntimeError("call reset(episode) before stepping the sapien environment")
         return self.sim
 
-    def _observation(self, success: bool, message: str) -> Observation:
+    def _observation(self, result: ActionResult) -> Observation:
         sim = self._require()
         frame = sim.frame
         rgb, depth, ids = frame.rgb, frame.depth, frame.instance_ids
@@ -153,8 +154,9 @@ class SapienEnvironment:
             instance_categories=dict(self._categories),
             held_object=held,
             held_object_id=w.held,
-            last_action_success=success,
-            last_action_message=message,
+            last_action_success=result.success,
+            last_action_failure=result.failure,
+            last_action_message=result.message,
             camera_pitch_deg=a.pitch,
             step=self.steps,
             info={"episode_id": self.episode.episode_id if self.episode else ""},

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pydantic import BaseModel
 
 from step_framework.stages import BuildContext, StageBase
-from step_framework.types import Decision, EpisodeSpec, PlannerInput
+from step_framework.types import Decision, EpisodeSpec, PlannerInput, PlannerReply
 
 from .environment import SapienEnvironment
 
@@ -19,16 +19,16 @@ class ExpertPlanner(StageBase):
     def reset(self, episode: EpisodeSpec) -> None:
         """Nothing to forget: the expert lives in the environment's episode."""
 
-    def decide(self, planner_input: PlannerInput) -> Decision:
+    def decide(self, planner_input: PlannerInput) -> PlannerReply:
         action = self.environment.expert_next_action()
         if action is None:
-            return Decision(kind="stop", reasoning="expert: task done")
+            return PlannerReply(Decision(kind="stop"), reasoning="expert: task done")
         if action.is_interaction:
             assert action.object_id is not None
             target = planner_input.observation.instance_categories.get(action.object_id)
-            return Decision(kind="interaction", action=action.name, target=target, target_id=action.object_id,
-                            reasoning="expert")
-        return Decision(kind="base_action", action=action.name, reasoning="expert")
+            decision = Decision(kind="interaction", action=action.name, target=target, target_id=action.object_id)
+            return PlannerReply(decision, reasoning="expert")
+        return PlannerReply(Decision(kind="base_action", action=action.name), reasoning="expert")
 
 
 def build(params: BaseModel, context: BuildContext) -> ExpertPlanner:

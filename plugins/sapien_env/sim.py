@@ -11,7 +11,7 @@ from .params import SimConfig
 from .scene import Frame, SceneRenderer
 from .vocabulary import is_interactable
 from .params import PITCH_STEP
-from .world import ActionResult, AgentState, World
+from .world import ActionResult, AgentState, World, fail
 
 
 class Simulator:
@@ -100,7 +100,7 @@ class Simulator:
         elif name == "Stop":
             result = ActionResult(True)
         else:
-            result = ActionResult(False, f"unknown action {name!r}")
+            result = fail("unknown_action", action=name)
         if result.success and name != "Stop":
             w.apply_rules()
             self._dirty = True

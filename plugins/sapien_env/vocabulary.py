@@ -1,12 +1,18 @@
 """The benchmark's category vocabulary and object affordances (ALFRED names).
 
 Importable without SAPIEN: segmenters, mappers and instruction parsers read it cheaply.
-``CATEGORIES`` is the fixed order :meth:`Environment.categories` returns.
+``VOCABULARY`` is what :meth:`SapienEnvironment.vocabulary` returns; the tables it is built
+from are this environment's own (other stages read the record, never these tables).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+from step_framework.types import Subgoal
+from step_framework.vocabulary import OBJECT, Vocabulary
+
+from .phrases import IRREGULAR_PLURALS, PHRASES
 
 #: Structural categories (traversable: Floor and Carpet).
 STRUCTURE: tuple[str, ...] = ("Floor", "Carpet", "Wall")
@@ -156,3 +162,51 @@ def is_interactable(name: str) -> bool:
 
 assert len(set(CATEGORIES)) == len(CATEGORIES), "duplicate category"
 assert set(OBJECT_RECEPTACLES) == set(OBJECTS), "every object needs its receptacles"
+
+
+def _steps(*steps: tuple[str, str | None, str | None]) -> tuple[Subgoal, ...]:
+    return tuple(Subgoal(action, target, receptacle) for action, target, receptacle in steps)
+
+
+#: ALFRED's state changes as primitive subgoals (heated = toggled on in a closed microwave,
+#: cooled = closed in a fridge, cleaned = a running faucet over it in a sink), and slicing
+#: with a knife fetched first and put down beside the sliced object.
+EXPANSIONS: dict[str, tuple[Subgoal, ...]] = {
+    "heat": _steps(
+        ("navigate", "Microwave", None), ("open", "Microwave", None), ("put", OBJECT, "Microwave"),
+        ("close", "Microwave", None), ("toggle_on", "Microwave", None), ("toggle_off", "Microwave", None),
+        ("open", "Microwave", None), ("pickup", OBJECT, None), ("close", "Microwave", None),
+    ),
+    "cool": _steps(
+        ("navigate", "Fridge", None), ("open", "Fridge", None), ("put", OBJECT, "Fridge"),
+        ("close", "Fridge", None), ("open", "Fridge", None), ("pickup", OBJECT, None), ("close", "Fridge", None),
+    ),
+    "clean": _steps(
+        ("navigate", "Sink", None), ("put", OBJECT, "Sink"), ("toggle_on", "Faucet", None),
+        ("toggle_off", "Faucet", None), ("pickup", OBJECT, None),
+    ),
+    "slice": _steps(
+        ("navigate", "Knife", None), ("pickup", "Knife", None), ("navigate", OBJECT, None),
+        ("slice", OBJECT, None), ("put", "Knife", None), ("pickup", OBJECT, None),
+    ),
+}
+
+#: This benchmark's household facts, as :meth:`SapienEnvironment.vocabulary` returns them.
+VOCABULARY = Vocabulary(
+    categories=CATEGORIES,
+    structural=frozenset(STRUCTURE),
+    traversable=TRAVERSABLE,
+    pickupable=frozenset(OBJECTS),
+    receptacles=frozenset(RECEPTACLES) | MOVABLE_RECEPTACLES,
+    movable_receptacles=MOVABLE_RECEPTACLES,
+    openable=OPENABLE,
+    toggleable=TOGGLEABLE,
+    sliceable=SLICEABLE,
+    slicers=SLICERS,
+    lamps=LAMPS,
+    large=frozenset(STRUCTURE + RECEPTACLES + FIXTURES) - {"Faucet", "DeskLamp"},
+    usual_places=OBJECT_RECEPTACLES,
+    expansions=EXPANSIONS,
+    phrases=PHRASES,
+    plurals=IRREGULAR_PLURALS,
+)

@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from step_framework.types import FailureCode
+
 from .layout import GRID, Instance, Layout, point_free
 from .params import PITCH_RANGE
 from .vocabulary import (
@@ -58,10 +60,50 @@ class ObjectState:
     rel_yaw: float
 
 
-@dataclass
+@dataclass(frozen=True)
 class ActionResult:
+    """What an action did: ``failure`` says why it failed (None on success), ``message`` in words."""
+
     success: bool
     message: str = ""
+    failure: FailureCode | None = None
+
+
+#: Every failure the rules report, by key: its code and the words for people. Stages read only
+#: the code; a test rewords every template and checks that results stay the same.
+MESSAGES: dict[str, tuple[FailureCode, str]] = {
+    "blocked": (FailureCode.BLOCKED, "blocked: something is in the way"),
+    "pitch_limit": (FailureCode.PITCH_LIMIT, "cannot look further (pitch limits {lo:.0f}..{hi:.0f} degrees)"),
+    "unknown_action": (FailureCode.UNKNOWN_ACTION, "unknown action {action!r}"),
+    "no_target": (FailureCode.NO_TARGET, "{action}: no valid target"),
+    "structure": (FailureCode.NOT_INTERACTABLE, "{action}: a {name} cannot be interacted with"),
+    "not_visible": (FailureCode.NOT_VISIBLE, "{action}: the {name} is not visible"),
+    "out_of_reach": (FailureCode.OUT_OF_REACH, "{action}: the {name} is out of reach ({distance:.2f} m > {reach} m)"),
+    "not_pickupable": (FailureCode.NOT_INTERACTABLE, "PickupObject: a {name} cannot be picked up"),
+    "hands_full": (FailureCode.HANDS_FULL, "PickupObject: hands are full (holding a {held})"),
+    "pickup_enclosed": (FailureCode.INSIDE_CLOSED, "PickupObject: the {name} is inside something closed"),
+    "nothing_held": (FailureCode.NOT_HELD, "PutObject: not holding anything"),
+    "not_receptacle": (FailureCode.NOT_INTERACTABLE, "PutObject: cannot put anything in/on a {name}"),
+    "not_standing": (FailureCode.NOT_STANDING, "PutObject: the {name} must stand somewhere first"),
+    "closed": (FailureCode.CLOSED, "PutObject: the {name} is closed"),
+    "put_enclosed": (FailureCode.INSIDE_CLOSED, "PutObject: the {name} is inside something closed"),
+    "no_room": (FailureCode.NO_ROOM, "PutObject: no room for the {held} in/on the {name}"),
+    "not_openable": (FailureCode.NOT_INTERACTABLE, "{action}: a {name} cannot be opened or closed"),
+    "already_open": (FailureCode.ALREADY, "{action}: the {name} is already {state}"),
+    "not_toggleable": (FailureCode.NOT_INTERACTABLE, "{action}: a {name} cannot be switched"),
+    "already_on": (FailureCode.ALREADY, "{action}: the {name} is already {state}"),
+    "close_first": (FailureCode.OPEN, "{action}: close the {name} first"),
+    "not_sliceable": (FailureCode.NOT_INTERACTABLE, "SliceObject: a {name} cannot be sliced"),
+    "no_slicer": (FailureCode.NOT_HELD, "SliceObject: needs a knife in hand"),
+    "slice_held": (FailureCode.TARGET_HELD, "SliceObject: put the {name} down first"),
+    "already_sliced": (FailureCode.ALREADY, "SliceObject: the {name} is already sliced"),
+}
+
+
+def fail(key: str, **words: object) -> ActionResult:
+    """The failed result ``key`` of :data:`MESSAGES`, its words filled in."""
+    code, template = MESSAGES[key]
+    return ActionResult(False, template.format(**words), code)
 
 
 @dataclass
@@ -202,7 +244,7 @@ class World:
         nx = round(self.agent.x + MOVE_STEP * math.cos(h), 6)
         ny = round(self.agent.y + MOVE_STEP * math.sin(h), 6)
         if not self._free_at(nx, ny):
-            return ActionResult(False, "blocked: something is in the way")
+            return fail("blocked")
         self.agent.x, self.agent.y = nx, ny
         return ActionResult(True)
 
@@ -213,7 +255,7 @@ class World:
     def look(self, delta: float) -> ActionResult:
         pitch = self.agent.pitch + delta
         if not PITCH_RANGE[0] - 1e-6 <= pitch <= PITCH_RANGE[1] + 1e-6:
-            return ActionResult(False, f"cannot look further (pitch limits {PITCH_RANGE[0]:.0f}..{PITCH_RANGE[1]:.0f} degrees)")
+            return fail("pitch_limit", lo=PITCH_RANGE[0], hi=PITCH_RANGE[1])
         self.agent.pitch = pitch
         return ActionResult(True)
 
@@ -222,26 +264,26 @@ class World:
     def check_target(self, iid: int | None, action: str) -> ActionResult | None:
         """A failure if ``iid`` cannot be interacted with now, else None."""
         if iid is None or iid not in self.layout.instances:
-            return ActionResult(False, f"{action}: no valid target")
+            return fail("no_target", action=action)
         inst = self.inst(iid)
         if INFO[inst.category].kind == "structure":
-            return ActionResult(False, f"{action}: a {inst.category} cannot be interacted with")
+            return fail("structure", action=action, name=inst.category)
         if iid == self.held:
             return None
         if not self.is_visible(iid):
-            return ActionResult(False, f"{action}: the {inst.category} is not visible")
+            return fail("not_visible", action=action, name=inst.category)
         if self.distance_to(iid) > self.reach_m:
-            return ActionResult(False, f"{action}: the {inst.category} is out of reach ({self.distance_to(iid):.2f} m > {self.reach_m} m)")
+            return fail("out_of_reach", action=action, name=inst.category, distance=self.distance_to(iid), reach=self.reach_m)
         return None
 
     def pickup(self, iid: int) -> ActionResult:
         name = self.inst(iid).category
         if not INFO[name].pickupable:
-            return ActionResult(False, f"PickupObject: a {name} cannot be picked up")
+            return fail("not_pickupable", name=name)
         if self.held is not None:
-            return ActionResult(False, f"PickupObject: hands are full (holding a {self.inst(self.held).category})")
+            return fail("hands_full", held=self.inst(self.held).category)
         if self.enclosed(iid):
-            return ActionResult(False, f"PickupObject: the {name} is inside something closed")
+            return fail("pickup_enclosed", name=name)
         state = self.objects[iid]
         state.parent, state.slot = None, None
         state.rel_yaw = 0.0
@@ -270,18 +312,18 @@ class World:
     def put(self, receptacle: int) -> ActionResult:
         name = self.inst(receptacle).category
         if self.held is None:
-            return ActionResult(False, "PutObject: not holding anything")
+            return fail("nothing_held")
         if receptacle == self.held or not INFO[name].receptacle:
-            return ActionResult(False, f"PutObject: cannot put anything in/on a {name}")
+            return fail("not_receptacle", name=name)
         if name in MOVABLE_RECEPTACLES and self.receptacle_of(receptacle) is None:
-            return ActionResult(False, f"PutObject: the {name} must stand somewhere first")
+            return fail("not_standing", name=name)
         if receptacle in self.is_open and not self.is_open[receptacle]:
-            return ActionResult(False, f"PutObject: the {name} is closed")
+            return fail("closed", name=name)
         if self.enclosed(receptacle):
-            return ActionResult(False, f"PutObject: the {name} is inside something closed")
+            return fail("put_enclosed", name=name)
         slot = self.free_slot(receptacle, self.held)
         if slot is None:
-            return ActionResult(False, f"PutObject: no room for the {self.inst(self.held).category} in/on the {name}")
+            return fail("no_room", held=self.inst(self.held).category, name=name)
         state = self.objects[self.held]
         state.parent, state.slot = receptacle, slot
         state.rel_yaw = round((self.agent.heading - self.pose(receptacle)[3]) % 360.0, 3)
@@ -292,9 +334,9 @@ class World:
         name = self.inst(iid).category
         verb = "OpenObject" if opening else "CloseObject"
         if name not in OPENABLE:
-            return ActionResult(False, f"{verb}: a {name} cannot be opened or closed")
+            return fail("not_openable", action=verb, name=name)
         if self.is_open[iid] == opening:
-            return ActionResult(False, f"{verb}: the {name} is already {'open' if opening else 'closed'}")
+            return fail("already_open", action=verb, name=name, state="open" if opening else "closed")
         self.is_open[iid] = opening
         if opening and self.is_on.get(iid):
             self.is_on[iid] = False  # opening a running microwave stops it
@@ -304,24 +346,24 @@ class World:
         name = self.inst(iid).category
         verb = "ToggleObjectOn" if on else "ToggleObjectOff"
         if name not in TOGGLEABLE:
-            return ActionResult(False, f"{verb}: a {name} cannot be switched")
+            return fail("not_toggleable", action=verb, name=name)
         if self.is_on[iid] == on:
-            return ActionResult(False, f"{verb}: the {name} is already {'on' if on else 'off'}")
+            return fail("already_on", action=verb, name=name, state="on" if on else "off")
         if on and self.is_open.get(iid):
-            return ActionResult(False, f"{verb}: close the {name} first")
+            return fail("close_first", action=verb, name=name)
         self.is_on[iid] = on
         return ActionResult(True)
 
     def slice(self, iid: int) -> ActionResult:
         name = self.inst(iid).category
         if not INFO[name].sliceable:
-            return ActionResult(False, f"SliceObject: a {name} cannot be sliced")
+            return fail("not_sliceable", name=name)
         if self.held is None or self.inst(self.held).category not in SLICERS:
-            return ActionResult(False, "SliceObject: needs a knife in hand")
+            return fail("no_slicer")
         if iid == self.held:
-            return ActionResult(False, f"SliceObject: put the {name} down first")
+            return fail("slice_held", name=name)
         if iid in self.sliced:
-            return ActionResult(False, f"SliceObject: the {name} is already sliced")
+            return fail("already_sliced", name=name)
         self.sliced.add(iid)
         return ActionResult(True)
 

@@ -2,7 +2,7 @@
 
 The model is asked for a numbered list of primitive steps (``1. navigate Apple``, ``2. pickup
 Apple``, ``3. put Apple in Fridge``). ``clean``/``heat``/``cool`` steps are accepted and expanded
-into primitives (:data:`MACROS`). When nothing can be parsed the episode gets one subgoal,
+into primitives the environment's way (its vocabulary's expansions). When nothing can be parsed the episode gets one subgoal,
 ``follow_instruction``, whose text is the whole instruction, so the planner still runs.
 """
 
@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import logging
 import re
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable
 
 from step_framework.errors import UserError
 from step_framework.stages import BuildContext, StageBase
 from step_framework.types import EpisodeSpec, Subgoal
+from step_framework.vocabulary import MACROS, Vocabulary
 
 from . import backends
 from .backends import ChatBackend
@@ -46,34 +47,6 @@ log = logging.getLogger(__name__)
 PRIMITIVES = ("navigate", "pickup", "put", "open", "close", "toggle_on", "toggle_off", "slice")
 
 
-def _heat(obj: str) -> list[Subgoal]:
-    m = "Microwave"
-    return [
-        Subgoal("navigate", m), Subgoal("open", m), Subgoal("put", obj, m), Subgoal("close", m),
-        Subgoal("toggle_on", m), Subgoal("toggle_off", m), Subgoal("open", m), Subgoal("pickup", obj),
-        Subgoal("close", m),
-    ]
-
-
-def _cool(obj: str) -> list[Subgoal]:
-    f = "Fridge"
-    return [
-        Subgoal("navigate", f), Subgoal("open", f), Subgoal("put", obj, f), Subgoal("close", f),
-        Subgoal("open", f), Subgoal("pickup", obj), Subgoal("close", f),
-    ]
-
-
-def _clean(obj: str) -> list[Subgoal]:
-    return [
-        Subgoal("navigate", "SinkBasin"), Subgoal("put", obj, "SinkBasin"), Subgoal("toggle_on", "Faucet"),
-        Subgoal("toggle_off", "Faucet"), Subgoal("pickup", obj),
-    ]
-
-
-#: How clean/heat/cool expand into primitive subgoals (ALFRED's goal conditions: heated =
-#: toggled on in a microwave, cooled = closed in a fridge, cleaned = faucet run over it in a sink).
-MACROS: dict[str, Callable[[str], list[Subgoal]]] = {"heat": _heat, "cool": _cool, "clean": _clean}
-
 SYSTEM = "\n".join(
     [
         "You are a household robot's task planner. Break the instruction into a numbered list of steps.",
@@ -90,13 +63,13 @@ SYSTEM = "\n".join(
 )
 
 
-def parse_subgoals(text: str, categories: Iterable[str] = ()) -> list[Subgoal]:
+def parse_subgoals(text: str, vocabulary: Vocabulary) -> list[Subgoal]:
     """Subgoals from a numbered (or bulleted, or one-per-line) list; unparseable lines are skipped.
 
-    Never raises; ``clean``/``heat``/``cool`` are expanded with :data:`MACROS`.
+    Never raises; ``clean``/``heat``/``cool`` are expanded with the vocabulary's expansions.
     """
     raw = text if isinstance(text, str) else str(text)
-    index = category_index(categories)
+    index = category_index(vocabulary.categories)
     lines = raw.splitlines()
     items = [m.group(1) for m in map(_ITEM.match, lines) if m]
     if not items:
@@ -112,7 +85,7 @@ def parse_subgoals(text: str, categories: Iterable[str] = ()) -> list[Subgoal]:
         if obj is None:
             continue
         if action in MACROS:
-            subgoals += MACROS[action](obj)
+            subgoals += vocabulary.expand(action, obj)
         elif action == "put":
             if receptacle is None:
                 continue
@@ -123,34 +96,24 @@ def parse_subgoals(text: str, categories: Iterable[str] = ()) -> list[Subgoal]:
 
 
 class VLMTaskDecomposer(StageBase):
-    """Asks a chat backend to decompose each episode's instruction.
-
-    ``backend_provider`` returns the backend on first use: the planner's backend exists only
-    once the planner is built, after this stage.
-    """
+    """Asks a chat backend to decompose each episode's instruction."""
 
     def __init__(
         self,
-        backend_provider: Callable[[], ChatBackend],
+        backend: ChatBackend,
         generation: GenerationParams,
-        categories: Sequence[str] = (),
+        vocabulary: Vocabulary,
         max_subgoals: int = 32,
         on_close: Callable[[], None] | None = None,
     ) -> None:
-        self._provider = backend_provider
-        self._backend: ChatBackend | None = None
+        self.backend = backend
         self.generation = generation
-        self.categories = tuple(categories)
+        self.vocabulary = vocabulary
+        self.categories = vocabulary.categories
         self.max_subgoals = max_subgoals
         self._on_close = on_close
         self.last_text = ""
         self.last_parse_failed = False
-
-    @property
-    def backend(self) -> ChatBackend:
-        if self._backend is None:
-            self._backend = self._provider()
-        return self._backend
 
     def prompt_text(self, instruction: str) -> str:
         lines = [f"Instruction: {instruction}"]
@@ -163,7 +126,7 @@ class VLMTaskDecomposer(StageBase):
         prompt = text_prompt(SYSTEM, self.prompt_text(episode.instruction))
         completion = self.backend.complete(prompt, self.generation, seed=self.generation.seed + episode.seed)
         self.last_text = completion.text
-        subgoals = parse_subgoals(completion.text, self.categories)[: self.max_subgoals]
+        subgoals = parse_subgoals(completion.text, self.vocabulary)[: self.max_subgoals]
         self.last_parse_failed = not subgoals
         if not subgoals:
             log.warning("%s: no subgoal could be parsed from the model's answer %r; following the "
@@ -177,43 +140,33 @@ class VLMTaskDecomposer(StageBase):
             self._on_close = None
 
 
-#: Planners of this package whose chat backend the decomposer can borrow.
+#: Planners of this package whose chat backend the decomposer can share.
 PLANNERS_WITH_BACKEND = frozenset({"qwen_vl", "openai"})
 
 
-def _planner_backend(stages: dict[str, object]) -> Callable[[], ChatBackend]:
-    def source() -> ChatBackend:
-        planner = stages.get("planner")
-        backend = getattr(planner, "backend", None)
-        if backend is None or not hasattr(backend, "complete"):
-            raise UserError(
-                f"task_decomposer vlm with backend=planner needs a qwen_vl or openai planner, "
-                f"but the planner is {type(planner).__name__}",
-                hint="set task_decomposer.params.backend=qwen_vl and task_decomposer.params.qwen_vl.model=..."
-                " (or backend=openai with its openai settings)",
-            )
-        return backend
-
-    return source
-
-
 def make_vlm_decomposer(params: VLMDecomposerParams, context: BuildContext) -> VLMTaskDecomposer:
-    """Factory of the ``vlm`` task decomposer."""
-    environment = context.stages.get("environment")
-    categories: tuple[str, ...] = tuple(environment.categories()) if environment is not None else ()
+    """Factory of the ``vlm`` task decomposer.
+
+    With ``backend: planner`` it shares the planner's model: both acquire the same backend
+    from the pool, keyed by the planner's settings, whichever is built first.
+    """
+    vocabulary = context.vocabulary()
+    if vocabulary is None:
+        raise UserError("task_decomposer 'vlm' needs an environment to read its vocabulary from",
+                        hint="name an environment in the recipe")
     if params.backend == "planner":
         planner_type = context.stage_types.get("planner")
-        if context.stage_types and planner_type not in PLANNERS_WITH_BACKEND:
+        if planner_type not in PLANNERS_WITH_BACKEND or "planner" not in context.stage_params:
             raise UserError(
                 f"task_decomposer vlm with backend=planner needs a qwen_vl or openai planner, "
                 f"but the recipe's planner is {planner_type!r}",
                 hint="set task_decomposer.params.backend=qwen_vl and task_decomposer.params.qwen_vl.model=..."
                 " (or backend=openai with its openai settings)",
             )
-        return VLMTaskDecomposer(_planner_backend(context.stages), params.generation, categories, params.max_subgoals)
-    settings = backends.backend_settings(params.qwen_vl if params.backend == "qwen_vl" else params.openai)
+        settings = backends.backend_settings(context.stage_params["planner"])
+    else:
+        settings = backends.backend_settings(params.qwen_vl if params.backend == "qwen_vl" else params.openai)
     backend = backends.acquire(settings)
     return VLMTaskDecomposer(
-        lambda: backend, params.generation, categories, params.max_subgoals,
-        on_close=lambda: backends.release(settings),
+        backend, params.generation, vocabulary, params.max_subgoals, on_close=lambda: backends.release(settings)
     )

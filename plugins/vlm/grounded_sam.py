@@ -71,9 +71,11 @@ def nms(boxes: np.ndarray, scores: np.ndarray, iou: float) -> list[int]:
 class GroundedSAM(StageBase):
     """Open-vocabulary segmentation of each observation."""
 
-    def __init__(self, params: GroundedSAMParams, categories: Sequence[str]) -> None:
+    def __init__(self, params: GroundedSAMParams, categories: Sequence[str], traversable: Sequence[str] = ()) -> None:
+        """``traversable``: walkable categories, found through ``params.traversable_prompts`` only."""
         self.params = params
         self.categories = tuple(categories)
+        self.traversable_categories = frozenset(traversable) | set(params.traversable_prompts.values())
         self.device = resolve_device(params.device)
         self.dtype = resolve_dtype(params.dtype, self.device, accelerated="float16")
         try:
@@ -103,9 +105,8 @@ class GroundedSAM(StageBase):
     def _phrases(self) -> list[tuple[str, str, bool]]:
         """(phrase, category, traversable) for every prompt phrase."""
         phrases = [(text.lower(), category, True) for text, category in self.params.traversable_prompts.items()]
-        traversable = set(self.params.traversable_prompts.values())
         for name in self.categories:
-            if name in traversable or name in {"Floor", "Carpet"}:
+            if name in self.traversable_categories:
                 continue
             phrase = category_phrase(name)
             if phrase:
@@ -244,17 +245,17 @@ class GroundedSAM(StageBase):
 
 def make_grounded_sam(params: GroundedSAMParams, context: BuildContext) -> GroundedSAM:
     """Factory of the ``grounded_sam`` segmenter; the vocabulary defaults to the environment's."""
+    vocabulary = context.vocabulary()
     if params.categories is not None:
         categories: tuple[str, ...] = tuple(params.categories)
+    elif vocabulary is not None:
+        categories = vocabulary.categories
     else:
-        environment = context.stages.get("environment")
-        if environment is None:
-            raise UserError(
-                "grounded_sam needs a category vocabulary: params.categories or an environment",
-                hint="set segmenter.params.categories=[Apple, Fridge, ...]",
-            )
-        categories = tuple(environment.categories())
+        raise UserError(
+            "grounded_sam needs a category vocabulary: params.categories or an environment",
+            hint="set segmenter.params.categories=[Apple, Fridge, ...]",
+        )
     for name in dict.fromkeys(params.traversable_prompts.values()):
         if name not in categories:
             categories += (name,)
-    return GroundedSAM(params, categories)
+    return GroundedSAM(params, categories, vocabulary.traversable if vocabulary else ())

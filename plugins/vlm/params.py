@@ -132,7 +132,7 @@ class GroundedSAMParams(BaseModel):
         description="text prompt -> structural category for the traversability mask",
     )
     categories: list[str] | None = Field(
-        None, description="object vocabulary; None = the environment's categories()"
+        None, description="object vocabulary; None = the environment's vocabulary"
     )
     box_threshold: float = Field(0.35, ge=0, le=1, description="min box score to keep a detection")
     text_threshold: float = Field(0.25, ge=0, le=1, description="min token score for a phrase to count")

@@ -1,4 +1,4 @@
-"""Turns any model answer into a :class:`Decision`; never raises.
+"""Turns any model answer into a :class:`PlannerReply` (decision and reasoning); never raises.
 
 The prompt asks for ``Thought: ...`` then ``Decision: <action>``. The parser looks for the last
 ``Decision:`` (or ``Action:`` / ``Answer:``) line and reads the first action in it; without such
@@ -9,7 +9,8 @@ candidates before it settles). Actions it understands:
 * ``forward`` / ``move ahead``, ``left`` / ``turn left``, ``right`` / ``turn right``;
 * ``pickup Apple``, ``put Apple in Fridge``, ``open Fridge``, ``close Fridge``,
   ``toggle_on Lamp`` (``turn on``), ``toggle_off Lamp``, ``slice Bread`` -> an interaction whose
-  target is the object (the receptacle for ``put``) and that completes the subgoal;
+  target is the object (the receptacle for ``put``); the loop ends the subgoal when it is
+  the subgoal's own interaction and succeeds;
 * ``stop`` / ``done`` -> the subgoal is achieved.
 
 Anything else yields the fallback base action (``RotateLeft`` unless told otherwise: it
@@ -22,7 +23,7 @@ import re
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-from step_framework.types import BaseAction, Decision, Interaction
+from step_framework.types import BaseAction, Decision, Interaction, PlannerReply
 
 _DECISION_LINE = re.compile(r"(?:^|\n)[ \t*#>_-]*(?:final\s+)?(?:decision|action|answer)\s*[:：]", re.IGNORECASE)
 _LEAD = re.compile(r"^\s*(?:thought|thoughts|reasoning|think)\s*[:：]\s*", re.IGNORECASE)
@@ -119,7 +120,7 @@ def _decision_for(match: re.Match[str], text: str, categories: dict[str, str], a
         if obj is None and receptacle is None:
             return None
         target = receptacle if action == Interaction.PUT.value and receptacle else obj
-        return Decision(kind="interaction", action=action, target=target, completes_subgoal=True)
+        return Decision(kind="interaction", action=action, target=target)
     if match.group("base"):
         word = _norm(match.group("base"))
         if word.endswith("left"):
@@ -146,8 +147,8 @@ def parse_decision(
     categories: Iterable[str] = (),
     fallback_action: str = DEFAULT_FALLBACK,
     allow_markers: bool = True,
-) -> Decision:
-    """The decision in a model's answer.
+) -> PlannerReply:
+    """The decision in a model's answer, with the reasoning before it.
 
     Args:
         text: the model's full output (anything; non-strings are converted with ``str``).
@@ -157,8 +158,8 @@ def parse_decision(
         allow_markers: whether ``Marker N`` is a valid answer (False without markers).
 
     Returns:
-        A :class:`Decision` with ``raw_text`` and ``reasoning`` set; ``parse_failed`` is True
-        when the fallback was used.
+        A :class:`PlannerReply` with ``raw_text`` and ``reasoning`` set (no cost: the caller
+        knows it); ``parse_failed`` is True when the fallback was used.
     """
     raw = text if isinstance(text, str) else str(text)
     by_key = category_index(categories)
@@ -175,8 +176,9 @@ def parse_decision(
         found = _actions(raw, by_key, allow_markers)
         if found:
             decision = found[-1].decision
+    failed = decision is None
     if decision is None:
-        decision = Decision(kind="base_action", action=fallback_action, parse_failed=True)
-    decision.raw_text = raw
-    decision.reasoning = _LEAD.sub("", reasoning.strip(), count=1).strip()
-    return decision
+        decision = Decision(kind="base_action", action=fallback_action)
+    return PlannerReply(
+        decision, reasoning=_LEAD.sub("", reasoning.strip(), count=1).strip(), raw_text=raw, parse_failed=failed
+    )

@@ -1,15 +1,16 @@
 """The model-backed planners ``qwen_vl`` and ``openai``: prompt, ask the backend, parse.
 
-Both are the same :class:`VLMPlanner` over a different backend. Each decision carries the
+Both are the same :class:`VLMPlanner` over a different backend. Each reply carries the
 model's reasoning, its raw text, tokens in/out, latency and whether parsing fell back.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 from step_framework.stages import BuildContext, StageBase
-from step_framework.types import Decision, EpisodeSpec, Interaction, PlannerInput
+from step_framework.types import Decision, EpisodeSpec, Interaction, PlannerInput, PlannerReply
 
 from . import backends
 from .backends import ChatBackend
@@ -32,13 +33,14 @@ def known_categories(planner_input: PlannerInput) -> list[str]:
     return list(dict.fromkeys(names))
 
 
-def _put_into_receptacle(decision: Decision, planner_input: PlannerInput) -> None:
+def _put_into_receptacle(decision: Decision, planner_input: PlannerInput) -> Decision:
     """``put Apple`` names the held object; the interaction's target is where it goes."""
     subgoal = planner_input.subgoal
     if decision.action != Interaction.PUT.value or subgoal is None or not subgoal.receptacle:
-        return
+        return decision
     if decision.target in {planner_input.observation.held_object, subgoal.target}:
-        decision.target = subgoal.receptacle
+        return dataclasses.replace(decision, target=subgoal.receptacle)
+    return decision
 
 
 class VLMPlanner(StageBase):
@@ -64,21 +66,23 @@ class VLMPlanner(StageBase):
         self._seed = self.generation.seed + episode.seed
         self._calls = 0
 
-    def decide(self, planner_input: PlannerInput) -> Decision:
+    def decide(self, planner_input: PlannerInput) -> PlannerReply:
         prompt = build_prompt(planner_input, self.prompt_params)
         completion = self.backend.complete(prompt, self.generation, seed=self._seed + self._calls)
         self._calls += 1
-        decision = parse_decision(
+        parsed = parse_decision(
             completion.text,
             categories=known_categories(planner_input),
             fallback_action=self.fallback_action,
             allow_markers=bool(prompt.meta.get("markers_shown")),
         )
-        _put_into_receptacle(decision, planner_input)
-        decision.tokens_in = completion.tokens_in
-        decision.tokens_out = completion.tokens_out
-        decision.latency_ms = round(completion.latency_ms, 3)
-        return decision
+        return dataclasses.replace(
+            parsed,
+            decision=_put_into_receptacle(parsed.decision, planner_input),
+            tokens_in=completion.tokens_in,
+            tokens_out=completion.tokens_out,
+            latency_ms=round(completion.latency_ms, 3),
+        )
 
     def close(self) -> None:
         if self._on_close is not None:
