@@ -9,7 +9,7 @@ from step_framework.plugins import load_plugins
 from step_framework.recipe import Recipe
 from step_framework.run_info import RunInfo
 from step_framework.stages import BuildContext, StageBase
-from step_framework.types import Decision, EpisodeSpec, Subgoal
+from step_framework.types import Decision, EpisodeSpec, FailureCode, PlannerReply, Subgoal
 
 TOY = str(Path(__file__).parent / "toy" / "toy_plugin.py")
 
@@ -20,10 +20,12 @@ class Scripted(StageBase):
     def __init__(self, decisions):
         self.decisions = list(decisions)
         self.seen = []
+        self.failures = []
 
     def decide(self, planner_input):
         self.seen.append((planner_input.subgoal_index, planner_input.feedback))
-        return self.decisions.pop(0) if self.decisions else Decision(kind="stop")
+        self.failures.append(planner_input.failure)
+        return PlannerReply(self.decisions.pop(0) if self.decisions else Decision(kind="stop"))
 
 
 class TwoSubgoals(StageBase):
@@ -77,12 +79,17 @@ def test_a_marker_not_on_the_view_is_reported_back(tmp_path):
     assert planner.seen[1][1] == "marker 4 is not on the current view"
 
 
-def test_completes_subgoal_advances_after_success(tmp_path):
-    planner = Scripted([Decision(kind="base_action", action="RotateLeft", completes_subgoal=True),
-                        Decision(kind="base_action", action="RotateLeft", completes_subgoal=True)])
-    runner, episode = _runner(planner, tmp_path, decomposer=TwoSubgoals())
-    result = runner.run_episode(episode)
-    assert result.stop_reason == "subgoals_done" and result.planner_calls == 2
+class TwoPickups(StageBase):
+    def decompose(self, episode: EpisodeSpec):
+        return [Subgoal("pickup", "Goal"), Subgoal("pickup", "Goal")]
+
+
+def test_a_failed_interaction_of_the_subgoal_does_not_end_it_and_its_code_is_fed_back(tmp_path):
+    planner = Scripted([Decision(kind="interaction", action="PickupObject", target="Goal")])
+    runner, episode = _runner(planner, tmp_path, decomposer=TwoPickups())
+    runner.run_episode(episode)
+    assert planner.seen[1][0] == 0  # the grid world cannot pick anything up: still subgoal 0
+    assert planner.failures[:2] == [None, FailureCode.UNKNOWN_ACTION]
 
 
 class Spinner(StageBase):
@@ -104,12 +111,13 @@ class FakeMapper(StageBase):
 
 
 def test_running_out_of_local_steps_is_a_failure_fed_back(tmp_path):
-    planner = Scripted([Decision(kind="navigate", target="Goal", completes_subgoal=True)])
+    planner = Scripted([Decision(kind="navigate", target="Goal")])
     runner, episode = _runner(planner, tmp_path, limits=Limits(max_local_steps=5), decomposer=TwoSubgoals())
     runner.stages.local_planner = Spinner()
     runner.stages.mapper = FakeMapper()
     result = runner.run_episode(episode)
     assert planner.seen[1] == (0, "goal not reached after 5 moves")  # not advanced to subgoal 1
+    assert planner.failures[1] is FailureCode.NOT_REACHED
     assert result.steps == 5
 
 

@@ -34,7 +34,7 @@ QWEN_CHAT_TEMPLATE = (
 _CORPUS = (
     "Thought: the Apple is on the CounterTop near Marker 3, so I walk there. Decision: Marker 3\n"
     "Decision: forward left right stop pickup put open close toggle_on toggle_off slice "
-    "Fridge Microwave SinkBasin Faucet DiningTable Instruction subgoal navigate Holding nothing "
+    "Fridge Microwave Sink Faucet DiningTable Instruction subgoal navigate Holding nothing "
     "Visible markers: 0, 1, 2, 4, 5, 6, 7, 8, 9. What is your next action?"
 )
 

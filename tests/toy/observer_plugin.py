@@ -23,8 +23,8 @@ def step_episode_start(run, episode, observation):
 
 
 @hookimpl
-def step_after_decision(run, episode, planner_input, decision):
-    _write("after_decision", episode=episode.episode_id, decision=decision.describe(), step=planner_input.step)
+def step_after_decision(run, episode, planner_input, reply):
+    _write("after_decision", episode=episode.episode_id, decision=reply.decision.describe(), step=planner_input.step)
 
 
 @hookimpl

@@ -18,12 +18,15 @@ from step_framework.types import (
     Action,
     Decision,
     EpisodeSpec,
+    FailureCode,
     GoalStatus,
     Observation,
     PlannerInput,
+    PlannerReply,
     Pose2D,
     Subgoal,
 )
+from step_framework.vocabulary import Vocabulary
 
 CELL = 0.25
 HEADINGS = {0: (1, 0), 90: (0, 1), 180: (-1, 0), 270: (0, -1)}
@@ -49,8 +52,8 @@ class GridWorld(StageBase):
         self.seed = context.seed
         self.resets = 0
 
-    def categories(self) -> tuple[str, ...]:
-        return ("Floor", "Wall", "Goal")
+    def vocabulary(self) -> Vocabulary:
+        return Vocabulary(("Floor", "Wall", "Goal"), structural={"Floor", "Wall"}, traversable={"Floor"})
 
     def episodes(self) -> list[EpisodeSpec]:
         rng = np.random.default_rng(self.seed)
@@ -70,7 +73,7 @@ class GridWorld(StageBase):
             )
         return out
 
-    def _observation(self, success: bool = True, message: str = "") -> Observation:
+    def _observation(self, failure: FailureCode | None = None, message: str = "") -> Observation:
         x, y = self.cell
         rgb = np.zeros((4, 4, 3), np.uint8)
         return Observation(
@@ -79,7 +82,8 @@ class GridWorld(StageBase):
             intrinsics=np.eye(3),
             camera_to_world=np.eye(4),
             pose=Pose2D(x * CELL, y * CELL, float(self.heading)),
-            last_action_success=success,
+            last_action_success=failure is None,
+            last_action_failure=failure,
             last_action_message=message,
             step=self.steps,
             info={"cell": [x, y], "goal": list(self.goal)},
@@ -111,10 +115,10 @@ class GridWorld(StageBase):
             dx, dy = HEADINGS[self.heading]
             nx, ny = self.cell[0] + dx, self.cell[1] + dy
             if not (1 <= nx < self.params.size - 1 and 1 <= ny < self.params.size - 1):
-                return self._observation(False, "blocked by a wall")
+                return self._observation(FailureCode.BLOCKED, "blocked by a wall")
             self.cell = (nx, ny)
         else:
-            return self._observation(False, f"{action.name} is not supported here")
+            return self._observation(FailureCode.UNKNOWN_ACTION, f"{action.name} is not supported here")
         return self._observation()
 
     def close(self) -> None:
@@ -143,18 +147,20 @@ class GreedyPlanner(StageBase):
             raise RuntimeError("planner weights are corrupt")
         self.params = params
 
-    def decide(self, planner_input: PlannerInput) -> Decision:
+    def decide(self, planner_input: PlannerInput) -> PlannerReply:
         obs = planner_input.observation
         x, y = obs.info["cell"]
         gx, gy = obs.info["goal"]
         if (x, y) == (gx, gy):
-            return Decision(kind="stop", reasoning="on the goal cell")
+            return PlannerReply(Decision(kind="stop"), reasoning="on the goal cell")
         if np.random.random() < self.params.detour_probability:
-            return Decision(kind="base_action", action="RotateLeft", reasoning="random detour", tokens_in=3)
+            return PlannerReply(Decision(kind="base_action", action="RotateLeft"), reasoning="random detour", tokens_in=3)
         want = 0 if gx > x else 180 if gx < x else 90 if gy > y else 270
         if int(obs.pose.heading_deg) % 360 == want:
-            return Decision(kind="base_action", action="MoveAhead", reasoning="facing the goal", tokens_in=5, tokens_out=1)
-        return Decision(kind="base_action", action="RotateLeft", reasoning="turning to the goal", tokens_in=5, tokens_out=1, latency_ms=1.0)
+            return PlannerReply(Decision(kind="base_action", action="MoveAhead"), reasoning="facing the goal",
+                                tokens_in=5, tokens_out=1)
+        return PlannerReply(Decision(kind="base_action", action="RotateLeft"), reasoning="turning to the goal",
+                            tokens_in=5, tokens_out=1, latency_ms=1.0)
 
 
 @hookimpl

@@ -8,13 +8,13 @@ import pytest
 
 from step_framework.types import EpisodeSpec, Subgoal
 from step_plugins.planning.decomposers import RulesDecomposer
-from step_plugins.planning.language import default_lexicon, parse, parse_step
+from step_plugins.planning.language import Lexicon, parse, parse_step
 from step_plugins.planning.params import RulesParams
 from step_plugins.planning.subgoals import expand
 from step_plugins.sapien_env import instructions as I
 from step_plugins.sapien_env import vocabulary as V
 
-LEX = default_lexicon()
+LEX = Lexicon(V.VOCABULARY)
 
 
 def decompose(text: str) -> list[tuple[str, str | None, str | None]]:
@@ -139,7 +139,7 @@ def test_step_sentences_parse(action):
 def test_expand_without_object_is_empty():
     from step_plugins.planning.language import TaskParse
 
-    assert expand(TaskParse("objectnav")) == []
+    assert expand(TaskParse("objectnav"), V.VOCABULARY) == []
 
 
 def test_step_by_step_mode_reads_the_episode_sentences():

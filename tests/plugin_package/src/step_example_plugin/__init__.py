@@ -6,7 +6,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from step_framework import hookimpl
 from step_framework.stages import BuildContext, StageBase
-from step_framework.types import Decision, EpisodeSpec, PlannerInput
+from step_framework.types import Decision, EpisodeSpec, PlannerInput, PlannerReply
 
 
 class WallFollowerParams(BaseModel):
@@ -26,13 +26,13 @@ class WallFollower(StageBase):
     def reset(self, episode: EpisodeSpec) -> None:
         self.count = 0
 
-    def decide(self, planner_input: PlannerInput) -> Decision:
+    def decide(self, planner_input: PlannerInput) -> PlannerReply:
         self.count += 1
         if self.count > self.params.moves:
-            return Decision(kind="stop", reasoning="walked enough")
+            return PlannerReply(Decision(kind="stop"), reasoning="walked enough")
         if not planner_input.observation.last_action_success:
-            return Decision(kind="base_action", action="RotateLeft", reasoning="blocked, turning left")
-        return Decision(kind="base_action", action="MoveAhead", reasoning="path ahead looks free")
+            return PlannerReply(Decision(kind="base_action", action="RotateLeft"), reasoning="blocked, turning left")
+        return PlannerReply(Decision(kind="base_action", action="MoveAhead"), reasoning="path ahead looks free")
 
 
 @hookimpl
