@@ -33,7 +33,7 @@ from .recipe import LoadedRecipe, Recipe, load_recipe, validate_stages, with_plu
 from .run_folder import LOG_FILE, RunFolder, provenance
 from .progress import Progress
 from .run_info import RunInfo
-from .stages import STAGE_KINDS, BuildContext, protocol_methods
+from .stages import STAGE_KINDS, STAGE_PROTOCOLS, BuildContext, protocol_methods
 from .types import EpisodeResult, EpisodeSpec
 
 log = logging.getLogger("step_framework.run")
@@ -60,9 +60,12 @@ def build_stages(recipe: Recipe, plugins: Plugins, kinds: Sequence[str] = STAGE_
         stage = spec.build(spec.params.model_validate(config.params), context)
         missing = [m for m in protocol_methods(kind) if not callable(getattr(stage, m, None))]
         if missing:
-            raise TypeError(
+            raise UserError(
                 f"{kind} '{config.type}' (plugin {spec.plugin}) built a {type(stage).__name__} "
-                f"without the method(s) {', '.join(missing)} of the {kind} protocol"
+                f"without the method(s) {', '.join(missing)} of the {kind} protocol",
+                hint=f"give {type(stage).__name__} the method(s) {', '.join(missing)} (see "
+                f"{STAGE_PROTOCOLS[kind].__name__} in step_framework/stages.py), or choose another {kind} type "
+                "in the recipe",
             )
         context.stages[kind] = stage
     return Stages(**context.stages)

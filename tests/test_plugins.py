@@ -43,15 +43,6 @@ def test_import_failure_names_the_plugin(capsys, toy_recipe):
     assert "Traceback" not in err
 
 
-def test_a_stage_missing_a_protocol_method_fails_before_any_episode(toy_recipe, tmp_path):
-    from step_framework.runner import run_file
-
-    path = toy_recipe()
-    with pytest.raises(TypeError, match="without the method.*decide"):
-        run_file(path, [f"plugins=['{TOY}', '{BAD / 'missing_method.py'}']", "planner.type=lazy"], show_progress=False)
-    assert not (tmp_path / "runs" / "toy" / "results.jsonl").exists()
-
-
 def test_step_run_plugins_lists_plugins_versions_and_stages(capsys):
     assert main(["plugins", "-p", str(TOY)]) == 0
     out = capsys.readouterr().out

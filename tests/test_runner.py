@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import signal
+from pathlib import Path
 
 import pytest
 import yaml
@@ -11,6 +12,10 @@ import yaml
 from step_framework.cli import main
 from step_framework.errors import UserError
 from step_framework.runner import run_file
+
+TESTS = Path(__file__).resolve().parent
+TOY_PLUGIN = TESTS / "toy" / "toy_plugin.py"
+BAD_PLUGINS = TESTS / "bad_plugins"
 
 
 def _results(run_dir) -> list[dict]:
@@ -138,6 +143,18 @@ def test_a_stage_that_fails_to_build_leaves_no_run_folder(toy_recipe, tmp_path):
     with pytest.raises(RuntimeError, match="corrupt"):
         run_file(path, show_progress=False)
     assert not (tmp_path / "runs" / "toy").exists()
+
+
+def test_a_stage_missing_a_protocol_method_is_a_user_error_before_any_episode(toy_recipe, tmp_path, capsys):
+    lazy = [f"plugins=['{TOY_PLUGIN}', '{BAD_PLUGINS / 'missing_method.py'}']", "planner.type=lazy"]
+    with pytest.raises(UserError) as info:
+        run_file(toy_recipe(), lazy, show_progress=False)
+    assert "planner 'lazy'" in info.value.message and "without the method(s) decide" in info.value.message
+    assert "give Lazy the method(s) decide" in info.value.hint and "Planner" in info.value.hint
+    assert not (tmp_path / "runs" / "toy" / "results.jsonl").exists()
+    assert main([str(toy_recipe()), *lazy, "-q"]) == 2
+    err = capsys.readouterr().err
+    assert "error: planner 'lazy'" in err and "hint: give Lazy" in err and "Traceback" not in err
 
 
 def test_a_torn_last_line_is_ignored_and_repaired(toy_recipe, tmp_path):
