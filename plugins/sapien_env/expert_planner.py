@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pydantic import BaseModel
 
+from step_framework.errors import UserError
 from step_framework.stages import BuildContext, StageBase
 from step_framework.types import Decision, EpisodeSpec, PlannerInput
 
@@ -35,8 +36,10 @@ def build(params: BaseModel, context: BuildContext) -> ExpertPlanner:
     """Factory of the ``expert`` planner; needs the ``sapien`` environment."""
     env = context.stages.get("environment")
     if not isinstance(env, SapienEnvironment):
-        raise TypeError(
-            f"the expert planner needs the 'sapien' environment, got {type(env).__name__}; "
-            "use environment: {type: sapien} in the recipe"
+        kind = context.stage_types.get("environment")
+        got = f"environment '{kind}' ({type(env).__name__})" if kind else f"a {type(env).__name__}"
+        raise UserError(
+            f"planner 'expert' needs the 'sapien' environment, got {got}",
+            hint="use `environment: {type: sapien}` in the recipe, or choose another planner type",
         )
     return ExpertPlanner(env)

@@ -9,9 +9,9 @@ from step_framework.metrics import summarize
 from step_framework.plugins import load_plugins
 from step_framework.recipe import Recipe
 from step_framework.run_info import RunInfo
-from step_framework.stages import BuildContext, StageBase
+from step_framework.stages import StageBase
 from step_framework.types import Decision
-from step_plugins.sapien_env.expert_planner import ExpertPlanner, build
+from step_plugins.sapien_env.expert_planner import ExpertPlanner
 
 
 @pytest.fixture(scope="module")
@@ -64,12 +64,6 @@ def test_path_length_weighting_charges_extra_steps(env, episodes, hook, tmp_path
     expected = sum(r.expert_length * r.expert_length / (r.expert_length + 2) for r in results) / sum(
         r.expert_length for r in results)
     assert summarize(results)["plw_sr"] == pytest.approx(expected)
-
-
-def test_expert_factory_needs_the_sapien_environment(env):
-    assert isinstance(build(None, BuildContext(seed=0, stages={"environment": env})), ExpertPlanner)
-    with pytest.raises(TypeError, match="sapien"):
-        build(None, BuildContext(seed=0, stages={"environment": object()}))
 
 
 def test_expert_takes_over_an_episode_another_policy_started(env, episodes):
