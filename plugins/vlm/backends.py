@@ -1,6 +1,7 @@
 """The chat backends behind the planners and the decomposer, and their per-process sharing.
 
-A backend answers a :class:`~step_plugins.vlm.prompts.Prompt` with a :class:`Completion`. Two
+A backend (a :class:`~step_plugins.vlm.chat.ChatBackend`) answers a
+:class:`~step_plugins.vlm.prompts.Prompt` with a :class:`~step_plugins.vlm.chat.Completion`. Two
 exist: ``qwen_vl`` (transformers, in-process) and ``openai`` (an OpenAI-compatible HTTP server).
 Stages get theirs from :func:`acquire`, so a planner and a decomposer configured with the same
 backend settings share one loaded model (weights are loaded once per process).
@@ -9,33 +10,13 @@ backend settings share one loaded model (weights are loaded once per process).
 from __future__ import annotations
 
 import threading
-from dataclasses import dataclass
-from typing import Protocol
 
 from pydantic import BaseModel
 
 from step_framework.errors import UserError
 
-from .params import GenerationParams, OpenAIBackendParams, QwenVLBackendParams
-from .prompts import Prompt
-
-
-@dataclass(frozen=True)
-class Completion:
-    """One answer: its text and what it cost."""
-
-    text: str
-    tokens_in: int
-    tokens_out: int
-    latency_ms: float
-
-
-class ChatBackend(Protocol):
-    """Anything that answers a prompt."""
-
-    def complete(self, prompt: Prompt, generation: GenerationParams, seed: int) -> Completion: ...
-
-    def close(self) -> None: ...
+from .chat import ChatBackend
+from .params import OpenAIBackendParams, QwenVLBackendParams
 
 
 _lock = threading.Lock()

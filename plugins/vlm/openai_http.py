@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from .backends import Completion
+from .chat import Completion
 from .params import GenerationParams, OpenAIBackendParams
 from .prompts import Prompt
 

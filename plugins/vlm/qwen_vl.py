@@ -20,7 +20,7 @@ from transformers.models.qwen2_5_vl.processing_qwen2_5_vl import Qwen2_5_VLProce
 
 from step_framework.errors import UserError
 
-from .backends import Completion
+from .chat import Completion
 from .params import GenerationParams, QwenVLBackendParams
 from .prompts import Prompt
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 from step_framework.types import Subgoal
-from step_plugins.vlm.backends import Completion
+from step_plugins.vlm.chat import Completion
 from step_plugins.vlm.params import GenerationParams, PromptParams
 from step_plugins.vlm.planner import VLMPlanner
 
