@@ -14,7 +14,7 @@ from .camera import camera_to_world, intrinsics
 from .expert import CameraSpec, Expert
 from .params import SapienEnvParams
 from .sim import Simulator
-from .splits import load_or_build
+from .splits import SplitConfig, load_or_build
 from .tasks import goal_conditions
 from .topdown import occupancy, render
 from .vocabulary import CATEGORIES
@@ -43,7 +43,8 @@ class SapienEnvironment:
 
     def episodes(self) -> list[EpisodeSpec]:
         if self._episodes is None:
-            self._episodes = load_or_build(self.params.split_config(), self.params.cache_dir(), self.params.verify)
+            config = SplitConfig.from_params(self.params)
+            self._episodes = load_or_build(config, self.params.cache_dir(), self.params.verify)
         return list(self._episodes)
 
     def categories(self) -> tuple[str, ...]:

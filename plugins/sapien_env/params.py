@@ -5,14 +5,11 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Literal
+from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from .instructions import TASK_TYPES
-
-if TYPE_CHECKING:
-    from .splits import SplitConfig
 
 CACHE_ENV = "STEP_CACHE_DIR"
 #: Episodes per split when ``episodes`` is not given.
@@ -98,21 +95,6 @@ class SapienEnvParams(BaseModel):
 
     def sim_config(self) -> SimConfig:
         return SimConfig(self.width, self.height, self.hfov, self.eye_height, self.rotate_step_deg, self.reach_m)
-
-    def split_config(self) -> SplitConfig:
-        from .splits import SplitConfig
-
-        return SplitConfig(
-            split=self.split,
-            episodes=self.episodes or DEFAULT_SIZES[self.split],
-            seed_start=self.seed_start,
-            task_types=tuple(self.task_types),
-            rooms_min=self.rooms_min,
-            rooms_max=self.rooms_max,
-            pitch=self.pitch,
-            max_expert_steps=self.max_expert_steps,
-            sim=self.sim_config(),
-        )
 
     def cache_dir(self) -> Path | None:
         if self.episodes_dir is None or self.episodes_dir == "":

@@ -29,7 +29,7 @@ from step_framework.types import EpisodeSpec, Subgoal
 
 from . import layout as layout_mod
 from .expert import CameraSpec, Expert, geodesic_to, within_of
-from .params import DEFAULT_SIZES, SimConfig
+from .params import DEFAULT_SIZES, SapienEnvParams, SimConfig
 from .sim import Simulator
 from .tasks import OBJECTNAV_SUCCESS_M, TaskGenerator, condition_names, goal_conditions, instruction_texts
 from .world import AgentState, World
@@ -52,6 +52,21 @@ class SplitConfig:
     pitch: float
     max_expert_steps: int
     sim: SimConfig
+
+    @classmethod
+    def from_params(cls, params: SapienEnvParams) -> SplitConfig:
+        """The split the environment's params ask for (``episodes`` defaults per split)."""
+        return cls(
+            split=params.split,
+            episodes=params.episodes or DEFAULT_SIZES[params.split],
+            seed_start=params.seed_start,
+            task_types=tuple(params.task_types),
+            rooms_min=params.rooms_min,
+            rooms_max=params.rooms_max,
+            pitch=params.pitch,
+            max_expert_steps=params.max_expert_steps,
+            sim=params.sim_config(),
+        )
 
     def key(self) -> str:
         """Changes with the config and with the code that generates episodes (stale files are

@@ -7,7 +7,8 @@ from step_plugins.sapien_env.params import SapienEnvParams
 
 
 def _config(**kw) -> splits.SplitConfig:
-    return SapienEnvParams(**{"split": "custom", "episodes": 2, "seed_start": 321, "task_types": ("objectnav",), **kw}).split_config()
+    params = SapienEnvParams(**{"split": "custom", "episodes": 2, "seed_start": 321, "task_types": ("objectnav",), **kw})
+    return splits.SplitConfig.from_params(params)
 
 
 def test_episode_files_are_written_once_and_reloaded(tmp_path):
@@ -36,3 +37,9 @@ def test_expert_record_has_poses_for_the_data_engine():
     actions = episode.info["expert_actions"]
     assert len(actions) == episode.expert_length
     assert all(len(a["pose"]) == 4 and a["success"] for a in actions)
+
+
+def test_the_split_config_comes_from_the_params_with_per_split_default_sizes():
+    config = splits.SplitConfig.from_params(SapienEnvParams(split="valid_seen", width=160, height=120))
+    assert (config.split, config.episodes, config.sim) == ("valid_seen", 40, SapienEnvParams(width=160, height=120).sim_config())
+    assert _config().episodes == 2 and _config().task_types == ("objectnav",)
