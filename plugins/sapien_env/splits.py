@@ -31,12 +31,11 @@ from . import layout as layout_mod
 from .expert import CameraSpec, Expert, geodesic_to, within_of
 from .params import DEFAULT_SIZES, SapienEnvParams, SimConfig
 from .sim import Simulator
-from .tasks import OBJECTNAV_SUCCESS_M, TaskGenerator, condition_names, goal_conditions, instruction_texts
+from .tasks import OBJECTNAV_SUCCESS_M, Task, TaskGenerator, condition_names, goal_conditions, instruction_texts
 from .world import AgentState, World
 
 FORMAT_VERSION = 1
 MAX_ATTEMPTS = 12
-DEBUG = False
 
 
 @dataclass(frozen=True)
@@ -136,73 +135,138 @@ def run_expert(sim: Simulator, expert: Expert, max_steps: int) -> list[dict[str,
     return actions
 
 
-def make_episode(config: SplitConfig, k: int, verify: bool = True) -> EpisodeSpec | None:
-    """Episode k of the split, or None if no attempt gave a solvable task."""
+@dataclass(frozen=True)
+class Candidate:
+    """One attempt at episode k: its apartment, start pose and task, before the expert tries it."""
+
+    layout_seed: int
+    object_seed: int
+    n_rooms: int
+    layout: layout_mod.Layout
+    start: AgentState
+    world: World
+    task: Task
+    #: The attempt's generator: it drew the start pose and the task, and draws the instructions.
+    rng: random.Random
+
+
+def draw_candidate(config: SplitConfig, k: int, attempt: int) -> Candidate | None:
+    """Attempt ``attempt`` at episode k, or None when it has no feasible task or one whose goal is
+    (partly) met before the agent acts."""
     task_type = config.task_types[k % len(config.task_types)]
+    layout_seed, object_seed = seeds_for(config, k, attempt // 3)
+    n_rooms = rooms_for(config, layout_seed)
+    obj_seed = object_seed + attempt * 7_777_777
+    layout = layout_mod.generate(layout_seed, n_rooms, obj_seed)
+    rng = random.Random(f"{config.split}:{k}:{attempt}")
+    start = start_pose(layout, rng, config.pitch)
+    world = World.from_layout(layout, AgentState(start.x, start.y, start.heading, start.pitch))
+    task = TaskGenerator(world, rng).generate(task_type)
+    if task is None or goal_conditions(world, task.task_type, task.slots)[0] > 0:
+        return None
+    return Candidate(layout_seed, obj_seed, n_rooms, layout, start, world, task, rng)
+
+
+def camera_spec(sim: SimConfig) -> CameraSpec:
+    """The expert's view of the simulation's camera."""
+    return CameraSpec(sim.width, sim.height, sim.hfov_deg, sim.eye_height)
+
+
+def verified_expert_actions(config: SplitConfig, candidate: Candidate) -> list[dict[str, Any]] | None:
+    """The expert's actions solving the candidate in the real simulator, or None when the rendered
+    goal is already met or the expert does not reach every goal condition."""
+    task, start = candidate.task, candidate.start
+    sim = Simulator(candidate.layout, AgentState(start.x, start.y, start.heading, start.pitch), config.sim)
+    if goal_conditions(sim.world, task.task_type, task.slots)[0] > 0:  # rendered check (ObjectNav)
+        sim.close()
+        return None
+    expert = Expert(sim.world, task.task_type, task.subgoals, task.subgoal_ids, camera_spec(config.sim),
+                    config.sim.rotate_step_deg)
+    expert_actions = run_expert(sim, expert, config.max_expert_steps)
+    met, total = goal_conditions(sim.world, task.task_type, task.slots)
+    sim.close()
+    if expert.failed or met < total or not all(a["success"] for a in expert_actions):
+        return None
+    return expert_actions
+
+
+def objectnav_shortest_path_m(config: SplitConfig, candidate: Candidate) -> float | None:
+    """Geodesic distance from the start to the nearest point within 1 m that can see the target."""
+    layout, task, start = candidate.layout, candidate.task, candidate.start
+    iids = [i.iid for i in layout.instances.values() if i.category == task.slots["obj"]]
+    planner = Expert(candidate.world, task.task_type, task.subgoals, task.subgoal_ids, camera_spec(config.sim),
+                     config.sim.rotate_step_deg)
+    success_cells = np.zeros_like(layout.free_lattice())
+    for row, col, *_ in planner.candidates(iids, objectnav=True):
+        success_cells[row, col] = True
+    if not success_cells.any():
+        success_cells = within_of(candidate.world, iids, OBJECTNAV_SUCCESS_M)
+    r0, c0 = int(round(start.y / layout_mod.GRID)), int(round(start.x / layout_mod.GRID))
+    return geodesic_to(layout, (r0, c0), success_cells)
+
+
+def shortest_path_m(config: SplitConfig, candidate: Candidate, expert_actions: list[dict[str, Any]],
+                    verify: bool) -> float | None:
+    """The episode's shortest path: to the target for ObjectNav, else the verified expert's moves
+    (None when unverified)."""
+    if candidate.task.task_type == "objectnav":
+        return objectnav_shortest_path_m(config, candidate)
+    moves = sum(1 for a in expert_actions if a["name"] == "MoveAhead")
+    return moves * layout_mod.GRID if verify else None
+
+
+def episode_info(candidate: Candidate, steps: list[str], template: int,
+                 expert_actions: list[dict[str, Any]]) -> dict[str, Any]:
+    """The episode's ``info``: how to rebuild its scene and task, and the expert's record."""
+    task, start = candidate.task, candidate.start
+    return {
+        "layout_seed": candidate.layout_seed,
+        "object_seed": candidate.object_seed,
+        "n_rooms": candidate.n_rooms,
+        "room_types": [r.kind for r in candidate.layout.rooms],
+        "start": [start.x, start.y, start.heading, start.pitch],
+        "task": task.to_info(),
+        "goal_conditions": condition_names(task.task_type, task.slots),
+        "steps": steps,
+        "template": template,
+        "expert_actions": expert_actions,
+    }
+
+
+def episode_spec(config: SplitConfig, k: int, candidate: Candidate, expert_actions: list[dict[str, Any]],
+                 verify: bool) -> EpisodeSpec:
+    """Episode k from a (verified, when ``verify``) candidate, its instructions drawn."""
+    task = candidate.task
+    goal, steps, template = instruction_texts(task, candidate.rng)
+    info = episode_info(candidate, steps, template, expert_actions)
+    shortest = shortest_path_m(config, candidate, expert_actions, verify)
+    subgoals = tuple(Subgoal(a, t, r, text) for (a, t, r), text in zip(task.subgoals, steps))
+    return EpisodeSpec(
+        episode_id=f"{config.split}-{k:04d}",
+        task_type=task.task_type,
+        instruction=goal,
+        subgoals=subgoals,
+        expert_length=len(expert_actions) if verify else None,
+        shortest_path_m=shortest,
+        seed=(candidate.layout_seed * 1_000_003 + candidate.object_seed) % (2**31),
+        info=info,
+    )
+
+
+def make_episode(config: SplitConfig, k: int, verify: bool = True) -> EpisodeSpec | None:
+    """Episode k of the split: the first of up to MAX_ATTEMPTS candidates that is feasible and (when
+    ``verify``) solved by the expert in the simulator, or None if none is."""
     for attempt in range(MAX_ATTEMPTS):
-        layout_seed, object_seed = seeds_for(config, k, attempt // 3)
-        n_rooms = rooms_for(config, layout_seed)
-        obj_seed = object_seed + attempt * 7_777_777
-        layout = layout_mod.generate(layout_seed, n_rooms, obj_seed)
-        rng = random.Random(f"{config.split}:{k}:{attempt}")
-        start = start_pose(layout, rng, config.pitch)
-        world = World.from_layout(layout, AgentState(start.x, start.y, start.heading, start.pitch))
-        task = TaskGenerator(world, rng).generate(task_type)
-        if task is None or goal_conditions(world, task.task_type, task.slots)[0] > 0:
-            continue  # no feasible task, or one whose goal is (partly) met before the agent acts
-        info: dict[str, Any] = {
-            "layout_seed": layout_seed,
-            "object_seed": obj_seed,
-            "n_rooms": n_rooms,
-            "room_types": [r.kind for r in layout.rooms],
-            "start": [start.x, start.y, start.heading, start.pitch],
-            "task": task.to_info(),
-        }
-        info["goal_conditions"] = condition_names(task.task_type, task.slots)
+        candidate = draw_candidate(config, k, attempt)
+        if candidate is None:
+            continue
         expert_actions: list[dict[str, Any]] = []
-        camera = CameraSpec(config.sim.width, config.sim.height, config.sim.hfov_deg, config.sim.eye_height)
         if verify:
-            sim = Simulator(layout, AgentState(start.x, start.y, start.heading, start.pitch), config.sim)
-            if goal_conditions(sim.world, task.task_type, task.slots)[0] > 0:  # rendered check (ObjectNav)
-                sim.close()
+            verified = verified_expert_actions(config, candidate)
+            if verified is None:
                 continue
-            expert = Expert(sim.world, task.task_type, task.subgoals, task.subgoal_ids, camera,
-                            config.sim.rotate_step_deg)
-            expert_actions = run_expert(sim, expert, config.max_expert_steps)
-            met, total = goal_conditions(sim.world, task.task_type, task.slots)
-            sim.close()
-            if expert.failed or met < total or not all(a["success"] for a in expert_actions):
-                if DEBUG:
-                    print(f"reject {config.split}-{k} attempt {attempt}: {task.task_type} {task.slots} "
-                          f"failed={expert.failed!r} gc={met}/{total} steps={len(expert_actions)} "
-                          f"bad={[a for a in expert_actions if not a['success']][:2]} sub={expert.index}/{len(task.subgoals)} {task.subgoals[min(expert.index, len(task.subgoals)-1)]}")
-                continue
-        goal, steps, template = instruction_texts(task, rng)
-        info.update(steps=steps, template=template, expert_actions=expert_actions)
-        r0, c0 = int(round(start.y / layout_mod.GRID)), int(round(start.x / layout_mod.GRID))
-        if task.task_type == "objectnav":  # to the nearest point within 1 m that can see the target
-            iids = [i.iid for i in layout.instances.values() if i.category == task.slots["obj"]]
-            planner = Expert(world, task.task_type, task.subgoals, task.subgoal_ids, camera, config.sim.rotate_step_deg)
-            success_cells = np.zeros_like(layout.free_lattice())
-            for row, col, *_ in planner.candidates(iids, objectnav=True):
-                success_cells[row, col] = True
-            if not success_cells.any():
-                success_cells = within_of(world, iids, OBJECTNAV_SUCCESS_M)
-            shortest = geodesic_to(layout, (r0, c0), success_cells)
-        else:
-            moves = sum(1 for a in expert_actions if a["name"] == "MoveAhead")
-            shortest = moves * layout_mod.GRID if verify else None
-        subgoals = tuple(Subgoal(a, t, r, text) for (a, t, r), text in zip(task.subgoals, steps))
-        return EpisodeSpec(
-            episode_id=f"{config.split}-{k:04d}",
-            task_type=task.task_type,
-            instruction=goal,
-            subgoals=subgoals,
-            expert_length=len(expert_actions) if verify else None,
-            shortest_path_m=shortest,
-            seed=(layout_seed * 1_000_003 + obj_seed) % (2**31),
-            info=info,
-        )
+            expert_actions = verified
+        return episode_spec(config, k, candidate, expert_actions, verify)
     return None
 
 
