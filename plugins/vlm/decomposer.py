@@ -45,6 +45,9 @@ _ITEM = re.compile(r"^\s*(?:step\s*)?(?:\d+\s*[.):]|[-*•])\s*(.+?)\s*$", re.IG
 log = logging.getLogger(__name__)
 
 PRIMITIVES = ("navigate", "pickup", "put", "open", "close", "toggle_on", "toggle_off", "slice")
+#: The macro steps the model may write (clean/heat/cool); ``slice`` is a primitive step here,
+#: not the vocabulary's knife-fetching macro.
+EXPANDED = tuple(m for m in MACROS if m not in PRIMITIVES)
 
 
 SYSTEM = "\n".join(
@@ -84,7 +87,7 @@ def parse_subgoals(text: str, vocabulary: Vocabulary) -> list[Subgoal]:
         obj, receptacle = object_phrase(item[verb.end() :], index)
         if obj is None:
             continue
-        if action in MACROS:
+        if action in EXPANDED:
             subgoals += vocabulary.expand(action, obj)
         elif action == "put":
             if receptacle is None:

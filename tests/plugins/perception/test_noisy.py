@@ -2,6 +2,7 @@ import numpy as np
 import pydantic
 import pytest
 
+from step_framework.errors import UserError
 from step_framework.plugins import load_plugins
 from step_framework.stages import BuildContext
 from step_framework.types import EpisodeSpec, Pose2D
@@ -9,6 +10,9 @@ from step_plugins.perception import synthetic
 from step_plugins.perception.gt import GtSegmenter
 from step_plugins.perception.noisy import NoisySegmenter, hashed_uniform
 from step_plugins.perception.params import NoisyParams
+
+WALKABLE = ("Floor", "Carpet")  # the traversable categories of these test worlds
+STRUCTURAL = ("Floor", "Carpet", "Wall")
 
 POSE = Pose2D(-1.8, -0.2, 10.0)
 OBJECTS = ("DiningTable", "CounterTop", "Apple", "Bread", "Fridge", "Mug", "Chair")
@@ -24,7 +28,7 @@ NO_NOISE = dict(miss_instance_rate=0.0, confusion_rate=0.0, boundary_px=0, misse
 
 
 def _noisy(categories, seed=0, **kw) -> NoisySegmenter:
-    noisy = NoisySegmenter(GtSegmenter(categories), NoisyParams(**{**NO_NOISE, **kw}), seed)
+    noisy = NoisySegmenter(GtSegmenter(categories, WALKABLE), NoisyParams(**{**NO_NOISE, **kw}), seed, STRUCTURAL)
     noisy.reset(EpisodeSpec("e", "t", "", seed=3))
     return noisy
 
@@ -34,14 +38,14 @@ def _object_pixels(seg):
 
 
 def test_zero_rates_change_nothing(obs, categories):
-    clean = GtSegmenter(categories).segment(obs)
+    clean = GtSegmenter(categories, WALKABLE).segment(obs)
     noisy = _noisy(categories).segment(obs)
     assert np.array_equal(clean.class_ids, noisy.class_ids)
     assert np.array_equal(clean.traversable, noisy.traversable)
 
 
 def test_all_instances_missed(obs, categories):
-    clean = GtSegmenter(categories).segment(obs)
+    clean = GtSegmenter(categories, WALKABLE).segment(obs)
     noisy = _noisy(categories, miss_instance_rate=1.0).segment(obs)
     objects = _object_pixels(clean)
     assert objects.any()
@@ -57,7 +61,7 @@ def test_miss_rate_is_about_the_fraction_of_instances():
 
 
 def test_confusion_never_keeps_the_true_class(obs, categories):
-    clean = GtSegmenter(categories).segment(obs)
+    clean = GtSegmenter(categories, WALKABLE).segment(obs)
     noisy = _noisy(categories, confusion_rate=1.0).segment(obs)
     objects = _object_pixels(clean)
     assert (noisy.class_ids[objects] != clean.class_ids[objects]).all()
@@ -68,7 +72,7 @@ def test_confusion_never_keeps_the_true_class(obs, categories):
 
 
 def test_erosion_and_dilation(obs, categories):
-    clean = GtSegmenter(categories).segment(obs)
+    clean = GtSegmenter(categories, WALKABLE).segment(obs)
     eroded = _noisy(categories, boundary_px=-2).segment(obs)
     dilated = _noisy(categories, boundary_px=3).segment(obs)
     n_clean = _object_pixels(clean).sum()
@@ -85,7 +89,7 @@ def test_missed_floor(obs, categories):
     noisy = _noisy(categories, missed_floor_rate=1.0).segment(obs)
     assert not noisy.traversable.any()
     assert not noisy.mask_of("Floor").any()
-    clean = GtSegmenter(categories).segment(obs)
+    clean = GtSegmenter(categories, WALKABLE).segment(obs)
     patches = _noisy(categories, floor_patch_rate=0.5, patch_px=8).segment(obs)
     kept = patches.traversable.sum() / clean.traversable.sum()
     assert 0.3 < kept < 0.7
@@ -108,22 +112,25 @@ def test_seeded_reproducible_and_persistent(obs, categories):
 
 
 def test_defaults_are_noisy(obs, categories):
-    clean = GtSegmenter(categories).segment(obs)
-    noisy = NoisySegmenter(GtSegmenter(categories), NoisyParams(), 0)
+    clean = GtSegmenter(categories, WALKABLE).segment(obs)
+    noisy = NoisySegmenter(GtSegmenter(categories, WALKABLE), NoisyParams(), 0, STRUCTURAL)
     noisy.reset(EpisodeSpec("e", "t", "", seed=3))
     frames = [noisy.segment(obs) for _ in range(5)]
     assert all((f.class_ids != clean.class_ids).any() for f in frames)
 
 
 def test_builds_through_the_registry_and_validates_params():
-    spec = load_plugins().stages.get("segmenter", "noisy")
+    registry = load_plugins().stages
+    spec = registry.get("segmenter", "noisy")
     params = spec.params.model_validate({"base": "gt", "base_params": {"categories": ["Floor", "Apple"]},
                                          "miss_instance_rate": 0.2})
-    stage = spec.build(params, BuildContext(seed=4))
+    stage = spec.build(params, BuildContext(seed=4, registry=registry))
     assert isinstance(stage.base, GtSegmenter) and stage.seed == 4
     with pytest.raises(pydantic.ValidationError):
         NoisyParams(miss_instance_rate=1.5)
     with pytest.raises(pydantic.ValidationError):
         NoisyParams(boundary_px=99)
     with pytest.raises(Exception, match="unknown segmenter"):
-        spec.build(spec.params.model_validate({"base": "nope"}), BuildContext(seed=0))
+        spec.build(spec.params.model_validate({"base": "nope"}), BuildContext(seed=0, registry=registry))
+    with pytest.raises(UserError, match="registry"):
+        spec.build(params, BuildContext(seed=4))

@@ -23,9 +23,10 @@ DOC = pathlib.Path(__file__).parents[3] / "docs" / "perception.md"
 
 @pytest.mark.parametrize("kind,name", list(STAGES))
 def test_registered_buildable_and_protocol_conformant(kind, name):
-    spec = load_plugins().stages.get(kind, name)
+    registry = load_plugins().stages
+    spec = registry.get(kind, name)
     assert spec.plugin == "perception" and spec.summary
-    stage = spec.build(spec.params.model_validate(STAGES[kind, name]), BuildContext(seed=0))
+    stage = spec.build(spec.params.model_validate(STAGES[kind, name]), BuildContext(seed=0, registry=registry))
     assert isinstance(stage, STAGE_PROTOCOLS[kind])
     with pytest.raises(pydantic.ValidationError):
         spec.params.model_validate({"no_such_param": 1})
@@ -50,6 +51,5 @@ def test_every_param_is_described_and_documented(model):
     for name, field in model.model_fields.items():
         assert field.description, f"{model.__name__}.{name} has no description"
         assert f"| `{name}` |" in text, f"{model.__name__}.{name} is missing from docs/perception.md"
-        if name != "coarse_categories":
-            default = field.default_factory() if field.default_factory else field.default
-            assert f"| `{name}` | `{default}` |" in text, f"{model.__name__}.{name}: default in the docs is stale"
+        default = field.default_factory() if field.default_factory else field.default
+        assert f"| `{name}` | `{default}` |" in text, f"{model.__name__}.{name}: default in the docs is stale"

@@ -11,6 +11,7 @@ from step_plugins.perception.params import VoxelParams
 from step_plugins.perception.voxel import VoxelMapper
 
 
+
 @pytest.fixture(scope="module")
 def env():
     stages = load_plugins().stages
@@ -38,8 +39,9 @@ def _dilate(mask: np.ndarray) -> np.ndarray:
 @pytest.mark.parametrize("index", [0, 1])
 def test_full_turn_in_a_sapien_room_matches_the_ground_truth_map(env, index):
     episode = env.episodes()[index]
-    segmenter = GtSegmenter(env.categories())
-    mapper = VoxelMapper(VoxelParams(), env.categories())
+    vocabulary = env.vocabulary()
+    segmenter = GtSegmenter(vocabulary.categories, vocabulary.traversable)
+    mapper = VoxelMapper(VoxelParams(), vocabulary.categories, vocabulary.structural, vocabulary.traversable)
     obs = env.reset(episode)
     m = mapper.update(obs, segmenter.segment(obs))
     for _ in range(4):  # a full turn, 90° at a time

@@ -10,6 +10,8 @@ from step_plugins.perception.params import SomParams, VoxelParams
 from step_plugins.perception.som import SomPrompter
 from step_plugins.perception.voxel import VoxelMapper
 
+WALKABLE = ("Floor", "Carpet")  # the traversable categories of these test worlds
+
 
 def _scene() -> synthetic.Scene:
     # faces on the 5 cm lattice lie mid-cell; walls are thinner than a cell
@@ -39,7 +41,7 @@ def test_sapien_frames_follow_the_framework_conventions(room):
     assert both.mean() > 0.99
     assert np.median(np.abs(real.depth[both] - analytic.depth[both])) < 1e-3
     categories = ("Floor", "Wall", "DiningTable", "Chair", "Fridge")
-    seg = GtSegmenter(categories).segment(real)
+    seg = GtSegmenter(categories, WALKABLE).segment(real)
     assert seg.traversable.any() and seg.mask_of("DiningTable").any()
     markers = SomPrompter(SomParams()).prompt(real, seg).markers
     assert len(markers) > 10

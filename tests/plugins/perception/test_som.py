@@ -11,6 +11,8 @@ from step_plugins.perception.gt import GtSegmenter
 from step_plugins.perception.params import SomParams
 from step_plugins.perception.som import SomPrompter
 
+WALKABLE = ("Floor", "Carpet")  # the traversable categories of these test worlds
+
 
 def _cluttered() -> synthetic.Scene:
     scene = synthetic.room(8.0)
@@ -53,7 +55,7 @@ def test_known_world_point_lands_on_its_pixel():
 def test_markers_never_fall_on_obstacles(heading):
     scene = _cluttered()
     obs = synthetic.render(scene, Pose2D(0.0, 0.0, heading))
-    seg = GtSegmenter(("Floor", "Wall", "Chair")).segment(obs)
+    seg = GtSegmenter(("Floor", "Wall", "Chair"), WALKABLE).segment(obs)
     markers = SomPrompter(SomParams()).prompt(obs, seg).markers
     for m in markers.values():
         u, v = int(round(m.pixel[0])), int(round(m.pixel[1]))
@@ -110,7 +112,7 @@ def test_floor_seen_under_a_table_gets_no_marker():
     for x, y in ((1.0, -1.0), (1.75, -1.0), (1.0, 0.95), (1.75, 0.95)):
         scene.add((x, y, 0.0), (x + 0.05, y + 0.05, 0.72), "DiningTable")
     obs = synthetic.render(scene, Pose2D(0.0, 0.0, 0.0), pitch_down_deg=30.0)
-    seg = GtSegmenter(("Floor", "Wall", "DiningTable")).segment(obs)
+    seg = GtSegmenter(("Floor", "Wall", "DiningTable"), WALKABLE).segment(obs)
     under = [i for i, name in obs.instance_categories.items() if name == "Floor"]
     assert top and np.isin(obs.instance_ids, under).any()
     loose = SomPrompter(SomParams(overhead_check=False, min_spacing_px=0)).prompt(obs, seg).markers

@@ -4,10 +4,14 @@ import pytest
 
 from step_framework.stages import BuildContext, Mapper
 from step_framework.types import EpisodeSpec, Pose2D
+from step_framework.vocabulary import Vocabulary
 from step_plugins.perception import synthetic
 from step_plugins.perception.gt import GtSegmenter
 from step_plugins.perception.params import VoxelParams
 from step_plugins.perception.voxel import VoxelMapper, build
+
+WALKABLE = ("Floor", "Carpet")  # the traversable categories of these test worlds
+STRUCTURAL = ("Floor", "Carpet", "Wall")
 
 EPISODE = EpisodeSpec("e", "objectnav", "find the apple")
 
@@ -48,8 +52,8 @@ def test_wall_heading_north_and_subsampled():
 
 
 def test_height_band_categories_and_channels(kitchen, categories):
-    mapper = VoxelMapper(VoxelParams(), categories)
-    seg = GtSegmenter(categories)
+    mapper = VoxelMapper(VoxelParams(), categories, STRUCTURAL, WALKABLE)
+    seg = GtSegmenter(categories, WALKABLE)
     obs = synthetic.render(kitchen, Pose2D(-1.8, -0.2, 0.0))
     m = mapper.update(obs, seg.segment(obs))
     assert isinstance(mapper, Mapper)
@@ -71,8 +75,8 @@ def test_height_band_categories_and_channels(kitchen, categories):
 
 
 def test_persistent_in_place_and_local_updates(kitchen, categories):
-    mapper = VoxelMapper(VoxelParams(), categories)
-    seg = GtSegmenter(categories)
+    mapper = VoxelMapper(VoxelParams(), categories, STRUCTURAL, WALKABLE)
+    seg = GtSegmenter(categories, WALKABLE)
     mapper.reset(EPISODE)
     first = synthetic.render(kitchen, Pose2D(0.0, 0.0, 0.0))
     m = mapper.update(first, seg.segment(first))
@@ -142,8 +146,9 @@ def test_params_are_validated_and_build_uses_the_environment():
         VoxelParams(resolution_m=0)
 
     class Env:
-        def categories(self):
-            return ("Floor", "Wall", "Carpet", "Door", "Apple", "Sofa")
+        def vocabulary(self):
+            return Vocabulary(("Floor", "Wall", "Carpet", "Door", "Apple", "Sofa"),
+                              structural={"Floor", "Wall", "Carpet", "Door"}, traversable={"Floor", "Carpet"})
 
     mapper = build(VoxelParams(), BuildContext(seed=0, stages={"environment": Env()}))
     obs = synthetic.render(_wall_scene(2.0), Pose2D(0.0, 0.0, 0.0))
@@ -155,12 +160,12 @@ def test_segmented_obstacles_catch_low_solid_things():
     scene.add((1.0, -0.5, 0.0), (1.5, 0.5, 0.06), "Bathtub")  # lower than the 0.1 m band
     categories = ("Floor", "Wall", "Bathtub")
     obs = synthetic.render(scene, Pose2D(0.0, 0.0, 0.0))
-    seg = GtSegmenter(categories).segment(obs)
-    m = VoxelMapper(VoxelParams(), categories).update(obs, seg)
+    seg = GtSegmenter(categories, WALKABLE).segment(obs)
+    m = VoxelMapper(VoxelParams(), categories, STRUCTURAL, WALKABLE).update(obs, seg)
     r0, c0 = m.world_to_cell(1.05, -0.45)
     r1, c1 = m.world_to_cell(1.45, 0.45)
     assert m.obstacle[r0:r1 + 1, c0:c1 + 1].mean() > 0.9
-    height_only = VoxelMapper(VoxelParams(segmented_obstacles=False), categories).update(obs, seg)
+    height_only = VoxelMapper(VoxelParams(segmented_obstacles=False), categories, STRUCTURAL, WALKABLE).update(obs, seg)
     assert not height_only.obstacle[r0:r1 + 1, c0:c1 + 1].any()
     no_segmenter = VoxelMapper(VoxelParams()).update(obs, None)
     assert not no_segmenter.obstacle[r0:r1 + 1, c0:c1 + 1].any()
@@ -172,8 +177,8 @@ def test_gap_filling_makes_far_tops_solid_but_never_bridges_floor():
     scene.add((4.0, 0.2, 0.0), (5.0, 1.0, 0.9), "CounterTop")  # a floor gap of 0.4 m between
     categories = ("Floor", "Wall", "CounterTop")
     obs = synthetic.render(scene, Pose2D(0.0, 0.0, 0.0), pitch_down_deg=15.0)
-    seg = GtSegmenter(categories).segment(obs)
-    maps = {gap: VoxelMapper(VoxelParams(fill_gaps_m=gap, max_depth_m=8.0), categories).update(obs, seg)
+    seg = GtSegmenter(categories, WALKABLE).segment(obs)
+    maps = {gap: VoxelMapper(VoxelParams(fill_gaps_m=gap, max_depth_m=8.0), categories, STRUCTURAL, WALKABLE).update(obs, seg)
             for gap in (0.0, 0.5)}
     m = maps[0.5]
     r0, c0 = m.world_to_cell(4.05, -0.95)
@@ -199,5 +204,5 @@ def test_the_held_object_is_not_mapped_as_an_obstacle():
     held = VoxelMapper(VoxelParams()).update(seen, None)
     assert not held.obstacle.any()
     seen.held_object_id = None  # a learned segmenter: the held category within reach is dropped
-    segmentation = GtSegmenter(("Floor", "Mug")).segment(seen)
-    assert not VoxelMapper(VoxelParams()).update(seen, segmentation).obstacle.any()
+    segmentation = GtSegmenter(("Floor", "Mug"), WALKABLE).segment(seen)
+    assert not VoxelMapper(VoxelParams(), traversable=WALKABLE).update(seen, segmentation).obstacle.any()

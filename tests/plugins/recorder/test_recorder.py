@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 
 from step_framework.runner import run_file
-from step_framework.types import Decision, EpisodeSpec, Observation, PlannerInput, Pose2D, RenderedMap
+from step_framework.types import Decision, EpisodeSpec, Observation, PlannerInput, PlannerReply, Pose2D, RenderedMap
 from step_plugins.recorder.recorder import PANEL_HEIGHT, compose
 
 
@@ -52,7 +52,7 @@ def test_frame_shows_view_map_and_reasoning():
     rendered = RenderedMap(np.full((200, 200, 3), (0, 0, 255), np.uint8), [], np.eye(3))
     planner_input = PlannerInput("Find a mug.", observation, EpisodeSpec("e", "objectnav", "Find a mug."),
                                  rendered_map=rendered)
-    frame = compose(planner_input, Decision("marker", marker_id=4, reasoning="Mug is ahead-left."), 0)
+    frame = compose(planner_input, PlannerReply(Decision("marker", marker_id=4), reasoning="Mug is ahead-left."), 0)
     view_w = round(160 * PANEL_HEIGHT / 120)
     assert frame.shape == (PANEL_HEIGHT, view_w + PANEL_HEIGHT + 480, 3)
     assert frame[PANEL_HEIGHT // 2, view_w // 2].tolist() == [255, 0, 0]  # view panel, RGB

@@ -9,12 +9,16 @@ from step_framework.types import Action
 from step_plugins.sapien_env import layout
 from step_plugins.sapien_env.environment import SapienEnvironment
 from step_plugins.sapien_env.splits import episode_to_dict
-from step_plugins.sapien_env.vocabulary import CATEGORIES
+from step_plugins.sapien_env.vocabulary import CATEGORIES, VOCABULARY
 
 
 def test_protocol_and_vocabulary(env):
     assert isinstance(env, Environment)
-    assert env.categories() == CATEGORIES
+    vocabulary = env.vocabulary()
+    assert vocabulary is VOCABULARY and vocabulary.categories == CATEGORIES
+    assert vocabulary.station("clean") == "Sink" and vocabulary.tools("clean") == {"Sink", "Faucet"}
+    assert [s.action for s in vocabulary.expand("heat", "Mug")][:3] == ["navigate", "open", "put"]
+    assert vocabulary.expand("heat", "Mug")[2].target == "Mug"
 
 
 def test_same_seed_gives_the_same_episodes(small_params, episodes):

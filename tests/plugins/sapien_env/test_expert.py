@@ -10,7 +10,7 @@ from step_framework.plugins import load_plugins
 from step_framework.recipe import Recipe
 from step_framework.run_info import RunInfo
 from step_framework.stages import StageBase
-from step_framework.types import Decision
+from step_framework.types import Decision, PlannerReply
 from step_plugins.sapien_env.expert_planner import ExpertPlanner
 
 
@@ -53,7 +53,7 @@ class Detour(StageBase):
     def decide(self, planner_input):
         if self.turns < 2:
             self.turns += 1
-            return Decision(kind="base_action", action="RotateLeft" if self.turns == 1 else "RotateRight")
+            return PlannerReply(Decision(kind="base_action", action="RotateLeft" if self.turns == 1 else "RotateRight"))
         return self.expert.decide(planner_input)
 
 
@@ -99,7 +99,7 @@ class StopAtOnce(StageBase):
     """Declares victory before acting: it must score nothing."""
 
     def decide(self, planner_input):
-        return Decision(kind="stop")
+        return PlannerReply(Decision(kind="stop"))
 
 
 def test_no_episode_is_won_or_partly_won_before_acting(env, episodes, hook, tmp_path):

@@ -7,10 +7,15 @@ from hypothesis import strategies as st
 
 from step_framework.plugins import load_plugins
 from step_framework.stages import BuildContext
+import pytest
+
+from step_framework.errors import UserError
 from step_framework.types import EpisodeSpec, Subgoal
+from step_framework.vocabulary import OBJECT, Vocabulary
+from step_plugins.sapien_env.vocabulary import VOCABULARY
 from step_plugins.vlm.decomposer import PRIMITIVES, parse_subgoals
 
-CATEGORIES = ["Apple", "Fridge", "CounterTop", "Microwave", "Potato", "SinkBasin", "Faucet", "DeskLamp"]
+CATEGORIES = VOCABULARY
 
 
 def test_numbered_list():
@@ -39,9 +44,26 @@ def test_macros_expand_into_primitives():
     cool = parse_subgoals("1. cool the apple", CATEGORIES)
     assert Subgoal("put", "Apple", "Fridge") in cool and cool[-1] == Subgoal("close", "Fridge")
     clean = parse_subgoals("1. clean Apple", CATEGORIES)
-    assert Subgoal("toggle_on", "Faucet") in clean
+    assert Subgoal("toggle_on", "Faucet") in clean and Subgoal("put", "Apple", "Sink") in clean
     for subgoal in heat + cool + clean:
         assert subgoal.action in PRIMITIVES
+
+
+def test_macros_follow_the_vocabulary_not_a_table_of_the_decomposer():
+    world = Vocabulary(
+        ("Floor", "Egg", "Oven", "Bucket"),
+        structural={"Floor"},
+        expansions={"heat": (Subgoal("navigate", "Oven"), Subgoal("put", OBJECT, "Oven"))},
+    )
+    assert parse_subgoals("1. heat the egg", world) == [Subgoal("navigate", "Oven"), Subgoal("put", "Egg", "Oven")]
+    assert parse_subgoals("1. cool the egg\n2. navigate Bucket", world) == [Subgoal("navigate", "Bucket")]
+
+
+def test_slice_is_a_primitive_step_not_the_vocabularys_macro():
+    assert "slice" in VOCABULARY.expansions  # the sapien world has a knife-fetching slice macro
+    assert parse_subgoals("1. slice the bread", VOCABULARY) == [Subgoal("slice", "Bread")]
+    bare = Vocabulary(("Floor", "Bread"), structural={"Floor"})
+    assert parse_subgoals("1. slice the bread", bare) == [Subgoal("slice", "Bread")]
 
 
 def test_unparseable_lines_are_skipped():
@@ -56,12 +78,25 @@ def test_fuzz_never_raises(text):
         assert subgoal.action in PRIMITIVES and subgoal.target
 
 
+class VocabularyOnly:
+    """Just enough environment for the decomposer's factory."""
+
+    def vocabulary(self):
+        return VOCABULARY
+
+
+def test_factory_needs_an_environment():
+    params = REGISTRY_SPEC.params.model_validate({"backend": "qwen_vl", "qwen_vl": {"model": "unused"}})
+    with pytest.raises(UserError, match="needs an environment"):
+        REGISTRY_SPEC.build(params, BuildContext(seed=0))
+
+
 def test_tiny_model_decomposition_falls_back_to_the_instruction(tiny_models):
     spec = REGISTRY_SPEC
     params = spec.params.model_validate(
         {"backend": "qwen_vl", "qwen_vl": {"model": str(tiny_models.qwen_vl)}, "generation": {"max_new_tokens": 16}}
     )
-    decomposer = spec.build(params, BuildContext(seed=0))
+    decomposer = spec.build(params, BuildContext(seed=0, stages={"environment": VocabularyOnly()}))
     try:
         episode = EpisodeSpec("e", "pick_and_place_simple", "Put an apple in the fridge.")
         subgoals = decomposer.decompose(episode)
