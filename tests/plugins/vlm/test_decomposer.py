@@ -2,25 +2,22 @@
 
 from __future__ import annotations
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from step_framework.errors import UserError
 from step_framework.plugins import load_plugins
 from step_framework.stages import BuildContext
-import pytest
-
-from step_framework.errors import UserError
 from step_framework.types import EpisodeSpec, Subgoal
 from step_framework.vocabulary import OBJECT, Vocabulary
 from step_plugins.sapien_env.vocabulary import VOCABULARY
 from step_plugins.vlm.decomposer import PRIMITIVES, parse_subgoals
 
-CATEGORIES = VOCABULARY
-
 
 def test_numbered_list():
     text = "Here is the plan:\n1. navigate Apple\n2) pick up the apple\n3. go to the fridge\n4. put apple in fridge"
-    assert parse_subgoals(text, CATEGORIES) == [
+    assert parse_subgoals(text, VOCABULARY) == [
         Subgoal("navigate", "Apple"),
         Subgoal("pickup", "Apple"),
         Subgoal("navigate", "Fridge"),
@@ -29,21 +26,21 @@ def test_numbered_list():
 
 
 def test_bullets_and_plain_lines():
-    assert parse_subgoals("- navigate DeskLamp\n- turn on desk lamp", CATEGORIES) == [
+    assert parse_subgoals("- navigate DeskLamp\n- turn on desk lamp", VOCABULARY) == [
         Subgoal("navigate", "DeskLamp"), Subgoal("toggle_on", "DeskLamp"),
     ]
-    assert parse_subgoals("navigate CounterTop\nslice Bread", CATEGORIES) == [
+    assert parse_subgoals("navigate CounterTop\nslice Bread", VOCABULARY) == [
         Subgoal("navigate", "CounterTop"), Subgoal("slice", "Bread"),
     ]
 
 
 def test_macros_expand_into_primitives():
-    heat = parse_subgoals("1. heat Potato", CATEGORIES)
+    heat = parse_subgoals("1. heat Potato", VOCABULARY)
     assert heat[0] == Subgoal("navigate", "Microwave") and heat[-2] == Subgoal("pickup", "Potato")
     assert len(heat) == 9
-    cool = parse_subgoals("1. cool the apple", CATEGORIES)
+    cool = parse_subgoals("1. cool the apple", VOCABULARY)
     assert Subgoal("put", "Apple", "Fridge") in cool and cool[-1] == Subgoal("close", "Fridge")
-    clean = parse_subgoals("1. clean Apple", CATEGORIES)
+    clean = parse_subgoals("1. clean Apple", VOCABULARY)
     assert Subgoal("toggle_on", "Faucet") in clean and Subgoal("put", "Apple", "Sink") in clean
     for subgoal in heat + cool + clean:
         assert subgoal.action in PRIMITIVES
@@ -67,14 +64,14 @@ def test_slice_is_a_primitive_step_not_the_vocabularys_macro():
 
 
 def test_unparseable_lines_are_skipped():
-    assert parse_subgoals("1. dance\n2. put Apple\n3. open Fridge", CATEGORIES) == [Subgoal("open", "Fridge")]
-    assert parse_subgoals("", CATEGORIES) == []
+    assert parse_subgoals("1. dance\n2. put Apple\n3. open Fridge", VOCABULARY) == [Subgoal("open", "Fridge")]
+    assert parse_subgoals("", VOCABULARY) == []
 
 
 @settings(max_examples=200, deadline=None)
 @given(st.text())
 def test_fuzz_never_raises(text):
-    for subgoal in parse_subgoals(text, CATEGORIES):
+    for subgoal in parse_subgoals(text, VOCABULARY):
         assert subgoal.action in PRIMITIVES and subgoal.target
 
 

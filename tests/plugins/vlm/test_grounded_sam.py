@@ -64,13 +64,18 @@ def test_high_thresholds_give_an_empty_segmentation(tiny_models, make_observatio
 
 
 def test_vocabulary_defaults_to_the_environment(tiny_models):
+    from step_framework.vocabulary import Vocabulary
+
     class Env:
-        def categories(self):
-            return ("Apple", "Floor", "Carpet", "Wall")
+        def vocabulary(self):
+            return Vocabulary(("Apple", "Floor", "Carpet", "Wall", "Mat"), structural={"Floor", "Carpet", "Wall", "Mat"},
+                              traversable={"Floor", "Carpet", "Mat"})
 
     params = SPEC.params(detector=str(tiny_models.grounding_dino), sam=str(tiny_models.sam))
     segmenter = SPEC.build(params, BuildContext(seed=0, stages={"environment": Env()}))
-    assert segmenter.categories == ("Apple", "Floor", "Carpet", "Wall")
+    assert segmenter.categories == ("Apple", "Floor", "Carpet", "Wall", "Mat")
+    assert "Mat" in segmenter.traversable_categories  # the environment's walkable categories
+    assert ("mat", "Mat", False) not in [p for group in segmenter.prompts for p in group]
     with pytest.raises(UserError, match="needs a category vocabulary"):
         SPEC.build(params, BuildContext(seed=0))
 

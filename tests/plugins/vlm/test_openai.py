@@ -91,11 +91,11 @@ def test_request_carries_model_images_and_auth(server, monkeypatch, make_planner
     planner = _planner(server)
     planner_input = make_planner_input()
     planner.reset(planner_input.episode)
-    decision = planner.decide(planner_input)
-    assert decision.describe() == "marker 2" and not decision.parse_failed
-    assert decision.reasoning == "the apple is ahead."
-    assert (decision.tokens_in, decision.tokens_out) == (1234, 56)
-    assert decision.latency_ms > 0
+    reply = planner.decide(planner_input)
+    assert reply.decision.describe() == "marker 2" and not reply.parse_failed
+    assert reply.reasoning == "the apple is ahead."
+    assert (reply.tokens_in, reply.tokens_out) == (1234, 56)
+    assert reply.latency_ms > 0
     request = server.requests[0]
     assert request["path"] == "/v1/chat/completions"
     assert request["headers"]["Authorization"] == f"Bearer {SECRET}"
@@ -126,8 +126,8 @@ def test_retries_on_500_then_succeeds(server, monkeypatch, make_planner_input, c
     monkeypatch.setenv("OPENAI_API_KEY", SECRET)
     server.script = [("status", 500), ("status", 503), ("ok", "Decision: left")]
     caplog.set_level(logging.DEBUG)
-    decision = _planner(server, max_retries=2).decide(make_planner_input())
-    assert decision.action == "RotateLeft" and not decision.parse_failed
+    reply = _planner(server, max_retries=2).decide(make_planner_input())
+    assert reply.decision.action == "RotateLeft" and not reply.parse_failed
     assert len(server.requests) == 3
     assert "retry 1/2" in caplog.text
     assert SECRET not in caplog.text
@@ -173,6 +173,11 @@ def test_model_name_is_required(server):
 
 def test_decomposer_uses_the_same_client(server):
     from step_framework.types import EpisodeSpec
+    from step_plugins.sapien_env.vocabulary import VOCABULARY
+
+    class Environment:
+        def vocabulary(self):
+            return VOCABULARY
 
     server.script = [("ok", "1. navigate Potato\n2. pickup Potato\n3. heat Potato\n4. navigate CounterTop\n"
                             "5. put Potato on CounterTop")]
@@ -180,9 +185,10 @@ def test_decomposer_uses_the_same_client(server):
     params = spec.params.model_validate(
         {"backend": "openai", "openai": {"base_url": server.base_url, "model": "qwen-vl-test"}}
     )
-    decomposer = spec.build(params, BuildContext(seed=0))
+    decomposer = spec.build(params, BuildContext(seed=0, stages={"environment": Environment()}))
     subgoals = decomposer.decompose(EpisodeSpec("e", "pick_heat_then_place_in_recep", "Heat a potato."))
     assert [s.action for s in subgoals][:3] == ["navigate", "pickup", "navigate"]
+    assert subgoals[2:11] == VOCABULARY.expand("heat", "Potato")  # the environment's expansion
     assert len(subgoals) == 2 + 9 + 2 and subgoals[-1].receptacle == "CounterTop"
     body = server.requests[0]["body"]
     assert body["max_tokens"] == 256 and "Heat a potato." in body["messages"][1]["content"]

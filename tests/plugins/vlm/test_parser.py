@@ -6,9 +6,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from step_framework.types import SUBGOAL_INTERACTIONS, PlannerReply, Subgoal, ends_subgoal
 from step_plugins.vlm.parser import parse_decision
 
-CATEGORIES = ["Apple", "CounterTop", "Fridge", "DiningTable", "DeskLamp", "SinkBasin"]
+CATEGORIES = ["Apple", "CounterTop", "Fridge", "DiningTable", "DeskLamp", "Sink"]
 
 
 @pytest.mark.parametrize(
@@ -37,46 +38,82 @@ CATEGORIES = ["Apple", "CounterTop", "Fridge", "DiningTable", "DeskLamp", "SinkB
     ],
 )
 def test_examples(text, described):
-    decision = parse_decision(text, CATEGORIES)
-    assert decision.describe() == described
-    assert not decision.parse_failed
-    assert decision.raw_text == text
+    reply = parse_decision(text, CATEGORIES)
+    assert isinstance(reply, PlannerReply)
+    assert reply.decision.describe() == described
+    assert not reply.parse_failed
+    assert reply.raw_text == text
+    assert (reply.tokens_in, reply.tokens_out, reply.latency_ms) == (0, 0, None)  # the caller adds costs
 
 
 def test_reasoning_is_the_text_before_the_decision():
-    decision = parse_decision("Thought: the apple is ahead.\nDecision: forward")
-    assert decision.reasoning == "the apple is ahead."
+    reply = parse_decision("Thought: the apple is ahead.\nDecision: forward")
+    assert reply.reasoning == "the apple is ahead."
 
 
 def test_the_last_decision_line_wins():
-    decision = parse_decision("Decision: left\nThought: no, wait.\nDecision: Marker 4")
-    assert decision.describe() == "marker 4"
+    reply = parse_decision("Decision: left\nThought: no, wait.\nDecision: Marker 4")
+    assert reply.decision.describe() == "marker 4"
+    assert reply.reasoning == "Decision: left\nThought: no, wait."
 
 
-def test_interactions_complete_the_subgoal():
-    assert parse_decision("Decision: open Fridge").completes_subgoal
-    assert not parse_decision("Decision: Marker 1").completes_subgoal
+SUBGOAL_WORDS = {
+    "pickup": ("pick up the apple", Subgoal("pickup", "Apple")),
+    "put": ("put the apple in the fridge", Subgoal("put", "Apple", "Fridge")),
+    "open": ("open Fridge", Subgoal("open", "Fridge")),
+    "close": ("close the fridge", Subgoal("close", "Fridge")),
+    "toggle_on": ("turn on the desk lamp", Subgoal("toggle_on", "DeskLamp")),
+    "toggle_off": ("toggle_off DeskLamp", Subgoal("toggle_off", "DeskLamp")),
+    "slice": ("slice the apple", Subgoal("slice", "Apple")),
+}
+
+
+def test_every_subgoal_interaction_has_words():
+    assert set(SUBGOAL_WORDS) == set(SUBGOAL_INTERACTIONS)
+
+
+@pytest.mark.parametrize("action", sorted(SUBGOAL_INTERACTIONS))
+def test_the_subgoals_own_interaction_ends_it_once_it_succeeds(action):
+    words, subgoal = SUBGOAL_WORDS[action]
+    decision = parse_decision(f"Decision: {words}", CATEGORIES).decision
+    assert decision.kind == "interaction" and decision.action == SUBGOAL_INTERACTIONS[action]
+    assert decision.target == (subgoal.receptacle or subgoal.target)
+    assert ends_subgoal(subgoal, decision, succeeded=True)
+    assert not ends_subgoal(subgoal, decision, succeeded=False)
+    assert not ends_subgoal(Subgoal("navigate", subgoal.target), decision, succeeded=True)
+
+
+def test_only_stop_ends_a_subgoal_without_an_interaction():
+    navigate = Subgoal("navigate", "Fridge")
+    assert ends_subgoal(navigate, parse_decision("Decision: done").decision, succeeded=False)
+    for text in ("Decision: Marker 1", "Decision: forward", "Decision: open Fridge", "gibberish"):
+        assert not ends_subgoal(navigate, parse_decision(text, CATEGORIES).decision, succeeded=True)
+    opening = parse_decision("Decision: open Fridge", CATEGORIES).decision
+    assert not ends_subgoal(Subgoal("close", "Fridge"), opening, succeeded=True)
 
 
 @pytest.mark.parametrize("text", ["", "   ", "I am not sure.", "Decision:", "Decision: pickup", "42"])
 def test_fallback_is_counted(text):
-    decision = parse_decision(text)
-    assert decision.parse_failed
-    assert decision.kind == "base_action"
-    assert decision.action == "RotateLeft"
+    reply = parse_decision(text)
+    assert reply.parse_failed
+    assert reply.decision.kind == "base_action"
+    assert reply.decision.action == "RotateLeft"
+    assert reply.reasoning == text.strip() and reply.raw_text == text
 
 
 def test_custom_fallback_and_markers_off():
-    decision = parse_decision("Decision: Marker 3", allow_markers=False, fallback_action="RotateRight")
-    assert decision.parse_failed and decision.action == "RotateRight"
+    reply = parse_decision("Decision: Marker 3", allow_markers=False, fallback_action="RotateRight")
+    assert reply.parse_failed and reply.decision.action == "RotateRight"
 
 
 def test_non_string_input():
-    decision = parse_decision(None)
-    assert decision.parse_failed and decision.raw_text == "None"
+    reply = parse_decision(None)
+    assert reply.parse_failed and reply.raw_text == "None"
 
 
-def _well_formed(decision) -> None:
+def _well_formed(reply) -> None:
+    assert isinstance(reply, PlannerReply)
+    decision = reply.decision
     assert decision.kind in {"marker", "base_action", "interaction", "stop"}
     if decision.kind == "marker":
         assert isinstance(decision.marker_id, int) and decision.marker_id >= 0
@@ -85,7 +122,7 @@ def _well_formed(decision) -> None:
     if decision.kind == "interaction":
         assert decision.action.endswith("Object") or decision.action.startswith("ToggleObject")
         assert decision.target
-    assert isinstance(decision.reasoning, str) and isinstance(decision.raw_text, str)
+    assert isinstance(reply.reasoning, str) and isinstance(reply.raw_text, str)
 
 
 @settings(max_examples=400, deadline=None)
@@ -103,8 +140,8 @@ ACTIONS = st.sampled_from(
 @settings(max_examples=200, deadline=None)
 @given(st.text(alphabet=st.characters(blacklist_characters="\n:"), max_size=80), ACTIONS)
 def test_fuzz_decision_line_is_found_after_noise(noise, action):
-    decision = parse_decision(f"Thought: {noise}\nDecision: {action}", CATEGORIES)
-    _well_formed(decision)
-    assert not decision.parse_failed
+    reply = parse_decision(f"Thought: {noise}\nDecision: {action}", CATEGORIES)
+    _well_formed(reply)
+    assert not reply.parse_failed
     expected = parse_decision(f"Decision: {action}", CATEGORIES)
-    assert decision.describe() == expected.describe()
+    assert reply.decision == expected.decision
