@@ -1,0 +1,27 @@
+"""Everything one decision reads and writes, passed to the planner's pieces."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from step_framework.types import PlannerInput
+
+from ..params import HeuristicParams
+from .household import Household
+from .memory import EpisodeMemory, SubgoalMemory
+
+
+@dataclass
+class Context:
+    """One decision's input, its chain of thought so far, the planner's settings and memory."""
+
+    inp: PlannerInput
+    thoughts: list[str]
+    params: HeuristicParams
+    household: Household
+    episode: EpisodeMemory
+    subgoal: SubgoalMemory
+
+    def think(self, thought: str) -> None:
+        """Add a sentence to the chain of thought."""
+        self.thoughts.append(thought)
