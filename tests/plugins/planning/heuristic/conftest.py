@@ -1,4 +1,4 @@
-"""The heuristic planner, alone on hand-built inputs and in the real loop over an analytic world.
+"""Shared pieces of the heuristic planner's tests: an analytic kitchen world, hand-built inputs.
 
 The analytic world (perception's ray-cast ``synthetic.kitchen``) stands in for the simulator so
 these tests run in seconds; tests/test_end_to_end.py runs the same stages on SAPIEN.
@@ -26,8 +26,6 @@ from step_framework.types import (
     Subgoal,
 )
 from step_plugins.perception import synthetic
-from step_plugins.planning.heuristic import HeuristicPlanner
-from step_plugins.planning.params import HeuristicParams
 
 PLUGINS = load_plugins()
 PICKUPABLE = {"Apple", "Bread", "Mug"}
@@ -151,28 +149,6 @@ class _Hook:
     def step_episode_end(self, **kwargs) -> None: ...
 
 
-def test_objectnav_finds_the_fridge_and_stops_near_it():
-    world = KitchenWorld()
-    episode = EpisodeSpec("nav", "objectnav", "Find the fridge.", subgoals=(Subgoal("navigate", "Fridge"),))
-    hook = _Hook()
-    result = EpisodeRunner(stages(world), hook, None, Limits(max_steps=200)).run_episode(episode)
-    assert result.error is None, result.error
-    assert result.success and result.stop_reason == "stop"
-    assert result.planner_calls * 4 <= result.steps + 4  # point-level: several actions per call
-    final_input, final = hook.decisions[-1]
-    assert final.kind == "stop" and "Fridge is in view" in final.reasoning
-
-
-def test_pickup_the_apple_on_the_table_from_the_rules_decomposer():
-    world = KitchenWorld()
-    episode = EpisodeSpec("pick", "pickup", "Pick up the apple.", subgoals=(Subgoal("navigate", "Apple"),
-                                                                          Subgoal("pickup", "Apple")))
-    result = run(world, episode, decomposer="rules")
-    assert result.error is None, result.error
-    assert world.held == "Apple" and result.success
-    assert result.stop_reason == "subgoals_done"
-
-
 def _input(markers, seen_category: str | None, subgoal: Subgoal, depth_m: float = 3.0, held: str | None = None) -> PlannerInput:
     """A hand-built view: a 40×40 patch of ``seen_category`` straight ahead at ``depth_m``."""
     from step_framework.types import Segmentation
@@ -199,107 +175,35 @@ def _markers(*points):
     return {i + 1: Marker(i + 1, (0.0, 0.0), (x, y, 0.0)) for i, (x, y) in enumerate(points)}
 
 
-def test_visible_far_target_picks_the_marker_nearest_to_it():
-    planner = HeuristicPlanner(HeuristicParams())
-    markers = _markers((1.0, 1.0), (2.25, 0.0), (1.0, -1.0))
-    decision = planner.decide(_input(markers, "Fridge", Subgoal("navigate", "Fridge"), depth_m=3.0))
-    assert decision.kind == "marker" and decision.marker_id == 2
-    assert "Fridge" in decision.reasoning and "Marker 2" in decision.reasoning
-    assert decision.raw_text.endswith("Decision: marker 2")
+@pytest.fixture
+def kitchen_world() -> KitchenWorld:
+    return KitchenWorld()
 
 
-def test_target_in_reach_gives_the_interaction_that_completes_the_subgoal():
-    planner = HeuristicPlanner(HeuristicParams())
-    decision = planner.decide(_input(_markers((0.5, 0.0)), "Apple", Subgoal("pickup", "Apple"), depth_m=0.9))
-    assert decision.kind == "interaction" and decision.action == "PickupObject"
-    assert decision.target == "Apple" and decision.completes_subgoal
-    put = planner.decide(_input({}, "Fridge", Subgoal("put", "Apple", "Fridge"), depth_m=1.0, held="Apple"))
-    assert put.kind == "interaction" and put.action == "PutObject" and put.target == "Fridge"
-    assert put.completes_subgoal
+@pytest.fixture
+def kitchen_stages():
+    """``kitchen_stages(world, decomposer="oracle", **planner_params)``: the stages over the kitchen."""
+    return stages
 
 
-def test_put_without_the_object_in_hand_picks_it_up_first():
-    planner = HeuristicPlanner(HeuristicParams())
-    decision = planner.decide(_input({}, "Apple", Subgoal("put", "Apple", "Fridge"), depth_m=1.0, held=None))
-    assert decision.kind == "interaction" and decision.action == "PickupObject" and decision.target == "Apple"
-    assert not decision.completes_subgoal  # the put is still to do
-    assert "not holding the Apple" in decision.reasoning
+@pytest.fixture
+def run_kitchen():
+    """``run_kitchen(world, episode, decomposer="oracle")``: one episode, at most 200 steps."""
+    return run
 
 
-def test_navigate_is_done_when_the_target_is_close_and_visible():
-    planner = HeuristicPlanner(HeuristicParams())
-    decision = planner.decide(_input({}, "Fridge", Subgoal("navigate", "Fridge"), depth_m=0.9))
-    assert decision.kind == "stop"
-    far = planner.decide(_input(_markers((0.75, 0.0)), "Fridge", Subgoal("navigate", "Fridge"), depth_m=1.6))
-    assert far.kind == "marker"
+@pytest.fixture
+def recording_hook() -> _Hook:
+    return _Hook()
 
 
-def test_unknown_target_looks_around_then_explores_with_markers():
-    planner = HeuristicPlanner(HeuristicParams(max_scan_rotations=2))
-    inp = _input(_markers((0.5, 0.0), (2.0, 0.5)), None, Subgoal("navigate", "Apple"))
-    kinds = [planner.decide(inp).describe() for _ in range(3)]
-    assert kinds[:2] == ["RotateLeft", "RotateLeft"]
-    assert kinds[2].startswith("marker")
-    assert "neither in view nor on the map" in planner.decide(inp).reasoning
+@pytest.fixture
+def make_input():
+    """``make_input(markers, seen_category, subgoal, depth_m=3.0, held=None)``: a hand-built view."""
+    return _input
 
 
-@pytest.mark.parametrize("bad", [{"reach_m": 2.0}, {"min_target_pixels": 0}, {"nope": 1}])
-def test_params_are_validated(bad):
-    import pydantic
-
-    with pytest.raises(pydantic.ValidationError):
-        HeuristicParams(**bad)
-
-
-def test_a_marker_reported_unreachable_is_not_chosen_again():
-    planner = HeuristicPlanner(HeuristicParams())
-    markers = _markers((1.0, 1.0), (2.25, 0.0), (1.0, -1.0))
-    first = planner.decide(_input(markers, "Fridge", Subgoal("navigate", "Fridge"), depth_m=3.0))
-    assert first.kind == "marker" and first.marker_id == 2
-    again = _input(markers, "Fridge", Subgoal("navigate", "Fridge"), depth_m=3.0)
-    again.history, again.feedback = [first], "no path to point (2.25, 0.00): it is walled off on the current map"
-    second = planner.decide(again)
-    assert not (second.kind == "marker" and second.marker_id == 2)
-    assert "walled off" in second.reasoning
-
-
-def test_an_unseen_object_is_looked_for_inside_a_closed_container():
-    planner = HeuristicPlanner(HeuristicParams(max_scan_rotations=0, search_after_explores=1))
-    markers = _markers((0.5, 0.5))
-    subgoal = Subgoal("navigate", "Apple")
-    explore = planner.decide(_input(markers, None, subgoal))
-    assert explore.kind == "marker"  # explores first
-    cabinet = _input(markers, None, subgoal)
-    cabinet.subgoals = (subgoal, Subgoal("pickup", "Apple"))  # it has to be picked up: worth opening things
-    cabinet.segmentation.categories = ("Floor", "Wall", "Fridge", "Apple", "Cabinet")
-    cabinet.segmentation.class_ids[40:80, 60:100] = 4
-    cabinet.observation.depth[40:80, 60:100] = 1.0
-    decision = planner.decide(cabinet)
-    assert decision.kind == "interaction" and decision.action == "OpenObject" and decision.target == "Cabinet"
-    assert not decision.completes_subgoal
-    assert "inside the Cabinet" in decision.reasoning
-    # the Apple is not inside: it closes the cabinet again before searching on
-    after = _input(markers, None, subgoal)
-    after.subgoals = cabinet.subgoals
-    after.segmentation.categories = cabinet.segmentation.categories
-    after.segmentation.class_ids[40:80, 60:100] = 4
-    after.observation.depth[40:80, 60:100] = 1.0
-    after.history = [decision]
-    looks = []
-    for _ in range(4):
-        next_decision = planner.decide(after)
-        after.history.append(next_decision)
-        if next_decision.kind != "base_action":
-            break
-        looks.append(next_decision.describe())
-    assert looks and looks[0] == "LookDown" and "look into the Cabinet" in after.history[1].reasoning
-    close = after.history[-1]
-    assert close.kind == "interaction" and close.action == "CloseObject" and close.target == "Cabinet"
-
-
-def test_without_markers_it_turns_towards_a_visible_target_and_steps_ahead():
-    planner = HeuristicPlanner(HeuristicParams())
-    inp = _input({}, "Fridge", Subgoal("navigate", "Fridge"), depth_m=3.0)
-    inp.prompted_view = None  # rgb-only: no markers drawn
-    decision = planner.decide(inp)
-    assert decision.kind == "base_action" and decision.action == "MoveAhead"
+@pytest.fixture
+def markers():
+    """``markers((x, y), ...)``: floor markers numbered from 1."""
+    return _markers

@@ -1,0 +1,96 @@
+"""The planner as a stage: whole episodes in the analytic kitchen, dispatch, memory, build."""
+
+from __future__ import annotations
+
+import pydantic
+import pytest
+
+from step_framework.loop import EpisodeRunner, Limits
+from step_framework.stages import BuildContext
+from step_framework.types import EpisodeSpec, Subgoal
+from step_plugins.planning.heuristic import HeuristicPlanner, build, target_of
+from step_plugins.planning.heuristic.household import Household
+from step_plugins.planning.heuristic.memory import EpisodeMemory, SubgoalMemory
+from step_plugins.planning.params import HeuristicParams
+
+
+def test_objectnav_finds_the_fridge_and_stops_near_it(kitchen_world, kitchen_stages, recording_hook):
+    episode = EpisodeSpec("nav", "objectnav", "Find the fridge.", subgoals=(Subgoal("navigate", "Fridge"),))
+    runner = EpisodeRunner(kitchen_stages(kitchen_world), recording_hook, None, Limits(max_steps=200))
+    result = runner.run_episode(episode)
+    assert result.error is None, result.error
+    assert result.success and result.stop_reason == "stop"
+    assert result.planner_calls * 4 <= result.steps + 4  # point-level: several actions per call
+    final_input, final = recording_hook.decisions[-1]
+    assert final.kind == "stop" and "Fridge is in view" in final.reasoning
+
+
+def test_pickup_the_apple_on_the_table_from_the_rules_decomposer(kitchen_world, run_kitchen):
+    episode = EpisodeSpec("pick", "pickup", "Pick up the apple.", subgoals=(Subgoal("navigate", "Apple"),
+                                                                          Subgoal("pickup", "Apple")))
+    result = run_kitchen(kitchen_world, episode, decomposer="rules")
+    assert result.error is None, result.error
+    assert kitchen_world.held == "Apple" and result.success
+    assert result.stop_reason == "subgoals_done"
+
+
+def test_put_without_the_object_in_hand_picks_it_up_first(make_input):
+    planner = HeuristicPlanner(HeuristicParams())
+    decision = planner.decide(make_input({}, "Apple", Subgoal("put", "Apple", "Fridge"), depth_m=1.0, held=None))
+    assert decision.kind == "interaction" and decision.action == "PickupObject" and decision.target == "Apple"
+    assert not decision.completes_subgoal  # the put is still to do
+    assert "not holding the Apple" in decision.reasoning
+
+
+def test_navigate_is_done_when_the_target_is_close_and_visible(make_input, markers):
+    planner = HeuristicPlanner(HeuristicParams())
+    decision = planner.decide(make_input({}, "Fridge", Subgoal("navigate", "Fridge"), depth_m=0.9))
+    assert decision.kind == "stop"
+    far = planner.decide(make_input(markers((0.75, 0.0)), "Fridge", Subgoal("navigate", "Fridge"), depth_m=1.6))
+    assert far.kind == "marker"
+
+
+@pytest.mark.parametrize("bad", [{"reach_m": 2.0}, {"min_target_pixels": 0}, {"nope": 1}])
+def test_params_are_validated(bad):
+    with pytest.raises(pydantic.ValidationError):
+        HeuristicParams(**bad)
+
+
+def test_a_new_subgoal_gets_a_new_subgoal_memory_and_keeps_the_episode_memory(make_input, markers):
+    planner = HeuristicPlanner(HeuristicParams(max_scan_rotations=1))
+    first = make_input(markers((0.5, 0.0)), None, Subgoal("navigate", "Apple"))
+    planner.decide(first)  # the scan turn
+    planner.decide(first)  # an exploration marker
+    episode, subgoal = planner.episode, planner.subgoal
+    assert subgoal.decisions == 2 and subgoal.explores == 1 and episode.scans == 1 and episode.walked
+    second = make_input(markers((0.5, 0.0)), None, Subgoal("navigate", "Fridge"))
+    second.subgoal_index = 1
+    planner.decide(second)
+    assert planner.episode is episode and planner.subgoal is not subgoal
+    assert planner.subgoal.key == (1, Subgoal("navigate", "Fridge")) and planner.subgoal.decisions == 1
+    planner.decide(second)
+    assert planner.subgoal.decisions == 2  # the same subgoal keeps its memory
+
+
+def test_reset_forgets_the_episode():
+    planner = HeuristicPlanner(HeuristicParams())
+    planner.episode.scans, planner.subgoal.failures = 3, 2
+    planner.reset(EpisodeSpec("x", "t", ""))
+    assert planner.episode == EpisodeMemory() and planner.subgoal == SubgoalMemory()
+
+
+def test_without_a_subgoal_it_explores_briefly_then_stops(make_input, markers):
+    planner = HeuristicPlanner(HeuristicParams(max_scan_rotations=0, max_decisions_without_subgoal=2))
+    inp = make_input(markers((0.5, 0.0)), None, None)
+    kinds = [planner.decide(inp).kind for _ in range(3)]
+    assert kinds == ["marker", "marker", "stop"]
+
+
+def test_build_gives_the_planner_the_current_household():
+    planner = build(HeuristicParams(), BuildContext(seed=0))
+    assert planner.household == Household.current()
+
+
+def test_the_target_of_a_put_is_its_receptacle():
+    assert target_of(Subgoal("put", "Apple", "Fridge")) == "Fridge"
+    assert target_of(Subgoal("pickup", "Apple")) == "Apple"
