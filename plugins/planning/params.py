@@ -54,14 +54,18 @@ class HeuristicParams(BaseModel):
         6, ge=0, description="Exploration decisions taken when there is no subgoal (no decomposer) before stopping."
     )
     pitch_step_deg: float = Field(
-        15.0, gt=0, description="Camera tilt of one LookUp/LookDown; a tilt this far from the walking pitch is levelled."
+        15.0,
+        gt=0,
+        description="Camera tilt of one LookUp/LookDown; a tilt this far from the walking pitch is levelled.",
     )
     default_walking_pitch_deg: float = Field(
         30.0, description="Walking pitch assumed when looking into an opened container before any pitch was seen."
     )
     # turning to face things
     face_tolerance_deg: float = Field(
-        40.0, gt=0, description="Bearing beyond which the agent turns to face a target before stepping, looking or tilting."
+        40.0,
+        gt=0,
+        description="Bearing beyond which the agent turns to face a target before stepping, looking or tilting.",
     )
     aim_tolerance_deg: float = Field(
         20.0, gt=0, description="Bearing beyond which a visible target that walking did not bring closer is turned to."

@@ -45,7 +45,8 @@ def explore(ctx: Context) -> Decision:
         revisit = sum(1 for wx, wy in m.walked if math.hypot(wx - mx, wy - my) < p.revisit_radius_m)
         reach = math.hypot(mx - pose.x, my - pose.y)
         score = unknown * sm.resolution**2 if sm is not None else 0.0
-        score += p.explore_reach_weight * reach - p.explore_frontier_weight * to_frontier - p.explore_revisit_penalty * revisit
+        pull = p.explore_reach_weight * reach - p.explore_frontier_weight * to_frontier
+        score += pull - p.explore_revisit_penalty * revisit
         if best is None or score > best[0]:
             best = (score, marker_id, unknown, to_frontier)
     if best is None:

@@ -33,7 +33,9 @@ def look(ctx: Context, down: bool) -> Decision | None:
     """LookDown/LookUp if the camera can tilt further that way (ALFRED: -30..60 degrees)."""
     pitch = ctx.inp.observation.camera_pitch_deg
     p = ctx.params
-    if (down and pitch + p.pitch_step_deg > p.max_pitch_deg) or (not down and pitch - p.pitch_step_deg < p.min_pitch_deg):
+    too_low = down and pitch + p.pitch_step_deg > p.max_pitch_deg
+    too_high = not down and pitch - p.pitch_step_deg < p.min_pitch_deg
+    if too_low or too_high:
         return None
     return base(BaseAction.LOOK_DOWN if down else BaseAction.LOOK_UP)
 
