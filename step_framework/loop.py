@@ -188,7 +188,8 @@ class EpisodeRunner:
         observation = now.observation
         if observation.last_action_success:
             return now, SUCCEEDED
-        return now, Outcome(observation.last_action_failure, observation.last_action_message or "action failed")
+        failure = observation.last_action_failure or FailureCode.OTHER
+        return now, Outcome(failure, observation.last_action_message or "action failed")
 
     # -- the loop ----------------------------------------------------------------------
 

@@ -50,9 +50,18 @@ def record_to_dict(record: Any) -> dict[str, Any]:
 
 
 def record_from_dict(cls: type[R], data: dict[str, Any]) -> R:
-    """The record of type ``cls`` from :func:`record_to_dict`'s output; unknown keys are ignored."""
-    known = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
-    return cls(**{k: v for k, v in data.items() if k in known})
+    """The record of type ``cls`` from :func:`record_to_dict`'s output; unknown keys are ignored.
+
+    Lists come back as tuples where the field is a tuple; nested records are the caller's
+    (their ``from_dict`` knows their types).
+    """
+    fields = {f.name: str(f.type) for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    values = {
+        k: tuple(v) if isinstance(v, list) and fields[k].startswith("tuple") else v
+        for k, v in data.items()
+        if k in fields
+    }
+    return cls(**values)
 
 
 class Record:
@@ -118,6 +127,7 @@ class FailureCode(str, enum.Enum):
     UNREACHABLE = "unreachable"  # the local planner finds no path to the goal
     NOT_REACHED = "not_reached"  # the local planner ran out of moves before the goal
     MARKER_NOT_IN_VIEW = "marker_not_in_view"  # the chosen marker is not on the current view
+    OTHER = "other"  # the environment failed the action without saying why
 
 
 @dataclass(frozen=True)
@@ -531,11 +541,9 @@ class PlannerReply(Record):
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> PlannerReply:
         reply = record_from_dict(cls, data)
-        decision = reply.decision
-        if isinstance(decision, dict):
-            pixel = decision.get("target_pixel")
-            decision = Decision.from_dict({**decision, "target_pixel": tuple(pixel) if pixel else None})
-        return dataclasses.replace(reply, decision=decision)
+        if isinstance(reply.decision, dict):
+            return dataclasses.replace(reply, decision=Decision.from_dict(reply.decision))
+        return reply
 
 
 @dataclass(frozen=True)

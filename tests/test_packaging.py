@@ -10,7 +10,12 @@ PROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())
 
 
 def test_every_plugin_folder_is_a_listed_package():
-    folders = {f"step_plugins.{p.parent.name}" for p in (ROOT / "plugins").glob("*/__init__.py")}
+    plugins = ROOT / "plugins"
+    folders = {
+        ".".join(("step_plugins", *p.parent.relative_to(plugins).parts))
+        for p in plugins.rglob("__init__.py")
+        if p.parent != plugins
+    }
     listed = set(PROJECT["tool"]["setuptools"]["packages"])
     assert folders <= listed, f"add {sorted(folders - listed)} to [tool.setuptools] packages"
     assert listed - {"step_framework", "step_plugins"} <= folders

@@ -15,7 +15,6 @@ import numpy as np
 
 from step_framework.types import Marker, Observation, RenderedMap, Segmentation, SemanticMap
 
-STRUCTURE = frozenset({"Floor", "Carpet", "Wall", "Door"})
 _MAX_POINTS = 400
 
 

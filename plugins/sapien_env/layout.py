@@ -588,9 +588,7 @@ class _Builder:
 
     def free_slot(self, host: Instance, model: Model) -> int | None:
         taken = self.occupied(host)
-        width = max(model.extent[0], model.extent[1])
-        options = [k for k, s in enumerate(host.model.slots)
-                   if k not in taken and model.extent[2] <= s.max_height and width <= s.max_width]
+        options = [k for k, s in enumerate(host.model.slots) if k not in taken and s.fits(model.extent)]
         return self.rng.choice(options) if options else None
 
     def put(self, category: str, model: Model, host: Instance, slot: int) -> Instance:

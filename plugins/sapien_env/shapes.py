@@ -42,6 +42,10 @@ class Slot:
     max_height: float = 1.0  # tallest object that fits
     max_width: float = 0.6  # widest object footprint that fits
 
+    def fits(self, extent: tuple[float, float, float]) -> bool:
+        """Whether an object of ``extent`` (width, depth, height) fits in this slot."""
+        return extent[2] <= self.max_height and max(extent[0], extent[1]) <= self.max_width
+
 
 @dataclass(frozen=True)
 class Joint:

@@ -270,32 +270,6 @@ def make_episode(config: SplitConfig, k: int, verify: bool = True) -> EpisodeSpe
     return None
 
 
-def episode_to_dict(spec: EpisodeSpec) -> dict[str, Any]:
-    return {
-        "episode_id": spec.episode_id,
-        "task_type": spec.task_type,
-        "instruction": spec.instruction,
-        "subgoals": [s.to_dict() for s in spec.subgoals],
-        "expert_length": spec.expert_length,
-        "shortest_path_m": spec.shortest_path_m,
-        "seed": spec.seed,
-        "info": spec.info,
-    }
-
-
-def episode_from_dict(data: dict[str, Any]) -> EpisodeSpec:
-    return EpisodeSpec(
-        episode_id=data["episode_id"],
-        task_type=data["task_type"],
-        instruction=data["instruction"],
-        subgoals=tuple(Subgoal.from_dict(s) for s in data["subgoals"]),
-        expert_length=data["expert_length"],
-        shortest_path_m=data["shortest_path_m"],
-        seed=data["seed"],
-        info=data["info"],
-    )
-
-
 def build_split(config: SplitConfig, verify: bool = True) -> list[EpisodeSpec]:
     """All episodes of a split (episodes with no solvable attempt are skipped)."""
     out = []
@@ -313,12 +287,12 @@ def load_or_build(config: SplitConfig, directory: Path | None, verify: bool = Tr
     path = directory / f"{config.split}-{config.key()}{'' if verify else '-unverified'}.jsonl"
     if path.exists():
         with path.open() as f:
-            return [episode_from_dict(json.loads(line)) for line in f if line.strip()]
+            return [EpisodeSpec.from_dict(json.loads(line)) for line in f if line.strip()]
     episodes = build_split(config, verify)
     directory.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(f".{os.getpid()}.tmp")  # concurrent writers never share a temp file
     with tmp.open("w") as f:
         for spec in episodes:
-            f.write(json.dumps(episode_to_dict(spec), sort_keys=True) + "\n")
+            f.write(json.dumps(spec.to_dict(), sort_keys=True) + "\n")
     tmp.replace(path)
     return episodes

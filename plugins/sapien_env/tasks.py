@@ -59,15 +59,6 @@ class Task:
         return {"slots": dict(self.slots), "subgoal_ids": list(self.subgoal_ids)}
 
 
-def _free_slots(world: World, receptacle: int, obj: int) -> int:
-    host = world.inst(receptacle)
-    model = world.inst(obj).model
-    taken = {s.slot for s in world.objects.values() if s.parent == receptacle}
-    width = max(model.extent[0], model.extent[1])
-    return sum(1 for k, s in enumerate(host.model.slots)
-               if k not in taken and model.extent[2] <= s.max_height and width <= s.max_width)
-
-
 class TaskGenerator:
     """Samples feasible tasks of a scene."""
 
@@ -117,7 +108,7 @@ class TaskGenerator:
                    if self.world.inst(r).category in OBJECT_RECEPTACLES[category]
                    and self.world.inst(r).category not in exclude and self.world.inst(r).category != current_cat
                    and self.world.inst(r).category not in MOVABLE_RECEPTACLES
-                   and _free_slots(self.world, r, obj) >= need]
+                   and len(self.world.free_slots(r, obj)) >= need]
         return self.rng.choice(options) if options else None
 
     def _knife(self) -> int | None:
@@ -134,7 +125,7 @@ class TaskGenerator:
         surface = self.world.receptacle_of(obj)
         while surface is not None and self.world.inst(surface).category in MOVABLE_RECEPTACLES:
             surface = self.world.receptacle_of(surface)
-        if knife is None or surface is None or _free_slots(self.world, surface, knife) < 1:
+        if knife is None or surface is None or len(self.world.free_slots(surface, knife)) < 1:
             return False
         self.fetch(task, knife)
         task.add("navigate", obj, self.world)
@@ -216,7 +207,7 @@ class TaskGenerator:
         if not stations or obj is None:
             return None
         station = self.rng.choice(stations)
-        if _free_slots(self.world, station, obj) < 1:
+        if len(self.world.free_slots(station, obj)) < 1:
             return None
         dest = self._destination(obj, exclude={station_cat})
         if dest is None:
@@ -271,7 +262,7 @@ class TaskGenerator:
         mcat = w.inst(container).category
         objs = [o for o in self.objects if o != container and mcat in OBJECT_RECEPTACLES[w.inst(o).category]
                 and w.receptacle_of(o) != container and w.inst(o).category not in MOVABLE_RECEPTACLES
-                and _free_slots(w, container, o) >= 1]
+                and len(w.free_slots(container, o)) >= 1]
         if not objs:
             return None
         obj = self.rng.choice(objs)

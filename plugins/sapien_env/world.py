@@ -290,13 +290,16 @@ class World:
         self.held = iid
         return ActionResult(True)
 
-    def free_slot(self, receptacle: int, obj: int) -> int | None:
-        host = self.inst(receptacle)
-        model = self.inst(obj).model
+    def free_slots(self, receptacle: int, obj: int) -> list[int]:
+        """The empty slots of ``receptacle`` that ``obj`` fits in."""
         taken = {s.slot for s in self.objects.values() if s.parent == receptacle}
-        width = max(model.extent[0], model.extent[1])
-        options = [k for k, s in enumerate(host.model.slots)
-                   if k not in taken and model.extent[2] <= s.max_height and width <= s.max_width]
+        extent = self.inst(obj).model.extent
+        return [k for k, s in enumerate(self.inst(receptacle).model.slots) if k not in taken and s.fits(extent)]
+
+    def free_slot(self, receptacle: int, obj: int) -> int | None:
+        """The free slot nearest the agent that ``obj`` fits in (None if there is none)."""
+        host = self.inst(receptacle)
+        options = self.free_slots(receptacle, obj)
         if not options:
             return None
         rx, ry, _, ryaw = self.pose(receptacle)

@@ -14,9 +14,9 @@ Without markers it falls back to base actions; without a rendered map it ignores
 map knows about targets (the planner did not "see" the map).
 
 Modules: ``planner`` (the stage: memory and dispatch), ``memory`` (what lasts the episode,
-what lasts a subgoal), ``context`` (one decision's inputs and memory), ``household`` (facts
-about categories), ``feedback`` (reading the environment's messages), ``outcome`` (what the
-last decision's outcome teaches), ``targets`` (the subgoal's target and where it is),
+what lasts a subgoal), ``context`` (one decision's inputs, memory and the environment's
+vocabulary), ``outcome`` (what the last decision's outcome teaches, read from its failure
+code), ``targets`` (the subgoal's target and where it is),
 ``view`` (what the view shows), ``moves`` (base actions: turn towards, step, tilt),
 ``routes`` (getting to a place), ``interact``, ``approach``, ``search`` (usual places,
 closed containers), ``explore``.

@@ -30,7 +30,7 @@ def approach(ctx: Context, target: str, seen: Sighting | None, mapped: MapTarget
         if prior is not None:
             return prior
         if (
-            target in ctx.household.pickupable
+            target in ctx.vocabulary.pickupable
             and will_pick_up(inp, target)
             and ctx.subgoal.explores >= p.search_after_explores
         ):
@@ -111,7 +111,7 @@ def _next_to_mapped(ctx: Context, target: str, seen: Sighting | None, mapped: Ma
         ctx.think(f"I try it from marker {choice[0]}, {choice[1]:.1f} m from where the map has it.")
         return Decision("marker", marker_id=choice[0])
     s.near_tries, s.looked, s.turns_to_face = 0, 0, 0
-    if target in ctx.household.pickupable:
+    if target in ctx.vocabulary.pickupable:
         ctx.think(f"The {target} the map shows here stays out of view; I look for another one.")
         ctx.episode.avoid.setdefault(target, []).append(mapped.world)
     else:

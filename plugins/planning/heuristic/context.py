@@ -5,9 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from step_framework.types import PlannerInput
+from step_framework.vocabulary import Vocabulary
 
 from ..params import HeuristicParams
-from .household import Household
 from .memory import EpisodeMemory, SubgoalMemory
 
 
@@ -18,7 +18,7 @@ class Context:
     inp: PlannerInput
     thoughts: list[str]
     params: HeuristicParams
-    household: Household
+    vocabulary: Vocabulary  # the environment's household facts
     episode: EpisodeMemory
     subgoal: SubgoalMemory
 

@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-from step_framework.types import SUBGOAL_INTERACTIONS, Decision, Interaction, Subgoal
+from step_framework.types import SUBGOAL_INTERACTIONS, Decision, FailureCode, Interaction, Subgoal
 
 from ..scene import Sighting
 from .context import Context
-from .feedback import said_closed, said_not_visible
 from .moves import look
 
 
@@ -21,10 +20,10 @@ def interact(ctx: Context, subgoal: Subgoal, target: str, seen: Sighting) -> Dec
     if s.failures > p.max_interaction_retries:
         ctx.think(f"{action} on {target} failed {s.failures} times; I give this subgoal up.")
         return Decision("stop")
-    if said_closed(inp) and target in ctx.household.openable and action == Interaction.PUT.value:
+    if inp.failure is FailureCode.CLOSED and target in ctx.vocabulary.openable and action == Interaction.PUT.value:
         ctx.think(f"The {target} is closed; I open it first.")
         return Decision("interaction", action=Interaction.OPEN.value, target=target, target_pixel=seen.pixel)
-    if s.failures and s.failures % 2 == 1 and s.tilts < p.max_retry_tilts and said_not_visible(inp):
+    if s.failures and s.failures % 2 == 1 and s.tilts < p.max_retry_tilts and inp.failure is FailureCode.NOT_VISIBLE:
         # Retry from a better view: tilt towards the target's row in the image.
         tilt = look(ctx, down=seen.pixel[1] > inp.observation.height / 2)
         s.tilts += 1
@@ -35,5 +34,4 @@ def interact(ctx: Context, subgoal: Subgoal, target: str, seen: Sighting) -> Dec
     ctx.episode.last_target_world = seen.world
     if action == Interaction.PUT.value and subgoal.target and seen.world is not None:
         ctx.episode.last_put = (subgoal.target, seen.world)
-    completes = inp.subgoal is not None and SUBGOAL_INTERACTIONS.get(inp.subgoal.action) == action
-    return Decision("interaction", action=action, target=target, target_pixel=seen.pixel, completes_subgoal=completes)
+    return Decision("interaction", action=action, target=target, target_pixel=seen.pixel)

@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import math
 
-from step_framework.types import Interaction
+from step_framework.types import SUBGOAL_INTERACTIONS, FailureCode, Interaction
 
 from ..scene import sight
 from .context import Context
-from .feedback import said_already, said_no_room
 
 
 def learn_from_last(ctx: Context) -> None:
@@ -19,24 +18,24 @@ def learn_from_last(ctx: Context) -> None:
         return
     last = inp.history[-1]
     if last.kind == "navigate":
-        m.arrived = last.target if not inp.feedback else None
+        m.arrived = last.target if inp.failure is None else None
     elif last.kind == "marker":
         m.arrived = None
     if m.last_put is not None and last.kind == "interaction" and last.action == Interaction.PUT.value:
-        if not inp.feedback:  # it stands there now: fetching "another one" must not take it back
+        if inp.failure is None:  # it stands there now: fetching "another one" must not take it back
             obj, where = m.last_put
             placed = sight(inp.observation, inp.segmentation, obj) if inp.segmentation is not None else None
             if placed is not None and placed.world is not None and math.dist(placed.world, where) < p.placed_match_m:
                 where = placed.world
             m.placed.setdefault(obj, []).append(where)
         m.last_put = None
-    if not inp.feedback:
+    if inp.failure is None:
         return
-    if last.kind == "interaction" and said_already(inp):
-        s.already = last.completes_subgoal
+    if last.kind == "interaction" and inp.failure is FailureCode.ALREADY:
+        s.already = inp.subgoal is not None and SUBGOAL_INTERACTIONS.get(inp.subgoal.action) == last.action
     elif last.kind == "interaction":
         s.failures += 1
-        if said_no_room(inp) and last.target and m.last_target_world is not None:
+        if inp.failure is FailureCode.NO_ROOM and last.target and m.last_target_world is not None:
             m.avoid.setdefault(last.target, []).append(m.last_target_world)  # try another one
     elif last.kind == "navigate" and last.target:
         s.unreachable[last.target] = s.unreachable.get(last.target, 0) + 1

@@ -4,15 +4,16 @@ from __future__ import annotations
 
 import time
 
+from step_framework.errors import UserError
 from step_framework.stages import BuildContext, StageBase
-from step_framework.types import Decision, EpisodeSpec, PlannerInput, Subgoal
+from step_framework.types import Decision, EpisodeSpec, PlannerInput, PlannerReply, Subgoal
+from step_framework.vocabulary import Vocabulary
 
 from ..params import HeuristicParams
 from ..scene import marker_xy
 from .approach import approach
 from .context import Context
 from .explore import explore
-from .household import Household
 from .interact import interact
 from .memory import EpisodeMemory, SubgoalMemory
 from .moves import look, rotate_left
@@ -25,9 +26,9 @@ from .view import objects_in_view, sight_target, surface_in_view
 class HeuristicPlanner(StageBase):
     """Rule-based point-level planner with an explicit, input-derived chain of thought."""
 
-    def __init__(self, params: HeuristicParams, household: Household | None = None) -> None:
+    def __init__(self, params: HeuristicParams, vocabulary: Vocabulary) -> None:
         self.params = params
-        self.household = household if household is not None else Household.current()
+        self.vocabulary = vocabulary
         self.episode = EpisodeMemory()
         self.subgoal = SubgoalMemory()
 
@@ -35,20 +36,23 @@ class HeuristicPlanner(StageBase):
         self.episode = EpisodeMemory()
         self.subgoal = SubgoalMemory()
 
-    def decide(self, planner_input: PlannerInput) -> Decision:
+    def decide(self, planner_input: PlannerInput) -> PlannerReply:
         started = time.perf_counter()
         thoughts: list[str] = []
         decision = self._decide(planner_input, thoughts)
-        decision.reasoning = " ".join(thoughts)
-        decision.raw_text = f"Reasoning: {decision.reasoning}\nDecision: {decision.describe()}"
-        decision.latency_ms = (time.perf_counter() - started) * 1000.0
+        reasoning = " ".join(thoughts)
         m = self.episode
         m.last_step = planner_input.step
         m.last_marker = None
         if decision.kind == "marker" and decision.marker_id in planner_input.markers:
             m.last_marker = marker_xy(planner_input.markers[decision.marker_id])
             m.walked.append(m.last_marker)
-        return decision
+        return PlannerReply(
+            decision,
+            reasoning=reasoning,
+            raw_text=f"Reasoning: {reasoning}\nDecision: {decision.describe()}",
+            latency_ms=(time.perf_counter() - started) * 1000.0,
+        )
 
     def _context(self, inp: PlannerInput, thoughts: list[str]) -> Context:
         """This decision's context; a new subgoal memory when the subgoal changed."""
@@ -56,7 +60,7 @@ class HeuristicPlanner(StageBase):
             key = (inp.subgoal_index, inp.subgoal)
             if key != self.subgoal.key:
                 self.subgoal = SubgoalMemory(key=key)  # the map has grown since: every place gets another chance
-        return Context(inp, thoughts, self.params, self.household, self.episode, self.subgoal)
+        return Context(inp, thoughts, self.params, self.vocabulary, self.episode, self.subgoal)
 
     def _decide(self, inp: PlannerInput, thoughts: list[str]) -> Decision:
         if self.episode.initial_pitch is None:
@@ -144,4 +148,8 @@ def _without_subgoal(ctx: Context) -> Decision:
 
 def build(params: HeuristicParams, context: BuildContext) -> HeuristicPlanner:
     """Factory registered as planner ``heuristic``."""
-    return HeuristicPlanner(params, Household.current())
+    vocabulary = context.vocabulary()
+    if vocabulary is None:
+        raise UserError("planner 'heuristic' needs an environment to read its vocabulary from",
+                        hint="name an environment in the recipe")
+    return HeuristicPlanner(params, vocabulary)

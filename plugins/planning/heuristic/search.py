@@ -16,7 +16,7 @@ from .targets import will_pick_up
 
 def usual_place(ctx: Context, target: str) -> Decision | None:
     """Go and look at the nearest mapped place where ``target`` usually is, not yet checked."""
-    inp, p, m, h = ctx.inp, ctx.params, ctx.episode, ctx.household
+    inp, p, m, h = ctx.inp, ctx.params, ctx.episode, ctx.vocabulary
     if inp.semantic_map is None or inp.rendered_map is None:
         return None
     pose = inp.observation.pose
@@ -54,7 +54,7 @@ def search_containers(ctx: Context, target: str) -> Decision | None:
     inp, p, m, s = ctx.inp, ctx.params, ctx.episode, ctx.subgoal
     pose = inp.observation.pose
     options: list[tuple[float, str, Point]] = []
-    for rank, category in enumerate(ctx.household.containers_to_search(target)):
+    for rank, category in enumerate(ctx.vocabulary.containers_for(target)):
         places: list[tuple[Point, float]] = []
         if inp.semantic_map is not None and inp.rendered_map is not None:
             places = instances_on_map(inp.semantic_map, category, pose.x, pose.y)
@@ -62,7 +62,7 @@ def search_containers(ctx: Context, target: str) -> Decision | None:
             seen = sight(inp.observation, inp.segmentation, category, p.min_target_pixels)
             if seen is not None and seen.world is not None and seen.pixels >= p.min_target_pixels:
                 places.append((seen.world, seen.distance_m))
-        usual = rank < len(ctx.household.usual_places.get(target, ()))
+        usual = rank < len(ctx.vocabulary.usual_places.get(target, ()))
         for where, distance in places:
             if any(math.dist(where, done) < p.searched_match_m for done in m.searched):
                 continue

@@ -23,7 +23,7 @@ OBSTACLE_PERCENTILE = 5
 def objects_in_view(ctx: Context) -> list[str]:
     """The visible categories that are not structure, the largest first (at most a few)."""
     assert ctx.inp.segmentation is not None
-    seen = [c for c in visible_categories(ctx.inp.segmentation) if c not in ctx.household.structure]
+    seen = [c for c in visible_categories(ctx.inp.segmentation) if c not in ctx.vocabulary.structural]
     return seen[:LISTED_OBJECTS]
 
 
@@ -43,7 +43,7 @@ def surface_in_view(ctx: Context, held: str | None) -> str | None:
     inp, p = ctx.inp, ctx.params
     assert inp.segmentation is not None
     for category, pixels in visible_categories(inp.segmentation).items():
-        if category in ctx.household.structure or category == held or pixels < p.min_target_pixels:
+        if category in ctx.vocabulary.structural or category == held or pixels < p.min_target_pixels:
             continue
         seen = sight(inp.observation, inp.segmentation, category, p.min_target_pixels)
         if seen is not None and seen.range_m <= p.reach_m:

@@ -8,7 +8,6 @@ from step_framework.stages import Environment
 from step_framework.types import Action
 from step_plugins.sapien_env import layout
 from step_plugins.sapien_env.environment import SapienEnvironment
-from step_plugins.sapien_env.splits import episode_to_dict
 from step_plugins.sapien_env.vocabulary import CATEGORIES, VOCABULARY
 
 
@@ -23,7 +22,7 @@ def test_protocol_and_vocabulary(env):
 
 def test_same_seed_gives_the_same_episodes(small_params, episodes):
     again = SapienEnvironment(small_params).episodes()
-    assert [episode_to_dict(e) for e in again] == [episode_to_dict(e) for e in episodes]
+    assert [e.to_dict() for e in again] == [e.to_dict() for e in episodes]
     assert {e.task_type for e in episodes} == set(small_params.task_types)
     for e in episodes:
         assert e.subgoals and e.expert_length and e.expert_length > 0 and e.info["steps"]

@@ -17,7 +17,7 @@ def test_episode_files_are_written_once_and_reloaded(tmp_path):
     files = list(tmp_path.glob("custom-*.jsonl"))
     assert len(files) == 1 and len(files[0].read_text().splitlines()) == len(first) == 2
     again = splits.load_or_build(config, tmp_path)
-    assert [splits.episode_to_dict(e) for e in again] == [splits.episode_to_dict(e) for e in first]
+    assert [e.to_dict() for e in again] == [e.to_dict() for e in first]
     other = _config(seed_start=322)
     assert other.key() != config.key()
 

@@ -72,3 +72,18 @@ def make_observation():
 def make_planner_input():
     """``make_planner_input(markers=True, **fields)``: a planner input for a two-subgoal episode."""
     return _planner_input
+
+
+class VocabularyOnly:
+    """Just enough environment for factories that read the environment's vocabulary (sapien's)."""
+
+    def vocabulary(self):
+        from step_plugins.sapien_env.vocabulary import VOCABULARY
+
+        return VOCABULARY
+
+
+@pytest.fixture
+def environment_stub() -> VocabularyOnly:
+    """An environment that only has ``vocabulary()`` (the sapien vocabulary)."""
+    return VocabularyOnly()

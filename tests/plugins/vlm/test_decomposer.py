@@ -75,25 +75,18 @@ def test_fuzz_never_raises(text):
         assert subgoal.action in PRIMITIVES and subgoal.target
 
 
-class VocabularyOnly:
-    """Just enough environment for the decomposer's factory."""
-
-    def vocabulary(self):
-        return VOCABULARY
-
-
 def test_factory_needs_an_environment():
     params = REGISTRY_SPEC.params.model_validate({"backend": "qwen_vl", "qwen_vl": {"model": "unused"}})
     with pytest.raises(UserError, match="needs an environment"):
         REGISTRY_SPEC.build(params, BuildContext(seed=0))
 
 
-def test_tiny_model_decomposition_falls_back_to_the_instruction(tiny_models):
+def test_tiny_model_decomposition_falls_back_to_the_instruction(tiny_models, environment_stub):
     spec = REGISTRY_SPEC
     params = spec.params.model_validate(
         {"backend": "qwen_vl", "qwen_vl": {"model": str(tiny_models.qwen_vl)}, "generation": {"max_new_tokens": 16}}
     )
-    decomposer = spec.build(params, BuildContext(seed=0, stages={"environment": VocabularyOnly()}))
+    decomposer = spec.build(params, BuildContext(seed=0, stages={"environment": environment_stub}))
     try:
         episode = EpisodeSpec("e", "pick_and_place_simple", "Put an apple in the fridge.")
         subgoals = decomposer.decompose(episode)

@@ -171,13 +171,9 @@ def test_model_name_is_required(server):
         _planner(server, model="")
 
 
-def test_decomposer_uses_the_same_client(server):
+def test_decomposer_uses_the_same_client(server, environment_stub):
     from step_framework.types import EpisodeSpec
     from step_plugins.sapien_env.vocabulary import VOCABULARY
-
-    class Environment:
-        def vocabulary(self):
-            return VOCABULARY
 
     server.script = [("ok", "1. navigate Potato\n2. pickup Potato\n3. heat Potato\n4. navigate CounterTop\n"
                             "5. put Potato on CounterTop")]
@@ -185,7 +181,7 @@ def test_decomposer_uses_the_same_client(server):
     params = spec.params.model_validate(
         {"backend": "openai", "openai": {"base_url": server.base_url, "model": "qwen-vl-test"}}
     )
-    decomposer = spec.build(params, BuildContext(seed=0, stages={"environment": Environment()}))
+    decomposer = spec.build(params, BuildContext(seed=0, stages={"environment": environment_stub}))
     subgoals = decomposer.decompose(EpisodeSpec("e", "pick_heat_then_place_in_recep", "Heat a potato."))
     assert [s.action for s in subgoals][:3] == ["navigate", "pickup", "navigate"]
     assert subgoals[2:11] == VOCABULARY.expand("heat", "Potato")  # the environment's expansion

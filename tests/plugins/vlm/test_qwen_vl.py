@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pydantic
 import pytest
 import torch
@@ -26,15 +28,15 @@ def test_decide_returns_a_well_formed_decision(tiny_models, make_planner_input):
     try:
         planner_input = make_planner_input()
         planner.reset(planner_input.episode)
-        decision = planner.decide(planner_input)
+        reply = planner.decide(planner_input)
         inputs = planner.backend.encode(build_prompt(planner_input, PromptParams()))
-        assert decision.kind in {"marker", "base_action", "interaction", "stop"}
-        assert decision.tokens_in == inputs["input_ids"].shape[1] > 100
-        assert 1 <= decision.tokens_out <= 12
-        assert decision.latency_ms > 0
-        assert isinstance(decision.raw_text, str)
-        if decision.parse_failed:
-            assert decision.action == "RotateLeft"
+        assert reply.decision.kind in {"marker", "base_action", "interaction", "stop"}
+        assert reply.tokens_in == inputs["input_ids"].shape[1] > 100
+        assert 1 <= reply.tokens_out <= 12
+        assert reply.latency_ms > 0
+        assert isinstance(reply.raw_text, str)
+        if reply.parse_failed:
+            assert reply.decision.action == "RotateLeft"
     finally:
         planner.close()
 
@@ -83,12 +85,12 @@ def test_dtype_parameter(tiny_models, make_planner_input):
         planner.close()
 
 
-def test_planner_and_decomposer_share_one_model(tiny_models):
+def test_planner_and_decomposer_share_one_model(tiny_models, environment_stub):
     planner = _planner(tiny_models.qwen_vl)
     spec = REGISTRY.get("task_decomposer", "vlm")
     decomposer = spec.build(
         spec.params.model_validate({"backend": "qwen_vl", "qwen_vl": {"model": str(tiny_models.qwen_vl)}}),
-        BuildContext(seed=0),
+        BuildContext(seed=0, stages={"environment": environment_stub}),
     )
     backend = planner.backend
     try:
@@ -144,28 +146,69 @@ def test_release_file_layout_loads(tiny_models, tmp_path, make_planner_input):
         planner.close()
 
 
-def test_decomposer_borrows_the_planners_backend_by_default(tiny_models):
-    context = BuildContext(seed=0)
+def test_decomposer_borrows_the_planners_backend_by_default(tiny_models, environment_stub):
+    planner_spec = REGISTRY.get("planner", "qwen_vl")
+    planner_params = planner_spec.params.model_validate({"model": str(tiny_models.qwen_vl)})
+    context = BuildContext(
+        seed=0, stage_types={"planner": "qwen_vl", "task_decomposer": "vlm"},
+        stage_params={"planner": planner_params}, stages={"environment": environment_stub},
+    )
     spec = REGISTRY.get("task_decomposer", "vlm")
-    context.stages["task_decomposer"] = decomposer = spec.build(spec.params(), context)  # built first
-    context.stages["planner"] = planner = _planner(tiny_models.qwen_vl)
+    decomposer = spec.build(spec.params(), context)  # built first: the planner does not exist yet
+    planner = planner_spec.build(planner_params, context)
+    backend = planner.backend
     try:
-        assert decomposer.backend is planner.backend
+        assert decomposer.backend is backend
     finally:
         decomposer.close()
+        assert backend.model is not None  # the planner still uses it
         planner.close()
+    assert backend.model is None
 
 
-def test_decomposer_without_a_model_planner_is_a_clear_error():
-    context = BuildContext(seed=0, stages={"planner": object()})
+def test_recipe_decomposer_gets_the_planners_backend_from_the_pool(tiny_models, write_recipe, tmp_path):
+    from step_framework.runner import build_stages, close_stages, prepare
+
+    toy = Path(__file__).resolve().parents[2] / "toy" / "toy_plugin.py"
+    recipe = write_recipe(
+        "name: vlm-shared\n"
+        f'plugins: ["{toy}"]\n'
+        "environment: {type: toy_grid, params: {episodes: 1, size: 5}}\n"
+        "task_decomposer: {type: vlm}\n"
+        f"planner: {{type: qwen_vl, params: {{model: '{tiny_models.qwen_vl}'}}}}\n"
+        f"run: {{out_dir: '{tmp_path / 'run'}'}}\n"
+    )
+    plugins, loaded = prepare(recipe)
+    stages = build_stages(loaded.recipe, plugins)
+    backend = stages.planner.backend
+    try:
+        assert stages.task_decomposer.backend is backend
+        assert stages.task_decomposer.vocabulary == stages.environment.vocabulary()
+        assert sum(shared is backend for shared, _ in backends._shared.values()) == 1
+    finally:
+        close_stages(stages)
+    assert backend.model is None  # closed once its last user let go
+    assert all(shared is not backend for shared, _ in backends._shared.values())
+
+
+def test_decomposer_without_a_model_planner_is_a_clear_error(environment_stub):
+    context = BuildContext(seed=0, stages={"environment": environment_stub, "planner": object()})
     spec = REGISTRY.get("task_decomposer", "vlm")
-    decomposer = spec.build(spec.params(), context)
     with pytest.raises(UserError, match="needs a qwen_vl or openai planner"):
-        decomposer.backend
+        spec.build(spec.params(), context)
 
 
-def test_decomposer_without_a_model_planner_fails_at_build_when_the_recipe_says_so():
-    context = BuildContext(seed=0, stage_types={"planner": "heuristic", "task_decomposer": "vlm"})
+def test_decomposer_without_a_model_planner_fails_at_build_when_the_recipe_says_so(environment_stub):
+    context = BuildContext(seed=0, stage_types={"planner": "heuristic", "task_decomposer": "vlm"},
+                           stages={"environment": environment_stub})
     spec = REGISTRY.get("task_decomposer", "vlm")
     with pytest.raises(UserError, match="the recipe's planner is 'heuristic'"):
+        spec.build(spec.params(), context)
+
+
+def test_decomposer_without_an_environment_is_a_clear_error(tiny_models):
+    planner_params = REGISTRY.get("planner", "qwen_vl").params.model_validate({"model": str(tiny_models.qwen_vl)})
+    context = BuildContext(seed=0, stage_types={"planner": "qwen_vl"}, stage_params={"planner": planner_params})
+    spec = REGISTRY.get("task_decomposer", "vlm")
+    with pytest.raises(UserError, match="needs an environment"):
         spec.build(spec.params(), context)

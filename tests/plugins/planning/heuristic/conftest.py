@@ -6,6 +6,7 @@ these tests run in seconds; tests/test_end_to_end.py runs the same stages on SAP
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -16,19 +17,50 @@ from step_framework.plugins import load_plugins
 from step_framework.stages import BuildContext
 from step_framework.types import (
     Action,
-    Decision,
     EpisodeSpec,
+    FailureCode,
     GoalStatus,
     Marker,
     Observation,
     PlannerInput,
+    PlannerReply,
     Pose2D,
     Subgoal,
 )
+from step_framework.vocabulary import Vocabulary
 from step_plugins.perception import synthetic
+from step_plugins.sapien_env.vocabulary import VOCABULARY
 
 PLUGINS = load_plugins()
 PICKUPABLE = {"Apple", "Bread", "Mug"}
+
+
+def restricted(vocabulary: Vocabulary, categories: tuple[str, ...]) -> Vocabulary:
+    """``vocabulary``'s facts about ``categories`` only, over exactly those categories."""
+    keep = set(categories)
+    groups = {
+        f.name: getattr(vocabulary, f.name) & keep
+        for f in dataclasses.fields(vocabulary)
+        if isinstance(getattr(vocabulary, f.name), frozenset)
+    }
+    usual = {
+        obj: tuple(p for p in places if p in keep)
+        for obj, places in vocabulary.usual_places.items()
+        if obj in keep
+    }
+    expansions = {
+        macro: steps
+        for macro, steps in vocabulary.expansions.items()
+        if vocabulary.tools(macro) <= keep
+    }
+    phrases = {word: c for word, c in vocabulary.phrases.items() if c in keep}
+    return dataclasses.replace(
+        vocabulary, categories=categories, usual_places=usual, expansions=expansions, phrases=phrases, **groups
+    )
+
+
+#: The benchmark's facts (what the planner used to read from its own tables) over the kitchen's categories.
+KITCHEN_VOCABULARY = restricted(VOCABULARY, synthetic.KITCHEN_CATEGORIES)
 
 
 class KitchenWorld:
@@ -39,15 +71,16 @@ class KitchenWorld:
         self.scene = synthetic.kitchen()
         self.episode: EpisodeSpec | None = None
 
-    def categories(self) -> tuple[str, ...]:
-        return synthetic.KITCHEN_CATEGORIES
+    def vocabulary(self) -> Vocabulary:
+        return KITCHEN_VOCABULARY
 
     def episodes(self) -> list[EpisodeSpec]:
         return []
 
-    def _render(self, success: bool = True, message: str = "") -> Observation:
+    def _render(self, failure: FailureCode | None = None, message: str = "") -> Observation:
         obs = synthetic.render(self.scene, self.pose, pitch_down_deg=self.pitch)
-        obs.last_action_success, obs.last_action_message, obs.step = success, message, self.steps
+        obs.last_action_success, obs.last_action_failure = failure is None, failure
+        obs.last_action_message, obs.step = message, self.steps
         obs.held_object = self.held
         return obs
 
@@ -75,22 +108,26 @@ class KitchenWorld:
             h = math.radians(p.heading_deg)
             x, y = p.x + 0.25 * math.cos(h), p.y + 0.25 * math.sin(h)
             if self._blocked(x, y):
-                return self._render(False, "blocked")
+                return self._render(FailureCode.BLOCKED, "blocked")
             self.pose = Pose2D(x, y, p.heading_deg)
         elif action.name == "PickupObject":
             before = self._render()
             ids = before.instance_ids[action.mask] if action.mask is not None else np.zeros(0, int)
             ids = ids[ids > 0]
             if not ids.size:
-                return self._render(False, "no target")
+                return self._render(FailureCode.NO_TARGET, "no target")
             target = next(b for b in self.scene.boxes if b.instance_id == int(np.bincount(ids).argmax()))
             centre = ((target.lo[0] + target.hi[0]) / 2, (target.lo[1] + target.hi[1]) / 2)
-            if target.category not in PICKUPABLE or math.dist(centre, (p.x, p.y)) > 1.5 or self.held:
-                return self._render(False, "cannot pick that up from here")
+            if target.category not in PICKUPABLE:
+                return self._render(FailureCode.NOT_INTERACTABLE, "cannot pick that up")
+            if self.held:
+                return self._render(FailureCode.HANDS_FULL, "already holding something")
+            if math.dist(centre, (p.x, p.y)) > 1.5:
+                return self._render(FailureCode.OUT_OF_REACH, "too far to pick that up from here")
             self.scene.boxes.remove(target)
             self.held = target.category
         else:
-            return self._render(False, f"unsupported {action.name}")
+            return self._render(FailureCode.UNKNOWN_ACTION, f"unsupported {action.name}")
         return self._render()
 
     def goal_status(self) -> GoalStatus:
@@ -136,13 +173,13 @@ def run(world: KitchenWorld, episode: EpisodeSpec, decomposer: str = "oracle"):
 
 
 class _Hook:
-    """Records every decision the loop reports (observer hooks, as a recorder would)."""
+    """Records every reply the loop reports (observer hooks, as a recorder would)."""
 
     def __init__(self) -> None:
-        self.decisions: list[tuple[PlannerInput, Decision]] = []
+        self.replies: list[tuple[PlannerInput, PlannerReply]] = []
 
-    def step_after_decision(self, run, episode, planner_input, decision) -> None:
-        self.decisions.append((planner_input, decision))
+    def step_after_decision(self, run, episode, planner_input, reply) -> None:
+        self.replies.append((planner_input, reply))
 
     def step_after_action(self, **kwargs) -> None: ...
     def step_episode_start(self, **kwargs) -> None: ...

@@ -5,13 +5,14 @@ from __future__ import annotations
 import pydantic
 import pytest
 
+from step_framework.errors import UserError
 from step_framework.loop import EpisodeRunner, Limits
 from step_framework.stages import BuildContext
-from step_framework.types import EpisodeSpec, Subgoal
+from step_framework.types import EpisodeSpec, Subgoal, ends_subgoal
 from step_plugins.planning.heuristic import HeuristicPlanner, build, target_of
-from step_plugins.planning.heuristic.household import Household
 from step_plugins.planning.heuristic.memory import EpisodeMemory, SubgoalMemory
 from step_plugins.planning.params import HeuristicParams
+from step_plugins.sapien_env.vocabulary import VOCABULARY
 
 
 def test_objectnav_finds_the_fridge_and_stops_near_it(kitchen_world, kitchen_stages, recording_hook):
@@ -21,8 +22,8 @@ def test_objectnav_finds_the_fridge_and_stops_near_it(kitchen_world, kitchen_sta
     assert result.error is None, result.error
     assert result.success and result.stop_reason == "stop"
     assert result.planner_calls * 4 <= result.steps + 4  # point-level: several actions per call
-    final_input, final = recording_hook.decisions[-1]
-    assert final.kind == "stop" and "Fridge is in view" in final.reasoning
+    final_input, final = recording_hook.replies[-1]
+    assert final.decision.kind == "stop" and "Fridge is in view" in final.reasoning
 
 
 def test_pickup_the_apple_on_the_table_from_the_rules_decomposer(kitchen_world, run_kitchen):
@@ -35,19 +36,21 @@ def test_pickup_the_apple_on_the_table_from_the_rules_decomposer(kitchen_world, 
 
 
 def test_put_without_the_object_in_hand_picks_it_up_first(make_input):
-    planner = HeuristicPlanner(HeuristicParams())
-    decision = planner.decide(make_input({}, "Apple", Subgoal("put", "Apple", "Fridge"), depth_m=1.0, held=None))
+    planner = HeuristicPlanner(HeuristicParams(), VOCABULARY)
+    inp = make_input({}, "Apple", Subgoal("put", "Apple", "Fridge"), depth_m=1.0, held=None)
+    reply = planner.decide(inp)
+    decision = reply.decision
     assert decision.kind == "interaction" and decision.action == "PickupObject" and decision.target == "Apple"
-    assert not decision.completes_subgoal  # the put is still to do
-    assert "not holding the Apple" in decision.reasoning
+    assert not ends_subgoal(inp.subgoal, decision, True)  # the put is still to do
+    assert "not holding the Apple" in reply.reasoning
 
 
 def test_navigate_is_done_when_the_target_is_close_and_visible(make_input, markers):
-    planner = HeuristicPlanner(HeuristicParams())
-    decision = planner.decide(make_input({}, "Fridge", Subgoal("navigate", "Fridge"), depth_m=0.9))
+    planner = HeuristicPlanner(HeuristicParams(), VOCABULARY)
+    decision = planner.decide(make_input({}, "Fridge", Subgoal("navigate", "Fridge"), depth_m=0.9)).decision
     assert decision.kind == "stop"
     far = planner.decide(make_input(markers((0.75, 0.0)), "Fridge", Subgoal("navigate", "Fridge"), depth_m=1.6))
-    assert far.kind == "marker"
+    assert far.decision.kind == "marker"
 
 
 @pytest.mark.parametrize("bad", [{"reach_m": 2.0}, {"min_target_pixels": 0}, {"nope": 1}])
@@ -57,7 +60,7 @@ def test_params_are_validated(bad):
 
 
 def test_a_new_subgoal_gets_a_new_subgoal_memory_and_keeps_the_episode_memory(make_input, markers):
-    planner = HeuristicPlanner(HeuristicParams(max_scan_rotations=1))
+    planner = HeuristicPlanner(HeuristicParams(max_scan_rotations=1), VOCABULARY)
     first = make_input(markers((0.5, 0.0)), None, Subgoal("navigate", "Apple"))
     planner.decide(first)  # the scan turn
     planner.decide(first)  # an exploration marker
@@ -73,22 +76,35 @@ def test_a_new_subgoal_gets_a_new_subgoal_memory_and_keeps_the_episode_memory(ma
 
 
 def test_reset_forgets_the_episode():
-    planner = HeuristicPlanner(HeuristicParams())
+    planner = HeuristicPlanner(HeuristicParams(), VOCABULARY)
     planner.episode.scans, planner.subgoal.failures = 3, 2
     planner.reset(EpisodeSpec("x", "t", ""))
     assert planner.episode == EpisodeMemory() and planner.subgoal == SubgoalMemory()
 
 
 def test_without_a_subgoal_it_explores_briefly_then_stops(make_input, markers):
-    planner = HeuristicPlanner(HeuristicParams(max_scan_rotations=0, max_decisions_without_subgoal=2))
+    planner = HeuristicPlanner(HeuristicParams(max_scan_rotations=0, max_decisions_without_subgoal=2), VOCABULARY)
     inp = make_input(markers((0.5, 0.0)), None, None)
-    kinds = [planner.decide(inp).kind for _ in range(3)]
+    kinds = [planner.decide(inp).decision.kind for _ in range(3)]
     assert kinds == ["marker", "marker", "stop"]
 
 
-def test_build_gives_the_planner_the_current_household():
-    planner = build(HeuristicParams(), BuildContext(seed=0))
-    assert planner.household == Household.current()
+def test_build_gives_the_planner_the_environments_vocabulary(kitchen_world):
+    planner = build(HeuristicParams(), BuildContext(seed=0, stages={"environment": kitchen_world}))
+    assert planner.vocabulary is kitchen_world.vocabulary()
+
+
+def test_build_without_an_environment_is_a_user_error():
+    with pytest.raises(UserError, match="vocabulary"):
+        build(HeuristicParams(), BuildContext(seed=0))
+
+
+def test_the_reply_carries_the_reasoning_and_its_cost(make_input):
+    reply = HeuristicPlanner(HeuristicParams(), VOCABULARY).decide(
+        make_input({}, "Fridge", Subgoal("navigate", "Fridge"), depth_m=0.9))
+    assert reply.raw_text == f"Reasoning: {reply.reasoning}\nDecision: {reply.decision.describe()}"
+    assert not reply.parse_failed and reply.tokens_in == reply.tokens_out == 0
+    assert reply.latency_ms is not None and reply.latency_ms >= 0
 
 
 def test_the_target_of_a_put_is_its_receptacle():

@@ -1,0 +1,66 @@
+"""Core records: one serialisation, one rule for ending a subgoal, replies apart from decisions."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from step_framework.types import (
+    Action,
+    Decision,
+    EpisodeResult,
+    EpisodeSpec,
+    FailureCode,
+    PlannerReply,
+    Pose2D,
+    Subgoal,
+    ends_subgoal,
+)
+
+
+@pytest.mark.parametrize(
+    "record",
+    [
+        Pose2D(1.0, 2.0, 90.0),
+        Subgoal("put", "Apple", "Fridge", "put the apple in the fridge"),
+        EpisodeSpec("e", "objectnav", "find a mug", (Subgoal("navigate", "Mug"),), 12, 3.5, 7, {"k": [1, 2]}),
+        Decision("interaction", action="PickupObject", target="Mug", target_pixel=(3, 4)),
+        PlannerReply(Decision("marker", marker_id=5), reasoning="it is ahead", raw_text="...", tokens_in=10,
+                     latency_ms=2.5),
+        EpisodeResult("e", "objectnav", success=True, steps=4, extra={"note": "x"}),
+    ],
+)
+def test_every_record_round_trips_through_json(record):
+    data = json.loads(json.dumps(record.to_dict()))
+    assert type(record).from_dict(data) == record
+
+
+def test_arrays_are_not_serialised():
+    action = Action("PickupObject", object_id=3, mask=np.ones((2, 2), bool))
+    assert action.to_dict() == {"name": "PickupObject", "object_id": 3}
+
+
+def test_decisions_and_replies_are_frozen():
+    reply = PlannerReply(Decision("stop"))
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        reply.latency_ms = 3.0  # type: ignore[misc]
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        reply.decision.kind = "marker"  # type: ignore[misc]
+
+
+def test_a_subgoal_ends_on_stop_or_on_its_own_interaction_succeeding():
+    pickup = Subgoal("pickup", "Apple")
+    take = Decision("interaction", action="PickupObject", target="Apple")
+    assert ends_subgoal(pickup, Decision("stop"), succeeded=True)
+    assert ends_subgoal(pickup, take, succeeded=True)
+    assert not ends_subgoal(pickup, take, succeeded=False)
+    assert not ends_subgoal(Subgoal("put", "Apple", "Fridge"), Decision("interaction", action="OpenObject"), True)
+    assert not ends_subgoal(Subgoal("navigate", "Apple"), Decision("navigate", target="Apple"), True)
+    assert not ends_subgoal(None, take, True)
+
+
+def test_failure_codes_are_strings_for_json():
+    assert json.dumps(FailureCode.NO_ROOM) == '"no_room"'
