@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from step_framework.types import SUBGOAL_INTERACTIONS, FailureCode, Interaction
+from step_framework.types import FailureCode, Interaction, ends_subgoal
 
 from ..scene import sight
 from .context import Context
@@ -32,7 +32,7 @@ def learn_from_last(ctx: Context) -> None:
     if inp.failure is None:
         return
     if last.kind == "interaction" and inp.failure is FailureCode.ALREADY:
-        s.already = inp.subgoal is not None and SUBGOAL_INTERACTIONS.get(inp.subgoal.action) == last.action
+        s.already = ends_subgoal(inp.subgoal, last, succeeded=True)  # it was the subgoal's own interaction
     elif last.kind == "interaction":
         s.failures += 1
         if inp.failure is FailureCode.NO_ROOM and last.target and m.last_target_world is not None:
