@@ -24,6 +24,8 @@ def _blocks() -> dict[str, str]:
 
 def test_contributing_example_registers_and_runs(tmp_path, monkeypatch):
     for name, code in _blocks().items():
+        if not name.startswith("my_planner/"):
+            continue
         path = tmp_path / name
         path.parent.mkdir(parents=True, exist_ok=True)
         (path.parent / "__init__.py").touch()
@@ -43,3 +45,19 @@ def test_contributing_example_registers_and_runs(tmp_path, monkeypatch):
             del sys.modules[module]
     assert [r.planner_calls for r in outcome.results] == [3, 3]
     assert [r.steps for r in outcome.results] == [2, 2]
+
+
+def test_contributing_vocabulary_example_builds(tmp_path, monkeypatch):
+    blocks = _blocks()
+    path = tmp_path / "my_world" / "vocabulary.py"
+    path.parent.mkdir()
+    path.write_text(blocks["my_world/vocabulary.py"])
+    monkeypatch.syspath_prepend(str(tmp_path))
+    from my_world.vocabulary import workshop
+
+    try:
+        vocabulary = workshop()
+    finally:
+        for module in [m for m in sys.modules if m.startswith("my_world")]:
+            del sys.modules[module]
+    assert vocabulary.station("heat") == "Kiln" and vocabulary.expand("heat", "Crate")[2].target == "Crate"

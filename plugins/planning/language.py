@@ -13,7 +13,7 @@ import re
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
-from step_framework.types import Subgoal
+from step_framework.types import SUBGOAL_INTERACTIONS, SUBGOAL_VERBS, Subgoal
 from step_framework.vocabulary import Vocabulary
 
 #: Extra paraphrase phrases (beyond the environment's synonym table) -> category.
@@ -161,16 +161,9 @@ def _distinct(mentions: list[Mention]) -> list[Mention]:
     return out
 
 
-#: Step-sentence verbs -> primitive action, checked in this order.
-STEP_VERBS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("toggle_on", ("turn on", "switch on", "power on", "activate")),
-    ("toggle_off", ("turn off", "switch off", "power off", "deactivate")),
-    ("open", ("open",)),
-    ("close", ("close", "shut")),
-    ("slice", ("slice", "cut", "chop")),
-    ("put", ("put", "place", "set", "drop", "leave")),
-    ("pickup", ("pick up", "take", "grab", "lift", "get")),
-    ("navigate", ("go", "walk", "head", "move", "turn", "navigate", "find", "locate", "approach")),
+#: Step-sentence verbs -> primitive action, checked in this order (the core's table, primitives only).
+STEP_VERBS: tuple[tuple[str, tuple[str, ...]], ...] = tuple(
+    (action, verbs) for action, verbs in SUBGOAL_VERBS if action in SUBGOAL_INTERACTIONS or action == "navigate"
 )
 
 

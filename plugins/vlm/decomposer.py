@@ -14,7 +14,7 @@ from collections.abc import Callable
 
 from step_framework.errors import UserError
 from step_framework.stages import BuildContext, StageBase
-from step_framework.types import EpisodeSpec, Subgoal
+from step_framework.types import SUBGOAL_VERBS, EpisodeSpec, Subgoal
 from step_framework.vocabulary import MACROS, Vocabulary
 
 from . import backends
@@ -23,20 +23,8 @@ from .params import GenerationParams, VLMDecomposerParams
 from .parser import category_index, object_phrase
 from .prompts import text_prompt
 
-#: Verb spellings the decomposer accepts, and the subgoal action each means.
-VERBS: dict[str, str] = {
-    "navigate": "navigate", "navigate to": "navigate", "go to": "navigate", "walk to": "navigate",
-    "find": "navigate", "goto": "navigate",
-    "pickup": "pickup", "pick up": "pickup", "pick_up": "pickup", "take": "pickup", "grab": "pickup",
-    "put": "put", "place": "put",
-    "open": "open", "close": "close",
-    "toggle_on": "toggle_on", "toggle on": "toggle_on", "turn on": "toggle_on", "switch on": "toggle_on",
-    "toggle_off": "toggle_off", "toggle off": "toggle_off", "turn off": "toggle_off", "switch off": "toggle_off",
-    "slice": "slice", "cut": "slice",
-    "clean": "clean", "wash": "clean", "rinse": "clean",
-    "heat": "heat", "warm": "heat", "cook": "heat",
-    "cool": "cool", "chill": "cool",
-}
+#: Verb spellings the decomposer accepts (the core's table), and the subgoal action each means.
+VERBS: dict[str, str] = {verb: action for action, verbs in SUBGOAL_VERBS for verb in verbs}
 _VERB = re.compile(
     r"^(?:" + "|".join(re.escape(v) for v in sorted(VERBS, key=len, reverse=True)) + r")\b", re.IGNORECASE
 )

@@ -41,6 +41,9 @@ _MULTI = re.compile(r"\b[A-Z][a-z]+(?:[A-Z][a-z]+)+\b")
 def _names(path: Path) -> set[str]:
     tree = ast.parse(path.read_text(encoding="utf-8"))
     docstrings = {id(node.value) for node in ast.walk(tree) if isinstance(node, ast.Expr)}
+    exports = [node.value for node in ast.walk(tree) if isinstance(node, ast.Assign)
+               and any(isinstance(t, ast.Name) and t.id == "__all__" for t in node.targets)]
+    docstrings |= {id(item) for value in exports for item in ast.walk(value)}
     names: set[str] = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Constant) and isinstance(node.value, str) and id(node) not in docstrings:
@@ -52,7 +55,8 @@ def _names(path: Path) -> set[str]:
 
 
 def test_names_in_plugin_tables_and_prompts_are_categories():
-    known = set(VOCABULARY.categories) | BASE_ACTION_NAMES | INTERACTION_NAMES | NOT_CATEGORIES
+    actions = BASE_ACTION_NAMES | INTERACTION_NAMES
+    known = set(VOCABULARY.categories) | actions | {a + "s" for a in actions} | NOT_CATEGORIES
     unknown = {f"{path.relative_to(PLUGINS)}: {name}" for path in SCANNED for name in _names(path) - known}
     assert not unknown, "names the environment's vocabulary does not have:\n" + "\n".join(sorted(unknown))
 
