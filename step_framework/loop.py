@@ -28,6 +28,7 @@ from .stages import (
 from .types import (
     Action,
     Decision,
+    Episode,
     EpisodeResult,
     EpisodeSpec,
     FailureCode,
@@ -71,10 +72,20 @@ class Stages:
     map_renderer: MapRenderer | None = None
     task_decomposer: TaskDecomposer | None = None
     local_planner: LocalPlanner | None = None
+    #: kinds whose stage is registered as privileged: they see the episode's ground truth
+    privileged: frozenset[str] = frozenset()
 
     def all(self) -> list[Any]:
         """The stages that are on, in field order."""
-        return [stage for f in fields(self) if (stage := getattr(self, f.name)) is not None]
+        return [stage for _, stage in self.on()]
+
+    def on(self) -> list[tuple[str, Any]]:
+        """(kind, stage) of every stage that is on, in field order."""
+        return [(f.name, stage) for f in fields(self) if f.name != "privileged" and (stage := getattr(self, f.name)) is not None]
+
+    def view(self, kind: str, episode: EpisodeSpec) -> Episode:
+        """What ``kind``'s stage may see of ``episode``: all of it if privileged, else its public part."""
+        return episode if kind in self.privileged or kind == "environment" else episode.public()
 
 
 @dataclass(frozen=True)
@@ -228,10 +239,14 @@ class EpisodeRunner:
         """The decision loop; counts into ``r`` and returns the stop reason."""
         s = self.stages
         observation = s.environment.reset(episode)
-        for stage in s.all():
-            if stage is not s.environment and hasattr(stage, "reset"):
-                stage.reset(episode)
-        subgoals: tuple[Subgoal, ...] = tuple(s.task_decomposer.decompose(episode)) if s.task_decomposer else ()
+        for kind, stage in s.on():
+            if kind != "environment" and hasattr(stage, "reset"):
+                stage.reset(s.view(kind, episode))
+        decomposer = s.task_decomposer
+        subgoals: tuple[Subgoal, ...] = (
+            tuple(decomposer.decompose(s.view("task_decomposer", episode))) if decomposer else ()
+        )
+        seen_by_planner = s.view("planner", episode)
         index = 0
         self.hook.step_episode_start(run=self.run, episode=episode, observation=observation)
         now = self._perceive(observation)
@@ -253,7 +268,7 @@ class EpisodeRunner:
             planner_input = PlannerInput(
                 instruction=episode.instruction,
                 observation=now.observation,
-                episode=episode,
+                episode=seen_by_planner,
                 subgoal=subgoal,
                 subgoals=subgoals,
                 subgoal_index=index,

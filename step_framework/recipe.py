@@ -72,6 +72,11 @@ class Recipe(BaseModel):
     local_planner: StageConfig | None = None
     planner: StageConfig
     run: RunConfig = Field(default_factory=RunConfig)
+    oracle: list[str] = Field(
+        default_factory=list,
+        description="the oracle settings the stages use (ground truth a deployed agent would not have); "
+        "worked out from the registered stages when the recipe is validated, never set by hand",
+    )
 
     def stage(self, kind: str) -> StageConfig | None:
         return getattr(self, kind)
@@ -371,7 +376,8 @@ def validate_stages(loaded: LoadedRecipe, registry: StageRegistry) -> LoadedReci
     """Check each stage's type against the registry and its params against the stage's
     model; returns the recipe with every params dict completed with defaults."""
     recipe = loaded.recipe
-    updates: dict[str, StageConfig] = {}
+    updates: dict[str, Any] = {}
+    oracle: list[str] = []
     for kind in STAGE_KINDS:
         config = recipe.stage(kind)
         if config is None:
@@ -383,6 +389,10 @@ def validate_stages(loaded: LoadedRecipe, registry: StageRegistry) -> LoadedReci
         except pydantic.ValidationError as exc:
             raise _validation_error(exc, loaded.origins, str(loaded.source.resolve()), (kind, "params")) from None
         updates[kind] = StageConfig(type=config.type, params=params.model_dump(mode="json"))
+        label = spec.oracle_label(params)
+        if label and label not in oracle:
+            oracle.append(label)
+    updates["oracle"] = oracle
     return LoadedRecipe(recipe.model_copy(update=updates), loaded.source, loaded.origins, loaded.plugin_modules)
 
 

@@ -14,6 +14,9 @@ from .errors import UserError
 from .stages import STAGE_KINDS, BuildContext
 
 StageFactory = Callable[[pydantic.BaseModel, BuildContext], Any]
+#: What ground truth a stage stands in for, as a label (e.g. ``"segmentation"``), or a function
+#: of its params giving the label (None when those params use no ground truth).
+OracleLabel = str | Callable[[pydantic.BaseModel], str | None] | None
 
 
 class NoParams(pydantic.BaseModel):
@@ -34,6 +37,11 @@ class StageSpec:
         params: the pydantic model that validates the recipe's ``params:``.
         plugin: name of the plugin that registered it.
         summary: one line for ``step-run plugins``.
+        privileged: the stage receives the episode's ground truth (:class:`EpisodeSpec`);
+            every other stage sees only the public :class:`Episode`.
+        oracle: the oracle setting the stage is (``"segmentation"`` for ground-truth
+            perception, ``"goal"`` for ground-truth subgoals), or a function of its params;
+            runs list the oracle settings they used next to their numbers.
     """
 
     kind: str
@@ -42,6 +50,12 @@ class StageSpec:
     params: type[pydantic.BaseModel]
     plugin: str
     summary: str = ""
+    privileged: bool = False
+    oracle: OracleLabel = None
+
+    def oracle_label(self, params: pydantic.BaseModel) -> str | None:
+        """The oracle setting these params make of the stage (None: no ground truth)."""
+        return self.oracle(params) if callable(self.oracle) else self.oracle
 
     def resolve_factory(self) -> StageFactory:
         if not isinstance(self.factory, str):
@@ -75,8 +89,13 @@ class StageRegistry:
         factory: StageFactory | str,
         params: type[pydantic.BaseModel] = NoParams,
         summary: str = "",
+        privileged: bool = False,
+        oracle: OracleLabel = None,
     ) -> None:
-        """Register a stage; a second stage with the same kind and name is an error."""
+        """Register a stage; a second stage with the same kind and name is an error.
+
+        ``privileged`` stages receive the ground truth of each episode; ``oracle`` labels the
+        ground truth a stage stands in for (see :class:`StageSpec`)."""
         if kind not in STAGE_KINDS:
             raise UserError(
                 f"plugin {self.current_plugin} registers a stage of unknown kind '{kind}'",
@@ -95,7 +114,7 @@ class StageRegistry:
                 f"{self.current_plugin}",
                 hint="uninstall one of the two packages, or rename one stage",
             )
-        self._specs[key] = StageSpec(kind, name, factory, params, self.current_plugin, summary)
+        self._specs[key] = StageSpec(kind, name, factory, params, self.current_plugin, summary, privileged, oracle)
 
     def get(self, kind: str, name: str, where: str = "") -> StageSpec:
         """The stage ``name`` of ``kind``; an unknown name raises a :class:`UserError`."""

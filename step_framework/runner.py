@@ -50,7 +50,10 @@ def prepare(
 
 def build_stages(recipe: Recipe, plugins: Plugins) -> Stages:
     """Build the recipe's stages in order; each factory sees the stages built before it."""
-    return Stages(**_build(recipe, plugins, STAGE_KINDS))
+    privileged = frozenset(
+        kind for kind in STAGE_KINDS if (config := recipe.stage(kind)) and plugins.stages.get(kind, config.type).privileged
+    )
+    return Stages(**_build(recipe, plugins, STAGE_KINDS), privileged=privileged)
 
 
 def build_environment(recipe: Recipe, plugins: Plugins) -> Any:
@@ -306,7 +309,7 @@ def _run_episodes(
                     if fail_fast:
                         outcome.failed_fast = result
                         break
-                folder.write_metrics(_final_metrics(plugins, finished, order, complete=False))
+                folder.write_metrics(_final_metrics(plugins, recipe, finished, order, complete=False))
             outcome.interrupted = stop.requested and len(finished) < len(episodes)
     except KeyboardInterrupt:
         outcome.interrupted = True
@@ -315,19 +318,20 @@ def _run_episodes(
         if outcome.interrupted:
             log.warning("interrupted after %d/%d episodes", len(finished), len(episodes))
         outcome.results = sorted(finished.values(), key=lambda r: order[r.episode_id])
-        outcome.metrics = _final_metrics(plugins, finished, order, complete=len(finished) == len(episodes))
+        outcome.metrics = _final_metrics(plugins, recipe, finished, order, complete=len(finished) == len(episodes))
         folder.write_metrics(outcome.metrics)
     plugins.hook.step_run_end(run=run, metrics=outcome.metrics)
     return outcome
 
 
 def _final_metrics(
-    plugins: Plugins, finished: dict[str, EpisodeResult], order: dict[str, int], complete: bool
+    plugins: Plugins, recipe: Recipe, finished: dict[str, EpisodeResult], order: dict[str, int], complete: bool
 ) -> dict[str, Any]:
     ordered = sorted(finished.values(), key=lambda r: order[r.episode_id])
     metrics = compute_metrics(plugins, ordered)
     metrics["complete"] = complete
     metrics["episodes_in_split"] = len(order)
+    metrics["oracle"] = list(recipe.oracle)  # the ground truth these numbers were made with
     return metrics
 
 

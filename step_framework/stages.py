@@ -3,6 +3,11 @@
 A stage is any object with the protocol's methods; :class:`StageBase` supplies the optional
 ones (``reset``, ``close``). A stage is built by its factory as ``factory(params, context)``
 with its validated pydantic ``params`` and a :class:`BuildContext`.
+
+Stages see an episode as its public :class:`~step_framework.types.Episode` (``reset``,
+``decompose``, ``PlannerInput.episode``). A stage registered as *privileged* (the expert, the
+oracle decomposer) gets the whole :class:`~step_framework.types.EpisodeSpec`, ground truth
+included, in the same places; the environment always does.
 """
 
 from __future__ import annotations
@@ -15,6 +20,7 @@ from pydantic import BaseModel
 
 from .types import (
     Action,
+    Episode,
     EpisodeSpec,
     GoalStatus,
     LocalPlan,
@@ -87,7 +93,7 @@ class BuildContext:
 class StageBase:
     """Optional life-cycle methods with do-nothing defaults."""
 
-    def reset(self, episode: EpisodeSpec) -> None:
+    def reset(self, episode: Episode) -> None:
         """Forget everything about the previous episode."""
 
     def close(self) -> None:
@@ -137,7 +143,7 @@ class MarkerPrompter(Protocol):
 class Mapper(Protocol):
     """Keeps the persistent top-down semantic map of an episode (eq. 3's M_t)."""
 
-    def reset(self, episode: EpisodeSpec) -> None: ...
+    def reset(self, episode: Episode) -> None: ...
 
     def update(self, observation: Observation, segmentation: Segmentation | None) -> SemanticMap: ...
 
@@ -153,14 +159,14 @@ class MapRenderer(Protocol):
 class TaskDecomposer(Protocol):
     """Splits an episode's instruction into subgoals (the paper's Task Breakdown)."""
 
-    def decompose(self, episode: EpisodeSpec) -> list[Subgoal]: ...
+    def decompose(self, episode: Episode) -> list[Subgoal]: ...
 
 
 @runtime_checkable
 class Planner(Protocol):
     """Chooses the next decision from the planner input (eq. 7–8)."""
 
-    def reset(self, episode: EpisodeSpec) -> None: ...
+    def reset(self, episode: Episode) -> None: ...
 
     def decide(self, planner_input: PlannerInput) -> PlannerReply: ...
 
@@ -169,7 +175,7 @@ class Planner(Protocol):
 class LocalPlanner(Protocol):
     """Turns a navigation goal into the next low-level move on the semantic map."""
 
-    def reset(self, episode: EpisodeSpec) -> None: ...
+    def reset(self, episode: Episode) -> None: ...
 
     def plan(
         self, semantic_map: SemanticMap, goal: NavigationGoal, observation: Observation

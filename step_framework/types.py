@@ -178,10 +178,13 @@ class Observation:
         camera_to_world: 4×4 extrinsics mapping camera coordinates (OpenCV convention:
             x right, y down, z forward) to world coordinates.
         pose: the agent's floor pose.
-        instance_ids: optional H×W int32 ground-truth instance ids (0 = background / none).
-        instance_categories: category name of each instance id in ``instance_ids``.
+        instance_ids: optional H×W int32 ground-truth instance ids (0 = background / none);
+            ground truth: read only by oracle perception (the ``gt`` segmenter).
+        instance_categories: category name of each instance id in ``instance_ids``, for the
+            instances in this frame only (ground truth, like ``instance_ids``).
         held_object: category of the held object, or None.
-        held_object_id: instance id of the held object (in ``instance_ids``), or None.
+        held_object_id: instance id of the held object (in ``instance_ids``), or None
+            (ground truth, like ``instance_ids``).
         last_action_success: whether the previous action succeeded (True after reset).
         last_action_failure: why it failed (None when it succeeded); stages branch on this.
         last_action_message: the environment's words for the previous action, for people
@@ -227,8 +230,10 @@ class Segmentation:
         class_ids: H×W int32 index into ``categories`` (-1 = unlabelled).
         categories: the category vocabulary ``class_ids`` indexes.
         traversable: H×W bool mask of walkable floor (the paper's ground/carpet mask).
-        instance_ids: optional H×W int32 instance ids (0 = none).
+        instance_ids: optional H×W int32 instance ids (0 = none), the segmenter's own numbering.
         scores: optional per-pixel confidence in [0, 1].
+        held: optional H×W bool mask of the object the agent carries, where the segmenter
+            can tell (the mapper keeps it off the map).
     """
 
     class_ids: np.ndarray
@@ -236,6 +241,7 @@ class Segmentation:
     traversable: np.ndarray
     instance_ids: np.ndarray | None = None
     scores: np.ndarray | None = None
+    held: np.ndarray | None = None
 
     def mask_of(self, category: str) -> np.ndarray:
         """Boolean mask of the pixels labelled ``category`` (all False if unknown)."""
@@ -397,18 +403,40 @@ SUBGOAL_VERBS: tuple[tuple[str, tuple[str, ...]], ...] = (
 
 
 @dataclass(frozen=True)
-class EpisodeSpec(Record):
-    """One task of a split: what to do and where, plus what the benchmark knows about it.
+class Episode(Record):
+    """What every stage may know about an episode: the task as a person would hand it over.
 
     Attributes:
         episode_id: unique within the split; results are keyed by it.
-        task_type: e.g. ``pick_and_place_simple`` or ``objectnav``.
-        instruction: the natural-language goal (step-by-step form in ``info`` if any).
-        subgoals: ground-truth decomposition (the paper's Oracle Goal setting).
-        expert_length: L*, the expert's action count (path-length weighting).
-        shortest_path_m: geodesic length of the shortest path (SPL), if known.
+        instruction: the natural-language goal.
+        step_instructions: the step-by-step form, where the benchmark provides one.
         seed: deterministic per-episode seed for every stage's randomness.
-        info: environment-specific data (scene seed, template id, ...), JSON-serialisable.
+        scene_id: which scene the episode plays in (seen and unseen scenes differ).
+    """
+
+    episode_id: str
+    instruction: str
+    step_instructions: tuple[str, ...] = ()
+    seed: int = 0
+    scene_id: str = ""
+
+
+@dataclass(frozen=True)
+class EpisodeSpec(Record):
+    """The benchmark's whole record of an episode: what every stage may know, and the ground truth.
+
+    Only the environment, the scorer and stages registered as *privileged* (the expert planner,
+    the oracle decomposer) see this record; every other stage gets :meth:`public`, an
+    :class:`Episode` with no field that leads to the ground truth.
+
+    Attributes:
+        episode_id, instruction, step_instructions, seed, scene_id: as in :class:`Episode`.
+        task_type: ground truth: e.g. ``pick_and_place_simple`` or ``objectnav``.
+        subgoals: ground truth: the decomposition (the paper's Oracle Goal setting).
+        expert_length: ground truth: L*, the expert's action count (path-length weighting).
+        shortest_path_m: ground truth: geodesic length of the shortest path (SPL), if known.
+        info: environment-specific ground truth (scene seeds, task slots, expert actions, goal
+            conditions), JSON-serialisable.
     """
 
     episode_id: str
@@ -419,6 +447,12 @@ class EpisodeSpec(Record):
     shortest_path_m: float | None = None
     seed: int = 0
     info: dict[str, Any] = field(default_factory=dict, hash=False, compare=False)
+    step_instructions: tuple[str, ...] = ()
+    scene_id: str = ""
+
+    def public(self) -> Episode:
+        """The part every stage may read."""
+        return Episode(self.episode_id, self.instruction, self.step_instructions, self.seed, self.scene_id)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> EpisodeSpec:
@@ -462,13 +496,14 @@ class PlannerInput:
         history: decisions taken so far in this episode, oldest first.
         failure: why the previous decision failed (None if it went fine or there was none).
         feedback: the same in words, for prompts and people ('' if it went fine).
-        episode: the episode being run.
+        episode: the episode being run: its public :class:`Episode` (the whole
+            :class:`EpisodeSpec` only for a privileged planner).
         step: low-level actions taken so far.
     """
 
     instruction: str
     observation: Observation
-    episode: EpisodeSpec
+    episode: Episode
     subgoal: Subgoal | None = None
     subgoals: tuple[Subgoal, ...] = ()
     subgoal_index: int = 0

@@ -55,7 +55,8 @@ class GtSegmenter(StageBase):
         class_lut, trav_lut = self._tables(observation.instance_categories)
         class_ids = np.take(class_lut, ids, mode="clip")
         traversable = np.take(trav_lut, ids, mode="clip")
-        return Segmentation(class_ids, self.categories, traversable, instance_ids=ids)
+        held = ids == observation.held_object_id if observation.held_object_id is not None else None
+        return Segmentation(class_ids, self.categories, traversable, instance_ids=ids, held=held)
 
 
 def resolve_categories(explicit: tuple[str, ...], context: BuildContext, stage: str) -> tuple[str, ...]:

@@ -133,7 +133,7 @@ class NoisySegmenter(StageBase):
             class_ids[drop_px] = -1
             traversable[drop_px] = False
         self._frame += 1
-        return Segmentation(class_ids, categories, traversable, seg.instance_ids, seg.scores)
+        return Segmentation(class_ids, categories, traversable, seg.instance_ids, seg.scores, seg.held)
 
     @staticmethod
     def _boundary(class_ids: np.ndarray, chosen: np.ndarray, protected: np.ndarray, px: int) -> np.ndarray:

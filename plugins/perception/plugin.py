@@ -10,12 +10,17 @@ from .params import AsmParams, GtParams, NoisyParams, SomParams, VoxelParams
 _PKG = "step_plugins.perception"
 
 
+def _noisy_oracle(params: NoisyParams) -> str | None:
+    """``noisy`` over ``gt`` is still ground-truth perception, degraded."""
+    return "segmentation (noisy)" if params.base == "gt" else None
+
+
 @hookimpl
 def step_register_stages(registry: StageRegistry) -> None:
     """Segmenters ``gt`` and ``noisy``, marker prompter ``som``, mapper ``voxel``, renderer ``asm``."""
-    registry.add("segmenter", "gt", f"{_PKG}.gt:build", params=GtParams,
+    registry.add("segmenter", "gt", f"{_PKG}.gt:build", params=GtParams, oracle="segmentation",
                  summary="oracle segmentation from the simulator's instance ids (Oracle Seg.)")
-    registry.add("segmenter", "noisy", f"{_PKG}.noisy:build", params=NoisyParams,
+    registry.add("segmenter", "noisy", f"{_PKG}.noisy:build", params=NoisyParams, oracle=_noisy_oracle,
                  summary="wraps a segmenter and injects seeded misses, confusions, boundary and floor errors")
     registry.add("marker_prompter", "som", f"{_PKG}.som:build", params=SomParams,
                  summary="numbered traversable ground-grid markers on the view (eq. 2, Set-of-Mark)")

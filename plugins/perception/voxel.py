@@ -149,12 +149,13 @@ class VoxelMapper(StageBase):
 
     @staticmethod
     def _held_pixels(observation: Observation, segmentation: Segmentation | None) -> np.ndarray | None:
-        """Pixels of the object the agent carries: its instance id when the observation has
-        one, else pixels of the held category within arm's reach (1 m)."""
+        """Pixels of the object the agent carries: the segmentation's ``held`` mask when the
+        segmenter gives one, else pixels of the held category within arm's reach (1 m). Never
+        the simulator's instance ids: those are ground truth."""
         if observation.held_object is None:
             return None
-        if observation.held_object_id is not None and observation.instance_ids is not None:
-            return observation.instance_ids == observation.held_object_id
+        if segmentation is not None and segmentation.held is not None:
+            return segmentation.held
         if segmentation is not None and observation.held_object in segmentation.categories:
             return segmentation.mask_of(observation.held_object) & (observation.depth < 1.0)
         return None

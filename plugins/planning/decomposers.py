@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from step_framework.stages import BuildContext, StageBase
-from step_framework.types import EpisodeSpec, Subgoal
+from step_framework.types import Episode, EpisodeSpec, Subgoal
 
 from step_framework.errors import UserError
 
@@ -13,9 +13,11 @@ from .subgoals import expand
 
 
 class OracleDecomposer(StageBase):
-    """The episode's ground-truth subgoals (the paper's "Oracle Goal" setting)."""
+    """The episode's ground-truth subgoals (the paper's "Oracle Goal" setting; privileged)."""
 
-    def decompose(self, episode: EpisodeSpec) -> list[Subgoal]:
+    def decompose(self, episode: Episode) -> list[Subgoal]:
+        if not isinstance(episode, EpisodeSpec):
+            raise UserError("task_decomposer 'oracle' got no ground truth: it must be registered as privileged")
         return list(episode.subgoals)
 
 
@@ -26,12 +28,10 @@ class RulesDecomposer(StageBase):
         self.params = params
         self.lexicon = lexicon
 
-    def decompose(self, episode: EpisodeSpec) -> list[Subgoal]:
-        steps = None
-        if self.params.use_step_instructions:
-            steps = episode.info.get("step_instructions") or episode.info.get("steps")
+    def decompose(self, episode: Episode) -> list[Subgoal]:
+        steps = episode.step_instructions if self.params.use_step_instructions else ()
         if steps:
-            return self._from_steps([str(s) for s in steps]) or self._from_goal(episode.instruction)
+            return self._from_steps(list(steps)) or self._from_goal(episode.instruction)
         return self._from_goal(episode.instruction)
 
     def _from_goal(self, text: str) -> list[Subgoal]:

@@ -12,7 +12,7 @@ class RulesParams(BaseModel):
 
     use_step_instructions: bool = Field(
         False,
-        description="Parse the episode's step-by-step sentences (info['step_instructions'] or info['steps']) "
+        description="Parse the episode's step-by-step sentences (Episode.step_instructions) "
         "when present, instead of the goal instruction.",
     )
 

@@ -17,6 +17,8 @@ def step_register_stages(registry: StageRegistry) -> None:
         "step_plugins.planning.decomposers:build_oracle",
         params=NoParams,
         summary="the episode's ground-truth subgoals (the paper's Oracle Goal)",
+        privileged=True,
+        oracle="goal",
     )
     registry.add(
         "task_decomposer",

@@ -135,6 +135,10 @@ class SapienEnvironment:
             raise RuntimeError("call reset(episode) before stepping the sapien environment")
         return self.sim
 
+    def _visible_categories(self, ids: np.ndarray) -> dict[int, str]:
+        """The categories of the instances in this frame only (hidden ones stay unknown)."""
+        return {int(i): self._categories[int(i)] for i in np.unique(ids) if int(i) in self._categories}
+
     def _observation(self, result: ActionResult) -> Observation:
         sim = self._require()
         frame = sim.frame
@@ -152,7 +156,7 @@ class SapienEnvironment:
             camera_to_world=camera_to_world(a.x, a.y, self.config.eye_height, a.heading, a.pitch),
             pose=Pose2D(a.x, a.y, a.heading),
             instance_ids=ids,
-            instance_categories=dict(self._categories),
+            instance_categories=self._visible_categories(ids),
             held_object=held,
             held_object_id=w.held,
             last_action_success=result.success,

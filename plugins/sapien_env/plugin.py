@@ -24,4 +24,6 @@ def step_register_stages(registry: StageRegistry) -> None:
         "step_plugins.sapien_env.expert_planner:build",
         params=NoParams,
         summary="privileged shortest-path expert of the sapien environment (oracle, L*)",
+        privileged=True,
+        oracle="expert",
     )

@@ -215,8 +215,7 @@ def shortest_path_m(config: SplitConfig, candidate: Candidate, expert_actions: l
     return moves * layout_mod.GRID if verify else None
 
 
-def episode_info(candidate: Candidate, steps: list[str], template: int,
-                 expert_actions: list[dict[str, Any]]) -> dict[str, Any]:
+def episode_info(candidate: Candidate, template: int, expert_actions: list[dict[str, Any]]) -> dict[str, Any]:
     """The episode's ``info``: how to rebuild its scene and task, and the expert's record."""
     task, start = candidate.task, candidate.start
     return {
@@ -227,7 +226,6 @@ def episode_info(candidate: Candidate, steps: list[str], template: int,
         "start": [start.x, start.y, start.heading, start.pitch],
         "task": task.to_info(),
         "goal_conditions": condition_names(task.task_type, task.slots),
-        "steps": steps,
         "template": template,
         "expert_actions": expert_actions,
     }
@@ -238,7 +236,7 @@ def episode_spec(config: SplitConfig, k: int, candidate: Candidate, expert_actio
     """Episode k from a (verified, when ``verify``) candidate, its instructions drawn."""
     task = candidate.task
     goal, steps, template = instruction_texts(task, candidate.rng)
-    info = episode_info(candidate, steps, template, expert_actions)
+    info = episode_info(candidate, template, expert_actions)
     shortest = shortest_path_m(config, candidate, expert_actions, verify)
     subgoals = tuple(Subgoal(a, t, r, text) for (a, t, r), text in zip(task.subgoals, steps))
     return EpisodeSpec(
@@ -250,6 +248,8 @@ def episode_spec(config: SplitConfig, k: int, candidate: Candidate, expert_actio
         shortest_path_m=shortest,
         seed=(candidate.layout_seed * 1_000_003 + candidate.object_seed) % (2**31),
         info=info,
+        step_instructions=tuple(steps),
+        scene_id=f"layout-{candidate.layout_seed}",
     )
 
 

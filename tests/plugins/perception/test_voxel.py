@@ -201,8 +201,12 @@ def test_the_held_object_is_not_mapped_as_an_obstacle():
     free = VoxelMapper(VoxelParams()).update(seen, None)
     assert free.obstacle.any()  # not held: an obstacle like any other
     seen.held_object, seen.held_object_id = "Mug", mug
-    held = VoxelMapper(VoxelParams()).update(seen, None)
-    assert not held.obstacle.any()
+    oracle = GtSegmenter(("Floor", "Mug"), WALKABLE).segment(seen)  # gt says which pixels are held
+    assert oracle.held is not None and oracle.held.any()
+    assert not VoxelMapper(VoxelParams(), traversable=WALKABLE).update(seen, oracle).obstacle.any()
+    # without a segmenter the mapper cannot tell: it never reads the simulator's instance ids
+    assert VoxelMapper(VoxelParams()).update(seen, None).obstacle.any()
     seen.held_object_id = None  # a learned segmenter: the held category within reach is dropped
     segmentation = GtSegmenter(("Floor", "Mug"), WALKABLE).segment(seen)
+    assert segmentation.held is None
     assert not VoxelMapper(VoxelParams(), traversable=WALKABLE).update(seen, segmentation).obstacle.any()

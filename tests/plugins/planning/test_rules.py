@@ -6,7 +6,7 @@ import random
 
 import pytest
 
-from step_framework.types import EpisodeSpec, Subgoal
+from step_framework.types import Episode, EpisodeSpec, Subgoal
 from step_plugins.planning.decomposers import RulesDecomposer
 from step_plugins.planning.language import Lexicon, parse, parse_step
 from step_plugins.planning.params import RulesParams
@@ -144,7 +144,7 @@ def test_expand_without_object_is_empty():
 
 def test_step_by_step_mode_reads_the_episode_sentences():
     steps = ["Walk to the fridge.", "Open the refrigerator.", "Take the apple.", "Shut the fridge."]
-    episode = EpisodeSpec("e", "pick_and_place_simple", "Put an apple on the counter.", info={"steps": steps})
+    episode = Episode("e", "Put an apple on the counter.", step_instructions=tuple(steps))
     got = RulesDecomposer(RulesParams(use_step_instructions=True), LEX).decompose(episode)
     assert [(s.action, s.target) for s in got] == [("navigate", "Fridge"), ("open", "Fridge"), ("pickup", "Apple"),
                                                    ("close", "Fridge")]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from step_framework.stages import Environment
-from step_framework.types import Action
+from step_framework.types import Action, FailureCode
 from step_plugins.sapien_env import layout
 from step_plugins.sapien_env.environment import SapienEnvironment
 from step_plugins.sapien_env.vocabulary import CATEGORIES, VOCABULARY
@@ -25,7 +25,7 @@ def test_same_seed_gives_the_same_episodes(small_params, episodes):
     assert [e.to_dict() for e in again] == [e.to_dict() for e in episodes]
     assert {e.task_type for e in episodes} == set(small_params.task_types)
     for e in episodes:
-        assert e.subgoals and e.expert_length and e.expert_length > 0 and e.info["steps"]
+        assert e.subgoals and e.expert_length and e.expert_length > 0 and e.step_instructions
         assert len(e.info["goal_conditions"]) >= 1
 
 
@@ -88,12 +88,12 @@ def test_move_ahead_into_a_wall_fails_and_does_not_move(env, episodes):
 def test_interactions_need_a_visible_target_and_masks_pick_the_largest_instance(env, episodes):
     obs = env.reset(episodes[0])
     visible = set(np.unique(obs.instance_ids)) - {0}
-    hidden = [i for i, c in obs.instance_categories.items()
-              if i not in visible and c not in ("Floor", "Carpet", "Wall") and i in env.sim.world.objects]
+    assert set(obs.instance_categories) <= visible | {0}  # only what this frame shows
+    hidden = [i for i in env.sim.world.objects if i not in visible]
     failed = env.step(Action("PickupObject", object_id=hidden[0]))
-    assert not failed.last_action_success and "not visible" in failed.last_action_message
+    assert not failed.last_action_success and failed.last_action_failure is FailureCode.NOT_VISIBLE
     no_target = env.step(Action("OpenObject"))
-    assert not no_target.last_action_success and "no valid target" in no_target.last_action_message
+    assert not no_target.last_action_success and no_target.last_action_failure is FailureCode.NO_TARGET
     counts = {i: int((obs.instance_ids == i).sum()) for i in visible}
     structure = [i for i in visible if obs.instance_categories[i] in ("Floor", "Carpet", "Wall")]
     things = [i for i in visible if i not in structure]

@@ -164,6 +164,8 @@ def stages(world: KitchenWorld, decomposer: str = "oracle", **planner_params) ->
         task_decomposer=build("task_decomposer", decomposer, ctx),
         local_planner=build("local_planner", "fmm", ctx),
         planner=build("planner", "heuristic", ctx, **planner_params),
+        privileged=frozenset({"task_decomposer"}) if PLUGINS.stages.get("task_decomposer", decomposer).privileged
+        else frozenset(),
     )
 
 

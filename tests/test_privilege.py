@@ -1,0 +1,65 @@
+"""Ground truth reaches only stages registered as privileged; runs name the oracle settings they use."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import yaml
+
+from step_framework.plugins import _import_file
+from step_framework.runner import prepare, run_file
+from step_framework.types import Episode, EpisodeSpec
+
+TOY = Path(__file__).parent / "toy"
+GROUND_TRUTH = ("task_type", "subgoals", "expert_length", "shortest_path_m", "info")
+
+
+def _recipe(tmp_path: Path, planner: str) -> Path:
+    recipe = {"name": "peek", "plugins": [str(TOY / "toy_plugin.py"), str(TOY / "peek_plugin.py")],
+              "environment": {"type": "toy_grid", "params": {"episodes": 2}}, "planner": {"type": planner},
+              "run": {"out_dir": str(tmp_path / "run")}}
+    path = tmp_path / "peek.yaml"
+    path.write_text(yaml.safe_dump(recipe))
+    return path
+
+
+def _seen(tmp_path: Path, planner: str) -> list[tuple[str, object]]:
+    peek = _import_file(str(TOY / "peek_plugin.py"))  # the module the recipe's plugins: loads
+    peek.SEEN.clear()
+    run_file(_recipe(tmp_path, planner), show_progress=False)
+    return list(peek.SEEN)
+
+
+def test_a_plain_planner_has_no_path_to_the_ground_truth(tmp_path):
+    seen = _seen(tmp_path, "peek")
+    assert seen and {where for where, _ in seen} == {"peek.reset", "peek.decide"}
+    for _, episode in seen:
+        assert type(episode) is Episode
+        for name in GROUND_TRUTH:
+            with pytest.raises(AttributeError):
+                getattr(episode, name)
+        assert episode.instruction.startswith("go to the goal")
+
+
+def test_a_privileged_planner_gets_the_whole_record(tmp_path):
+    seen = _seen(tmp_path, "peek_privileged")
+    assert all(isinstance(episode, EpisodeSpec) and episode.subgoals for _, episode in seen)
+
+
+def test_runs_list_their_oracle_settings(tmp_path):
+    _, plain = prepare(_recipe(tmp_path, "peek"))
+    _, oracle = prepare(_recipe(tmp_path, "peek_privileged"))
+    assert plain.recipe.oracle == [] and oracle.recipe.oracle == ["peeking"]
+    outcome = run_file(_recipe(tmp_path, "peek_privileged"), show_progress=False)
+    assert json.loads((outcome.run_dir / "metrics.json").read_text())["oracle"] == ["peeking"]
+    assert yaml.safe_load((outcome.run_dir / "recipe.yaml").read_text())["oracle"] == ["peeking"]
+
+
+def test_the_default_recipes_name_their_oracles():
+    root = Path(__file__).parents[1] / "recipes"
+    assert prepare(root / "full.yaml")[1].recipe.oracle == ["segmentation"]
+    assert prepare(root / "oracle-goal.yaml")[1].recipe.oracle == ["segmentation", "goal"]
+    assert prepare(root / "noisy-seg.yaml")[1].recipe.oracle == ["segmentation (noisy)"]
+    assert prepare(root / "expert.yaml")[1].recipe.oracle == ["expert"]

@@ -1,0 +1,30 @@
+"""Test-only planners that record what they are shown of each episode (one plain, one privileged)."""
+
+from __future__ import annotations
+
+from step_framework import hookimpl
+from step_framework.stages import StageBase
+from step_framework.types import Decision, PlannerReply
+
+SEEN: list[tuple[str, object]] = []
+
+
+class Peek(StageBase):
+    """Records the episode it is reset with and the one in each planner input, then stops."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def reset(self, episode) -> None:
+        SEEN.append((f"{self.name}.reset", episode))
+
+    def decide(self, planner_input) -> PlannerReply:
+        SEEN.append((f"{self.name}.decide", planner_input.episode))
+        return PlannerReply(Decision("stop"))
+
+
+@hookimpl
+def step_register_stages(registry) -> None:
+    registry.add("planner", "peek", lambda p, c: Peek("peek"), summary="records what it sees (tests)")
+    registry.add("planner", "peek_privileged", lambda p, c: Peek("privileged"), privileged=True, oracle="peeking",
+                 summary="records what it sees, with ground truth (tests)")
