@@ -78,14 +78,28 @@ def _pct(value: Any) -> str:
     return f"{100 * float(value):6.2f}" if isinstance(value, (int, float)) else "     -"
 
 
+def _sr_with_interval(m: dict[str, Any]) -> str:
+    """``SR [lo, hi]`` in percent, e.g. `` 70.8 [50.8, 85.1]`` (the Wilson 95 % interval)."""
+    sr, interval = m.get("sr"), m.get("sr_ci95")
+    text = f"{100 * float(sr):5.1f}" if isinstance(sr, (int, float)) else "    -"
+    if isinstance(interval, (list, tuple)) and len(interval) == 2:
+        lo, hi = (100 * float(v) for v in interval)
+        return f"{text} [{lo:5.1f}, {hi:5.1f}]"
+    return f"{text:20}"
+
+
 def format_metrics(metrics: dict[str, Any]) -> str:
-    """A small table of the headline figures, overall and per task type."""
-    header = f"{'':38} {'n':>4} {'SR%':>6} {'GC%':>6} {'PLW-SR':>6} {'PLW-GC':>6} {'SPL%':>6} {'calls':>6} {'steps':>6}"
+    """A small table of the headline figures, overall and per task type.
+
+    SR comes with its Wilson 95 % interval; SPL shows ``-`` where it does not apply (runs or task
+    types without navigation episodes)."""
+    header = (f"{'':38} {'n':>4} {'SR% [95% CI]':>20} {'GC%':>6} {'PLW-SR':>6} {'PLW-GC':>6} {'SPL%':>6} "
+              f"{'calls':>6} {'steps':>6}")
     rows = [header]
 
     def row(name: str, m: dict[str, Any]) -> str:
         return (
-            f"{name:38} {m.get('episodes', 0):>4} {_pct(m.get('sr'))} {_pct(m.get('gc'))} "
+            f"{name:38} {m.get('episodes', 0):>4} {_sr_with_interval(m)} {_pct(m.get('gc'))} "
             f"{_pct(m.get('plw_sr'))} {_pct(m.get('plw_gc'))} {_pct(m.get('spl'))} "
             f"{m.get('planner_calls_mean', 0):6.1f} {m.get('steps_mean', 0):6.1f}"
         )

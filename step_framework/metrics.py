@@ -3,17 +3,25 @@
 Definitions follow ALFRED and ObjectNav:
 
 * ``sr``: fraction of episodes whose goal conditions are all met;
+* ``sr_ci95``: the Wilson 95 % score interval ``[lo, hi]`` of ``sr`` (``None`` without episodes);
 * ``gc``: Σ conditions met / Σ conditions over all episodes;
 * ``plw_sr`` / ``plw_gc``: each episode's score weighted by ``min(1, L*/t)`` (L* the expert's
   action count, t the agent's), then averaged with weights L*: Σ s·min(1, L*/t)·L* / Σ L*;
-* ``spl``: mean of s·ℓ/max(p, ℓ) with ℓ the shortest path and p the agent's path (metres);
-  episodes without a known shortest path use L* and t (actions) instead.
+* ``spl``: mean of s·ℓ/max(p, ℓ) over the *navigation* episodes, with ℓ the geodesic shortest
+  path to the success region and p the agent's path (metres); ``None`` when a run has none.
+
+Which episodes are navigation episodes is read from :class:`EpisodeResult` alone, so the core
+stays method- and benchmark-agnostic: by convention an environment sets ``shortest_path_m``
+(copied from :attr:`EpisodeSpec.shortest_path_m`) only for episodes whose success is reaching
+a region (ObjectNav), where SPL is defined. Interaction tasks (ALFRED) leave it ``None``; their
+path efficiency is PLW-SR/GC. No task-type name is needed here.
 
 Errored episodes count as failures with the conditions the environment reported.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from statistics import fmean
 from typing import Any
@@ -25,6 +33,7 @@ from .types import EpisodeResult
 CORE_KEYS: tuple[str, ...] = (
     "episodes",
     "sr",
+    "sr_ci95",
     "gc",
     "plw_sr",
     "plw_gc",
@@ -57,13 +66,38 @@ def path_weight(result: EpisodeResult) -> float:
     return min(1.0, result.expert_length / max(result.steps, 1))
 
 
+#: z of a two-sided 95 % normal interval.
+Z95 = 1.96
+
+
+def wilson_interval(successes: int, n: int, z: float = Z95) -> tuple[float, float] | None:
+    """The Wilson score interval of ``successes`` in ``n`` trials (None when ``n`` is 0).
+
+    Centre (k + z²/2)/(n + z²), half-width z·sqrt(k(n−k)/n + z²/4)/(n + z²); unlike the normal
+    approximation it stays inside [0, 1] and is not empty at k = 0 or k = n."""
+    if n <= 0:
+        return None
+    if not 0 <= successes <= n:
+        raise ValueError(f"successes must lie in 0..{n}, got {successes}")
+    z2 = z * z
+    centre = (successes + z2 / 2) / (n + z2)
+    half = z * math.sqrt(successes * (n - successes) / n + z2 / 4) / (n + z2)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def is_navigation(result: EpisodeResult) -> bool:
+    """Whether SPL applies to the episode: its environment gave a shortest path (see the module doc)."""
+    return result.shortest_path_m is not None
+
+
 def spl_term(result: EpisodeResult) -> float:
+    """s·ℓ/max(p, ℓ) of a navigation episode (ℓ = 0, a start inside the success region, gives s)."""
+    if result.shortest_path_m is None:
+        raise ValueError(f"episode {result.episode_id!r} has no shortest path: SPL does not apply to it")
     if not result.success:
         return 0.0
-    if result.shortest_path_m is not None:
-        shortest = result.shortest_path_m
-        return shortest / max(result.path_length_m, shortest) if shortest > 0 else 1.0
-    return path_weight(result)
+    shortest = result.shortest_path_m
+    return shortest / max(result.path_length_m, shortest) if shortest > 0 else 1.0
 
 
 def summarize(results: Sequence[EpisodeResult]) -> dict[str, Any]:
@@ -74,9 +108,13 @@ def summarize(results: Sequence[EpisodeResult]) -> dict[str, Any]:
     weights = [float(r.expert_length or 1) for r in results]
     weight_sum = sum(weights)
     calls = [r.planner_calls for r in results]
+    successes = sum(1 for r in results if r.success)
+    interval = wilson_interval(successes, n)
+    navigation = [r for r in results if is_navigation(r)]
     return {
         "episodes": n,
-        "sr": _mean([float(r.success) for r in results]),
+        "sr": successes / n if n else 0.0,
+        "sr_ci95": list(interval) if interval is not None else None,
         "gc": met / total_conditions if total_conditions else _mean([episode_gc(r) for r in results]),
         "plw_sr": sum(float(r.success) * path_weight(r) * w for r, w in zip(results, weights)) / weight_sum
         if n
@@ -84,7 +122,7 @@ def summarize(results: Sequence[EpisodeResult]) -> dict[str, Any]:
         "plw_gc": sum(episode_gc(r) * path_weight(r) * w for r, w in zip(results, weights)) / weight_sum
         if n
         else 0.0,
-        "spl": _mean([spl_term(r) for r in results]),
+        "spl": float(fmean(spl_term(r) for r in navigation)) if navigation else None,
         "steps_mean": _mean([r.steps for r in results]),
         "planner_calls_mean": _mean(calls),
         "planner_latency_ms_mean": sum(r.planner_latency_ms for r in results) / sum(calls) if sum(calls) else 0.0,

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from step_framework.metrics import CORE_KEYS, summarize
+from step_framework.cli import format_metrics
+from step_framework.metrics import CORE_KEYS, summarize, wilson_interval
 from step_framework.types import EpisodeResult
 
 
@@ -34,6 +35,41 @@ def test_spl_uses_metric_paths_when_known():
     assert m["spl"] == pytest.approx((0.5 + 0 + 1.0) / 3)
 
 
+def test_spl_averages_over_navigation_episodes_only():
+    """Episodes without a shortest path (interaction tasks) neither count nor dilute SPL."""
+    nav = [r(True, 1, 1, 10, 8, path=4.0, shortest=2.0), r(False, 0, 1, 10, 8, path=1.0, shortest=1.0)]
+    alfred = [r(True, 2, 2, 20, 10, path=9.0), r(False, 0, 3, 30, 30, path=3.0)]
+    assert summarize(nav + alfred)["spl"] == pytest.approx(0.5 / 2)
+    assert summarize(alfred)["spl"] is None
+    assert summarize([r(True, 1, 1, 0, 0, path=0.0, shortest=0.0)])["spl"] == 1.0  # started in the region
+
+
+@pytest.mark.parametrize("k, n, lo, hi", [
+    (17, 24, 0.5083, 0.8509),  # NOTES-learning: two dozen episodes, about 0.51-0.85
+    (0, 24, 0.0, 0.1380),      # no success: the interval still has width
+    (24, 24, 0.8620, 1.0),
+    (1, 2, 0.0945, 0.9055),
+    (0, 1, 0.0, 0.7935),
+])
+def test_wilson_interval_matches_hand_computed_values(k, n, lo, hi):
+    got = wilson_interval(k, n)
+    assert got == pytest.approx((lo, hi), abs=1e-4)
+    assert 0.0 <= got[0] <= k / n <= got[1] <= 1.0
+
+
+def test_sr_ci95_is_reported_and_shown():
+    results = [r(i < 17, 1 if i < 17 else 0, 1, 5, 5) for i in range(24)]
+    m = summarize(results)
+    assert m["sr"] == pytest.approx(17 / 24)
+    assert m["sr_ci95"] == pytest.approx([0.5083, 0.8509], abs=1e-4)
+    m["by_task_type"] = {"t": m.copy()}
+    table = format_metrics(m)
+    assert table.count("70.8 [ 50.8,  85.1]") == 2
+    assert "SPL%" in table and "     -" in table  # SPL does not apply: shown as '-'
+    with pytest.raises(ValueError):
+        wilson_interval(3, 2)
+
+
 def test_costs_and_errors():
     m = summarize([r(False, 0, 1, 4, 4, planner_calls=2, planner_latency_ms=30.0, tokens_in=100, tokens_out=10,
                      error="Traceback ..."), r(True, 1, 1, 4, 4, planner_calls=4, planner_latency_ms=30.0,
@@ -46,4 +82,4 @@ def test_costs_and_errors():
 
 def test_empty_results():
     m = summarize([])
-    assert m["episodes"] == 0 and m["sr"] == 0.0 and m["spl"] == 0.0
+    assert m["episodes"] == 0 and m["sr"] == 0.0 and m["spl"] is None and m["sr_ci95"] is None
