@@ -42,7 +42,7 @@ def episode_row(env: SapienEnvironment, index: int) -> np.ndarray:
     top = cv2.resize(top, (int(top.shape[1] * h / top.shape[0]), h))
     row = np.concatenate([*picks, _ids_image(obs.instance_ids, obs.instance_categories), top], axis=1)
     banner = np.full((22, row.shape[1], 3), 255, dtype=np.uint8)
-    status = env.goal_status()
+    status = env.goal_status(stopped=True)  # the expert stops when it is done
     text = f"{episode.episode_id} {episode.task_type}: {episode.instruction}  (L*={episode.expert_length}, GC {status.conditions_met}/{status.conditions_total})"
     cv2.putText(banner, text, (4, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
     return np.concatenate([banner, row], axis=0)

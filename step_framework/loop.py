@@ -207,7 +207,7 @@ class EpisodeRunner:
             result.stop_reason = "error"
             result.error = traceback.format_exc()
         try:
-            status = s.environment.goal_status()
+            status = s.environment.goal_status(stopped=result.stop_reason == "stop")
             result.success = bool(status.success) and result.error is None
             result.conditions_met = int(status.conditions_met)
             result.conditions_total = int(status.conditions_total)

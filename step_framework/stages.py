@@ -112,8 +112,15 @@ class Environment(Protocol):
     def step(self, action: Action) -> Observation:
         """Execute one low-level action; a failed action sets ``last_action_success=False``."""
 
-    def goal_status(self) -> GoalStatus:
-        """The episode's goal conditions as they stand now."""
+    def goal_status(self, stopped: bool) -> GoalStatus:
+        """The episode's goal conditions as they stand now.
+
+        :param stopped: True when the planner declared the task done with ``stop`` (the loop's
+            stop reason ``"stop"``); False when a limit ended the episode (steps, failed actions,
+            decisions), the last subgoal ended with an interaction, or the episode is still
+            running. Benchmarks whose success needs the agent's own stop (ObjectNav: stop
+            within reach of a visible target) count that condition only when it is True; others
+            (ALFRED) evaluate their conditions whatever the ending and ignore it."""
 
     def close(self) -> None:
         """Release the simulator."""

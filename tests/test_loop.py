@@ -51,6 +51,21 @@ def test_stop_advances_subgoals_and_the_last_stop_ends(tmp_path):
     assert [index for index, _ in planner.seen] == [0, 0, 1, 1]
 
 
+def test_goal_status_is_told_whether_the_planner_stopped(tmp_path):
+    """``stopped`` is True only when the planner's stop ended the episode, not on a limit."""
+    cases = [([Decision(kind="base_action", action="RotateLeft")], Limits(), "stop", True),
+             ([Decision(kind="base_action", action="RotateLeft")] * 9, Limits(max_steps=3), "max_steps", False),
+             ([Decision(kind="base_action", action="LookUp")] * 9, Limits(max_failed_actions=2),
+              "max_failed_actions", False)]
+    for decisions, limits, reason, stopped in cases:
+        runner, episode = _runner(Scripted(decisions), tmp_path, limits=limits)
+        env, told = runner.stages.environment, []
+        status = env.goal_status
+        env.goal_status = lambda stopped, status=status, told=told: told.append(stopped) or status(stopped)
+        assert runner.run_episode(episode).stop_reason == reason
+        assert told == [stopped], reason
+
+
 def test_failed_actions_end_the_episode_and_feed_back(tmp_path):
     planner = Scripted([Decision(kind="base_action", action="LookUp")] * 20)
     runner, episode = _runner(planner, tmp_path, limits=Limits(max_failed_actions=3))

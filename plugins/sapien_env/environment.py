@@ -79,10 +79,13 @@ class SapienEnvironment:
             self._expert.notify(action, result.success)
         return self._observation(result)
 
-    def goal_status(self) -> GoalStatus:
+    def goal_status(self, stopped: bool) -> GoalStatus:
+        """ObjectNav's condition needs ``stopped`` (stop within 1 m of a target visible in the
+        current frame); ALFRED task types count their conditions as they stand, however the
+        episode ended."""
         sim, episode = self._require(), self.episode
         assert episode is not None
-        met, total = goal_conditions(sim.world, episode.task_type, episode.info["task"]["slots"])
+        met, total = goal_conditions(sim.world, episode.task_type, episode.info["task"]["slots"], stopped=stopped)
         return GoalStatus(met, total, met == total)
 
     def close(self) -> None:

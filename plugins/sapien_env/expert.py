@@ -21,7 +21,7 @@ from step_framework.types import SUBGOAL_INTERACTIONS, Action
 
 from .camera import intrinsics
 from .layout import GRID, Layout
-from .tasks import OBJECTNAV_SUCCESS_M
+from .tasks import OBJECTNAV_SUCCESS_M, objectnav_reached
 from .params import PITCH_RANGE, PITCH_STEP
 from .world import ARM_LOW, World
 
@@ -371,9 +371,9 @@ class Expert:
         return any(self.world.receptacle_of(o) == receptacle and self.world.inst(o).category == target
                    for o in self.world.objects)
 
-    def _objectnav_done(self, iids: list[int]) -> bool:
-        w = self.world
-        return any(w.floor_distance_to(i) <= OBJECTNAV_SUCCESS_M and w.is_visible(i) for i in iids)
+    def _objectnav_done(self, category: str) -> bool:
+        """Whether a stop here would succeed (so the expert's next decision is its stop)."""
+        return objectnav_reached(self.world, category)
 
     def _emit(self) -> Action:
         self._last = self.queue.pop(0)
@@ -391,7 +391,7 @@ class Expert:
             if action == "navigate":
                 if self.task_type == "objectnav":
                     iids = sorted(i.iid for i in w.layout.instances.values() if i.category == target)
-                    if self._objectnav_done(iids):
+                    if self._objectnav_done(target):
                         self.index += 1
                         continue
                     if self.navigated:

@@ -5,7 +5,8 @@ degrees, ``pitch``, ``held`` = category index + 1 or 0). Actions are discrete: t
 navigation actions, the seven interactions and Stop (:data:`ACTIONS`). An interaction targets
 the interactable instance that covers most of a central window of the view (``target_window``,
 a fraction of the image side), like a crosshair. The reward is the change in the fraction of
-goal conditions met; an episode terminates on Stop or when the goal is reached, and is
+goal conditions met; an episode terminates on Stop or when the goal is reached (ObjectNav's
+goal is met only by a Stop within 1 m of a visible target, so it terminates on Stop), and is
 truncated after ``max_steps`` actions or ``max_failed_actions`` failures (ALFRED: 1000, 10).
 """
 
@@ -17,7 +18,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from step_framework.types import Action, BaseAction, EpisodeSpec, Interaction, Observation
+from step_framework.types import Action, BaseAction, EpisodeSpec, GoalStatus, Interaction, Observation
 
 from .environment import SapienEnvironment
 from .params import PITCH_RANGE, SapienEnvParams
@@ -85,8 +86,7 @@ class SapienGymEnv(gym.Env):
             "held": held,
         }
 
-    def _info(self, o: Observation) -> dict[str, Any]:
-        status = self.env.goal_status()
+    def _info(self, o: Observation, status: GoalStatus) -> dict[str, Any]:
         return {
             "episode_id": self.env.episode.episode_id if self.env.episode else "",
             "instruction": self.env.episode.instruction if self.env.episode else "",
@@ -105,8 +105,9 @@ class SapienGymEnv(gym.Env):
             index = int(self.np_random.integers(len(self.episodes)))
         self._last = self.env.reset(self.episodes[index])
         self._steps = self._failed = 0
-        self._progress = self.env.goal_status().fraction
-        return self._obs(self._last), self._info(self._last)
+        status = self.env.goal_status(stopped=False)
+        self._progress = status.fraction
+        return self._obs(self._last), self._info(self._last, status)
 
     def step(self, action: int):
         if self._last is None:
@@ -116,12 +117,12 @@ class SapienGymEnv(gym.Env):
         self._last = self.env.step(Action(name, mask=mask))
         self._steps += 1
         self._failed += int(not self._last.last_action_success)
-        status = self.env.goal_status()
+        status = self.env.goal_status(stopped=name == "Stop")
         reward = status.fraction - self._progress
         self._progress = status.fraction
         terminated = name == "Stop" or status.success
         truncated = not terminated and (self._steps >= self.max_steps or self._failed >= self.max_failed_actions)
-        return self._obs(self._last), float(reward), terminated, truncated, self._info(self._last)
+        return self._obs(self._last), float(reward), terminated, truncated, self._info(self._last, status)
 
     def render(self):
         if self.render_mode == "rgb_array" and self._last is not None:

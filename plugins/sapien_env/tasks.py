@@ -316,7 +316,7 @@ def condition_names(task_type: str, slots: dict[str, Any]) -> list[str]:
     state = {"pick_clean_then_place_in_recep": "clean", "pick_heat_then_place_in_recep": "hot",
              "pick_cool_then_place_in_recep": "cold"}.get(task_type)
     if task_type == "objectnav":
-        return [f"a visible {obj} within {OBJECTNAV_SUCCESS_M:.1f} m"]
+        return [f"stopped within {OBJECTNAV_SUCCESS_M:.1f} m of a visible {obj}"]
     if task_type == "pick_and_place_simple":
         return names + [f"a {obj} in/on a {recep}"]
     if task_type == "pick_two_obj_and_place":
@@ -329,13 +329,23 @@ def condition_names(task_type: str, slots: dict[str, Any]) -> list[str]:
     return names + [f"a {obj} in a {mrecep}", f"a {mrecep} in/on a {recep}", f"a {obj} in a {mrecep} in/on a {recep}"]
 
 
-def goal_conditions(world: World, task_type: str, slots: dict[str, Any]) -> tuple[int, int]:
-    """(conditions met, conditions total), ALFRED's counts."""
+def objectnav_reached(world: World, category: str) -> bool:
+    """Whether an instance of ``category`` is within ``OBJECTNAV_SUCCESS_M`` (floor distance) and
+    visible in the current frame (``world.is_visible``: at least ``min_visible_pixels`` pixels)."""
+    return any(world.floor_distance_to(i.iid) <= OBJECTNAV_SUCCESS_M and world.is_visible(i.iid)
+               for i in world.layout.instances.values() if i.category == category)
+
+
+def goal_conditions(world: World, task_type: str, slots: dict[str, Any], stopped: bool = True) -> tuple[int, int]:
+    """(conditions met, conditions total), ALFRED's counts.
+
+    ObjectNav's one condition is met only when the agent ``stopped`` where
+    :func:`objectnav_reached` holds (AI2-THOR/Habitat: an episode that runs out of steps next to
+    the target fails). The default, True, asks "would a stop here succeed?", which is what the
+    split builder checks before and after the expert. ALFRED types ignore ``stopped``."""
     obj, sliced = slots.get("obj"), bool(slots.get("sliced"))
     if task_type == "objectnav":
-        near = any(world.floor_distance_to(i.iid) <= OBJECTNAV_SUCCESS_M and world.is_visible(i.iid)
-                   for i in world.layout.instances.values() if i.category == obj)
-        return int(near), 1
+        return int(stopped and objectnav_reached(world, obj)), 1
     met, total = 0, 0
     if sliced:
         total += 1

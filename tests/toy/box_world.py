@@ -155,7 +155,8 @@ class BoxWorld(StageBase):
             return self._observe(FailureCode.UNKNOWN_ACTION, f"{name} is not supported here")
         return self._observe()
 
-    def goal_status(self) -> GoalStatus:
+    def goal_status(self, stopped: bool) -> GoalStatus:
+        """The crate on the bench counts whatever ended the episode (``stopped`` is ignored)."""
         crate, bench = self._box(self.crate), self._box(self.bench)
         on_bench = crate is not None and bench is not None and crate.lo[2] == bench.hi[2] and (
             bench.lo[0] <= crate.lo[0] <= bench.hi[0] and bench.lo[1] <= crate.lo[1] <= bench.hi[1])

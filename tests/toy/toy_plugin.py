@@ -126,7 +126,8 @@ class GridWorld(StageBase):
         if marker:
             open(os.path.join(marker, f"closed-{os.getpid()}"), "w").close()
 
-    def goal_status(self) -> GoalStatus:
+    def goal_status(self, stopped: bool) -> GoalStatus:
+        """Reaching the goal cell counts whatever ended the episode (``stopped`` is ignored)."""
         reached = self.cell == self.goal
         return GoalStatus(int(reached), 1, reached)
 

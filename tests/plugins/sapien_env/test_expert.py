@@ -82,7 +82,7 @@ def test_expert_takes_over_an_episode_another_policy_started(env, episodes):
     while (action := env.expert_next_action()) is not None:
         assert env.step(action).last_action_success
         steps += 1
-    assert env.goal_status().success and steps == episode.expert_length
+    assert env.goal_status(stopped=True).success and steps == episode.expert_length
 
 
 def test_stored_expert_actions_replay_to_success(env, episodes):
@@ -92,7 +92,7 @@ def test_stored_expert_actions_replay_to_success(env, episodes):
     assert all(obs.last_action_success for _, obs in steps)
     poses = [a["pose"] for a in episode.info["expert_actions"]]
     assert [(o.pose.x, o.pose.y, o.pose.heading_deg, o.camera_pitch_deg) for _, o in steps] == [tuple(p) for p in poses]
-    assert env.goal_status().success
+    assert env.goal_status(stopped=True).success
 
 
 class StopAtOnce(StageBase):

@@ -130,7 +130,8 @@ class KitchenWorld:
             return self._render(FailureCode.UNKNOWN_ACTION, f"unsupported {action.name}")
         return self._render()
 
-    def goal_status(self) -> GoalStatus:
+    def goal_status(self, stopped: bool) -> GoalStatus:
+        """The last subgoal's effect counts whatever ended the episode (``stopped`` is ignored)."""
         assert self.episode is not None
         last = self.episode.subgoals[-1]
         if last.action == "pickup":
