@@ -23,7 +23,7 @@ from .camera import intrinsics
 from .layout import GRID, Layout
 from .tasks import OBJECTNAV_SUCCESS_M, objectnav_reached
 from .params import PITCH_RANGE, PITCH_STEP
-from .world import ARM_LOW, World
+from .world import World, reach_distance
 
 MAX_REPLANS = 10
 _DIRS = {0: (0, 1), 90: (1, 0), 180: (0, -1), 270: (-1, 0)}  # heading -> (d_row, d_col)
@@ -279,10 +279,7 @@ class Expert:
                 continue
             eyes = np.stack([cells[:, 1] * GRID, cells[:, 0] * GRID, np.full(len(cells), cam.eye_height)], axis=1)
             if not objectnav:
-                dx = np.maximum(np.maximum(lo[0] - eyes[:, 0], 0.0), eyes[:, 0] - hi[0])
-                dy = np.maximum(np.maximum(lo[1] - eyes[:, 1], 0.0), eyes[:, 1] - hi[1])
-                dz = max(lo[2] - cam.eye_height, 0.0, ARM_LOW - hi[2])
-                ok = np.sqrt(dx * dx + dy * dy + dz * dz) <= w.reach_m - 0.05
+                ok = reach_distance(lo, hi, eyes) <= w.reach_m - 0.05
                 cells, eyes = cells[ok], eyes[ok]
                 if len(cells) == 0:
                     continue

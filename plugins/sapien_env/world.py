@@ -33,14 +33,12 @@ MOVE_STEP = GRID
 HOLD_OFFSET = (0.32, -0.2, 0.95)
 
 
-ARM_LOW = 0.5  # the body axis the reach is measured from starts this high
-
-
-def reach_distance(lo: np.ndarray, hi: np.ndarray, x: float, y: float, eye_height: float) -> float:
-    dx = max(lo[0] - x, 0.0, x - hi[0])
-    dy = max(lo[1] - y, 0.0, y - hi[1])
-    dz = max(lo[2] - eye_height, 0.0, ARM_LOW - hi[2])
-    return math.sqrt(dx * dx + dy * dy + dz * dz)
+def reach_distance(lo: np.ndarray, hi: np.ndarray, eyes: np.ndarray) -> np.ndarray:
+    """Distance (m) from each camera position in ``eyes`` (..., 3) to the nearest point of the box
+    ``lo``..``hi`` (0 inside it): AI2-THOR's interaction distance, camera to object."""
+    eyes = np.asarray(eyes, dtype=float)
+    gap = np.maximum(np.maximum(lo - eyes, 0.0), eyes - hi)
+    return np.sqrt((gap * gap).sum(axis=-1))
 
 
 @dataclass
@@ -189,10 +187,10 @@ class World:
         return np.array([self.agent.x, self.agent.y, self.eye_height])
 
     def distance_to(self, iid: int) -> float:
-        """Reach distance (m): from the agent's body axis (a vertical segment from
-        ``ARM_LOW`` up to the eye) to the closest point of the instance's box."""
+        """Reach distance (m): from the camera (:meth:`camera_position`) to the nearest point of
+        the instance's box; interactions need it ≤ ``reach_m`` (AI2-THOR: 1.5 m)."""
         lo, hi = self.aabb(iid)
-        return reach_distance(lo, hi, self.agent.x, self.agent.y, self.eye_height)
+        return float(reach_distance(lo, hi, self.camera_position()))
 
     def floor_distance_to(self, iid: int) -> float:
         """Horizontal agent-to-closest-point distance (m), for ObjectNav."""

@@ -196,3 +196,15 @@ def test_condition_names_match_the_counts(kitchen_world):
                 continue
             s = {**slots, "sliced": sliced}
             assert len(condition_names(task_type, s)) == goal_conditions(kitchen_world, task_type, s)[1]
+
+
+def test_reach_is_measured_from_the_camera_to_the_nearest_point_of_the_box(kitchen_world):
+    """AI2-THOR's rule: camera position (eye height) to the object's nearest point, ≤ 1.5 m."""
+    w = kitchen_world
+    apple = first(w, "Apple")
+    lo, hi = w.aabb(apple)
+    w.agent.x, w.agent.y = float(hi[0]) + 0.3, float(lo[1] + hi[1]) / 2
+    below = w.eye_height - float(hi[2])  # the apple lies below the eye
+    assert below > 0 and w.distance_to(apple) == pytest.approx(float(np.hypot(0.3, below)))
+    w.agent.x = float(hi[0]) + 1.4  # close on the floor, too far from the eye
+    assert np.hypot(1.4, below) > w.reach_m and w.distance_to(apple) > w.reach_m
