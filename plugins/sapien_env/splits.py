@@ -191,28 +191,29 @@ def verified_expert_actions(config: SplitConfig, candidate: Candidate) -> list[d
 
 
 def objectnav_shortest_path_m(config: SplitConfig, candidate: Candidate) -> float | None:
-    """Geodesic distance from the start to the nearest point within 1 m that can see the target."""
+    """Geodesic lattice distance (m) from the start to the success region: the free lattice
+    points within ``OBJECTNAV_SUCCESS_M`` (floor distance) of any target instance.
+
+    The region does not also require the target to be visible from the point: the visibility we
+    can test offline (the expert's sampled rays) is an approximation of the rendered pixel count
+    that success reads, and a point it wrongly excluded would make ℓ longer than a successful
+    path. Without that filter the region holds every point where a stop can succeed, so ℓ is a
+    lower bound of every successful path (agents move on the same 4-connected lattice)."""
     layout, task, start = candidate.layout, candidate.task, candidate.start
     iids = [i.iid for i in layout.instances.values() if i.category == task.slots["obj"]]
-    planner = Expert(candidate.world, task.task_type, task.subgoals, task.subgoal_ids, camera_spec(config.sim),
-                     config.sim.rotate_step_deg)
-    success_cells = np.zeros_like(layout.free_lattice())
-    for row, col, *_ in planner.candidates(iids, objectnav=True):
-        success_cells[row, col] = True
-    if not success_cells.any():
-        success_cells = within_of(candidate.world, iids, OBJECTNAV_SUCCESS_M)
+    region = within_of(candidate.world, iids, OBJECTNAV_SUCCESS_M + 1e-6)  # float slack: a superset
     r0, c0 = int(round(start.y / layout_mod.GRID)), int(round(start.x / layout_mod.GRID))
-    return geodesic_to(layout, (r0, c0), success_cells)
+    return geodesic_to(layout, (r0, c0), region)
 
 
 def shortest_path_m(config: SplitConfig, candidate: Candidate, expert_actions: list[dict[str, Any]],
                     verify: bool) -> float | None:
-    """The episode's shortest path: to the target for ObjectNav, else the verified expert's moves
-    (None when unverified)."""
+    """The episode's shortest path for SPL: ObjectNav's geodesic to its success region; None for
+    the ALFRED types (SPL is defined for navigation; their path efficiency is PLW-SR/GC, and the
+    core reads a set ``shortest_path_m`` as "this is a navigation episode")."""
     if candidate.task.task_type == "objectnav":
         return objectnav_shortest_path_m(config, candidate)
-    moves = sum(1 for a in expert_actions if a["name"] == "MoveAhead")
-    return moves * layout_mod.GRID if verify else None
+    return None
 
 
 def episode_info(candidate: Candidate, steps: list[str], template: int,
