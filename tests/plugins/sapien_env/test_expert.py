@@ -37,7 +37,9 @@ def test_expert_solves_every_task_type_of_valid_unseen(env, episodes, hook, tmp_
     assert metrics["plw_sr"] == 1.0 and metrics["plw_gc"] == 1.0
     nav = [r for r in results if r.task_type == "objectnav"]
     assert nav and all(r.shortest_path_m is not None and r.path_length_m >= r.shortest_path_m for r in nav)
-    assert 0.5 < metrics["spl"] <= 1.0
+    # ℓ is a lower bound (the region within 1 m, visibility not required), so the expert's SPL
+    # is below 1 where the nearest such point cannot see the target (e.g. behind a wall)
+    assert 0.0 < metrics["spl"] <= 1.0 and metrics["spl"] == summarize(nav)["spl"]
 
 
 class Detour(StageBase):
