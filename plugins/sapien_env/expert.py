@@ -21,9 +21,9 @@ from step_framework.types import SUBGOAL_INTERACTIONS, Action
 
 from .camera import intrinsics
 from .layout import GRID, Layout
-from .tasks import OBJECTNAV_SUCCESS_M
+from .tasks import OBJECTNAV_SUCCESS_M, objectnav_reached
 from .params import PITCH_RANGE, PITCH_STEP
-from .world import ARM_LOW, World
+from .world import World, reach_distance
 
 MAX_REPLANS = 10
 _DIRS = {0: (0, 1), 90: (1, 0), 180: (0, -1), 270: (-1, 0)}  # heading -> (d_row, d_col)
@@ -279,10 +279,7 @@ class Expert:
                 continue
             eyes = np.stack([cells[:, 1] * GRID, cells[:, 0] * GRID, np.full(len(cells), cam.eye_height)], axis=1)
             if not objectnav:
-                dx = np.maximum(np.maximum(lo[0] - eyes[:, 0], 0.0), eyes[:, 0] - hi[0])
-                dy = np.maximum(np.maximum(lo[1] - eyes[:, 1], 0.0), eyes[:, 1] - hi[1])
-                dz = max(lo[2] - cam.eye_height, 0.0, ARM_LOW - hi[2])
-                ok = np.sqrt(dx * dx + dy * dy + dz * dz) <= w.reach_m - 0.05
+                ok = reach_distance(lo, hi, eyes) <= w.reach_m - 0.05
                 cells, eyes = cells[ok], eyes[ok]
                 if len(cells) == 0:
                     continue
@@ -371,9 +368,9 @@ class Expert:
         return any(self.world.receptacle_of(o) == receptacle and self.world.inst(o).category == target
                    for o in self.world.objects)
 
-    def _objectnav_done(self, iids: list[int]) -> bool:
-        w = self.world
-        return any(w.floor_distance_to(i) <= OBJECTNAV_SUCCESS_M and w.is_visible(i) for i in iids)
+    def _objectnav_done(self, category: str) -> bool:
+        """Whether a stop here would succeed (so the expert's next decision is its stop)."""
+        return objectnav_reached(self.world, category)
 
     def _emit(self) -> Action:
         self._last = self.queue.pop(0)
@@ -391,7 +388,7 @@ class Expert:
             if action == "navigate":
                 if self.task_type == "objectnav":
                     iids = sorted(i.iid for i in w.layout.instances.values() if i.category == target)
-                    if self._objectnav_done(iids):
+                    if self._objectnav_done(target):
                         self.index += 1
                         continue
                     if self.navigated:
