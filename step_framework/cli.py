@@ -92,7 +92,7 @@ def format_metrics(metrics: dict[str, Any]) -> str:
     """A small table of the headline figures, overall and per task type.
 
     SR comes with its Wilson 95 % interval; SPL shows ``-`` where it does not apply (runs or task
-    types without navigation episodes)."""
+    types without navigation episodes). The last line names the oracle settings the run used."""
     header = (f"{'':38} {'n':>4} {'SR% [95% CI]':>20} {'GC%':>6} {'PLW-SR':>6} {'PLW-GC':>6} {'SPL%':>6} "
               f"{'calls':>6} {'steps':>6}")
     rows = [header]
@@ -107,6 +107,7 @@ def format_metrics(metrics: dict[str, Any]) -> str:
     rows.append(row("all", metrics))
     for task_type, m in metrics.get("by_task_type", {}).items():
         rows.append(row(f"  {task_type}", m))
+    rows.append("oracle settings: " + (", ".join(metrics.get("oracle") or []) or "none"))
     return "\n".join(rows)
 
 

@@ -434,7 +434,8 @@ class EpisodeSpec(Record):
         task_type: ground truth: e.g. ``pick_and_place_simple`` or ``objectnav``.
         subgoals: ground truth: the decomposition (the paper's Oracle Goal setting).
         expert_length: ground truth: L*, the expert's action count (path-length weighting).
-        shortest_path_m: ground truth: geodesic length of the shortest path (SPL), if known.
+        shortest_path_m: ground truth: geodesic length of the shortest path to the success region
+            (SPL); set for navigation episodes only, which is what marks them for SPL.
         info: environment-specific ground truth (scene seeds, task slots, expert actions, goal
             conditions), JSON-serialisable.
     """

@@ -66,6 +66,8 @@ def test_sr_ci95_is_reported_and_shown():
     table = format_metrics(m)
     assert table.count("70.8 [ 50.8,  85.1]") == 2
     assert "SPL%" in table and "     -" in table  # SPL does not apply: shown as '-'
+    assert table.endswith("oracle settings: none")
+    assert format_metrics({**m, "oracle": ["segmentation", "goal"]}).endswith("oracle settings: segmentation, goal")
     with pytest.raises(ValueError):
         wilson_interval(3, 2)
 
