@@ -6,14 +6,21 @@ can match the longest phrase first). Goal templates use the slots ``{obj}`` / ``
 ``{objs}`` (the object: bare, with an article, plural), ``{recep}`` and ``{prep}`` (the final
 receptacle and "in"/"on"), ``{mrecep}`` / ``{a_mrecep}`` (movable receptacle) and ``{lamp}``.
 Sliced tasks prefix the object phrase with one of ``SLICED_WORDS``.
+
+A share of the phrasings is reserved for the unseen splits (``RESERVED_TEMPLATES`` here,
+``RESERVED_PHRASES`` in :mod:`.phrases`): with ``allow_reserved=False`` (train, valid_seen,
+test_seen) the generators draw only from the rest, so a learned decomposer or planner meets
+wording on valid_unseen and test_unseen that it never trained on. With ``allow_reserved=True``
+the draws are exactly those of the full tables.
 """
 
 from __future__ import annotations
 
+import itertools
 import random
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 
-from .phrases import PHRASES, SYNONYMS, plural
+from .phrases import PHRASES, SYNONYMS, plural, synonyms
 from .vocabulary import CATEGORIES
 
 #: Receptacles one puts things *in* (the rest take *on*).
@@ -104,10 +111,16 @@ STEP_TEMPLATES: dict[str, tuple[str, ...]] = {
 
 TASK_TYPES: tuple[str, ...] = tuple(GOAL_TEMPLATES)
 
+#: Templates kept for the unseen splits: the last goal template of every task type and the last
+#: step template of every action, where there are two or more.
+RESERVED_TEMPLATES: frozenset[str] = frozenset(
+    options[-1] for options in (*GOAL_TEMPLATES.values(), *STEP_TEMPLATES.values()) if len(options) >= 2
+)
 
-def phrase(category: str, rng: random.Random | None = None) -> str:
+
+def phrase(category: str, rng: random.Random | None = None, allow_reserved: bool = True) -> str:
     """A phrase for ``category`` (the canonical one without ``rng``)."""
-    options = SYNONYMS[category]
+    options = synonyms(category, allow_reserved)
     return options[0] if rng is None else rng.choice(options)
 
 
@@ -120,42 +133,89 @@ def article(words: str) -> str:
     return ("an " if words[:1] in "aeiou" else "a ") + words
 
 
-def goal_instruction(task_type: str, slots: Mapping[str, str | bool], rng: random.Random) -> tuple[str, int]:
-    """The goal sentence for ``task_type`` and the template index used.
+def template_choices(options: Sequence[str], allow_reserved: bool = True) -> list[int]:
+    """Indices of the templates in ``options`` one may draw (all, or those not reserved)."""
+    return [i for i, t in enumerate(options) if allow_reserved or t not in RESERVED_TEMPLATES]
 
-    ``slots`` holds categories: ``obj`` and optionally ``recep``, ``mrecep``, ``lamp``, and
-    ``sliced`` (bool).
-    """
-    templates = GOAL_TEMPLATES[task_type]
-    index = rng.randrange(len(templates))
-    obj = phrase(str(slots["obj"]), rng)
-    if slots.get("sliced"):
-        obj = f"{rng.choice(SLICED_WORDS)} {obj}"
+
+def render_goal(template: str, slots: Mapping[str, str | bool], phrases: Mapping[str, str]) -> str:
+    """``template`` filled with the chosen ``phrases`` of the slots (``obj`` already carries its
+    slice word, if any)."""
+    obj = phrases["obj"]
     values = {"obj": obj, "a_obj": article(obj), "objs": plural(obj)}
     if slots.get("recep"):
-        recep = str(slots["recep"])
-        values.update(recep=phrase(recep, rng), prep=prep(recep))
+        values.update(recep=phrases["recep"], prep=prep(str(slots["recep"])))
     if slots.get("mrecep"):
-        mrecep = phrase(str(slots["mrecep"]), rng)
-        values.update(mrecep=mrecep, a_mrecep=article(mrecep))
+        values.update(mrecep=phrases["mrecep"], a_mrecep=article(phrases["mrecep"]))
     if slots.get("lamp"):
-        values["lamp"] = phrase(str(slots["lamp"]), rng)
-    return templates[index].format(**values), index
+        values["lamp"] = phrases["lamp"]
+    return template.format(**values)
 
 
-def step_instruction(action: str, target: str | None, receptacle: str | None, rng: random.Random) -> str:
-    """One step-by-step sentence for a primitive subgoal."""
-    template = rng.choice(STEP_TEMPLATES[action])
-    return template.format(
-        target=phrase(target, rng) if target else "",
-        receptacle=phrase(receptacle, rng) if receptacle else "",
-        prep=prep(receptacle) if receptacle else "",
-    )
+def goal_instruction(task_type: str, slots: Mapping[str, str | bool], rng: random.Random,
+                     allow_reserved: bool = True) -> tuple[str, int]:
+    """The goal sentence for ``task_type`` and the template index used (in ``GOAL_TEMPLATES``).
+
+    ``slots`` holds categories: ``obj`` and optionally ``recep``, ``mrecep``, ``lamp``, and
+    ``sliced`` (bool). Without ``allow_reserved`` no reserved template or phrase is drawn.
+    """
+    allowed = template_choices(GOAL_TEMPLATES[task_type], allow_reserved)
+    index = allowed[rng.randrange(len(allowed))]
+    obj = phrase(str(slots["obj"]), rng, allow_reserved)
+    if slots.get("sliced"):
+        obj = f"{rng.choice(SLICED_WORDS)} {obj}"
+    chosen = {"obj": obj}
+    for slot in ("recep", "mrecep", "lamp"):  # the order of the draws
+        if slots.get(slot):
+            chosen[slot] = phrase(str(slots[slot]), rng, allow_reserved)
+    return render_goal(GOAL_TEMPLATES[task_type][index], slots, chosen), index
 
 
-def step_instructions(subgoals: Sequence[tuple[str, str | None, str | None]], rng: random.Random) -> list[str]:
+def render_step(template: str, receptacle: str | None, target_phrase: str, receptacle_phrase: str) -> str:
+    """A step template filled with the chosen phrases of its target and receptacle (``receptacle``,
+    a category, picks "in" or "on")."""
+    return template.format(target=target_phrase, receptacle=receptacle_phrase,
+                           prep=prep(receptacle) if receptacle else "")
+
+
+def step_instruction(action: str, target: str | None, receptacle: str | None, rng: random.Random,
+                     allow_reserved: bool = True) -> str:
+    """One step-by-step sentence for a primitive subgoal (no reserved phrasing without
+    ``allow_reserved``)."""
+    options = STEP_TEMPLATES[action]
+    template = options[rng.choice(template_choices(options, allow_reserved))]
+    return render_step(template, receptacle,
+                       phrase(target, rng, allow_reserved) if target else "",
+                       phrase(receptacle, rng, allow_reserved) if receptacle else "")
+
+
+def step_instructions(subgoals: Sequence[tuple[str, str | None, str | None]], rng: random.Random,
+                      allow_reserved: bool = True) -> list[str]:
     """Sentences for (action, target, receptacle) subgoals, in order."""
-    return [step_instruction(a, t, r, rng) for a, t, r in subgoals]
+    return [step_instruction(a, t, r, rng, allow_reserved) for a, t, r in subgoals]
+
+
+def goal_sentences(task_type: str, slots: Mapping[str, str | bool], allow_reserved: bool = True) -> Iterator[tuple[str, int]]:
+    """Every (goal sentence, template index) :func:`goal_instruction` can give for ``slots``."""
+    obj = synonyms(str(slots["obj"]), allow_reserved)
+    choices = {"obj": [f"{w} {o}" for w in SLICED_WORDS for o in obj] if slots.get("sliced") else list(obj)}
+    for slot in ("recep", "mrecep", "lamp"):
+        if slots.get(slot):
+            choices[slot] = list(synonyms(str(slots[slot]), allow_reserved))
+    for index in template_choices(GOAL_TEMPLATES[task_type], allow_reserved):
+        for combo in itertools.product(*choices.values()):
+            yield render_goal(GOAL_TEMPLATES[task_type][index], slots, dict(zip(choices, combo))), index
+
+
+def step_sentences(action: str, target: str | None, receptacle: str | None, allow_reserved: bool = True) -> set[str]:
+    """Every sentence :func:`step_instruction` can give for one subgoal."""
+    targets = synonyms(target, allow_reserved) if target else ("",)
+    receptacles = synonyms(receptacle, allow_reserved) if receptacle else ("",)
+    options = STEP_TEMPLATES[action]
+    return {render_step(options[i], receptacle, t, r)
+            for i in template_choices(options, allow_reserved) for t in targets for r in receptacles}
 
 
 assert set(SYNONYMS) == set(CATEGORIES), "every category needs a phrase"
+assert len(RESERVED_TEMPLATES) == sum(len(v) >= 2 for v in (*GOAL_TEMPLATES.values(), *STEP_TEMPLATES.values())), \
+    "templates must be unique"

@@ -1,7 +1,9 @@
 """The words people use for each category: synonyms, and plurals the English rules miss.
 
 Importable without SAPIEN and free of other modules of this package: the vocabulary record
-and the instruction templates both read it.
+and the instruction templates both read it. ``RESERVED_PHRASES`` are the synonyms only the
+unseen splits use in their instructions (the vocabulary still lists every phrase: a parser has
+to understand them all).
 """
 
 from __future__ import annotations
@@ -86,6 +88,17 @@ SYNONYMS: dict[str, tuple[str, ...]] = {
 
 #: Phrase (lower case) -> category.
 PHRASES: dict[str, str] = {phrase: cat for cat, phrases in SYNONYMS.items() for phrase in phrases}
+
+#: Synonyms kept for the unseen splits: the last phrase of every category that has two or more
+#: (never the canonical first one). Instructions of train, valid_seen and test_seen never use them.
+RESERVED_PHRASES: frozenset[str] = frozenset(options[-1] for options in SYNONYMS.values() if len(options) >= 2)
+
+
+def synonyms(category: str, allow_reserved: bool = True) -> tuple[str, ...]:
+    """The phrases for ``category``, without the reserved one unless ``allow_reserved``."""
+    options = SYNONYMS[category]
+    return options if allow_reserved else tuple(p for p in options if p not in RESERVED_PHRASES)
+
 
 #: Plural forms the English rules in :func:`plural` miss.
 IRREGULAR_PLURALS: dict[str, str] = {

@@ -291,10 +291,11 @@ class TaskGenerator:
         return task
 
 
-def instruction_texts(task: Task, rng: random.Random) -> tuple[str, list[str], int]:
-    """Goal sentence, step-by-step sentences and the goal template index."""
-    goal, index = goal_instruction(task.task_type, task.slots, rng)
-    return goal, step_instructions(task.subgoals, rng), index
+def instruction_texts(task: Task, rng: random.Random, allow_reserved: bool = True) -> tuple[str, list[str], int]:
+    """Goal sentence, step-by-step sentences and the goal template index (reserved phrasings only
+    with ``allow_reserved``: the unseen splits)."""
+    goal, index = goal_instruction(task.task_type, task.slots, rng, allow_reserved)
+    return goal, step_instructions(task.subgoals, rng, allow_reserved), index
 
 
 # --------------------------------------------------------------------------- goal conditions

@@ -1,0 +1,41 @@
+"""Reserved phrasings: which they are, and that the seen draws never use them."""
+
+from __future__ import annotations
+
+import random
+
+from step_plugins.sapien_env import instructions as I
+from step_plugins.sapien_env.phrases import PHRASES, RESERVED_PHRASES, SYNONYMS, synonyms
+from step_plugins.sapien_env.vocabulary import VOCABULARY
+
+
+def test_reserved_phrasings_follow_the_rule_and_leave_a_seen_choice():
+    for table in (I.GOAL_TEMPLATES, I.STEP_TEMPLATES):
+        for options in table.values():
+            reserved = [t for t in options if t in I.RESERVED_TEMPLATES]
+            assert reserved == ([options[-1]] if len(options) >= 2 else [])
+    for category, options in SYNONYMS.items():
+        assert [p for p in options if p in RESERVED_PHRASES] == ([options[-1]] if len(options) >= 2 else [])
+        assert synonyms(category, False)[0] == options[0]  # the canonical phrase is never reserved
+    assert RESERVED_PHRASES <= set(VOCABULARY.phrases) == set(PHRASES)  # a parser still learns every phrase
+
+
+def test_seen_draws_never_use_reserved_phrasings_and_all_draws_are_unchanged():
+    slots = {"obj": "Apple", "recep": "Fridge", "mrecep": "Bowl", "lamp": "DeskLamp", "sliced": True}
+    for task_type in I.TASK_TYPES:
+        seen = set(I.goal_sentences(task_type, slots, allow_reserved=False))
+        every = set(I.goal_sentences(task_type, slots, allow_reserved=True))
+        rng = random.Random(task_type)
+        drawn = {I.goal_instruction(task_type, slots, rng, allow_reserved=False) for _ in range(300)}
+        assert drawn <= seen and len(drawn) > len(seen) // 2
+        assert {I.goal_instruction(task_type, slots, rng) for _ in range(300)} <= every
+    for action in I.STEP_TEMPLATES:
+        rng = random.Random(action)
+        drawn = {I.step_instruction(action, "Apple", "Fridge", rng, allow_reserved=False) for _ in range(100)}
+        assert drawn == I.step_sentences(action, "Apple", "Fridge", allow_reserved=False)
+    # allow_reserved (the default) draws exactly what the full tables gave before reservation
+    rng, old = random.Random(7), random.Random(7)
+    for _ in range(50):
+        options = I.STEP_TEMPLATES["navigate"]
+        expected = old.choice(options).format(target=old.choice(SYNONYMS["Sofa"]), receptacle="", prep="")
+        assert I.step_instruction("navigate", "Sofa", None, rng) == expected
