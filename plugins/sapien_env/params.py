@@ -12,8 +12,19 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 from .instructions import TASK_TYPES
 
 CACHE_ENV = "STEP_CACHE_DIR"
-#: Episodes per split when ``episodes`` is not given.
-DEFAULT_SIZES = {"train": 200, "valid_seen": 40, "valid_unseen": 40, "custom": 20}
+#: The splits (ALFRED's five, plus ``custom``) and what each is for.
+SPLITS: dict[str, str] = {
+    "train": "training and tuning: 200 layouts",
+    "valid_seen": "tuning: train layouts, new placements and tasks",
+    "valid_unseen": "tuning: layouts never in train, reserved phrasings too",
+    "test_seen": "reporting only: train layouts, new placements and tasks",
+    "test_unseen": "reporting only: layouts never in train or valid, reserved phrasings too",
+    "custom": "debugging: layout seeds seed_start ... seed_start+episodes-1",
+}
+#: Splits on train layouts; their instructions never use the reserved phrasings.
+SEEN_SPLITS: frozenset[str] = frozenset({"train", "valid_seen", "test_seen"})
+#: Episodes per split when ``episodes`` is not given (test: 25 per task type).
+DEFAULT_SIZES = {"train": 200, "valid_seen": 40, "valid_unseen": 40, "test_seen": 200, "test_unseen": 200, "custom": 20}
 PITCH_RANGE = (-30.0, 60.0)
 PITCH_STEP = 15.0
 
@@ -40,11 +51,14 @@ class SapienEnvParams(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    split: Literal["train", "valid_seen", "valid_unseen", "custom"] = Field(
-        default="valid_unseen", description="which split to run (custom: seeds seed_start ... seed_start+episodes-1)"
+    split: Literal["train", "valid_seen", "valid_unseen", "test_seen", "test_unseen", "custom"] = Field(
+        default="valid_unseen",
+        description="which split to run: " + "; ".join(f"{name}: {use}" for name, use in SPLITS.items())
+        + " (tune on train and valid only, report test)",
     )
     episodes: int | None = Field(
-        default=None, ge=1, description="episodes in the split (default: train 200, valid_seen 40, valid_unseen 40, custom 20)"
+        default=None, ge=1,
+        description="episodes in the split (default: " + ", ".join(f"{n} {k}" for n, k in DEFAULT_SIZES.items()) + ")",
     )
     seed_start: int = Field(default=0, ge=0, description="first layout seed of a custom split")
     task_types: tuple[str, ...] = Field(default=TASK_TYPES, description="task types to generate, cycled in order")

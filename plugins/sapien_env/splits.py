@@ -1,16 +1,26 @@
 """Reproducible splits: episode generation from seeds, expert verification and episode files.
 
-Seeds (our choice, documented in docs/environment.md):
+Seeds (our choice, ALFRED's five splits; docs/environment.md, "Evaluation protocol"):
 
-* ``train`` episode k: layout seed k, object seed k;
-* ``valid_seen`` episode k: a train layout (seed (7k) mod n_train) with object seed 500000 + k,
+* ``train`` episode k: layout seed k mod 200 (a pool of 200 layouts), object seed k;
+* ``valid_seen`` episode k: a train layout (seed 7k mod 200) with object seed 500000 + k,
   so the scene is known but the placements and the task are new;
-* ``valid_unseen`` episode k: layout seed 1000000 + k, never used by train;
+* ``test_seen`` episode k: a train layout (seed 13k mod 200) with object seed 2000000 + k;
+* ``valid_unseen`` episode k: layout and object seed 1000000 + k;
+* ``test_unseen`` episode k: layout and object seed 3000000 + k;
 * ``custom``: layout and object seed ``seed_start + k``.
 
+Attempt a (of MAX_ATTEMPTS) at an episode uses layout shift a // 3 (the next layout of the train
+pool; + 100003 per shift for the unseen splits) and adds 7777777·a to the object seed. So for
+fewer than MAX_EPISODES episodes and any shift up to MAX_ATTEMPTS, valid_unseen's layout seeds
+stay below 1000000 + MAX_EPISODES + 100003·12 < 3000000: the unseen pools never meet each other
+or train, and no object seed repeats across splits.
+
 The room count of a layout is drawn from its seed within the rooms range; the task type of
-episode k cycles through the requested types. A candidate episode is kept only if the expert,
-run in the real simulator, reaches all its goal conditions; its action count is L*.
+episode k is ``task_types[k % len(task_types)]`` whatever its attempts do, so 200 episodes of
+the 8 types hold 25 of each. A candidate episode is kept only if the expert, run in the real
+simulator, reaches all its goal conditions; its action count is L*. The instructions of the
+seen splits (``SEEN_SPLITS``) never use the reserved phrasings of :mod:`.instructions`.
 """
 
 from __future__ import annotations
@@ -29,13 +39,23 @@ from step_framework.types import EpisodeSpec, Subgoal
 
 from . import layout as layout_mod
 from .expert import CameraSpec, Expert, geodesic_to, within_of
-from .params import DEFAULT_SIZES, SapienEnvParams, SimConfig
+from .params import DEFAULT_SIZES, SEEN_SPLITS, SapienEnvParams, SimConfig
 from .sim import Simulator
 from .tasks import OBJECTNAV_SUCCESS_M, Task, TaskGenerator, condition_names, goal_conditions, instruction_texts
 from .world import AgentState, World
 
 FORMAT_VERSION = 1
 MAX_ATTEMPTS = 12
+#: Most episodes a named split may have (keeps the seed ranges of the splits apart).
+MAX_EPISODES = 500_000
+#: Layout seed step of an unseen split's next layout (``shift``).
+LAYOUT_SHIFT = 100_003
+#: Object seed step of the next attempt at an episode.
+ATTEMPT_OBJECT_STEP = 7_777_777
+#: Seen splits: (multiplier of k in the train pool, object seed base).
+SEEN_SEEDS = {"train": (1, 0), "valid_seen": (7, 500_000), "test_seen": (13, 2_000_000)}
+#: Unseen splits: their layout (and object) seed base.
+UNSEEN_SEEDS = {"valid_unseen": 1_000_000, "test_unseen": 3_000_000}
 
 
 @dataclass(frozen=True)
@@ -92,13 +112,20 @@ def _code_hash() -> str:
 def seeds_for(config: SplitConfig, k: int, shift: int = 0) -> tuple[int, int]:
     """(layout seed, object seed) of episode k; ``shift`` moves to another layout of the same
     pool when the first cannot hold the task (e.g. no kitchen for a heating task)."""
-    if config.split == "train":
-        return (k + shift) % config.n_train(), k
-    if config.split == "valid_seen":
-        return (7 * k + shift) % config.n_train(), 500_000 + k
-    if config.split == "valid_unseen":
-        return 1_000_000 + k + 100_003 * shift, 1_000_000 + k
-    return config.seed_start + k + 100_003 * shift, config.seed_start + k
+    if config.split in SEEN_SEEDS or config.split in UNSEEN_SEEDS:
+        if not 0 <= k < MAX_EPISODES:
+            raise ValueError(f"episode {k} of split {config.split!r}: a named split holds at most {MAX_EPISODES}")
+    if config.split in SEEN_SEEDS:
+        step, base = SEEN_SEEDS[config.split]
+        return (step * k + shift) % config.n_train(), base + k
+    base = UNSEEN_SEEDS.get(config.split, config.seed_start)
+    return base + k + LAYOUT_SHIFT * shift, base + k
+
+
+def attempt_seeds(config: SplitConfig, k: int, attempt: int) -> tuple[int, int]:
+    """(layout seed, object seed) of attempt ``attempt`` at episode k."""
+    layout_seed, object_seed = seeds_for(config, k, attempt // 3)
+    return layout_seed, object_seed + attempt * ATTEMPT_OBJECT_STEP
 
 
 def rooms_for(config: SplitConfig, layout_seed: int) -> int:
@@ -154,9 +181,8 @@ def draw_candidate(config: SplitConfig, k: int, attempt: int) -> Candidate | Non
     """Attempt ``attempt`` at episode k, or None when it has no feasible task or one whose goal is
     (partly) met before the agent acts."""
     task_type = config.task_types[k % len(config.task_types)]
-    layout_seed, object_seed = seeds_for(config, k, attempt // 3)
+    layout_seed, obj_seed = attempt_seeds(config, k, attempt)
     n_rooms = rooms_for(config, layout_seed)
-    obj_seed = object_seed + attempt * 7_777_777
     layout = layout_mod.generate(layout_seed, n_rooms, obj_seed)
     rng = random.Random(f"{config.split}:{k}:{attempt}")
     start = start_pose(layout, rng, config.pitch)
@@ -237,7 +263,7 @@ def episode_spec(config: SplitConfig, k: int, candidate: Candidate, expert_actio
                  verify: bool) -> EpisodeSpec:
     """Episode k from a (verified, when ``verify``) candidate, its instructions drawn."""
     task = candidate.task
-    goal, steps, template = instruction_texts(task, candidate.rng)
+    goal, steps, template = instruction_texts(task, candidate.rng, allow_reserved=config.split not in SEEN_SPLITS)
     info = episode_info(candidate, steps, template, expert_actions)
     shortest = shortest_path_m(config, candidate, expert_actions, verify)
     subgoals = tuple(Subgoal(a, t, r, text) for (a, t, r), text in zip(task.subgoals, steps))

@@ -2,8 +2,14 @@
 
 from __future__ import annotations
 
-from step_plugins.sapien_env import splits
+from collections import Counter
+
+import pytest
+
+from step_plugins.sapien_env import params, splits
+from step_plugins.sapien_env.instructions import goal_sentences, step_sentences
 from step_plugins.sapien_env.params import SapienEnvParams
+from step_plugins.sapien_env.tasks import TASK_TYPES
 
 
 def _config(**kw) -> splits.SplitConfig:
@@ -43,3 +49,67 @@ def test_the_split_config_comes_from_the_params_with_per_split_default_sizes():
     config = splits.SplitConfig.from_params(SapienEnvParams(split="valid_seen", width=160, height=120))
     assert (config.split, config.episodes, config.sim) == ("valid_seen", 40, SapienEnvParams(width=160, height=120).sim_config())
     assert _config().episodes == 2 and _config().task_types == ("objectnav",)
+
+
+NAMED = ("train", "valid_seen", "valid_unseen", "test_seen", "test_unseen")
+
+
+def _layouts(split: str, ks) -> set[int]:
+    config = _config(split=split, episodes=1)
+    return {splits.seeds_for(config, k, shift)[0] for k in ks for shift in range(splits.MAX_ATTEMPTS + 1)}
+
+
+def test_unseen_layouts_are_never_train_or_valid_layouts_for_any_shift():
+    ks = range(1000)  # five times the largest default split, every shift up to MAX_ATTEMPTS
+    train, valid_seen, test_seen = (_layouts(s, ks) for s in ("train", "valid_seen", "test_seen"))
+    valid_unseen, test_unseen = _layouts("valid_unseen", ks), _layouts("test_unseen", ks)
+    assert valid_seen <= train and test_seen <= train
+    assert not valid_unseen & train and not test_unseen & train and not test_unseen & valid_unseen
+    # the largest split there may be: its highest valid_unseen seed stays below the lowest test_unseen seed
+    top = max(_layouts("valid_unseen", [splits.MAX_EPISODES - 1]))
+    assert top < min(_layouts("test_unseen", [0])) and min(_layouts("valid_unseen", [0])) > max(train)
+    with pytest.raises(ValueError, match="at most"):
+        splits.seeds_for(_config(split="test_unseen"), splits.MAX_EPISODES)
+
+
+def test_no_object_seed_repeats_across_splits_or_attempts():
+    owners: dict[int, str] = {}
+    for split in NAMED:
+        config = _config(split=split, episodes=1)
+        for k in range(params.DEFAULT_SIZES[split] * 2):
+            for attempt in range(splits.MAX_ATTEMPTS):
+                seed = splits.attempt_seeds(config, k, attempt)[1]
+                assert owners.setdefault(seed, split) == split, (split, k, attempt)
+
+
+@pytest.fixture(scope="module")
+def unverified():
+    """The default train, test_seen and test_unseen splits without expert verification (seconds,
+    and the same layouts, tasks and instructions where the expert fails no first candidate)."""
+    return {split: splits.build_split(splits.SplitConfig.from_params(SapienEnvParams(split=split, episodes_dir=None)),
+                                      verify=False)
+            for split in ("train", "test_seen", "test_unseen")}
+
+
+def _uses_reserved(episode) -> bool:
+    slots = episode.info["task"]["slots"]
+    seen_goals = set(goal_sentences(episode.task_type, slots, allow_reserved=False))
+    if (episode.instruction, episode.info["template"]) not in seen_goals:
+        return True
+    return any(sub.text not in step_sentences(sub.action, sub.target, sub.receptacle, allow_reserved=False)
+               for sub in episode.subgoals)
+
+
+def test_train_never_uses_a_reserved_phrasing_and_test_unseen_does(unverified):
+    assert len(unverified["train"]) == params.DEFAULT_SIZES["train"]
+    assert not [e.episode_id for e in unverified["train"] + unverified["test_seen"] if _uses_reserved(e)]
+    assert sum(_uses_reserved(e) for e in unverified["test_unseen"]) > len(unverified["test_unseen"]) // 2
+
+
+def test_test_splits_hold_25_episodes_of_each_task_type(unverified):
+    for split in ("test_seen", "test_unseen"):
+        episodes = unverified[split]
+        assert [e.episode_id for e in episodes] == [f"{split}-{k:04d}" for k in range(200)]
+        assert Counter(e.task_type for e in episodes) == {t: 25 for t in TASK_TYPES}
+        # the type is episode k's, whatever its attempts did
+        assert all(e.task_type == TASK_TYPES[k % len(TASK_TYPES)] for k, e in enumerate(episodes))
