@@ -25,6 +25,8 @@ seen splits (``SEEN_SPLITS``) never use the reserved phrasings of :mod:`.instruc
 
 from __future__ import annotations
 
+import ast
+import functools
 import hashlib
 import json
 import os
@@ -35,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+import step_framework
 from step_framework.types import EpisodeSpec, Subgoal
 
 from . import layout as layout_mod
@@ -98,14 +101,62 @@ class SplitConfig:
         return DEFAULT_SIZES["train"]
 
 
-_GENERATOR_MODULES = ("layout", "shapes", "vocabulary", "instructions", "tasks", "world", "expert", "splits", "params")
+#: Where the code of generation lives: top-level package (one name, no dots) -> its folder.
+CODE_ROOTS: tuple[tuple[str, Path], ...] = (
+    ("step_plugins", Path(__file__).parent.parent),
+    ("step_framework", Path(step_framework.__file__).parent),
+)
 
 
-def _code_hash() -> str:
-    here = Path(__file__).parent
+def _module_file(name: str, roots: tuple[tuple[str, Path], ...]) -> Path | None:
+    for package, folder in roots:
+        if name == package or name.startswith(package + "."):
+            path = folder.joinpath(*name.split(".")[1:])
+            for candidate in (path.with_suffix(".py"), path / "__init__.py"):
+                if candidate.is_file():
+                    return candidate
+    return None
+
+
+def _imported(name: str, is_package: bool, source: str) -> set[str]:
+    """Module names ``source`` (module ``name``) imports, with their parent packages."""
+    package = name if is_package else name.rpartition(".")[0]
+    names: set[str] = set()
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            names.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = ".".join(package.split(".")[: len(package.split(".")) - node.level + 1]) if node.level else ""
+            module = ".".join(p for p in (base, node.module or "") if p)
+            names.add(module)
+            names.update(f"{module}.{alias.name}" for alias in node.names)  # submodules, if any
+    parents = {".".join(n.split(".")[:i]) for n in names for i in range(1, n.count(".") + 1)}
+    return names | parents
+
+
+def code_files(roots: tuple[tuple[str, Path], ...] = CODE_ROOTS) -> dict[str, Path]:
+    """Every module of this package and, transitively, the modules of ``roots`` they import:
+    the code that generation and verification run (module name -> file)."""
+    init = _module_file(__package__, roots)
+    assert init is not None, __package__
+    todo = [f"{__package__}.{p.stem}" if p.stem != "__init__" else __package__
+            for p in sorted(init.parent.glob("*.py"))]
+    found: dict[str, Path] = {}
+    while todo:
+        name = todo.pop()
+        path = _module_file(name, roots)
+        if name in found or path is None:
+            continue
+        found[name] = path
+        todo.extend(_imported(name, path.name == "__init__.py", path.read_text()))
+    return dict(sorted(found.items()))
+
+
+@functools.lru_cache(maxsize=None)
+def _code_hash(roots: tuple[tuple[str, Path], ...] = CODE_ROOTS) -> str:
     digest = hashlib.sha1()
-    for name in _GENERATOR_MODULES:
-        digest.update((here / f"{name}.py").read_bytes())
+    for name, path in code_files(roots).items():
+        digest.update(name.encode() + b"\0" + path.read_bytes() + b"\0")
     return digest.hexdigest()[:12]
 
 

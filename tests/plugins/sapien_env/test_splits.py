@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import shutil
 from collections import Counter
+from pathlib import Path
 
 import pytest
 
+import step_framework
 from step_plugins.sapien_env import params, splits
 from step_plugins.sapien_env.instructions import goal_sentences, step_sentences
 from step_plugins.sapien_env.params import SapienEnvParams
@@ -80,6 +83,26 @@ def test_no_object_seed_repeats_across_splits_or_attempts():
             for attempt in range(splits.MAX_ATTEMPTS):
                 seed = splits.attempt_seeds(config, k, attempt)[1]
                 assert owners.setdefault(seed, split) == split, (split, k, attempt)
+
+
+def test_the_split_files_key_covers_every_module_generation_runs(tmp_path):
+    shutil.copytree(Path(splits.__file__).parent, tmp_path / "plugins" / "sapien_env")
+    shutil.copy(Path(splits.__file__).parent.parent / "__init__.py", tmp_path / "plugins" / "__init__.py")
+    shutil.copytree(Path(step_framework.__file__).parent, tmp_path / "step_framework")
+    roots = (("step_plugins", tmp_path / "plugins"), ("step_framework", tmp_path / "step_framework"))
+    files = splits.code_files(roots)
+    names = {path.relative_to(tmp_path).as_posix() for path in files.values()}
+    assert {f"plugins/sapien_env/{p.name}" for p in (tmp_path / "plugins" / "sapien_env").glob("*.py")} <= names
+    assert {"step_framework/types.py", "step_framework/vocabulary.py", "step_framework/__init__.py"} <= names
+    code_hash = splits._code_hash.__wrapped__
+    before = code_hash(roots)
+    assert before == splits._code_hash()  # the copy hashes like the real package
+    for path in files.values():
+        text = path.read_text()
+        path.write_text(text + "\n# changed\n")
+        assert code_hash(roots) != before, path
+        path.write_text(text)
+    assert code_hash(roots) == before
 
 
 @pytest.fixture(scope="module")
