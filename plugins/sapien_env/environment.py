@@ -140,7 +140,8 @@ class SapienEnvironment:
 
     def _visible_categories(self, ids: np.ndarray) -> dict[int, str]:
         """The categories of the instances in this frame only (hidden ones stay unknown)."""
-        return {int(i): self._categories[int(i)] for i in np.unique(ids) if int(i) in self._categories}
+        present = np.flatnonzero(np.bincount(ids.ravel())) if ids.size else ()
+        return {int(i): self._categories[int(i)] for i in present if int(i) in self._categories}
 
     def _observation(self, result: ActionResult) -> Observation:
         sim = self._require()
