@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # The evaluation protocol's runs: every recipe on test_unseen and test_seen, all episodes, 2 workers.
-#   bash scripts/protocol_runs.sh [out_dir]      (resumable: finished runs are skipped by --resume)
+#   bash scripts/protocol_runs.sh [out_dir]      (resumable: finished episodes are skipped by --resume)
 # Then: .venv/bin/python scripts/results_table.py runs/protocol/*/
+# Order: the default method and the expert's validity check on both splits, then each ablation on
+# test_unseen, then on test_seen (the slowest, rgb-only, last).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-runs/protocol}
@@ -9,7 +11,8 @@ run() {  # recipe split
     .venv/bin/step-run "recipes/$1.yaml" "environment.params.split=$2" run.episodes=null run.workers=2 \
         "run.out_dir=$out/$1-$2" --resume
 }
-for split in test_unseen test_seen; do run full "$split"; run expert "$split"; done
-for recipe in oracle-goal noisy-seg rgb-only no-map; do
-    for split in test_unseen test_seen; do run "$recipe" "$split"; done
+for split in test_unseen test_seen; do run full "$split"; done
+for split in test_unseen test_seen; do run expert "$split"; done
+for split in test_unseen test_seen; do
+    for recipe in oracle-goal noisy-seg no-map rgb-only; do run "$recipe" "$split"; done
 done

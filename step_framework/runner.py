@@ -7,6 +7,7 @@ over the results in split order, so they do not depend on the number of workers.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import multiprocessing
 import multiprocessing.util
@@ -75,7 +76,9 @@ def _build(recipe: Recipe, plugins: Plugins, kinds: Sequence[str]) -> dict[str, 
         if kind not in specs or kind not in kinds:
             continue
         spec = specs[kind]
-        stage = spec.build(context.stage_params[kind], context)
+        # the environment holds the ground truth: only privileged factories get the built stages
+        seen = context if spec.privileged else dataclasses.replace(context, stages={})
+        stage = spec.build(context.stage_params[kind], seen)
         missing = [m for m in protocol_methods(kind) if not callable(getattr(stage, m, None))]
         if missing:
             raise UserError(
@@ -86,6 +89,8 @@ def _build(recipe: Recipe, plugins: Plugins, kinds: Sequence[str]) -> dict[str, 
                 "in the recipe",
             )
         context.stages[kind] = stage
+        if kind == "environment":
+            context.environment_vocabulary = stage.vocabulary()
     return context.stages
 
 

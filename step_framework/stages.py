@@ -66,7 +66,10 @@ class BuildContext:
     The runner fills every field before the first factory runs, except ``stages``, which
     grows as stages are built. A factory that needs another stage's settings reads
     ``stage_params`` (available for every kind, whatever the build order), and one that
-    builds a stage inside itself (a wrapper) looks it up in ``registry``.
+    builds a stage inside itself (a wrapper) looks it up in ``registry``. Only privileged
+    factories (an expert) see the built stages: the environment holds the ground truth, so
+    every other factory gets ``stages`` empty and reads the household facts through
+    :meth:`vocabulary`.
 
     Attributes:
         seed: the recipe's seed.
@@ -74,7 +77,8 @@ class BuildContext:
         registry: every registered stage, to build nested stages with.
         stage_types: the registered name the recipe gives each stage kind (None when off).
         stage_params: the validated params of each stage kind the recipe turns on.
-        stages: the stages built so far, by kind (the environment is always first).
+        stages: the stages built so far, by kind (privileged factories only).
+        environment_vocabulary: the built environment's :meth:`Environment.vocabulary`.
     """
 
     seed: int
@@ -83,9 +87,12 @@ class BuildContext:
     stage_types: dict[str, str | None] = field(default_factory=dict)
     stage_params: dict[str, BaseModel] = field(default_factory=dict)
     stages: dict[str, Any] = field(default_factory=dict)
+    environment_vocabulary: Vocabulary | None = None
 
     def vocabulary(self) -> Vocabulary | None:
         """The built environment's household facts (None before it is built)."""
+        if self.environment_vocabulary is not None:
+            return self.environment_vocabulary
         environment = self.stages.get("environment")
         return environment.vocabulary() if environment is not None else None
 

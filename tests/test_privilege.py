@@ -34,8 +34,9 @@ def _seen(tmp_path: Path, planner: str) -> list[tuple[str, object]]:
 
 def test_a_plain_planner_has_no_path_to_the_ground_truth(tmp_path):
     seen = _seen(tmp_path, "peek")
-    assert seen and {where for where, _ in seen} == {"peek.reset", "peek.decide"}
-    for _, episode in seen:
+    assert seen[0] == ("peek.build", [])  # its factory was not handed the environment
+    assert {where for where, _ in seen[1:]} == {"peek.reset", "peek.decide"}
+    for _, episode in seen[1:]:
         assert type(episode) is Episode
         for name in GROUND_TRUTH:
             with pytest.raises(AttributeError):
@@ -45,7 +46,8 @@ def test_a_plain_planner_has_no_path_to_the_ground_truth(tmp_path):
 
 def test_a_privileged_planner_gets_the_whole_record(tmp_path):
     seen = _seen(tmp_path, "peek_privileged")
-    assert all(isinstance(episode, EpisodeSpec) and episode.subgoals for _, episode in seen)
+    assert seen[0] == ("privileged.build", ["environment"])
+    assert all(isinstance(episode, EpisodeSpec) and episode.subgoals for _, episode in seen[1:])
 
 
 def test_runs_list_their_oracle_settings(tmp_path):

@@ -385,5 +385,5 @@ class FmmLocalPlanner(StageBase):
 
 def build(params: FmmParams, context: BuildContext) -> FmmLocalPlanner:
     """Factory registered as local_planner ``fmm``; the rotation step defaults to the environment's."""
-    env_params = getattr(context.stages.get("environment"), "params", None)
+    env_params = context.stage_params.get("environment")
     return FmmLocalPlanner(params, float(getattr(env_params, "rotate_step_deg", 90.0) or 90.0))

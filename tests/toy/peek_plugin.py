@@ -10,10 +10,12 @@ SEEN: list[tuple[str, object]] = []
 
 
 class Peek(StageBase):
-    """Records the episode it is reset with and the one in each planner input, then stops."""
+    """Records the stages its factory was shown, the episode it is reset with and the one in
+    each planner input, then stops."""
 
-    def __init__(self, name: str) -> None:
+    def __init__(self, name: str, context) -> None:
         self.name = name
+        SEEN.append((f"{name}.build", sorted(context.stages)))
 
     def reset(self, episode) -> None:
         SEEN.append((f"{self.name}.reset", episode))
@@ -25,6 +27,6 @@ class Peek(StageBase):
 
 @hookimpl
 def step_register_stages(registry) -> None:
-    registry.add("planner", "peek", lambda p, c: Peek("peek"), summary="records what it sees (tests)")
-    registry.add("planner", "peek_privileged", lambda p, c: Peek("privileged"), privileged=True, oracle="peeking",
+    registry.add("planner", "peek", lambda p, c: Peek("peek", c), summary="records what it sees (tests)")
+    registry.add("planner", "peek_privileged", lambda p, c: Peek("privileged", c), privileged=True, oracle="peeking",
                  summary="records what it sees, with ground truth (tests)")
