@@ -7,7 +7,11 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-runs/protocol}
-run() {  # recipe split
+run() {  # recipe split; a finished run folder is kept as it is
+    if .venv/bin/python -c 'import json, sys; sys.exit(0 if json.load(open(sys.argv[1])).get("complete") else 1)' \
+        "$out/$1-$2/metrics.json" 2>/dev/null; then
+        echo "$out/$1-$2: complete"; return
+    fi
     .venv/bin/step-run "recipes/$1.yaml" "environment.params.split=$2" run.episodes=null run.workers=2 \
         "run.out_dir=$out/$1-$2" --resume
 }

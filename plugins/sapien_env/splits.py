@@ -51,6 +51,8 @@ FORMAT_VERSION = 1
 MAX_ATTEMPTS = 12
 #: Most episodes a named split may have (keeps the seed ranges of the splits apart).
 MAX_EPISODES = 500_000
+#: Laps of the split tried for an episode none of whose attempts can be solved (see build_split).
+MAX_LAPS = 3
 #: Layout seed step of an unseen split's next layout (``shift``).
 LAYOUT_SHIFT = 100_003
 #: Object seed step of the next attempt at an episode.
@@ -310,7 +312,7 @@ def episode_info(candidate: Candidate, template: int, expert_actions: list[dict[
 
 
 def episode_spec(config: SplitConfig, k: int, candidate: Candidate, expert_actions: list[dict[str, Any]],
-                 verify: bool) -> EpisodeSpec:
+                 verify: bool, index: int | None = None) -> EpisodeSpec:
     """Episode k from a (verified, when ``verify``) candidate, its instructions drawn."""
     task = candidate.task
     goal, steps, template = instruction_texts(task, candidate.rng, allow_reserved=config.split not in SEEN_SPLITS)
@@ -318,7 +320,7 @@ def episode_spec(config: SplitConfig, k: int, candidate: Candidate, expert_actio
     shortest = shortest_path_m(config, candidate, expert_actions, verify)
     subgoals = tuple(Subgoal(a, t, r, text) for (a, t, r), text in zip(task.subgoals, steps))
     return EpisodeSpec(
-        episode_id=f"{config.split}-{k:04d}",
+        episode_id=f"{config.split}-{k if index is None else index:04d}",
         task_type=task.task_type,
         instruction=goal,
         subgoals=subgoals,
@@ -331,9 +333,10 @@ def episode_spec(config: SplitConfig, k: int, candidate: Candidate, expert_actio
     )
 
 
-def make_episode(config: SplitConfig, k: int, verify: bool = True) -> EpisodeSpec | None:
+def make_episode(config: SplitConfig, k: int, verify: bool = True, index: int | None = None) -> EpisodeSpec | None:
     """Episode k of the split: the first of up to MAX_ATTEMPTS candidates that is feasible and (when
-    ``verify``) solved by the expert in the simulator, or None if none is."""
+    ``verify``) solved by the expert in the simulator, or None if none is. ``index`` names the
+    episode when k is a later lap's stand-in (see :func:`build_split`)."""
     for attempt in range(MAX_ATTEMPTS):
         candidate = draw_candidate(config, k, attempt)
         if candidate is None:
@@ -344,17 +347,27 @@ def make_episode(config: SplitConfig, k: int, verify: bool = True) -> EpisodeSpe
             if verified is None:
                 continue
             expert_actions = verified
-        return episode_spec(config, k, candidate, expert_actions, verify)
+        return episode_spec(config, k, candidate, expert_actions, verify, index)
     return None
 
 
+def lap_stride(config: SplitConfig) -> int:
+    """How far a stand-in episode lies from the one it replaces: the split's size rounded up to
+    a whole cycle of task types, so the stand-in has the same task type."""
+    return config.episodes + (-config.episodes) % len(config.task_types)
+
+
 def build_split(config: SplitConfig, verify: bool = True) -> list[EpisodeSpec]:
-    """All episodes of a split (episodes with no solvable attempt are skipped)."""
+    """All episodes of a split. Episode k with no solvable attempt is stood in for by episode
+    k + stride of the same task type (up to MAX_LAPS laps), under k's id, so a split keeps its
+    size and its per-type counts; only then is it skipped."""
     out = []
     for k in range(config.episodes):
-        spec = make_episode(config, k, verify)
-        if spec is not None:
-            out.append(spec)
+        for lap in range(MAX_LAPS):
+            spec = make_episode(config, k + lap * lap_stride(config), verify, index=k)
+            if spec is not None:
+                out.append(spec)
+                break
     return out
 
 

@@ -136,3 +136,21 @@ def test_test_splits_hold_25_episodes_of_each_task_type(unverified):
         assert Counter(e.task_type for e in episodes) == {t: 25 for t in TASK_TYPES}
         # the type is episode k's, whatever its attempts did
         assert all(e.task_type == TASK_TYPES[k % len(TASK_TYPES)] for k, e in enumerate(episodes))
+
+
+def test_an_unsolvable_episode_is_stood_in_for_by_one_of_the_same_type(monkeypatch):
+    config = splits.SplitConfig.from_params(SapienEnvParams(split="test_seen", episodes=16, verify=False))
+    real = splits.make_episode
+    asked = []
+
+    def flaky(config, k, verify=True, index=None):
+        asked.append(k)
+        return None if k == 3 else real(config, k, verify, index)
+
+    monkeypatch.setattr(splits, "make_episode", flaky)
+    episodes = splits.build_split(config, verify=False)
+    stride = splits.lap_stride(config)
+    assert stride == 16 and 3 + stride in asked
+    assert [e.episode_id for e in episodes] == [f"test_seen-{k:04d}" for k in range(16)]
+    assert episodes[3].task_type == config.task_types[3 % len(config.task_types)]
+    assert Counter(e.task_type for e in episodes) == Counter({t: 2 for t in TASK_TYPES})
