@@ -105,7 +105,8 @@ SUCCEEDED = Outcome()
 
 @dataclass
 class _Perception:
-    observation: Observation
+    observation: Observation  # as the environment gave it (ground truth included)
+    public: Observation  # without its ground-truth fields, for stages that are not privileged
     segmentation: Segmentation | None = None
     semantic_map: SemanticMap | None = None
 
@@ -123,9 +124,14 @@ class EpisodeRunner:
 
     def _perceive(self, observation: Observation) -> _Perception:
         s = self.stages
-        segmentation = s.segmenter.segment(observation) if s.segmenter else None
-        semantic_map = s.mapper.update(observation, segmentation) if s.mapper else None
-        return _Perception(observation, segmentation, semantic_map)
+        public = observation.without_ground_truth()  # instance ids only for privileged stages (gt, expert)
+
+        def seen(kind: str) -> Observation:
+            return observation if kind in s.privileged else public
+
+        segmentation = s.segmenter.segment(seen("segmenter")) if s.segmenter else None
+        semantic_map = s.mapper.update(seen("mapper"), segmentation) if s.mapper else None
+        return _Perception(observation, public, segmentation, semantic_map)
 
     # -- acting ------------------------------------------------------------------------
 
@@ -154,7 +160,7 @@ class EpisodeRunner:
                 "the planner chose a navigation goal but the recipe has no local_planner and mapper"
             )
         for _ in range(self.limits.max_local_steps):
-            plan = local.plan(now.semantic_map, goal, now.observation)
+            plan = local.plan(now.semantic_map, goal, now.public)
             if plan.status == "reached":
                 return now, SUCCEEDED
             if plan.status == "unreachable":
@@ -257,7 +263,7 @@ class EpisodeRunner:
                 return "max_steps"
             if r.planner_calls >= self.limits.max_steps:
                 return "max_decisions"
-            markers = s.marker_prompter.prompt(now.observation, now.segmentation) if s.marker_prompter else None
+            markers = s.marker_prompter.prompt(now.public, now.segmentation) if s.marker_prompter else None
             subgoal = subgoals[index] if index < len(subgoals) else None
             focus = [name for name in (subgoal.target, subgoal.receptacle) if name] if subgoal else []
             rendered = (
@@ -267,7 +273,7 @@ class EpisodeRunner:
             )
             planner_input = PlannerInput(
                 instruction=episode.instruction,
-                observation=now.observation,
+                observation=now.observation if "planner" in s.privileged else now.public,
                 episode=seen_by_planner,
                 subgoal=subgoal,
                 subgoals=subgoals,

@@ -138,3 +138,19 @@ class StageRegistry:
 
     def __len__(self) -> int:
         return len(self._specs)
+
+
+class PublicCatalogue:
+    """The registry as a factory that is not privileged sees it: every stage but the
+    environments, which hold the ground truth (building one would hand it over)."""
+
+    def __init__(self, registry: StageRegistry) -> None:
+        self._registry = registry
+
+    def get(self, kind: str, name: str, where: str = "") -> StageSpec:
+        if kind == "environment":
+            raise UserError(
+                f"{where}only privileged stages may build an environment",
+                hint="register the stage with privileged=True if it needs the ground truth",
+            )
+        return self._registry.get(kind, name, where)

@@ -31,6 +31,7 @@ from .loop import EpisodeRunner, Limits, Stages
 from .metrics import CORE_KEYS
 from .plugins import Plugins, load_plugins
 from .recipe import LoadedRecipe, Recipe, load_recipe, validate_stages, with_plugins
+from .registry import PublicCatalogue
 from .run_folder import LOG_FILE, RunFolder, provenance
 from .progress import Progress
 from .run_info import RunInfo
@@ -72,12 +73,13 @@ def _build(recipe: Recipe, plugins: Plugins, kinds: Sequence[str]) -> dict[str, 
         stage_types={kind: config.type if config else None for kind, config in configs.items()},
         stage_params={kind: spec.params.model_validate(configs[kind].params) for kind, spec in specs.items()},
     )
+    public = PublicCatalogue(plugins.stages)
     for kind in STAGE_KINDS:
         if kind not in specs or kind not in kinds:
             continue
         spec = specs[kind]
         # the environment holds the ground truth: only privileged factories get the built stages
-        seen = context if spec.privileged else dataclasses.replace(context, stages={})
+        seen = context if spec.privileged else dataclasses.replace(context, stages={}, registry=public)
         stage = spec.build(context.stage_params[kind], seen)
         missing = [m for m in protocol_methods(kind) if not callable(getattr(stage, m, None))]
         if missing:

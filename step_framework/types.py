@@ -210,6 +210,11 @@ class Observation:
     step: int = 0
     info: dict[str, Any] = field(default_factory=dict)
 
+    def without_ground_truth(self) -> Observation:
+        """The observation as a stage that is not privileged sees it: no simulator instance ids,
+        no instance categories, no held-object id (what is held, ``held_object``, stays)."""
+        return dataclasses.replace(self, instance_ids=None, instance_categories={}, held_object_id=None)
+
     @property
     def height(self) -> int:
         return int(self.rgb.shape[0])

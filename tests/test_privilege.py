@@ -17,9 +17,10 @@ GROUND_TRUTH = ("task_type", "subgoals", "expert_length", "shortest_path_m", "in
 
 
 def _recipe(tmp_path: Path, planner: str) -> Path:
-    recipe = {"name": "peek", "plugins": [str(TOY / "toy_plugin.py"), str(TOY / "peek_plugin.py")],
-              "environment": {"type": "toy_grid", "params": {"episodes": 2}}, "planner": {"type": planner},
-              "run": {"out_dir": str(tmp_path / "run")}}
+    """The box world (its observations carry simulator instance ids) with gt segmentation."""
+    recipe = {"name": "peek", "plugins": [str(TOY / "box_world.py"), str(TOY / "peek_plugin.py")],
+              "environment": {"type": "box_world", "params": {"episodes": 2}}, "segmenter": {"type": "gt"},
+              "planner": {"type": planner}, "run": {"out_dir": str(tmp_path / "run")}}
     path = tmp_path / "peek.yaml"
     path.write_text(yaml.safe_dump(recipe))
     return path
@@ -34,29 +35,34 @@ def _seen(tmp_path: Path, planner: str) -> list[tuple[str, object]]:
 
 def test_a_plain_planner_has_no_path_to_the_ground_truth(tmp_path):
     seen = _seen(tmp_path, "peek")
-    assert seen[0] == ("peek.build", [])  # its factory was not handed the environment
-    assert {where for where, _ in seen[1:]} == {"peek.reset", "peek.decide"}
-    for _, episode in seen[1:]:
+    assert seen[:2] == [("peek.build", []), ("peek.can_build_environment", False)]  # no environment for it
+    seen = seen[1:]
+    assert [ids for where, ids in seen if where == "peek.ground_truth_ids"] == [False, False]
+    episodes = [(where, episode) for where, episode in seen[1:] if where != "peek.ground_truth_ids"]
+    assert {where for where, _ in episodes} == {"peek.reset", "peek.decide"}
+    for _, episode in episodes:
         assert type(episode) is Episode
         for name in GROUND_TRUTH:
             with pytest.raises(AttributeError):
                 getattr(episode, name)
-        assert episode.instruction.startswith("go to the goal")
+        assert episode.instruction == "Put the box on the workbench."
 
 
 def test_a_privileged_planner_gets_the_whole_record(tmp_path):
     seen = _seen(tmp_path, "peek_privileged")
-    assert seen[0] == ("privileged.build", ["environment"])
-    assert all(isinstance(episode, EpisodeSpec) and episode.subgoals for _, episode in seen[1:])
+    assert seen[:2] == [("privileged.build", ["environment", "segmenter"]), ("privileged.can_build_environment", True)]
+    seen = seen[1:]
+    assert [ids for where, ids in seen if where == "privileged.ground_truth_ids"] == [True, True]
+    assert all(isinstance(episode, EpisodeSpec) for where, episode in seen[1:] if where != "privileged.ground_truth_ids")
 
 
 def test_runs_list_their_oracle_settings(tmp_path):
     _, plain = prepare(_recipe(tmp_path, "peek"))
     _, oracle = prepare(_recipe(tmp_path, "peek_privileged"))
-    assert plain.recipe.oracle == [] and oracle.recipe.oracle == ["peeking"]
+    assert plain.recipe.oracle == ["segmentation"] and oracle.recipe.oracle == ["segmentation", "peeking"]
     outcome = run_file(_recipe(tmp_path, "peek_privileged"), show_progress=False)
-    assert json.loads((outcome.run_dir / "metrics.json").read_text())["oracle"] == ["peeking"]
-    assert yaml.safe_load((outcome.run_dir / "recipe.yaml").read_text())["oracle"] == ["peeking"]
+    assert json.loads((outcome.run_dir / "metrics.json").read_text())["oracle"] == ["segmentation", "peeking"]
+    assert yaml.safe_load((outcome.run_dir / "recipe.yaml").read_text())["oracle"] == ["segmentation", "peeking"]
 
 
 def test_the_default_recipes_name_their_oracles():

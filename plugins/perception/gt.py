@@ -12,7 +12,7 @@ import numpy as np
 
 from step_framework.errors import UserError
 from step_framework.stages import BuildContext, StageBase
-from step_framework.types import Observation, Segmentation
+from step_framework.types import Episode, Observation, Segmentation
 
 from .params import GtParams
 
@@ -26,22 +26,29 @@ class GtSegmenter(StageBase):
         self.categories = tuple(categories)
         self.traversable_names = frozenset(traversable)
         self._index = {name: i for i, name in enumerate(self.categories)}
-        self._cached_names: dict[int, str] | None = None
+        self._known: dict[int, str] = {}  # every instance named so far this episode
+        self._class_lut = np.full(1, -1, dtype=np.int32)
+        self._trav_lut = np.zeros(1, dtype=bool)
+
+    def reset(self, episode: Episode) -> None:
+        self._known = {}
         self._class_lut = np.full(1, -1, dtype=np.int32)
         self._trav_lut = np.zeros(1, dtype=bool)
 
     def _tables(self, names: dict[int, str]) -> tuple[np.ndarray, np.ndarray]:
-        if names is self._cached_names or names == self._cached_names:
+        """Lookup tables over every instance named so far: frames list only their own instances,
+        so the tables grow (and are rebuilt) only when an instance is new or renamed."""
+        if all(self._known.get(i) == name for i, name in names.items()):
             return self._class_lut, self._trav_lut
-        size = max(names, default=0) + 2  # last entry catches ids above the table (clip mode)
+        self._known.update(names)
+        size = max(self._known, default=0) + 2  # last entry catches ids above the table (clip mode)
         class_lut = np.full(size, -1, dtype=np.int32)
         trav_lut = np.zeros(size, dtype=bool)
-        for instance_id, name in names.items():
+        for instance_id, name in self._known.items():
             if instance_id <= 0:
                 continue
             class_lut[instance_id] = self._index.get(name, -1)
             trav_lut[instance_id] = name in self.traversable_names
-        self._cached_names = dict(names)
         self._class_lut, self._trav_lut = class_lut, trav_lut
         return class_lut, trav_lut
 

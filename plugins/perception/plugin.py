@@ -18,9 +18,10 @@ def _noisy_oracle(params: NoisyParams) -> str | None:
 @hookimpl
 def step_register_stages(registry: StageRegistry) -> None:
     """Segmenters ``gt`` and ``noisy``, marker prompter ``som``, mapper ``voxel``, renderer ``asm``."""
-    registry.add("segmenter", "gt", f"{_PKG}.gt:build", params=GtParams, oracle="segmentation",
+    registry.add("segmenter", "gt", f"{_PKG}.gt:build", params=GtParams, oracle="segmentation", privileged=True,
                  summary="oracle segmentation from the simulator's instance ids (Oracle Seg.)")
     registry.add("segmenter", "noisy", f"{_PKG}.noisy:build", params=NoisyParams, oracle=_noisy_oracle,
+                 privileged=True,  # its base may be the gt oracle, which reads the simulator's ids
                  summary="wraps a segmenter and injects seeded misses, confusions, boundary and floor errors")
     registry.add("marker_prompter", "som", f"{_PKG}.som:build", params=SomParams,
                  summary="numbered traversable ground-grid markers on the view (eq. 2, Set-of-Mark)")

@@ -138,6 +138,10 @@ class SapienEnvironment:
             raise RuntimeError("call reset(episode) before stepping the sapien environment")
         return self.sim
 
+    def category_of(self, instance_id: int) -> str | None:
+        """The category of an instance of the current scene, seen or not (ground truth: the expert's)."""
+        return self._categories.get(instance_id)
+
     def _visible_categories(self, ids: np.ndarray) -> dict[int, str]:
         """The categories of the instances in this frame only (hidden ones stay unknown)."""
         present = np.flatnonzero(np.bincount(ids.ravel())) if ids.size else ()

@@ -26,7 +26,7 @@ class ExpertPlanner(StageBase):
             return PlannerReply(Decision(kind="stop"), reasoning="expert: task done")
         if action.is_interaction:
             assert action.object_id is not None
-            target = planner_input.observation.instance_categories.get(action.object_id)
+            target = self.environment.category_of(action.object_id)
             decision = Decision(kind="interaction", action=action.name, target=target, target_id=action.object_id)
             return PlannerReply(decision, reasoning="expert")
         return PlannerReply(Decision(kind="base_action", action=action.name), reasoning="expert")

@@ -89,9 +89,26 @@ SYNONYMS: dict[str, tuple[str, ...]] = {
 #: Phrase (lower case) -> category.
 PHRASES: dict[str, str] = {phrase: cat for cat, phrases in SYNONYMS.items() for phrase in phrases}
 
-#: Synonyms kept for the unseen splits: the last phrase of every category that has two or more
-#: (never the canonical first one). Instructions of train, valid_seen and test_seen never use them.
-RESERVED_PHRASES: frozenset[str] = frozenset(options[-1] for options in SYNONYMS.values() if len(options) >= 2)
+def _within(phrase: str, other: str) -> bool:
+    """Whether ``phrase`` occurs in ``other`` as whole words ("basin" in "sink basin")."""
+    return f" {phrase} " in f" {other} " and phrase != other
+
+
+def _reserved() -> frozenset[str]:
+    """The last phrase of every category that has two or more (never the canonical first one),
+    unless its words occur inside a phrase the seen splits keep: then they would reach train."""
+    reserved = {options[-1] for options in SYNONYMS.values() if len(options) >= 2}
+    while True:
+        kept = set(PHRASES) - reserved
+        leaking = {p for p in reserved if any(_within(p, k) for k in kept)}
+        if not leaking:
+            return frozenset(reserved)
+        reserved -= leaking
+
+
+#: Synonyms kept for the unseen splits (see :func:`_reserved`). Instructions of train,
+#: valid_seen and test_seen never use them, not even as part of a longer phrase.
+RESERVED_PHRASES: frozenset[str] = _reserved()
 
 
 def synonyms(category: str, allow_reserved: bool = True) -> tuple[str, ...]:

@@ -16,12 +16,20 @@ class Peek(StageBase):
     def __init__(self, name: str, context) -> None:
         self.name = name
         SEEN.append((f"{name}.build", sorted(context.stages)))
+        try:
+            context.registry.get("environment", context.stage_types["environment"])
+            SEEN.append((f"{name}.can_build_environment", True))
+        except Exception:
+            SEEN.append((f"{name}.can_build_environment", False))
 
     def reset(self, episode) -> None:
         SEEN.append((f"{self.name}.reset", episode))
 
     def decide(self, planner_input) -> PlannerReply:
         SEEN.append((f"{self.name}.decide", planner_input.episode))
+        observation = planner_input.observation
+        has_ids = observation.instance_ids is not None or bool(observation.instance_categories)
+        SEEN.append((f"{self.name}.ground_truth_ids", has_ids))
         return PlannerReply(Decision("stop"))
 
 

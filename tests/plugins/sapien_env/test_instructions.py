@@ -14,9 +14,15 @@ def test_reserved_phrasings_follow_the_rule_and_leave_a_seen_choice():
         for options in table.values():
             reserved = [t for t in options if t in I.RESERVED_TEMPLATES]
             assert reserved == ([options[-1]] if len(options) >= 2 else [])
+    kept = set(PHRASES) - RESERVED_PHRASES
     for category, options in SYNONYMS.items():
-        assert [p for p in options if p in RESERVED_PHRASES] == ([options[-1]] if len(options) >= 2 else [])
+        reserved = [p for p in options if p in RESERVED_PHRASES]
+        assert reserved in ([options[-1]], []) and (len(options) >= 2 or not reserved)
+        if len(options) >= 2 and not reserved:  # only where the phrase's words live on in a kept phrase
+            assert any(f" {options[-1]} " in f" {k} " for k in kept if k != options[-1]), options[-1]
         assert synonyms(category, False)[0] == options[0]  # the canonical phrase is never reserved
+    for phrase in RESERVED_PHRASES:  # a reserved phrase reaches no seen split inside a longer one
+        assert not [k for k in kept if f" {phrase} " in f" {k} "], phrase
     assert RESERVED_PHRASES <= set(VOCABULARY.phrases) == set(PHRASES)  # a parser still learns every phrase
 
 

@@ -129,6 +129,16 @@ def test_train_never_uses_a_reserved_phrasing_and_test_unseen_does(unverified):
     assert sum(_uses_reserved(e) for e in unverified["test_unseen"]) > len(unverified["test_unseen"]) // 2
 
 
+def test_no_reserved_phrase_occurs_in_a_seen_split_even_as_words(unverified):
+    from step_plugins.planning.language import normalize
+    from step_plugins.sapien_env.phrases import RESERVED_PHRASES
+
+    for episode in unverified["train"] + unverified["test_seen"]:
+        for text in (episode.instruction, *episode.step_instructions):
+            words = normalize(text)
+            assert not [p for p in RESERVED_PHRASES if f" {p} " in words], (episode.episode_id, text)
+
+
 def test_test_splits_hold_25_episodes_of_each_task_type(unverified):
     for split in ("test_seen", "test_unseen"):
         episodes = unverified[split]
