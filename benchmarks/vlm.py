@@ -83,7 +83,7 @@ def main() -> None:
         segmenter = make_grounded_sam(
             GroundedSAMParams(
                 detector=str(tiny.build_tiny_grounding_dino(root / "gd")), sam=str(tiny.build_tiny_sam(root / "sam")),
-                categories=["Apple", "Fridge", "CounterTop", "DiningTable", "Mug", "Bread", "Knife", "SinkBasin"],
+                categories=["Apple", "Fridge", "CounterTop", "DiningTable", "Mug", "Bread", "Knife", "Sink"],
                 box_threshold=0.0, text_threshold=0.0, max_detections=16,
             ),
             BuildContext(seed=0),

@@ -64,7 +64,7 @@ class BuildContext:
     """What a stage factory may use besides its params.
 
     The runner fills every field before the first factory runs, except ``stages``, which
-    grows as stages are built. A factory that needs another stage's settings reads
+    grows as stages are built, and ``environment_vocabulary``, set once the environment is. A factory that needs another stage's settings reads
     ``stage_params`` (available for every kind, whatever the build order), and one that
     builds a stage inside itself (a wrapper) looks it up in ``registry``. Only privileged
     factories (an expert) see the built stages: the environment holds the ground truth, so

@@ -21,6 +21,13 @@ OBJECT = "<object>"
 MACROS: tuple[str, ...] = ("heat", "cool", "clean", "slice")
 
 
+def english_plural(phrase: str, irregular: Mapping[str, str]) -> str:
+    """The plural of a phrase: an irregular form if listed, else the English ending."""
+    if phrase in irregular:
+        return irregular[phrase]
+    return phrase + ("es" if phrase.endswith(("s", "x", "ch", "sh", "o")) else "s")
+
+
 def _frozen_mapping(data: Mapping) -> Mapping:
     return MappingProxyType(dict(data))
 
@@ -124,6 +131,10 @@ class Vocabulary:
             if step.action == "put" and step.target == OBJECT:
                 return step.receptacle
         return None
+
+    def plural(self, phrase: str) -> str:
+        """The plural of one of this world's phrases (its ``plurals`` first)."""
+        return english_plural(phrase, self.plurals)
 
     def interactable(self, category: str) -> bool:
         """Whether an instance of ``category`` can be an interaction's target."""

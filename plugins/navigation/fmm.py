@@ -22,7 +22,7 @@ import skfmm
 from step_framework.stages import BuildContext, StageBase
 from step_framework.types import (
     BaseAction,
-    EpisodeSpec,
+    Episode,
     LocalPlan,
     NavigationGoal,
     Observation,
@@ -96,7 +96,7 @@ class FmmLocalPlanner(StageBase):
 
     # -- life cycle ----------------------------------------------------------------------
 
-    def reset(self, episode: EpisodeSpec) -> None:
+    def reset(self, episode: Episode) -> None:
         self._state = _EpisodeState()
 
     @property

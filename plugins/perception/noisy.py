@@ -27,7 +27,7 @@ import numpy as np
 
 from step_framework.errors import UserError
 from step_framework.stages import BuildContext, StageBase
-from step_framework.types import EpisodeSpec, Observation, Segmentation
+from step_framework.types import Episode, Observation, Segmentation
 
 from .params import NoisyParams
 
@@ -59,7 +59,7 @@ class NoisySegmenter(StageBase):
         self._episode_seed = 0
         self._frame = 0
 
-    def reset(self, episode: EpisodeSpec) -> None:
+    def reset(self, episode: Episode) -> None:
         if hasattr(self.base, "reset"):
             self.base.reset(episode)
         self._episode_seed = int(episode.seed)

@@ -24,7 +24,7 @@ from collections.abc import Collection
 import numpy as np
 
 from step_framework.stages import BuildContext, StageBase
-from step_framework.types import EpisodeSpec, Observation, Pose2D, Segmentation, SemanticMap
+from step_framework.types import Episode, Observation, Pose2D, Segmentation, SemanticMap
 
 from .geometry import pixel_rays
 from .params import VoxelParams
@@ -55,7 +55,7 @@ class VoxelMapper(StageBase):
 
     # -- episode life cycle ------------------------------------------------------------
 
-    def reset(self, episode: EpisodeSpec | None = None) -> None:
+    def reset(self, episode: Episode | None = None) -> None:
         self.map = None
 
     def _new_map(self, pose: Pose2D, categories: tuple[str, ...]) -> SemanticMap:

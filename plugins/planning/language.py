@@ -10,41 +10,11 @@ of clean) is read from the vocabulary's expansions, and lamps from its ``lamps``
 from __future__ import annotations
 
 import re
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 from step_framework.types import SUBGOAL_INTERACTIONS, SUBGOAL_VERBS, Subgoal
 from step_framework.vocabulary import Vocabulary
-
-#: Extra paraphrase phrases (beyond the environment's synonym table) -> category.
-EXTRA_PHRASES: dict[str, str] = {
-    "icebox": "Fridge",
-    "ice box": "Fridge",
-    "kitchen sink": "Sink",
-    "bathroom sink": "Sink",
-    "coffeemaker": "CoffeeMachine",
-    "cellphone": "CellPhone",
-    "mobile phone": "CellPhone",
-    "telephone": "CellPhone",
-    "keys": "KeyChain",
-    "key chain": "KeyChain",
-    "trash": "GarbageCan",
-    "garbage": "GarbageCan",
-    "recycling bin": "GarbageCan",
-    "night stand": "SideTable",
-    "bedside table": "SideTable",
-    "counter top": "CounterTop",
-    "kitchen island": "CounterTop",
-    "bookcase": "Shelf",
-    "book shelf": "Shelf",
-    "settee": "Sofa",
-    "tv set": "Television",
-    "computer": "Laptop",
-    "spuds": "Potato",
-    "spud": "Potato",
-    "frypan": "Pan",
-    "saucepan": "Pot",
-}
 
 HEAT_WORDS = ("heat", "heated", "warm", "warmed", "hot", "cook", "cooked", "microwaved", "reheat")
 COOL_WORDS = ("cool", "cooled", "cold", "chill", "chilled", "refrigerate", "refrigerated", "freeze", "frozen")
@@ -106,12 +76,6 @@ def _singular_forms(phrase: str) -> list[str]:
     return forms
 
 
-def _plural(phrase: str, irregular: Mapping[str, str]) -> str:
-    if phrase in irregular:
-        return irregular[phrase]
-    return phrase + ("es" if phrase.endswith(("s", "x", "ch", "sh", "o")) else "s")
-
-
 class Lexicon:
     """Phrase -> category over an environment's vocabulary, matched longest phrase first."""
 
@@ -123,12 +87,12 @@ class Lexicon:
         for category in self.categories:
             table[split_camel(category)] = category
             table[category.lower()] = category
-        for phrase, category in {**EXTRA_PHRASES, **vocabulary.phrases}.items():
+        for phrase, category in vocabulary.phrases.items():
             if category in known:
                 table[phrase.lower()] = category
         self.table: dict[str, str] = {}
         for phrase, category in table.items():
-            for form in _singular_forms(phrase) + [_plural(phrase, vocabulary.plurals)]:
+            for form in _singular_forms(phrase) + [vocabulary.plural(phrase)]:
                 self.table.setdefault(form, category)
             self.table[phrase] = category
         ordered = sorted(self.table, key=len, reverse=True)

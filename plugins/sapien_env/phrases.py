@@ -8,6 +8,8 @@ to understand them all).
 
 from __future__ import annotations
 
+from step_framework.vocabulary import english_plural
+
 SYNONYMS: dict[str, tuple[str, ...]] = {
     "Floor": ("floor",),
     "Carpet": ("carpet", "rug"),
@@ -89,6 +91,37 @@ SYNONYMS: dict[str, tuple[str, ...]] = {
 #: Phrase (lower case) -> category.
 PHRASES: dict[str, str] = {phrase: cat for cat, phrases in SYNONYMS.items() for phrase in phrases}
 
+#: Words people use that the instruction templates never write (a parser should know them).
+PARAPHRASES: dict[str, str] = {
+    "icebox": "Fridge",
+    "ice box": "Fridge",
+    "kitchen sink": "Sink",
+    "bathroom sink": "Sink",
+    "coffeemaker": "CoffeeMachine",
+    "cellphone": "CellPhone",
+    "mobile phone": "CellPhone",
+    "telephone": "CellPhone",
+    "keys": "KeyChain",
+    "key chain": "KeyChain",
+    "trash": "GarbageCan",
+    "garbage": "GarbageCan",
+    "recycling bin": "GarbageCan",
+    "night stand": "SideTable",
+    "bedside table": "SideTable",
+    "counter top": "CounterTop",
+    "kitchen island": "CounterTop",
+    "bookcase": "Shelf",
+    "book shelf": "Shelf",
+    "settee": "Sofa",
+    "tv set": "Television",
+    "computer": "Laptop",
+    "spuds": "Potato",
+    "spud": "Potato",
+    "frypan": "Pan",
+    "saucepan": "Pot",
+}
+
+
 def _within(phrase: str, other: str) -> bool:
     """Whether ``phrase`` occurs in ``other`` as whole words ("basin" in "sink basin")."""
     return f" {phrase} " in f" {other} " and phrase != other
@@ -131,11 +164,7 @@ IRREGULAR_PLURALS: dict[str, str] = {
 
 def plural(words: str) -> str:
     """The plural of a phrase (irregular forms first, then English endings)."""
-    if words in IRREGULAR_PLURALS:
-        return IRREGULAR_PLURALS[words]
-    if words.endswith(("s", "x", "ch", "sh", "o")):
-        return words + "es"
-    return words + "s"
+    return english_plural(words, IRREGULAR_PLURALS)
 
 
 assert len(PHRASES) == sum(len(v) for v in SYNONYMS.values()), "phrases must be unique"

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from step_framework.types import Subgoal
 from step_framework.vocabulary import OBJECT, Vocabulary
 
-from .phrases import IRREGULAR_PLURALS, PHRASES
+from .phrases import IRREGULAR_PLURALS, PARAPHRASES, PHRASES
 
 #: Structural categories (traversable: Floor and Carpet).
 STRUCTURE: tuple[str, ...] = ("Floor", "Carpet", "Wall")
@@ -207,6 +207,6 @@ VOCABULARY = Vocabulary(
     large=frozenset(STRUCTURE + RECEPTACLES + FIXTURES) - {"Faucet", "DeskLamp"},
     usual_places=OBJECT_RECEPTACLES,
     expansions=EXPANSIONS,
-    phrases=PHRASES,
+    phrases={**PARAPHRASES, **PHRASES},
     plurals=IRREGULAR_PLURALS,
 )

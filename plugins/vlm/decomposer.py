@@ -14,7 +14,7 @@ from collections.abc import Callable
 
 from step_framework.errors import UserError
 from step_framework.stages import BuildContext, StageBase
-from step_framework.types import SUBGOAL_VERBS, EpisodeSpec, Subgoal
+from step_framework.types import SUBGOAL_VERBS, Episode, Subgoal
 from step_framework.vocabulary import MACROS, Vocabulary
 
 from . import backends
@@ -113,7 +113,7 @@ class VLMTaskDecomposer(StageBase):
         lines.append("Steps:")
         return "\n".join(lines)
 
-    def decompose(self, episode: EpisodeSpec) -> list[Subgoal]:
+    def decompose(self, episode: Episode) -> list[Subgoal]:
         prompt = text_prompt(SYSTEM, self.prompt_text(episode.instruction))
         completion = self.backend.complete(prompt, self.generation, seed=self.generation.seed + episode.seed)
         self.last_text = completion.text

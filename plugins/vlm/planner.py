@@ -10,7 +10,7 @@ import dataclasses
 from typing import Any
 
 from step_framework.stages import BuildContext, StageBase
-from step_framework.types import Decision, EpisodeSpec, Interaction, PlannerInput, PlannerReply
+from step_framework.types import Decision, Episode, Interaction, PlannerInput, PlannerReply
 
 from . import backends
 from .backends import ChatBackend
@@ -62,7 +62,7 @@ class VLMPlanner(StageBase):
         self._seed = generation.seed
         self._calls = 0
 
-    def reset(self, episode: EpisodeSpec) -> None:
+    def reset(self, episode: Episode) -> None:
         self._seed = self.generation.seed + episode.seed
         self._calls = 0
 

@@ -14,7 +14,6 @@ import re
 from pathlib import Path
 
 from step_framework.types import BASE_ACTION_NAMES, INTERACTION_NAMES
-from step_plugins.planning.language import EXTRA_PHRASES
 from step_plugins.sapien_env.vocabulary import VOCABULARY
 
 PLUGINS = Path(__file__).parents[2] / "plugins"
@@ -62,7 +61,7 @@ def test_names_in_plugin_tables_and_prompts_are_categories():
 
 
 def test_phrase_table_targets_are_categories():
-    assert set(EXTRA_PHRASES.values()) <= set(VOCABULARY.categories)
+    assert set(VOCABULARY.phrases.values()) <= set(VOCABULARY.categories)
 
 
 def test_the_scan_finds_a_misspelt_category(tmp_path):

@@ -6,7 +6,7 @@ import time
 
 from step_framework.errors import UserError
 from step_framework.stages import BuildContext, StageBase
-from step_framework.types import Decision, EpisodeSpec, PlannerInput, PlannerReply, Subgoal
+from step_framework.types import Decision, Episode, PlannerInput, PlannerReply, Subgoal
 from step_framework.vocabulary import Vocabulary
 
 from ..params import HeuristicParams
@@ -32,7 +32,7 @@ class HeuristicPlanner(StageBase):
         self.episode = EpisodeMemory()
         self.subgoal = SubgoalMemory()
 
-    def reset(self, episode: EpisodeSpec) -> None:
+    def reset(self, episode: Episode) -> None:
         self.episode = EpisodeMemory()
         self.subgoal = SubgoalMemory()
 

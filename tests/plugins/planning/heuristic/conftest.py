@@ -156,18 +156,13 @@ def build(kind: str, name: str, context: BuildContext, **params):
 
 def stages(world: KitchenWorld, decomposer: str = "oracle", **planner_params) -> Stages:
     ctx = BuildContext(seed=0, stages={"environment": world})
-    return Stages(
-        environment=world,
-        segmenter=build("segmenter", "gt", ctx),
-        marker_prompter=build("marker_prompter", "som", ctx),
-        mapper=build("mapper", "voxel", ctx),
-        map_renderer=build("map_renderer", "asm", ctx),
-        task_decomposer=build("task_decomposer", decomposer, ctx),
-        local_planner=build("local_planner", "fmm", ctx),
-        planner=build("planner", "heuristic", ctx, **planner_params),
-        privileged=frozenset({"task_decomposer"}) if PLUGINS.stages.get("task_decomposer", decomposer).privileged
-        else frozenset(),
-    )
+    names = {"segmenter": "gt", "marker_prompter": "som", "mapper": "voxel", "map_renderer": "asm",
+             "task_decomposer": decomposer, "local_planner": "fmm"}
+    built = {kind: build(kind, name, ctx) for kind, name in names.items()}
+    names["planner"] = "heuristic"
+    built["planner"] = build("planner", "heuristic", ctx, **planner_params)
+    privileged = frozenset(kind for kind, name in names.items() if PLUGINS.stages.get(kind, name).privileged)
+    return Stages(environment=world, **built, privileged=privileged)
 
 
 def run(world: KitchenWorld, episode: EpisodeSpec, decomposer: str = "oracle"):
