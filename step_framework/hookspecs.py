@@ -3,6 +3,11 @@
 A plugin is a module (or object) with functions named like these specs and decorated with
 :data:`step_framework.hookimpl`. Register it through the ``step_framework`` entry-point group
 in your package's ``pyproject.toml``, or name its module in a recipe's ``plugins:`` list.
+
+The life-cycle hooks are for observers (recorders, viewers, scorers): they see each episode's
+whole :class:`~step_framework.types.EpisodeSpec` and raw observations, ground truth included.
+A stage must not take its decisions from what an observer saw; ground truth reaches stages only
+through registration as privileged.
 """
 
 from __future__ import annotations

@@ -72,7 +72,8 @@ class SapienRoom:
         k[1, 2] -= 0.5
         return Observation(
             rgb=rgb, depth=depth, intrinsics=k,
-            camera_to_world=c2w, pose=pose, instance_ids=ids, instance_categories=dict(self._names),
+            camera_to_world=c2w, pose=pose, instance_ids=ids,
+            instance_categories={i: c for i, c in self._names.items() if i in set(np.unique(ids).tolist())},
             camera_pitch_deg=self.pitch,
         )
 

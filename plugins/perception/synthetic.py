@@ -133,7 +133,7 @@ def render(
         camera_to_world=c2w,
         pose=pose,
         instance_ids=ids,
-        instance_categories=scene.categories(),
+        instance_categories={i: c for i, c in scene.categories().items() if i in set(np.unique(ids).tolist())},
         camera_pitch_deg=pitch_down_deg,
     )
 
