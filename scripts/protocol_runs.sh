@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
 # The evaluation protocol's runs: every recipe on test_unseen and test_seen, all episodes, 2 workers.
 #   bash scripts/protocol_runs.sh [out_dir]      (resumable: finished episodes are skipped by --resume)
-# Then: .venv/bin/python scripts/results_table.py runs/protocol/*/
+# Then: .venv/bin/python scripts/results_table.py results/protocol/*/
 # Order: the default method and the expert's validity check on both splits, then each ablation on
 # test_unseen, then on test_seen (the slowest, rgb-only, last).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-out=${1:-runs/protocol}
+out=${1:-results/protocol}
 run() {  # recipe split; a finished run folder is kept as it is
     if .venv/bin/python -c 'import json, sys; sys.exit(0 if json.load(open(sys.argv[1])).get("complete") else 1)' \
         "$out/$1-$2/metrics.json" 2>/dev/null; then

@@ -1,6 +1,6 @@
 """Print a Markdown table of run folders' headline metrics, with SR intervals and oracle settings.
 
-    python scripts/results_table.py runs/protocol/*/
+    python scripts/results_table.py results/protocol/*/
 
 One row per run folder (its ``metrics.json`` and ``recipe.yaml``): episodes, SR with its Wilson
 95 % interval, GC, PLW-SR, PLW-GC, SPL (ObjectNav only), and the oracle settings the run used.
