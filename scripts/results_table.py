@@ -26,8 +26,11 @@ def row(folder: Path) -> str:
     lo, hi = metrics.get("sr_ci95") or (None, None)
     interval = f" [{_pct(lo)}, {_pct(hi)}]" if lo is not None else ""
     oracle = ", ".join(metrics.get("oracle") or recipe.get("oracle") or []) or "none"
+    episodes = str(metrics["episodes"])
+    if not metrics.get("complete", True):  # an interrupted run: say how far it got
+        episodes += f" of {metrics.get('episodes_in_split', '?')} (unfinished)"
     return (
-        f"| `{recipe['name']}` | {split} | {metrics['episodes']} | {_pct(metrics['sr'])}{interval} | "
+        f"| `{recipe['name']}` | {split} | {episodes} | {_pct(metrics['sr'])}{interval} | "
         f"{_pct(metrics['gc'])} | {_pct(metrics['plw_sr'])} | {_pct(metrics['plw_gc'])} | "
         f"{_pct(metrics.get('spl'))} | {oracle} |"
     )
