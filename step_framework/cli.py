@@ -53,7 +53,7 @@ def _parser() -> argparse.ArgumentParser:
 
 def _print_plugins(out: TextIO, extra: Sequence[str]) -> None:
     from .plugins import load_plugins
-    from .stages import STAGE_KINDS
+    from .registry import KINDS
 
     plugins = load_plugins(extra)
     by_plugin: dict[str, list[str]] = {}
@@ -65,8 +65,8 @@ def _print_plugins(out: TextIO, extra: Sequence[str]) -> None:
         out.write(f"  {info.name} ({origin}) {info.module}\n")
         for stage in by_plugin.get(info.name, []):
             out.write(f"      {stage}\n")
-    out.write("stages:\n")
-    for kind in STAGE_KINDS:
+    out.write("stages (and data engine components):\n")
+    for kind in KINDS:
         specs = [s for s in plugins.stages if s.kind == kind]
         out.write(f"  {kind}: {', '.join(s.name for s in specs) or '(none installed)'}\n")
         for spec in specs:

@@ -337,14 +337,15 @@ def _validation_error(
     return UserError("invalid recipe:\n  " + "\n  ".join(lines), hint=hint)
 
 
-def load_recipe(path: str | Path, overrides: Sequence[str] = ()) -> LoadedRecipe:
+def load_recipe(path: str | Path, overrides: Sequence[str] = (), model: type[Recipe] = Recipe) -> LoadedRecipe:
     """Read, merge and validate a recipe's own fields (stage params are checked by
-    :func:`validate_stages` once plugins are loaded)."""
+    :func:`validate_stages` once plugins are loaded). ``model`` is the recipe's schema: a
+    command with more sections (``step-data``) passes its subclass of :class:`Recipe`."""
     source = Path(path)
     data, origins = _resolve_extends(source)
     data = apply_overrides(data, overrides, origins)
     try:
-        recipe = Recipe.model_validate(data)
+        recipe = model.model_validate(data)
     except pydantic.ValidationError as exc:
         raise _validation_error(exc, origins, str(source.resolve())) from None
     modules = [_plugin_module(entry, source, origins) for entry in recipe.plugins]

@@ -11,7 +11,10 @@ from typing import Any
 import pydantic
 
 from .errors import UserError
-from .stages import STAGE_KINDS, BuildContext
+from .stages import COMPONENT_KINDS, STAGE_KINDS, BuildContext
+
+#: Everything the registry holds: the loop's stages, then the data engine's components.
+KINDS: tuple[str, ...] = STAGE_KINDS + COMPONENT_KINDS
 
 StageFactory = Callable[[pydantic.BaseModel, BuildContext], Any]
 #: What ground truth a stage stands in for, as a label (e.g. ``"segmentation"``), or a function
@@ -30,7 +33,8 @@ class StageSpec:
     """One registered stage.
 
     Attributes:
-        kind: one of :data:`~step_framework.stages.STAGE_KINDS`.
+        kind: one of :data:`~step_framework.stages.STAGE_KINDS` or
+            :data:`~step_framework.stages.COMPONENT_KINDS`.
         name: the name recipes use in ``type:``.
         factory: ``factory(params, context) -> stage``, or a ``"module:attribute"`` string
             resolved only when the stage is built (keeps registration import-light).
@@ -96,10 +100,10 @@ class StageRegistry:
 
         ``privileged`` stages receive the ground truth of each episode; ``oracle`` labels the
         ground truth a stage stands in for (see :class:`StageSpec`)."""
-        if kind not in STAGE_KINDS:
+        if kind not in KINDS:
             raise UserError(
                 f"plugin {self.current_plugin} registers a stage of unknown kind '{kind}'",
-                hint=f"stage kinds are: {', '.join(STAGE_KINDS)}",
+                hint=f"kinds are: {', '.join(KINDS)}",
             )
         if not (isinstance(params, type) and issubclass(params, pydantic.BaseModel)):
             raise UserError(
@@ -134,7 +138,7 @@ class StageRegistry:
         return sorted(name for (k, name) in self._specs if k == kind)
 
     def __iter__(self) -> Iterator[StageSpec]:
-        return iter(sorted(self._specs.values(), key=lambda s: (STAGE_KINDS.index(s.kind), s.name)))
+        return iter(sorted(self._specs.values(), key=lambda s: (KINDS.index(s.kind), s.name)))
 
     def __len__(self) -> int:
         return len(self._specs)

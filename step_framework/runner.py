@@ -16,13 +16,13 @@ import signal
 import sys
 import threading
 import traceback
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -41,11 +41,27 @@ from .types import EpisodeResult, EpisodeSpec
 log = logging.getLogger("step_framework.run")
 
 
+class EpisodeWorker(Protocol):
+    """Runs one episode with built stages and reports its result (:class:`EpisodeRunner` does)."""
+
+    def run_episode(self, episode: EpisodeSpec) -> EpisodeResult: ...
+
+
+#: What a run does with each episode: ``job(stages, hook, run, limits)`` gives the worker that
+#: runs them. ``step-run`` uses :class:`EpisodeRunner`; ``step-data`` passes its collector.
+#: Workers are spawned processes, so a job must be importable (a module-level class or function).
+EpisodeJob = Callable[[Stages, Any, RunInfo, Limits], EpisodeWorker]
+
+
 def prepare(
-    recipe_path: str | Path, overrides: Sequence[str] = (), extra_plugins: Sequence[str] = ()
+    recipe_path: str | Path,
+    overrides: Sequence[str] = (),
+    extra_plugins: Sequence[str] = (),
+    model: type[Recipe] = Recipe,
 ) -> tuple[Plugins, LoadedRecipe]:
-    """Load a recipe and its plugins and validate every stage; raises UserError on mistakes."""
-    loaded = with_plugins(load_recipe(recipe_path, overrides), extra_plugins)
+    """Load a recipe (of schema ``model``) and its plugins and validate every stage; raises
+    UserError on mistakes."""
+    loaded = with_plugins(load_recipe(recipe_path, overrides, model), extra_plugins)
     plugins = load_plugins(loaded.plugin_modules)
     return plugins, validate_stages(loaded, plugins.stages)
 
@@ -154,20 +170,23 @@ def compute_metrics(plugins: Plugins, results: list[EpisodeResult]) -> dict[str,
 _worker: dict[str, Any] = {}
 
 
-def _worker_init(recipe_data: dict[str, Any], modules: list[str], run_dir: str, counter: Any) -> None:
+def _worker_init(
+    recipe_data: dict[str, Any], recipe_model: type[Recipe], job: EpisodeJob, modules: list[str], run_dir: str,
+    counter: Any,
+) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
     with counter.get_lock():
         counter.value += 1
         index = counter.value
     try:
-        recipe = Recipe.model_validate(recipe_data)
+        recipe = recipe_model.model_validate(recipe_data)
         plugins = load_plugins(modules)
         stages = build_stages(recipe, plugins)
         # closes simulators and models when the pool shuts this process down
         multiprocessing.util.Finalize(None, close_stages, args=(stages,), exitpriority=10)
         run = RunInfo(recipe, Path(run_dir), worker=index)
         plugins.hook.step_run_start(run=run)
-        _worker.update(recipe=recipe, runner=EpisodeRunner(stages, plugins.hook, run, _limits(recipe)))
+        _worker.update(recipe=recipe, runner=job(stages, plugins.hook, run, _limits(recipe)))
     except BaseException as exc:  # reported back through the first episode this worker takes
         if isinstance(exc, UserError):
             _worker["error"] = {"user_error": exc.message, "hint": exc.hint}
@@ -248,13 +267,16 @@ def run_recipe(
     plugins: Plugins,
     loaded: LoadedRecipe,
     *,
+    job: EpisodeJob = EpisodeRunner,
     resume: bool = False,
     overwrite: bool = False,
     fail_fast: bool = False,
     show_progress: bool = True,
     argv: Sequence[str] = (),
 ) -> RunOutcome:
-    """Run a validated recipe to the end, to the first Ctrl-C, or to the first error with fail_fast."""
+    """Run a validated recipe to the end, to the first Ctrl-C, or to the first error with fail_fast.
+
+    ``job`` says what is done with each episode (see :data:`EpisodeJob`)."""
     recipe = loaded.recipe
     in_process = recipe.run.workers == 1
     # Build before touching the run folder: a stage that cannot be built leaves nothing behind.
@@ -273,7 +295,7 @@ def run_recipe(
         folder.prepare(loaded.to_dict(), provenance(distributions, list(argv)), resume=resume, overwrite=overwrite)
         handler = _attach_log(folder.path)
         try:
-            return _run_episodes(plugins, loaded, stages, folder, episodes, fail_fast, show_progress)
+            return _run_episodes(plugins, loaded, job, stages, folder, episodes, fail_fast, show_progress)
         finally:
             log.removeHandler(handler)
             handler.close()
@@ -285,6 +307,7 @@ def run_recipe(
 def _run_episodes(
     plugins: Plugins,
     loaded: LoadedRecipe,
+    job: EpisodeJob,
     stages: Stages | None,
     folder: RunFolder,
     episodes: list[EpisodeSpec],
@@ -303,9 +326,9 @@ def _run_episodes(
     try:
         with graceful_interrupt() as stop:
             if stages is not None:
-                results = _run_here(EpisodeRunner(stages, plugins.hook, run, _limits(recipe)), recipe, todo, stop)
+                results = _run_here(job(stages, plugins.hook, run, _limits(recipe)), recipe, todo, stop)
             else:
-                results = _run_in_workers(loaded, plugins, folder.path, todo, stop)
+                results = _run_in_workers(loaded, plugins, job, folder.path, todo, stop)
             for result in results:
                 folder.append(result)
                 finished[result.episode_id] = result
@@ -351,7 +374,7 @@ def _summary(result: EpisodeResult) -> str:
 
 
 def _run_here(
-    runner: EpisodeRunner, recipe: Recipe, todo: list[EpisodeSpec], stop: StopRequest
+    runner: EpisodeWorker, recipe: Recipe, todo: list[EpisodeSpec], stop: StopRequest
 ) -> Iterator[EpisodeResult]:
     for episode in todo:
         if stop.requested:
@@ -365,7 +388,7 @@ def _succeeded(future: Any) -> bool:
 
 
 def _run_in_workers(
-    loaded: LoadedRecipe, plugins: Plugins, run_dir: Path, todo: list[EpisodeSpec], stop: StopRequest
+    loaded: LoadedRecipe, plugins: Plugins, job: EpisodeJob, run_dir: Path, todo: list[EpisodeSpec], stop: StopRequest
 ) -> Iterator[EpisodeResult]:
     if not todo:
         return
@@ -374,7 +397,7 @@ def _run_in_workers(
     modules = [info.module for info in plugins.infos if info.distribution == "" and info.module]
     workers = min(loaded.recipe.run.workers, len(todo))
     pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init,
-                               initargs=(loaded.to_dict(), modules, str(run_dir), counter))
+                               initargs=(loaded.to_dict(), type(loaded.recipe), job, modules, str(run_dir), counter))
     futures = {pool.submit(_worker_run, episode): episode for episode in todo}
     cancelled = False
     try:

@@ -48,6 +48,11 @@ STAGE_KINDS: tuple[str, ...] = (
     "planner",
 )
 
+#: Components the STEP-CoT data engine composes (``step-data``), registered like stages: a
+#: ``teacher`` writes the chain of thought for a labelled sample, a ``judge`` audits it, a ``skill``
+#: generates one kind of primitive-skill question and answer (Stream B).
+COMPONENT_KINDS: tuple[str, ...] = ("teacher", "judge", "skill")
+
 #: Stages a recipe must name; every other stage may be ``null`` (turned off).
 REQUIRED_STAGES: frozenset[str] = frozenset({"environment", "planner"})
 
@@ -136,7 +141,12 @@ class Environment(Protocol):
             (ALFRED) evaluate their conditions whatever the ending and ignore it."""
 
     def close(self) -> None:
-        """Release the simulator."""
+        """Release the simulator.
+
+        Optional capabilities (not part of the protocol, found with ``getattr``): an environment
+        whose episodes the STEP-CoT data engine distils also offers ``scene_objects()`` (a list
+        of :class:`~step_framework.types.SceneObject`, the ground truth of the current scene),
+        and a privileged ``expert`` planner drives its expert trajectories."""
 
 
 @runtime_checkable

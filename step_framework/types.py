@@ -468,6 +468,24 @@ class EpisodeSpec(Record):
 
 
 @dataclass(frozen=True)
+class SceneObject(Record):
+    """One object instance as the simulator knows it, wherever it is (seen or not).
+
+    Ground truth: environments that offer ``scene_objects()`` hand these only to privileged
+    code (an expert, the STEP-CoT data engine). ``lo``/``hi`` are the world axis-aligned box.
+    """
+
+    instance_id: int
+    category: str
+    lo: tuple[float, float, float]
+    hi: tuple[float, float, float]
+
+    @property
+    def center(self) -> tuple[float, float, float]:
+        return tuple((a + b) / 2 for a, b in zip(self.lo, self.hi))  # type: ignore[return-value]
+
+
+@dataclass(frozen=True)
 class GoalStatus(Record):
     """How far the episode's goal conditions are met right now."""
 

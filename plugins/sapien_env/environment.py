@@ -8,7 +8,7 @@ import numpy as np
 
 from step_framework.stages import BuildContext
 from step_framework.vocabulary import Vocabulary
-from step_framework.types import Action, EpisodeSpec, GoalStatus, Observation, Pose2D
+from step_framework.types import Action, EpisodeSpec, GoalStatus, Observation, Pose2D, SceneObject
 
 from . import layout as layout_mod
 from .camera import camera_to_world, intrinsics
@@ -141,6 +141,16 @@ class SapienEnvironment:
     def category_of(self, instance_id: int) -> str | None:
         """The category of an instance of the current scene, seen or not (ground truth: the expert's)."""
         return self._categories.get(instance_id)
+
+    def scene_objects(self) -> list[SceneObject]:
+        """Every instance of the current scene with its category and current box (ground truth:
+        for privileged code only, such as the STEP-CoT data engine), in instance-id order."""
+        world = self._require().world
+        out = []
+        for iid in sorted(self._categories):
+            lo, hi = world.aabb(iid)
+            out.append(SceneObject(iid, self._categories[iid], tuple(map(float, lo)), tuple(map(float, hi))))
+        return out
 
     def _visible_categories(self, ids: np.ndarray) -> dict[int, str]:
         """The categories of the instances in this frame only (hidden ones stay unknown)."""
