@@ -28,6 +28,18 @@ def bearing_deg(pose: Pose2D, x: float, y: float) -> float:
     return (pose.heading_deg - world) % 360.0
 
 
+def floor_distance(pose: Pose2D, obj: SceneObject) -> float:
+    """Horizontal distance (m) from the agent to the nearest point of ``obj``'s box."""
+    dx = max(obj.lo[0] - pose.x, 0.0, pose.x - obj.hi[0])
+    dy = max(obj.lo[1] - pose.y, 0.0, pose.y - obj.hi[1])
+    return math.hypot(dx, dy)
+
+
+def sector_centre(name: str) -> float:
+    """The bearing (degrees) at the middle of a sector."""
+    return 45.0 * SECTORS.index(name)
+
+
 def sector(bearing: float) -> str:
     """The sector name of a bearing (see :data:`SECTORS`)."""
     return SECTORS[int(((bearing % 360.0) + 22.5) // 45.0) % 8]

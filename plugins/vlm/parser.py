@@ -6,7 +6,8 @@ a line it takes the *last* action mentioned anywhere in the text (a chain of tho
 candidates before it settles). Actions it understands:
 
 * ``Marker 5`` (also ``marker #5``) -> walk to marker 5;
-* ``forward`` / ``move ahead``, ``left`` / ``turn left``, ``right`` / ``turn right``;
+* ``forward`` / ``move ahead``, ``left`` / ``turn left``, ``right`` / ``turn right``,
+  ``look_up`` / ``look down`` (also ``tilt up``/``tilt down``);
 * ``pickup Apple``, ``put Apple in Fridge``, ``open Fridge``, ``close Fridge``,
   ``toggle_on Lamp`` (``turn on``), ``toggle_off Lamp``, ``slice Bread`` -> an interaction whose
   target is the object (the receptacle for ``put``); the loop ends the subgoal when it is
@@ -34,7 +35,8 @@ _INTERACT = (
     r"turn[\s_-]+on|turn[\s_-]+off|switch[\s_-]+on|switch[\s_-]+off|slice|cut)\b)"
 )
 _BASE = (
-    r"(?P<base>\b(?:move[\s_-]*ahead|move[\s_-]+forward|go[\s_-]+forward|forward|"
+    r"(?P<base>\b(?:look[\s_-]*up|look[\s_-]*down|tilt[\s_-]+up|tilt[\s_-]+down|"
+    r"move[\s_-]*ahead|move[\s_-]+forward|go[\s_-]+forward|forward|"
     r"(?:turn|rotate)[\s_-]*left|(?:turn|rotate)[\s_-]*right|left|right)\b)"
 )
 _STOP = r"(?P<stop>\b(?:stop|done|finish|finished)\b)"
@@ -123,7 +125,11 @@ def _decision_for(match: re.Match[str], text: str, categories: dict[str, str], a
         return Decision(kind="interaction", action=action, target=target)
     if match.group("base"):
         word = _norm(match.group("base"))
-        if word.endswith("left"):
+        if word.endswith("up"):
+            action = BaseAction.LOOK_UP.value
+        elif word.endswith("down"):
+            action = BaseAction.LOOK_DOWN.value
+        elif word.endswith("left"):
             action = BaseAction.ROTATE_LEFT.value
         elif word.endswith("right"):
             action = BaseAction.ROTATE_RIGHT.value

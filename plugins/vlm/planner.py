@@ -15,8 +15,8 @@ from step_framework.types import Decision, Episode, Interaction, PlannerInput, P
 from . import backends
 from .backends import ChatBackend
 from .params import GenerationParams, OpenAIPlannerParams, PromptParams, QwenVLPlannerParams
-from .parser import parse_decision
-from .prompts import build_prompt
+from .parser import DEFAULT_FALLBACK, parse_decision
+from .prompts import Prompt, build_prompt
 
 
 def known_categories(planner_input: PlannerInput) -> list[str]:
@@ -41,6 +41,19 @@ def _put_into_receptacle(decision: Decision, planner_input: PlannerInput) -> Dec
     if decision.target in {planner_input.observation.held_object, subgoal.target}:
         return dataclasses.replace(decision, target=subgoal.receptacle)
     return decision
+
+
+def read_answer(text: str, planner_input: PlannerInput, prompt: Prompt, fallback_action: str = DEFAULT_FALLBACK) -> PlannerReply:
+    """The planner's reading of a model answer to ``prompt``: the parser with the prompt's
+    action space (markers only when the prompt showed them), then ``put`` aimed at the
+    receptacle. The data engine checks teachers' texts with this very function."""
+    parsed = parse_decision(
+        text,
+        categories=known_categories(planner_input),
+        fallback_action=fallback_action,
+        allow_markers=bool(prompt.meta.get("markers_shown")),
+    )
+    return dataclasses.replace(parsed, decision=_put_into_receptacle(parsed.decision, planner_input))
 
 
 class VLMPlanner(StageBase):
@@ -70,15 +83,9 @@ class VLMPlanner(StageBase):
         prompt = build_prompt(planner_input, self.prompt_params)
         completion = self.backend.complete(prompt, self.generation, seed=self._seed + self._calls)
         self._calls += 1
-        parsed = parse_decision(
-            completion.text,
-            categories=known_categories(planner_input),
-            fallback_action=self.fallback_action,
-            allow_markers=bool(prompt.meta.get("markers_shown")),
-        )
+        parsed = read_answer(completion.text, planner_input, prompt, self.fallback_action)
         return dataclasses.replace(
             parsed,
-            decision=_put_into_receptacle(parsed.decision, planner_input),
             tokens_in=completion.tokens_in,
             tokens_out=completion.tokens_out,
             latency_ms=round(completion.latency_ms, 3),

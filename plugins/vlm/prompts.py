@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from step_framework.types import Decision, PlannerInput, Subgoal
+from step_framework.types import BaseAction, Decision, Interaction, PlannerInput, Subgoal
 
 from .params import PromptParams
 
@@ -97,6 +97,8 @@ def action_space(params: PromptParams) -> list[str]:
         "forward (move ahead 0.25 m)",
         "left (turn left 90 degrees)",
         "right (turn right 90 degrees)",
+        "look_up (tilt the camera up 15 degrees)",
+        "look_down (tilt the camera down 15 degrees)",
         "pickup <Object>",
         "put <Object> in <Receptacle>",
         "open <Object>",
@@ -107,6 +109,43 @@ def action_space(params: PromptParams) -> list[str]:
         "stop (the current subgoal is achieved)",
     ]
     return options
+
+
+#: How the action space spells each base action.
+BASE_ACTION_WORDS: dict[str, str] = {
+    BaseAction.MOVE_AHEAD.value: "forward",
+    BaseAction.ROTATE_LEFT.value: "left",
+    BaseAction.ROTATE_RIGHT.value: "right",
+    BaseAction.LOOK_UP.value: "look_up",
+    BaseAction.LOOK_DOWN.value: "look_down",
+}
+INTERACTION_WORDS: dict[str, str] = {
+    Interaction.PICKUP.value: "pickup",
+    Interaction.PUT.value: "put",
+    Interaction.OPEN.value: "open",
+    Interaction.CLOSE.value: "close",
+    Interaction.TOGGLE_ON.value: "toggle_on",
+    Interaction.TOGGLE_OFF.value: "toggle_off",
+    Interaction.SLICE.value: "slice",
+}
+
+
+def format_decision(decision: Decision, held_object: str | None = None) -> str:
+    """A decision as the action space spells it (``Marker 3``, ``put Apple in Fridge``), the
+    answer :func:`~step_plugins.vlm.parser.parse_decision` reads back to the same decision.
+    ``put`` names ``held_object`` (the thing put down) before the receptacle."""
+    if decision.kind == "marker":
+        return f"Marker {decision.marker_id}"
+    if decision.kind == "stop":
+        return "stop"
+    if decision.kind == "base_action":
+        return BASE_ACTION_WORDS[str(decision.action)]
+    if decision.kind == "interaction":
+        verb = INTERACTION_WORDS[str(decision.action)]
+        if verb == "put" and held_object:
+            return f"put {held_object} in {decision.target}"
+        return f"{verb} {decision.target}"
+    raise ValueError(f"decision kind {decision.kind!r} has no answer in the planner's action space")
 
 
 def system_prompt(params: PromptParams) -> str:
@@ -228,5 +267,5 @@ def build_prompt(planner_input: PlannerInput, params: PromptParams) -> Prompt:
         messages,
         view_image=view,
         map_image=map_image,
-        meta={"markers_shown": markers_shown, "marker_ids": sorted(planner_input.markers)},
+        meta={"markers_shown": markers_shown, "marker_ids": sorted(planner_input.markers), "cot": params.use_cot},
     )

@@ -1,0 +1,174 @@
+"""From labelled keyframes to canonical samples: prompt, images, teacher, dual-stage validation.
+
+Stream A: the user turn is the ``qwen_vl`` planner's own prompt for the keyframe's planner
+input (:func:`step_plugins.vlm.prompts.build_prompt` with the recipe's ``data.prompt``
+switches), the assistant turn the teacher's text. A sample is kept only if (eq. 10)
+
+1. **consistency** — the planner's reading of the text
+   (:func:`step_plugins.vlm.planner.read_answer`) is the label, and
+2. the **judge** (when the recipe has one) passes it.
+
+Rejections are counted by reason: ``parse_failed`` (the parser found no answer),
+``consistency`` (it found another one), ``judge/<reason>``. Stream B samples come from the
+skill generators and reuse the keyframe's images.
+"""
+
+from __future__ import annotations
+
+import os
+from collections import Counter
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from step_framework.run_folder import write_atomic
+from step_framework.types import Decision, EpisodeSpec, record_to_dict
+from step_framework.vocabulary import Vocabulary
+from step_plugins.vlm.planner import read_answer
+from step_plugins.vlm.prompts import Prompt, build_prompt, describe_subgoal, downscale
+
+from .components import SkillGenerator
+from .keyframe import ImageRefs, Keyframe
+from .params import DataConfig
+from .records import IMAGES_DIR, SAMPLES_FILE, STREAM_A_TYPE, Sample, user_content
+
+PNG_FLAGS = [cv2.IMWRITE_PNG_COMPRESSION, 1]  # lossless, fast; the same pixels give the same bytes
+
+
+def same_decision(a: Decision, b: Decision) -> bool:
+    """Whether two decisions give the same answer (ids and pixels aside)."""
+    return (a.kind, a.marker_id, a.action, a.target) == (b.kind, b.marker_id, b.action, b.target)
+
+
+def save_png(path: Path, image: np.ndarray) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.png")
+    if not cv2.imwrite(str(tmp), cv2.cvtColor(np.ascontiguousarray(image[..., :3]), cv2.COLOR_RGB2BGR), PNG_FLAGS):
+        raise OSError(f"cannot write image {path}")
+    os.replace(tmp, path)
+
+
+class SampleMaker:
+    """Makes and checks one episode's samples and saves their images under ``dataset_dir``."""
+
+    def __init__(self, config: DataConfig, vocabulary: Vocabulary, dataset_dir: Path) -> None:
+        self.config = config
+        self.vocabulary = vocabulary
+        self.dataset_dir = Path(dataset_dir)
+
+    def prompt(self, keyframe: Keyframe) -> Prompt:
+        """The planner's prompt at this keyframe (exactly what ``qwen_vl`` would send)."""
+        return build_prompt(keyframe.planner_input, self.config.prompt)
+
+    def save_images(self, keyframe: Keyframe, prompt: Prompt) -> ImageRefs:
+        stem = f"{IMAGES_DIR}/{keyframe.episode.episode_id}/t{keyframe.step:04d}-g{keyframe.subgoal_index:02d}"
+        refs: dict[str, str | None] = {"view": None, "map": None, "north_map": None}
+        for name, image in (("view", prompt.view_image), ("map", prompt.map_image)):
+            if image is not None:
+                refs[name] = f"{stem}-{name}.png"
+                save_png(self.dataset_dir / refs[name], image)
+        if keyframe.north_map is not None:
+            refs["north_map"] = f"{stem}-north.png"
+            save_png(self.dataset_dir / refs["north_map"], downscale(keyframe.north_map.image, self.config.prompt.max_image_side))
+        return ImageRefs(**refs)
+
+    def _base(self, keyframe: Keyframe, stream: str, kind: str, sample_id: str) -> dict[str, Any]:
+        e = keyframe.episode
+        return dict(id=sample_id, stream=stream, type=kind, episode_id=e.episode_id, scene_id=e.scene_id,
+                    task_type=e.task_type, step=keyframe.step, subgoal_index=keyframe.subgoal_index)
+
+    def stream_a(
+        self, keyframe: Keyframe, prompt: Prompt, teacher: Any, teacher_name: str, judge: Any
+    ) -> tuple[Sample | None, str | None]:
+        """The Stream A sample of a keyframe, or (None, rejection reason)."""
+        label = keyframe.label
+        assert label is not None, "keyframes are labelled before samples are made"
+        written = teacher.write(keyframe, label, prompt)
+        reply = read_answer(written.text, keyframe.planner_input, prompt)
+        if reply.parse_failed:
+            return None, "parse_failed"
+        if not same_decision(reply.decision, label):
+            return None, "consistency"
+        if judge is not None:
+            verdict = judge.judge(keyframe, label, written.text)
+            if not verdict.passed:
+                return None, f"judge/{verdict.reason}"
+        system, user = prompt.messages[0], prompt.messages[1]
+        user_text = next(p["text"] for p in user["content"] if p["type"] == "text")
+        images = [r for r in (keyframe.images.view, keyframe.images.map) if r]
+        subgoal = keyframe.subgoal
+        meta = {
+            "teacher": teacher_name,
+            "lookahead": keyframe.lookahead,
+            "pose": [round(keyframe.truth.pose.x, 4), round(keyframe.truth.pose.y, 4), round(keyframe.truth.pose.heading_deg, 2)],
+            "subgoal": describe_subgoal(subgoal) if subgoal else None,
+        }
+        messages = [
+            {"role": "system", "content": system["content"][0]["text"]},
+            {"role": "user", "content": user_content(user_text, len(images))},
+            {"role": "assistant", "content": written.text},
+        ]
+        sample = Sample(**self._base(keyframe, "A", STREAM_A_TYPE, f"{keyframe.key()}/{STREAM_A_TYPE}"),
+                        images=images, messages=messages, label=record_to_dict(label), meta=meta)
+        return sample, None
+
+    def stream_b(self, keyframe: Keyframe, skills: Sequence[tuple[str, SkillGenerator]]) -> list[Sample]:
+        out = []
+        refs = {"view": keyframe.images.view, "map": keyframe.images.map, "north_map": keyframe.images.north_map}
+        for name, generator in skills:
+            for i, skill in enumerate(generator.generate(keyframe)):
+                images = [refs[k] for k in skill.images]
+                if any(ref is None for ref in images):
+                    continue  # the recipe does not make that image (no map renderer, no markers)
+                messages = [
+                    {"role": "user", "content": user_content(skill.question, len(images))},
+                    {"role": "assistant", "content": skill.answer},
+                ]
+                out.append(Sample(**self._base(keyframe, "B", skill.skill, f"{keyframe.key()}/{name}/{i}"),
+                                  images=images, messages=messages, label=None, meta={"truth": skill.truth}))
+        return out
+
+
+def write_episode(
+    maker: SampleMaker,
+    episode: EpisodeSpec,
+    keyframes: Sequence[Keyframe],
+    teacher: Any,
+    judge: Any,
+    skills: Sequence[tuple[str, SkillGenerator]],
+) -> dict[str, Any]:
+    """Make, check and write an episode's samples (one atomic file); returns its counts."""
+    candidates: Counter[str] = Counter()
+    kept: Counter[str] = Counter()
+    rejections: Counter[str] = Counter()
+    labels: Counter[str] = Counter()
+    lines: list[str] = []
+    teacher_name = maker.config.teacher.type
+    for keyframe in keyframes:
+        prompt = maker.prompt(keyframe)
+        keyframe.images = maker.save_images(keyframe, prompt)
+        candidates[f"A/{STREAM_A_TYPE}"] += 1
+        sample, reason = maker.stream_a(keyframe, prompt, teacher, teacher_name, judge)
+        if sample is None:
+            rejections[str(reason)] += 1
+        else:
+            kept[f"A/{STREAM_A_TYPE}"] += 1
+            labels[str(keyframe.label.kind)] += 1  # type: ignore[union-attr]
+            lines.append(sample.to_json())
+        for b in maker.stream_b(keyframe, skills):
+            candidates[f"B/{b.type}"] += 1
+            kept[f"B/{b.type}"] += 1
+            lines.append(b.to_json())
+    folder = maker.dataset_dir / "episodes" / episode.episode_id
+    folder.mkdir(parents=True, exist_ok=True)
+    write_atomic(folder / SAMPLES_FILE, "".join(line + "\n" for line in lines))
+    return {
+        "keyframes": len(keyframes),
+        "candidates": dict(sorted(candidates.items())),
+        "kept": dict(sorted(kept.items())),
+        "rejections": dict(sorted(rejections.items())),
+        "labels": dict(sorted(labels.items())),
+    }
