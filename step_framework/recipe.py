@@ -314,9 +314,11 @@ def _format_loc(loc: Sequence[Any]) -> KeyPath:
     return tuple(str(part) for part in loc)
 
 
-def _validation_error(
+def validation_error(
     exc: pydantic.ValidationError, origins: dict[KeyPath, str], default: str, prefix: KeyPath = ()
 ) -> UserError:
+    """A pydantic error as a :class:`UserError` naming the file and key path of each field
+    (``prefix`` is the key path of the model that failed, e.g. ``("planner", "params")``)."""
     lines = []
     for err in exc.errors():
         loc = prefix + _format_loc(err["loc"])
@@ -347,7 +349,7 @@ def load_recipe(path: str | Path, overrides: Sequence[str] = (), model: type[Rec
     try:
         recipe = model.model_validate(data)
     except pydantic.ValidationError as exc:
-        raise _validation_error(exc, origins, str(source.resolve())) from None
+        raise validation_error(exc, origins, str(source.resolve())) from None
     modules = [_plugin_module(entry, source, origins) for entry in recipe.plugins]
     # the resolved recipe names plugin files by absolute path, so it runs from any folder
     recipe = recipe.model_copy(update={"plugins": modules})
@@ -388,7 +390,7 @@ def validate_stages(loaded: LoadedRecipe, registry: StageRegistry) -> LoadedReci
         try:
             params = spec.params.model_validate(config.params)
         except pydantic.ValidationError as exc:
-            raise _validation_error(exc, loaded.origins, str(loaded.source.resolve()), (kind, "params")) from None
+            raise validation_error(exc, loaded.origins, str(loaded.source.resolve()), (kind, "params")) from None
         updates[kind] = StageConfig(type=config.type, params=params.model_dump(mode="json"))
         label = spec.oracle_label(params)
         if label and label not in oracle:

@@ -3,9 +3,29 @@
 from __future__ import annotations
 
 from step_framework import hookimpl
-from step_framework.registry import StageRegistry
+from step_framework.registry import NoParams, StageRegistry
 
 
 @hookimpl
 def step_register_stages(registry: StageRegistry) -> None:
     """Components of step_plugins.data (kinds teacher, judge and skill)."""
+    registry.add(
+        "teacher",
+        "template",
+        "step_plugins.data.teachers:build_template",
+        params=NoParams,
+        summary="weight-free chain of thought from templates and the ground truth (the default)",
+    )
+    registry.add(
+        "judge",
+        "rules",
+        "step_plugins.data.judges:build_rules",
+        params=_rules_params(),
+        summary="checks the text's claims (visible objects, directions, markers) against the ground truth",
+    )
+
+
+def _rules_params() -> type:
+    from .judges import RulesJudgeParams
+
+    return RulesJudgeParams

@@ -1,0 +1,187 @@
+"""``step-data``: make a STEP-CoT dataset from a recipe, export it for a trainer, report on it.
+
+    step-data recipes/data/stepcot.yaml [KEY.PATH=VALUE ...] [--resume | --overwrite]
+    step-data export DATASET --format qwen|llamafactory|parquet [--out DIR] [--part train|heldout]
+    step-data report DATASET [--tokenizer FOLDER_OR_HUB_ID]
+
+Exit codes as ``step-run``: 0 done, 1 aborted, 2 a user error (bad recipe or arguments), 130
+interrupted (what was written is kept; ``--resume`` continues).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, TextIO
+
+import pydantic
+
+from step_framework.cli import EXIT_EPISODE_FAILED, EXIT_INTERRUPTED, EXIT_OK, EXIT_USER_ERROR
+from step_framework.errors import RunAborted, UserError
+from step_framework.recipe import LoadedRecipe, validation_error
+
+from .params import DataRecipe
+
+COMMANDS = ("export", "report")
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:
+        raise UserError(message, hint="see step-data --help")
+
+
+def _run_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="step-data", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
+                     allow_abbrev=False)
+    parser.add_argument("recipe", help="data recipe YAML file (or: export, report)")
+    parser.add_argument("overrides", nargs="*", metavar="KEY.PATH=VALUE", help="override recipe values (YAML)")
+    parser.add_argument("--print-recipe", action="store_true", help="print the resolved recipe and exit")
+    folder = parser.add_mutually_exclusive_group()
+    folder.add_argument("--resume", action="store_true", help="continue a dataset folder, skipping finished episodes")
+    folder.add_argument("--overwrite", action="store_true", help="start an existing dataset folder again")
+    parser.add_argument("--fail-fast", action="store_true", help="stop at the first episode that raises")
+    parser.add_argument("-q", "--quiet", action="store_true", help="no progress display")
+    parser.add_argument("-p", dest="plugins", action="append", default=[], metavar="MODULE",
+                        help="load an extra plugin module")
+    return parser
+
+
+def validate_data(loaded: LoadedRecipe, registry: Any) -> None:
+    """Check the ``data:`` components and the planner before any episode runs."""
+    recipe = loaded.recipe
+    assert isinstance(recipe, DataRecipe)
+    planner = registry.get("planner", recipe.planner.type)
+    if not planner.privileged:
+        raise UserError(
+            f"{loaded.origin_of(('planner', 'type'))}: planner.type: step-data distils expert trajectories, but "
+            f"planner '{recipe.planner.type}' is not a privileged expert",
+            hint="use `planner: {type: expert}`",
+        )
+    d = recipe.data
+    named = [("teacher", ("data", "teacher"), d.teacher)]
+    if d.judge is not None:
+        named.append(("judge", ("data", "judge"), d.judge))
+    named += [("skill", ("data", "skills", str(i)), c) for i, c in enumerate(d.skills)]
+    for kind, path, config in named:
+        where = f"{loaded.origin_of(path + ('type',))}: {'.'.join(path)}.type: "
+        spec = registry.get(kind, config.type, where=where)
+        try:
+            spec.params.model_validate(config.params)
+        except pydantic.ValidationError as exc:
+            raise validation_error(exc, loaded.origins, str(loaded.source.resolve()), path + ("params",)) from None
+
+
+def make(argv: Sequence[str], out: TextIO, err: TextIO) -> int:
+    from step_framework.cli import format_metrics
+    from step_framework.runner import prepare, run_recipe
+
+    from .collect import DataCollector
+    from .dataset import assemble
+
+    args = _run_parser().parse_intermixed_args(argv)
+    plugins, loaded = prepare(args.recipe, args.overrides, args.plugins, model=DataRecipe)
+    validate_data(loaded, plugins.stages)
+    if args.print_recipe:
+        out.write(loaded.to_yaml())
+        return EXIT_OK
+    outcome = run_recipe(plugins, loaded, job=DataCollector, resume=args.resume, overwrite=args.overwrite,
+                         fail_fast=args.fail_fast, show_progress=not args.quiet, argv=["step-data", *argv])
+    recipe = loaded.recipe
+    assert isinstance(recipe, DataRecipe)
+    manifest = assemble(
+        outcome.run_dir, [r.episode_id for r in outcome.results], {r.episode_id: r for r in outcome.results},
+        heldout_fraction=recipe.data.heldout_fraction, seed=recipe.seed, shard_samples=recipe.data.shard_samples,
+        recipe=loaded.to_dict(), complete=not outcome.interrupted and outcome.failed_fast is None,
+    )
+    out.write(format_metrics(outcome.metrics) + "\n")
+    out.write(summary(manifest) + "\n")
+    out.write(f"dataset folder: {outcome.run_dir}\n")
+    if outcome.failed_fast is not None:
+        err.write(f"episode {outcome.failed_fast.episode_id} raised (--fail-fast):\n{outcome.failed_fast.error}")
+        return EXIT_EPISODE_FAILED
+    if outcome.interrupted:
+        err.write(f"interrupted: finished episodes are kept in {outcome.run_dir}; continue with --resume\n")
+        return EXIT_INTERRUPTED
+    return EXIT_OK
+
+
+def summary(manifest: dict[str, Any]) -> str:
+    """Samples kept per part and type, and Stream A's pass rate."""
+    lines = ["samples kept:"]
+    for part, counts in manifest["counts"].items():
+        total = sum(counts.values())
+        listed = ", ".join(f"{k} {v}" for k, v in counts.items()) or "none"
+        lines.append(f"  {part:8} {total:7d}  ({listed})")
+    made = manifest["candidates"].get("A/action", 0)
+    rejected = sum(manifest["rejections"].values())
+    if made:
+        lines.append(f"Stream A validation: {made - rejected}/{made} passed ({100 * (made - rejected) / made:.1f} %); "
+                     f"rejected by reason: {manifest['rejections'] or 'none'}")
+    return "\n".join(lines)
+
+
+def export(argv: Sequence[str], out: TextIO) -> int:
+    from .exporters import EXPORTERS
+
+    parser = _Parser(prog="step-data export", allow_abbrev=False,
+                     description="Write a dataset in the format a trainer reads.")
+    parser.add_argument("dataset", type=Path, help="dataset folder made by step-data")
+    parser.add_argument("--format", required=True, choices=sorted(EXPORTERS), help="target trainer format")
+    parser.add_argument("--out", type=Path, default=None, help="output folder (default DATASET/exports/FORMAT)")
+    parser.add_argument("--part", choices=["train", "heldout"], default=None, help="one part only (default both)")
+    args = parser.parse_args(argv)
+    _require_dataset(args.dataset)
+    report = EXPORTERS[args.format](args.dataset, args.out or args.dataset / "exports" / args.format, args.part)
+    out.write(f"{args.format}: {report.samples} samples -> {report.out}\n  {report.note}\n")
+    return EXIT_OK
+
+
+def report(argv: Sequence[str], out: TextIO) -> int:
+    from .stats import compute_stats, write_report
+
+    parser = _Parser(prog="step-data report", allow_abbrev=False,
+                     description="Statistics of a dataset shaped like the paper's Tab. 1 (Markdown and PNG).")
+    parser.add_argument("dataset", type=Path, help="dataset folder made by step-data")
+    parser.add_argument("--tokenizer", default=None, help="tokenizer folder or hub id for exact text token counts")
+    parser.add_argument("--out", type=Path, default=None, help="output folder (default: the dataset folder)")
+    args = parser.parse_args(argv)
+    _require_dataset(args.dataset)
+    markdown, chart = write_report(compute_stats(args.dataset, args.tokenizer), args.out or args.dataset)
+    out.write(f"wrote {markdown} and {chart}\n")
+    return EXIT_OK
+
+
+def _require_dataset(path: Path) -> None:
+    from .records import MANIFEST_FILE
+
+    if not (path / MANIFEST_FILE).is_file():
+        raise UserError(f"{path} is not a dataset folder (no {MANIFEST_FILE})",
+                        hint="name a folder made by `step-data RECIPE.yaml` (its run.out_dir)")
+
+
+def main(argv: Sequence[str] | None = None, out: TextIO | None = None, err: TextIO | None = None) -> int:
+    """Entry point of ``step-data``; returns the exit code."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    out = out or sys.stdout
+    err = err or sys.stderr
+    try:
+        if not argv:
+            raise UserError("no recipe given", hint="step-data RECIPE.yaml [KEY.PATH=VALUE ...]; see step-data --help")
+        if argv[0] == "export":
+            return export(argv[1:], out)
+        if argv[0] == "report":
+            return report(argv[1:], out)
+        return make(argv, out, err)
+    except UserError as exc:
+        err.write(f"error: {exc.message}\n")
+        if exc.hint:
+            err.write(f"  hint: {exc.hint}\n")
+        return EXIT_USER_ERROR
+    except RunAborted as exc:
+        err.write(f"error: {exc}\n")
+        return EXIT_EPISODE_FAILED
+    except KeyboardInterrupt:
+        err.write("interrupted\n")
+        return EXIT_INTERRUPTED
