@@ -219,8 +219,15 @@ STAGE_PROTOCOLS: dict[str, type] = {
 }
 
 
+#: The methods each data engine component kind must have (its protocols, which name the data
+#: engine's own records, live with it in ``step_plugins.data.components``).
+COMPONENT_METHODS: dict[str, tuple[str, ...]] = {"teacher": ("write",), "judge": ("judge",), "skill": ("generate",)}
+
+
 def protocol_methods(kind: str) -> list[str]:
-    """Names of the methods a stage of ``kind`` must have."""
+    """Names of the methods a stage (or data engine component) of ``kind`` must have."""
+    if kind in COMPONENT_METHODS:
+        return sorted(COMPONENT_METHODS[kind])
     proto = STAGE_PROTOCOLS[kind]
     return sorted(
         name

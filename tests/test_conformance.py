@@ -8,7 +8,8 @@ import pydantic
 import pytest
 
 from step_framework.plugins import load_plugins
-from step_framework.stages import STAGE_KINDS, protocol_methods
+from step_framework.registry import KINDS
+from step_framework.stages import protocol_methods
 
 PLUGINS = load_plugins()
 SPECS = list(PLUGINS.stages)
@@ -65,4 +66,4 @@ def test_stage_class_has_the_protocol_methods(spec):
 
 
 def test_kinds_are_known():
-    assert {spec.kind for spec in SPECS} <= set(STAGE_KINDS)
+    assert {spec.kind for spec in SPECS} <= set(KINDS)

@@ -49,6 +49,8 @@ _DIRECTION = re.compile("|".join(f"(?P<d{i}>\\b(?:{p})\\b)" for i, (p, _) in enu
 
 
 class RulesJudgeParams(BaseModel):
+    """Parameters of the `rules` judge."""
+
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     tolerance_deg: float = Field(

@@ -25,11 +25,11 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from step_framework.registry import StageRegistry
 from step_framework.stages import BuildContext
-from step_framework.types import BaseAction, Decision, Interaction
+from step_framework.types import Decision
 from step_plugins.vlm import backends
 from step_plugins.vlm.chat import ChatBackend
 from step_plugins.vlm.params import GenerationParams, OpenAIBackendParams, PromptParams, QwenVLBackendParams
-from step_plugins.vlm.prompts import Prompt, build_prompt
+from step_plugins.vlm.prompts import Prompt, build_prompt, format_decision
 
 from .components import PASS, TeacherText, Verdict
 from .keyframe import Keyframe, bearing_deg, sector
@@ -40,20 +40,6 @@ JUDGE_UNPARSED = "judge_unparsed"
 #: How much of the judge's answer a verdict keeps as its detail.
 DETAIL_CHARS = 300
 
-_INTERACTION_VERBS: dict[str, str] = {
-    Interaction.PICKUP.value: "pickup",
-    Interaction.PUT.value: "put",
-    Interaction.OPEN.value: "open",
-    Interaction.CLOSE.value: "close",
-    Interaction.TOGGLE_ON.value: "toggle_on",
-    Interaction.TOGGLE_OFF.value: "toggle_off",
-    Interaction.SLICE.value: "slice",
-}
-_BASE_WORDS: dict[str, str] = {
-    BaseAction.MOVE_AHEAD.value: "forward",
-    BaseAction.ROTATE_LEFT.value: "left",
-    BaseAction.ROTATE_RIGHT.value: "right",
-}
 _THINK = re.compile(r"^\s*<think>.*?</think>", re.DOTALL)
 _FIRST_WORD = re.compile(r"[A-Za-z]+")
 
@@ -104,25 +90,6 @@ class OpenAIJudgeParams(VLMJudgeParams, OpenAIBackendParams):
 
 
 # --------------------------------------------------------------------------- texts
-
-
-def answer_text(label: Decision, held: str | None = None) -> str:
-    """``label`` spelt as the planner prompt's action space spells it (``Marker 3``,
-    ``pickup Apple``, ``put Apple in Fridge``, ``forward``, ``stop``), which the planner's
-    parser reads back as ``label``; ``held`` names the object a ``put`` places."""
-    if label.kind == "marker":
-        return f"Marker {label.marker_id}"
-    if label.kind == "stop":
-        return "stop"
-    if label.kind == "base_action" and label.action in _BASE_WORDS:
-        return _BASE_WORDS[label.action]
-    if label.kind == "interaction" and label.action in _INTERACTION_VERBS:
-        verb = _INTERACTION_VERBS[label.action]
-        target = label.target or str(label.target_id)
-        if label.action == Interaction.PUT.value and held:
-            return f"put {held} in {target}"
-        return f"{verb} {target}"
-    return label.describe()
 
 
 def _held(keyframe: Keyframe) -> str | None:
@@ -223,7 +190,7 @@ TEACHER_SYSTEM = (
 def teacher_prompt(keyframe: Keyframe, label: Decision, prompt: Prompt) -> Prompt:
     """The teacher's chat for ``keyframe``: the planner's images and text, the oracle answer
     ``label`` and the ground-truth hints."""
-    answer = answer_text(label, _held(keyframe))
+    answer = format_decision(label, _held(keyframe))
     user = "\n".join(
         [
             "What the robot is shown (with the images above):",
@@ -262,7 +229,7 @@ def judge_prompt(keyframe: Keyframe, label: Decision, text: str, prompt: Prompt)
             "---",
             text.strip(),
             "---",
-            f"Correct action: {answer_text(label, _held(keyframe))}",
+            f"Correct action: {format_decision(label, _held(keyframe))}",
             "Ground-truth facts:",
             *[f"- {fact}" for fact in ground_truth_facts(keyframe, label)],
             "Is the candidate correct and grounded? Answer yes or no first.",

@@ -23,6 +23,10 @@ def step_register_stages(registry: StageRegistry) -> None:
         params=_rules_params(),
         summary="checks the text's claims (visible objects, directions, markers) against the ground truth",
     )
+    from . import model_teacher, skills  # pydantic params only: neither imports torch
+
+    model_teacher.register(registry)
+    skills.register(registry)
 
 
 def _rules_params() -> type:

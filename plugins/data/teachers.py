@@ -33,6 +33,17 @@ SECTOR_PHRASES: dict[str, str] = {
     "left": "to my left",
     "front-left": "to my front-left",
 }
+#: How the text names a direction on the map image.
+MAP_PHRASES: dict[str, str] = {
+    "up": "above", "up-right": "up and to the right of", "right": "to the right of",
+    "down-right": "down and to the right of", "down": "below", "down-left": "down and to the left of",
+    "left": "to the left of", "up-left": "up and to the left of",
+}
+#: How the text says each interaction ("so I ... it now").
+DOING: dict[str, str] = {
+    "pickup": "pick it up", "put": "put it there", "open": "open it", "close": "close it",
+    "toggle_on": "turn it on", "toggle_off": "turn it off", "slice": "slice it",
+}
 MAX_LISTED = 5
 
 
@@ -78,7 +89,7 @@ class TemplateTeacher:
             {c for c in truth.visible.values() if c not in structural},
             key=lambda c: (self._distance(k, c), c),
         )[:MAX_LISTED]
-        lines = [f"My subgoal is: {describe_subgoal(k.subgoal)}." if k.subgoal else ""]
+        lines = [f"My subgoal is: {describe_subgoal(k.subgoal).rstrip('.')}." if k.subgoal else ""]
         if truth.held:
             lines.append(f"I am holding the {truth.held}.")
         lines.append(f"In the view I see {_join(visible)}." if visible else "The view shows no objects, only the room itself.")
@@ -93,7 +104,7 @@ class TemplateTeacher:
             if on_map and k.rendered_map is not None:
                 direction = map_direction(k.rendered_map, (pose.x, pose.y), obj.center[:2])
                 if direction:
-                    lines.append(f"On the map it lies {direction} of the red arrow that marks me.")
+                    lines.append(f"On the map it lies {MAP_PHRASES[direction]} the red arrow that marks me.")
         elif target:
             lines.append(f"I have not found the {target} yet: it is neither in the view nor on the map.")
         lines.append(self._because(k, label, target, obj if known else None, where))
@@ -127,9 +138,8 @@ class TemplateTeacher:
                 return f"No marker leads the way I need, so I turn {turn} to face my goal."
             return f"No marker leads anywhere new, so I turn {turn} to look around."
         if label.kind == "interaction":
-            verb = format_decision(label, k.truth.held).split(" ")[0]
-            return f"It is in view and within reach, so I {verb.replace('_', ' ')} it now." if obj is not None else \
-                f"I can {verb.replace('_', ' ')} it from here."
+            doing = DOING[format_decision(label, k.truth.held).split(" ")[0]]
+            return f"It is in view and within reach, so I {doing} now." if obj is not None else f"I {doing} from here."
         if label.kind == "stop":
             return "I have arrived: what the subgoal asks for is right here, so this subgoal is done."
         return ""

@@ -12,7 +12,7 @@ name: stepcot
 description: >
   The expert on SAPIEN train with oracle segmentation, Set-of-Mark markers, the voxel map and the
   Annotated Semantic Map; the template teacher, the rule judge and the five Stream B skills.
-environment: {type: sapien, params: {split: train, episodes: 400}}
+environment: {type: sapien, params: {split: train}}
 task_decomposer: null
 local_planner: null
 planner: {type: expert}

@@ -31,14 +31,13 @@ from step_plugins.data.keyframe import Keyframe, Truth
 from step_plugins.data.model_teacher import (
     JUDGE_REJECTED,
     JUDGE_UNPARSED,
-    answer_text,
     ground_truth_facts,
     parse_verdict,
 )
 from step_plugins.vlm import backends
 from step_plugins.vlm.params import PromptParams
 from step_plugins.vlm.parser import parse_decision
-from step_plugins.vlm.prompts import build_prompt
+from step_plugins.vlm.prompts import build_prompt, format_decision
 
 VOCABULARY = Vocabulary(
     ("Floor", "Wall", "Apple", "Fridge", "Lamp", "Bread"),
@@ -137,16 +136,16 @@ def _images(content: list[dict]) -> list[Image.Image]:
     ids=lambda v: v.describe() if isinstance(v, Decision) else str(v),
 )
 def test_answer_text_reads_back_as_the_label(decision, held):
-    text = answer_text(decision, held)
+    text = format_decision(decision, held)
     reply = parse_decision(f"Thought: x.\nDecision: {text}", categories=VOCABULARY.categories)
     assert not reply.parse_failed and reply.decision == decision, text
 
 
 def test_answer_text_spells_the_prompt_action_space():
-    assert answer_text(MARKER_3) == "Marker 3"
+    assert format_decision(MARKER_3) == "Marker 3"
     put = Decision(kind="interaction", action="PutObject", target="Fridge")
-    assert answer_text(put, "Apple") == "put Apple in Fridge"
-    assert answer_text(Decision(kind="base_action", action="MoveAhead")) == "forward"
+    assert format_decision(put, "Apple") == "put Apple in Fridge"
+    assert format_decision(Decision(kind="base_action", action="MoveAhead")) == "forward"
 
 
 def test_ground_truth_facts():
