@@ -1,0 +1,191 @@
+"""step-data end to end on the real simulator: the samples, their prompts, validation, the folder.
+
+One small custom split (three short episodes) is distilled with the default recipe in this
+process; a second run with two workers is killed after its first episode and resumed, and must
+give byte-identical shards. No simulator mocks: SAPIEN renders on the CPU.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from step_plugins.data import cli, collect
+from step_plugins.data.records import IMAGE_TAG, read_manifest, read_samples, shard_paths, strip_image_tags
+from step_plugins.vlm.chat import Completion
+from step_plugins.vlm.params import GenerationParams
+from step_plugins.vlm.parser import parse_decision
+from step_plugins.vlm.planner import VLMPlanner
+
+ROOT = Path(__file__).resolve().parents[3]
+RECIPE = ROOT / "recipes" / "data" / "stepcot.yaml"
+BROKEN = ROOT / "tests" / "toy" / "broken_teacher.py"
+SMALL = [
+    "environment.params.split=custom",
+    "environment.params.seed_start=4242",
+    "environment.params.episodes=3",
+    "environment.params.rooms_max=2",
+    "environment.params.task_types=[objectnav, pick_and_place_simple, pick_heat_then_place_in_recep]",
+    "run.max_steps=400",
+]
+
+
+def _step_data(*args: str) -> tuple[int, str, str]:
+    out, err = io.StringIO(), io.StringIO()
+    code = cli.main([str(RECIPE), *SMALL, "-q", *args], out=out, err=err)
+    return code, out.getvalue(), err.getvalue()
+
+
+@pytest.fixture(scope="module")
+def cache(tmp_path_factory) -> Path:
+    return tmp_path_factory.mktemp("episodes")
+
+
+@pytest.fixture(scope="module")
+def made(tmp_path_factory, cache):
+    """The dataset of one in-process run, and the keyframes its samples were made from."""
+    folder = tmp_path_factory.mktemp("stepcot") / "d"
+    captured = []
+    original = collect.write_episode
+
+    def keep(maker, episode, keyframes, *rest):
+        captured.append((maker, list(keyframes)))
+        return original(maker, episode, keyframes, *rest)
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(collect, "write_episode", keep)
+    try:
+        code, out, err = _step_data(f"environment.params.episodes_dir={cache}", f"run.out_dir={folder}", "run.workers=1")
+    finally:
+        mp.undo()
+    assert code == 0, err
+    return folder, captured, out
+
+
+class RecordingBackend:
+    """A chat backend that keeps the prompts it is sent (the model is not the point here)."""
+
+    def __init__(self) -> None:
+        self.prompts = []
+
+    def complete(self, prompt, generation, seed):
+        self.prompts.append(prompt)
+        return Completion("Decision: stop", 1, 1, 0.0)
+
+    def close(self) -> None:
+        pass
+
+
+def test_streams_are_made_and_stream_a_passes_validation(made):
+    folder, _, out = made
+    manifest = read_manifest(folder)
+    samples = list(read_samples(folder))
+    assert manifest["samples"]["train"] + manifest["samples"]["heldout"] == len(samples)
+    assert manifest["episodes"].get("heldout") == 1 and manifest["episodes"].get("train") == 2
+    types = {s.type for s in samples}
+    assert {"action", "pose", "direction", "semantic", "topology", "breakdown"} <= types
+    made_a = manifest["candidates"]["A/action"]
+    kept_a = sum(1 for s in samples if s.stream == "A")
+    assert kept_a / made_a > 0.9, manifest["rejections"]
+    labels = {s.label["kind"] for s in samples if s.stream == "A"}
+    assert {"marker", "interaction", "stop"} <= labels, labels
+    assert "Stream A validation" in out
+
+
+def test_every_sample_has_one_tag_per_existing_image_and_a_consistent_answer(made):
+    folder, _, _ = made
+    for s in read_samples(folder):
+        assert s.tag_count() == len(s.images), s.id
+        _, leading = strip_image_tags(s.turn("user"))
+        assert leading == len(s.images) and IMAGE_TAG not in s.turn("assistant"), s.id
+        assert all((folder / image).is_file() for image in s.images), s.id
+        if s.stream == "A":
+            parsed = parse_decision(s.turn("assistant"), categories=[s.label.get("target") or "Apple"])
+            assert not parsed.parse_failed and parsed.decision.kind == s.label["kind"], s.id
+
+
+def test_a_stream_a_user_turn_is_exactly_what_the_qwen_vl_planner_sends(made):
+    folder, captured, _ = made
+    by_id = {s.id: s for s in read_samples(folder)}
+    checked = 0
+    for maker, keyframes in captured:
+        for keyframe in keyframes[:: max(1, len(keyframes) // 4)]:
+            sample = by_id.get(f"{keyframe.key()}/action")
+            if sample is None:
+                continue
+            backend = RecordingBackend()
+            VLMPlanner(backend, maker.config.prompt, GenerationParams()).decide(keyframe.planner_input)
+            sent = backend.prompts[0]
+            system = sent.messages[0]["content"][0]["text"]
+            user_text = next(p["text"] for p in sent.messages[1]["content"] if p["type"] == "text")
+            assert sample.turn("system") == system
+            assert strip_image_tags(sample.turn("user")) == (user_text, len(sent.images()))
+            for path, image in zip(sample.images, sent.images(), strict=True):
+                saved = cv2.cvtColor(cv2.imread(str(folder / path)), cv2.COLOR_BGR2RGB)
+                assert np.array_equal(saved, image), path
+            checked += 1
+    assert checked >= 4
+
+
+def test_killed_then_resumed_with_two_workers_gives_byte_identical_shards(made, cache, tmp_path):
+    folder, _, _ = made
+    other = tmp_path / "d2"
+    command = [sys.executable, "-m", "step_plugins.data.cli", str(RECIPE), *SMALL, "-q",
+               f"environment.params.episodes_dir={cache}", f"run.out_dir={other}", "run.workers=2"]
+    process = subprocess.Popen(command, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    results = other / "results.jsonl"
+    deadline = time.monotonic() + 600
+    while time.monotonic() < deadline and process.poll() is None:
+        if results.exists() and results.read_text().strip():
+            break
+        time.sleep(0.2)
+    os.killpg(process.pid, signal.SIGKILL)
+    process.wait()
+    done_before = len(results.read_text().splitlines()) if results.exists() else 0
+    assert done_before < 3, "the run ended before it could be killed"
+    code, _, err = _step_data(f"environment.params.episodes_dir={cache}", f"run.out_dir={other}", "run.workers=2",
+                              "--resume")
+    assert code == 0, err
+    assert len((other / "results.jsonl").read_text().splitlines()) == 3
+    mine, theirs = shard_paths(folder), shard_paths(other)
+    assert [p.name for p in mine] == [p.name for p in theirs]
+    for a, b in zip(mine, theirs):
+        assert a.read_bytes() == b.read_bytes(), a.name
+
+
+def test_a_teacher_that_names_the_wrong_marker_is_always_rejected(cache, tmp_path):
+    code, _, err = _step_data(f"environment.params.episodes_dir={cache}", f"run.out_dir={tmp_path / 'b'}",
+                              "run.episodes=1", "run.workers=1", "data.skills=[]", f"-p{BROKEN}",
+                              "data.teacher.type=wrong_marker")
+    assert code == 0, err
+    manifest = read_manifest(tmp_path / "b")
+    markers = manifest["candidates"]["A/action"]
+    assert markers > 0
+    assert manifest["samples"] == {"train": 0, "heldout": 0}
+    assert manifest["rejections"] == {"consistency": markers}
+
+
+@pytest.mark.parametrize(
+    ("override", "words"),
+    [
+        ("planner.type=heuristic", "not a privileged expert"),
+        ("data.teacher.type=tempalte", "data.teacher.type"),
+        ("data.lookahead=0", "data.lookahead"),
+        ("data.skills=[{type: pose, params: {every: 0}}]", "data.skills.0.params.every"),
+    ],
+)
+def test_recipe_mistakes_exit_2_naming_the_field(override, words):
+    out, err = io.StringIO(), io.StringIO()
+    code = cli.main([str(RECIPE), override, "--print-recipe"], out=out, err=err)
+    assert code == 2 and words in err.getvalue(), err.getvalue()
+    assert "Traceback" not in err.getvalue()
