@@ -126,7 +126,7 @@ def _construct_mapping(loader: _StrictLoader, node: yaml.MappingNode, deep: bool
 _StrictLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
 
 
-def _read_yaml(path: Path, asked_by: str) -> dict[str, Any]:
+def read_yaml(path: Path, asked_by: str) -> dict[str, Any]:
     if path.is_dir():
         raise UserError(f"{asked_by}{path} is a folder, not a recipe file", hint="name a .yaml file")
     if not path.is_file():
@@ -216,7 +216,7 @@ def _resolve_extends(
     if path in chain:
         cycle = " -> ".join(str(p) for p in (*chain, path))
         raise UserError(f"cyclic extends: {cycle}", hint="remove one of the extends: entries in that cycle")
-    data = _read_yaml(path, asked_by)
+    data = read_yaml(path, asked_by)
     parents = data.pop("extends", None)
     if parents is None:
         parents = []

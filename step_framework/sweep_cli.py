@@ -1,0 +1,110 @@
+"""``step-sweep``: run every cell of a sweep file, one ordinary run folder each.
+
+    step-sweep recipes/sweeps/tab3.yaml [KEY.PATH=VALUE ...] [--resume | --overwrite] [--dry-run]
+
+Overrides on the command line apply to every cell (e.g. ``run.episodes=24``). ``--resume`` skips
+finished cells and continues the unfinished one; ``--dry-run`` validates every cell and lists
+the run folders. Exit codes as ``step-run``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Sequence
+from typing import TextIO
+
+from .cli import EXIT_EPISODE_FAILED, EXIT_INTERRUPTED, EXIT_OK, EXIT_USER_ERROR, _sr_with_interval
+from .errors import RunAborted, UserError
+from .sweep import SWEEP_FILE, is_complete, load_sweep, write_plan
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:
+        raise UserError(message, hint="see step-sweep --help")
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="step-sweep", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
+                     allow_abbrev=False)
+    parser.add_argument("sweep", help="sweep YAML file")
+    parser.add_argument("overrides", nargs="*", metavar="KEY.PATH=VALUE", help="overrides for every cell")
+    folder = parser.add_mutually_exclusive_group()
+    folder.add_argument("--resume", action="store_true", help="skip finished cells, continue the unfinished one")
+    folder.add_argument("--overwrite", action="store_true", help="start every cell again")
+    parser.add_argument("--dry-run", action="store_true", help="validate every cell and list the run folders")
+    parser.add_argument("-q", "--quiet", action="store_true", help="no per-episode progress display")
+    return parser
+
+
+def _clock(seconds: float) -> str:
+    minutes, s = divmod(int(seconds), 60)
+    h, m = divmod(minutes, 60)
+    return f"{h}:{m:02d}:{s:02d}" if h else f"{m:02d}:{s:02d}"
+
+
+def sweep(argv: Sequence[str], out: TextIO, err: TextIO) -> int:
+    from .runner import prepare, run_recipe
+
+    args = _parser().parse_intermixed_args(argv)
+    spec, runs = load_sweep(args.sweep, args.overrides)
+    prepared = [(run, *prepare(run.recipe, run.overrides)) for run in runs]  # every cell validated first
+    out_dir = runs[0].run_dir.parent
+    if args.dry_run:
+        for run, _, loaded in prepared:
+            out.write(f"{run.run_dir}  ({loaded.recipe.name}, oracle: {', '.join(loaded.recipe.oracle) or 'none'})\n")
+        return EXIT_OK
+    if (out_dir / SWEEP_FILE).exists() and not (args.resume or args.overwrite):
+        raise UserError(f"sweep folder {out_dir} already holds a sweep",
+                        hint="continue it with --resume, or start again with --overwrite")
+    write_plan(spec, runs, out_dir)
+    started = time.monotonic()
+    episodes_done, cells_timed, time_spent = 0, 0, 0.0
+    for index, (run, plugins, loaded) in enumerate(prepared, 1):
+        header = f"[cell {index}/{len(runs)}] {run.label}"
+        if args.resume and is_complete(run.run_dir):
+            out.write(f"{header}: complete, skipped\n")
+            continue
+        cell_started = time.monotonic()
+        out.write(f"{header}: {loaded.recipe.name} -> {run.run_dir}\n")
+        out.flush()
+        outcome = run_recipe(plugins, loaded, resume=args.resume and run.run_dir.exists(), overwrite=args.overwrite,
+                             show_progress=not args.quiet, argv=["step-sweep", *argv])
+        spent = time.monotonic() - cell_started
+        episodes_done += len(outcome.results)
+        cells_timed += 1
+        time_spent += spent
+        left = len(runs) - index
+        eta = f", ETA {_clock(time_spent / cells_timed * left)}" if left else ""
+        out.write(f"{header}: SR {_sr_with_interval(outcome.metrics).strip()} over {len(outcome.results)} episodes "
+                  f"in {_clock(spent)}; sweep: {index}/{len(runs)} cells, {episodes_done} episodes, "
+                  f"elapsed {_clock(time.monotonic() - started)}{eta}\n")
+        out.flush()
+        if outcome.interrupted:
+            err.write(f"interrupted in {run.run_dir}: continue the sweep with --resume\n")
+            return EXIT_INTERRUPTED
+    out.write(f"sweep folder: {out_dir}  (step-report {out_dir})\n")
+    return EXIT_OK
+
+
+def main(argv: Sequence[str] | None = None, out: TextIO | None = None, err: TextIO | None = None) -> int:
+    """Entry point of ``step-sweep``; returns the exit code."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    out = out or sys.stdout
+    err = err or sys.stderr
+    try:
+        if not argv:
+            raise UserError("no sweep file given", hint="step-sweep SWEEP.yaml [KEY.PATH=VALUE ...]")
+        return sweep(argv, out, err)
+    except UserError as exc:
+        err.write(f"error: {exc.message}\n")
+        if exc.hint:
+            err.write(f"  hint: {exc.hint}\n")
+        return EXIT_USER_ERROR
+    except RunAborted as exc:
+        err.write(f"error: {exc}\n")
+        return EXIT_EPISODE_FAILED
+    except KeyboardInterrupt:
+        err.write("interrupted\n")
+        return EXIT_INTERRUPTED
