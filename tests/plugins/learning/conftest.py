@@ -10,6 +10,14 @@ from PIL import Image
 
 
 @pytest.fixture(scope="session")
+def tiny_base(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A tiny stock Qwen2.5-VL checkpoint."""
+    from step_plugins.vlm.tiny import build_tiny_qwen_vl
+
+    return build_tiny_qwen_vl(tmp_path_factory.mktemp("tiny_base") / "qwen_vl")
+
+
+@pytest.fixture(scope="session")
 def tiny_step(tmp_path_factory: pytest.TempPathFactory) -> Path:
     from step_plugins.learning.tiny import build_tiny_step
 
