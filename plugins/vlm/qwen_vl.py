@@ -1,7 +1,10 @@
 """Qwen2.5-VL through transformers: loading a checkpoint (hub id or folder) and generating.
 
 The checkpoint needs the usual files: ``config.json`` and weights, the tokenizer files, the
-image processor's config and a chat template. Images go through the Pillow-based
+image processor's config and a chat template. Either kind loads: a stock Qwen2.5-VL checkpoint
+(the map, when shown, is the turn's second image) or a STEP checkpoint (``step_dual_stream:
+true`` in ``config.json``, made by ``step-model init``), whose map image (``Prompt.map_image``)
+goes through the map stream of :mod:`step_plugins.learning.model`. Images go through the Pillow-based
 ``Qwen2VLImageProcessorPil`` (no torchvision); :class:`ImageOnlyQwenVLProcessor` is the stock
 processor without its video half, which would need torchvision.
 """
@@ -70,8 +73,36 @@ def chat_messages(prompt: Prompt) -> tuple[list[dict[str, Any]], list[Image.Imag
     return messages, images
 
 
+def is_step_checkpoint(model: str, local_files_only: bool = False) -> bool:
+    """Whether ``model`` (folder or hub id) is a STEP checkpoint (read from its ``config.json``)."""
+    from transformers import PretrainedConfig
+
+    config, _ = PretrainedConfig.get_config_dict(model, local_files_only=local_files_only)
+    return bool(config.get("step_dual_stream"))
+
+
+def step_chat_messages(prompt: Prompt) -> tuple[list[dict[str, Any]], list[Image.Image], list[Image.Image]]:
+    """The prompt for a STEP checkpoint: the map's part becomes ``{"type": "map"}``; views and maps."""
+    messages: list[dict[str, Any]] = []
+    views: list[Image.Image] = []
+    maps: list[Image.Image] = []
+    for message in prompt.messages:
+        parts = []
+        for part in message["content"]:
+            if part["type"] == "image" and prompt.map_image is not None and part["image"] is prompt.map_image:
+                parts.append({"type": "map"})
+                maps.append(to_pil(part["image"]))
+            elif part["type"] == "image":
+                parts.append({"type": "image"})
+                views.append(to_pil(part["image"]))
+            else:
+                parts.append({"type": "text", "text": part["text"]})
+        messages.append({"role": message["role"], "content": parts})
+    return messages, views, maps
+
+
 class QwenVLBackend:
-    """A loaded Qwen2.5-VL model and processor that answer prompts."""
+    """A loaded Qwen2.5-VL (stock or STEP) model and processor that answer prompts."""
 
     def __init__(self, params: QwenVLBackendParams) -> None:
         self.params = params
@@ -87,7 +118,13 @@ class QwenVLBackend:
                 kwargs["attn_implementation"] = params.attn_implementation
             if self.device.startswith("cuda"):
                 kwargs["device_map"] = self.device
-            self.model = Qwen2_5_VLForConditionalGeneration.from_pretrained(params.model, **kwargs)
+            self.step = is_step_checkpoint(params.model, params.local_files_only)
+            model_class: Any = Qwen2_5_VLForConditionalGeneration
+            if self.step:
+                from step_plugins.learning.model import StepQwenVLForConditionalGeneration
+
+                model_class = StepQwenVLForConditionalGeneration
+            self.model = model_class.from_pretrained(params.model, **kwargs)
         except (OSError, ValueError) as exc:
             raise UserError(
                 f"cannot load the Qwen2.5-VL checkpoint '{params.model}': {exc}",
@@ -127,10 +164,19 @@ class QwenVLBackend:
         return {int(i) for i in (ids if isinstance(ids, (list, tuple)) else [ids])}
 
     def __repr__(self) -> str:
-        return f"QwenVLBackend(model={self.params.model!r}, device={self.device!r}, dtype={self.dtype})"
+        kind = ", step" if self.step else ""
+        return f"QwenVLBackend(model={self.params.model!r}, device={self.device!r}, dtype={self.dtype}{kind})"
 
     def encode(self, prompt: Prompt) -> Any:
         """The model inputs for ``prompt`` (token ids, pixel values, grids) on the device."""
+        if self.step:
+            from step_plugins.learning.encode import encode_chat
+
+            messages, views, maps = step_chat_messages(prompt)
+            inputs = encode_chat(self.processor, messages, views, maps, self.model.config,
+                                 add_generation_prompt=True, images_kwargs=self._images_kwargs)
+            inputs.pop("labels")
+            return {k: v.to(self.model.device) for k, v in inputs.items()}
         messages, images = chat_messages(prompt)
         text = self.processor.apply_chat_template(messages, tokenize=False, add_generation_prompt=True)
         kwargs: dict[str, Any] = {"text": [text], "return_tensors": "pt"}

@@ -68,7 +68,8 @@ def test_console_script_is_wired(tmp_path):
     if not script.exists():
         pytest.skip("step-model is not installed in this environment (pip install -e .)")
     proc = subprocess.run(
-        [str(script), "init", "--base", str(tmp_path / "missing"), "--out", str(tmp_path / "o")],
+        [str(script), "init", "--base", str(tmp_path / "missing")],  # no --out: argparse's error, fast
         capture_output=True, text=True, timeout=120,
     )
-    assert proc.returncode == 2 and "error:" in proc.stderr and "Traceback" not in proc.stderr
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert "error: the following arguments are required: --out" in proc.stderr
