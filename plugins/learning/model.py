@@ -270,6 +270,31 @@ class StepQwenVLForConditionalGeneration(Qwen2_5_VLForConditionalGeneration):
         return inputs
 
 
+#: The parts of a STEP model a freeze policy names, each a parameter-name prefix of
+#: ``StepQwenVLForConditionalGeneration`` (``view_projector`` and ``map_projector`` are carved out of
+#: their encoders; ``llm`` is the language model and ``lm_head``). The paper trains ``llm``, both
+#: projectors and the boundary embeddings and freezes both encoders.
+PART_PREFIXES: dict[str, tuple[str, ...]] = {
+    "view_projector": ("model.visual.merger.",),
+    "map_projector": ("model.map_visual.merger.",),
+    "view_encoder": ("model.visual.",),
+    "map_encoder": ("model.map_visual.",),
+    "boundary": ("model.step_boundary.",),
+    "llm": ("model.language_model.", "lm_head."),
+}
+
+
+def model_parts(model: nn.Module) -> dict[str, list[tuple[str, nn.Parameter]]]:
+    """Every parameter of a STEP model in exactly one part of :data:`PART_PREFIXES` (first match)."""
+    parts: dict[str, list[tuple[str, nn.Parameter]]] = {name: [] for name in PART_PREFIXES}
+    for name, parameter in model.named_parameters():
+        part = next((p for p, prefixes in PART_PREFIXES.items() if name.startswith(prefixes)), None)
+        if part is None:
+            raise ValueError(f"parameter '{name}' belongs to no part of the STEP model")
+        parts[part].append((name, parameter))
+    return parts
+
+
 #: Weights on disk use Qwen's hub layout (``visual.*``, ``model.layers.*``), the layout
 #: transformers writes and reads for Qwen2.5-VL; the STEP class gets the same renaming, with
 #: its own modules (``model.map_visual``, ``model.step_boundary``) kept as they are.

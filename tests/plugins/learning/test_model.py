@@ -155,3 +155,15 @@ def test_map_tokens_without_map_pixels_are_an_error(step_model, step_processor, 
     inputs.pop("map_pixel_values")
     with pytest.raises(ValueError, match="no map_pixel_values"):
         step_model(**inputs)
+
+
+def test_model_parts_cover_every_parameter_once(step_model):
+    from step_plugins.learning.model import model_parts
+
+    parts = model_parts(step_model)
+    names = [name for members in parts.values() for name, _ in members]
+    assert len(names) == len(set(names)) == len(list(step_model.named_parameters()))
+    assert all(parts[k] for k in parts)
+    assert all(".merger." in n for n, _ in parts["map_projector"] + parts["view_projector"])
+    assert not any(".merger." in n for n, _ in parts["map_encoder"] + parts["view_encoder"])
+    assert [n for n, _ in parts["boundary"]] == ["model.step_boundary.weight"]
