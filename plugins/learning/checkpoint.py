@@ -92,7 +92,9 @@ def init_step_checkpoint(base: str | Path, out: Path, local_files_only: bool = T
                         hint="the base folder needs tokenizer files and a processor config") from exc
     tokenizer = processor.tokenizer
     seeds = [tokenizer.encode(word, add_special_tokens=False) for word in BOUNDARY_SEEDS]
-    tokenizer.add_special_tokens({"additional_special_tokens": [*BOUNDARY_TOKENS, MAP_TOKEN]})
+    tokenizer.add_special_tokens(
+        {"extra_special_tokens": [*BOUNDARY_TOKENS, MAP_TOKEN]}, replace_extra_special_tokens=False
+    )
     boundary_ids = [tokenizer.convert_tokens_to_ids(t) for t in BOUNDARY_TOKENS]
     map_id = tokenizer.convert_tokens_to_ids(MAP_TOKEN)
 

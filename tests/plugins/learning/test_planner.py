@@ -80,3 +80,20 @@ def test_scripted_step_checkpoint_answers_through_generate(scripted_step):
         assert reply.decision.kind == "base_action" and not reply.parse_failed
     finally:
         planner.close()
+
+
+def test_text_only_prompts_work_on_a_step_checkpoint(tiny_step):
+    """The decomposer sends text-only prompts to the planner's backend."""
+    from step_plugins.vlm.params import GenerationParams
+    from step_plugins.vlm.prompts import text_prompt
+
+    planner = _planner(tiny_step)
+    try:
+        prompt = text_prompt("You break tasks into subgoals.", "Put an apple in the fridge.")
+        inputs = planner.backend.encode(prompt)
+        assert not {"pixel_values", "map_pixel_values"} & set(inputs)
+        assert int((inputs["input_ids"] == planner.backend.model.config.boundary_token_ids[0]).sum()) == 1
+        completion = planner.backend.complete(prompt, GenerationParams(max_new_tokens=4), seed=0)
+        assert 1 <= completion.tokens_out <= 4
+    finally:
+        planner.close()
