@@ -33,6 +33,8 @@ from transformers import AutoConfig, Qwen2_5_VLConfig, Qwen2_5_VLForConditionalG
 from transformers.models.qwen2_5_vl.modeling_qwen2_5_vl import (
     Qwen2_5_VisionTransformerPretrainedModel,
     Qwen2_5_VLModel,
+    Qwen2_5_VLPreTrainedModel,
+    Qwen2_5_VLTextModel,
 )
 
 #: The added special tokens, in the order of ``StepQwenVLConfig.boundary_token_ids``.
@@ -70,7 +72,10 @@ class StepQwenVLModel(Qwen2_5_VLModel):
     config: StepQwenVLConfig
 
     def __init__(self, config: StepQwenVLConfig) -> None:
-        super().__init__(config)
+        Qwen2_5_VLPreTrainedModel.__init__(self, config)  # the stock modules, built once, as the stock class does
+        self.visual = Qwen2_5_VisionTransformerPretrainedModel._from_config(config.vision_config)
+        self.language_model = Qwen2_5_VLTextModel._from_config(config.text_config)
+        self.rope_deltas = None
         self.map_visual = Qwen2_5_VisionTransformerPretrainedModel._from_config(config.vision_config)
         self.step_boundary = nn.Embedding(len(BOUNDARY_TOKENS), config.text_config.hidden_size)
         self.post_init()
@@ -206,8 +211,9 @@ class StepQwenVLForConditionalGeneration(Qwen2_5_VLForConditionalGeneration):
     config: StepQwenVLConfig
 
     def __init__(self, config: StepQwenVLConfig) -> None:
-        super().__init__(config)
+        Qwen2_5_VLPreTrainedModel.__init__(self, config)  # not the parent's: it would build a stock model
         self.model = StepQwenVLModel(config)
+        self.lm_head = nn.Linear(config.text_config.hidden_size, config.text_config.vocab_size, bias=False)
         self.post_init()
 
     def forward(  # type: ignore[override]
