@@ -167,3 +167,14 @@ def test_model_parts_cover_every_parameter_once(step_model):
     assert all(".merger." in n for n, _ in parts["map_projector"] + parts["view_projector"])
     assert not any(".merger." in n for n, _ in parts["map_encoder"] + parts["view_encoder"])
     assert [n for n, _ in parts["boundary"]] == ["model.step_boundary.weight"]
+
+
+def test_loss_reaches_the_boundary_rows_and_both_projectors(tiny_step, step_processor, dataset_dir, stream_a):
+    model = StepQwenVLForConditionalGeneration.from_pretrained(tiny_step).train()
+    encoded = encode_sample(stream_a, dataset_dir, step_processor, model.config)
+    model(**encoded).loss.backward()
+    assert (model.model.step_boundary.weight.grad.abs().sum(dim=1) > 0).all()
+    for merger in (model.model.map_visual.merger, model.model.visual.merger):
+        assert merger.mlp[0].weight.grad.abs().sum() > 0
+    embed_grad = model.get_input_embeddings().weight.grad
+    assert (embed_grad[model.config.boundary_token_ids] == 0).all()  # boundary rows live in step_boundary
