@@ -4,9 +4,11 @@ The checkpoint needs the usual files: ``config.json`` and weights, the tokenizer
 image processor's config and a chat template. Either kind loads: a stock Qwen2.5-VL checkpoint
 (the map, when shown, is the turn's second image) or a STEP checkpoint (``step_dual_stream:
 true`` in ``config.json``, made by ``step-model init``), whose map image (``Prompt.map_image``)
-goes through the map stream of :mod:`step_plugins.learning.model`. Images go through the Pillow-based
-``Qwen2VLImageProcessorPil`` (no torchvision); :class:`ImageOnlyQwenVLProcessor` is the stock
-processor without its video half, which would need torchvision.
+goes through the map stream of :mod:`step_plugins.learning.model`.
+
+Images go through the Pillow-based ``Qwen2VLImageProcessorPil`` (no torchvision);
+:class:`ImageOnlyQwenVLProcessor` is the stock processor without its video half, which would
+need torchvision.
 """
 
 from __future__ import annotations
