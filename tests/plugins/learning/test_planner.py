@@ -97,3 +97,34 @@ def test_text_only_prompts_work_on_a_step_checkpoint(tiny_step):
         assert 1 <= completion.tokens_out <= 4
     finally:
         planner.close()
+
+
+def test_training_inputs_equal_what_the_planner_sends(tiny_step, tmp_path):
+    """A canonical sample made from a planner prompt (as the data engine makes it) encodes to the
+    prompt the planner sends, then the answer: training and inference see the same tokens and pixels."""
+    from step_plugins.data.records import user_content
+    from step_plugins.data.samples import save_png
+    from step_plugins.learning.encode import IGNORE_INDEX, encode_sample
+
+    planner = _planner(tiny_step)
+    try:
+        prompt = build_prompt(_planner_input(), PromptParams())
+        for name, image in (("view", prompt.view_image), ("map", prompt.map_image)):
+            save_png(tmp_path / f"images/ep-0/t0000-g00-{name}.png", image)
+        user_text = next(p["text"] for p in prompt.messages[1]["content"] if p["type"] == "text")
+        sample = {
+            "id": "s", "stream": "A", "type": "action", "episode_id": "ep-0", "scene_id": "x", "task_type": "t",
+            "step": 0, "subgoal_index": 0, "images": [f"images/ep-0/t0000-g00-{n}.png" for n in ("view", "map")],
+            "messages": [{"role": "system", "content": prompt.messages[0]["content"][0]["text"]},
+                         {"role": "user", "content": user_content(user_text, 2)},
+                         {"role": "assistant", "content": "Thought: go.\nDecision: forward"}],
+        }
+        backend = planner.backend
+        trained = encode_sample(sample, tmp_path, backend.processor, backend.model.config)
+        sent = backend.encode(prompt)
+        start = int((trained["labels"][0] != IGNORE_INDEX).nonzero()[0, 0])
+        assert torch.equal(trained["input_ids"][0, :start], sent["input_ids"][0])
+        for key in ("pixel_values", "image_grid_thw", "map_pixel_values", "map_grid_thw"):
+            assert torch.equal(trained[key], sent[key]), key
+    finally:
+        planner.close()
