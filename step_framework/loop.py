@@ -4,6 +4,18 @@ Per decision step: segment the view, update the map, draw markers, render the ma
 planner, then execute its decision — a marker or a mapped category through the local planner
 (re-planning after every low-level move), a base action or an interaction directly. Every
 low-level action is followed by segmentation and a map update so the map stays current.
+
+Besides the counters of :class:`EpisodeResult`, the loop leaves in ``result.extra``:
+
+* ``failures``: how often each :class:`FailureCode` occurred, by its value (a failed low-level
+  action counts its environment's code, :attr:`FailureCode.OTHER` when none was given; a
+  decision the local planner could not carry out counts its own code), e.g.
+  ``{"not_visible": 3, "unreachable": 1}``;
+* ``subgoal_index``: how many subgoals were finished when the episode ended, and ``subgoals``
+  how many the decomposer gave (both 0 without a decomposer).
+
+``step-report`` derives each failed episode's failure mode from these (see
+:mod:`step_framework.report.failures`).
 """
 
 from __future__ import annotations
@@ -111,6 +123,12 @@ class _Perception:
     semantic_map: SemanticMap | None = None
 
 
+def _count_failure(r: EpisodeResult, code: FailureCode) -> None:
+    """Count one occurrence of ``code`` in ``r.extra["failures"]`` (see the module doc)."""
+    counts = r.extra.setdefault("failures", {})
+    counts[code.value] = counts.get(code.value, 0) + 1
+
+
 class EpisodeRunner:
     """Runs one episode with a fixed set of stages and reports its :class:`EpisodeResult`."""
 
@@ -145,6 +163,7 @@ class EpisodeRunner:
         r.path_length_m += math.hypot(after.x - before.x, after.y - before.y)
         if not observation.last_action_success:
             r.failed_actions += 1
+            _count_failure(r, observation.last_action_failure or FailureCode.OTHER)
         self.hook.step_after_action(run=self.run, episode=episode, action=action, observation=observation)
         if r.failed_actions >= self.limits.max_failed_actions:
             raise EpisodeAborted("max_failed_actions")
@@ -164,10 +183,12 @@ class EpisodeRunner:
             if plan.status == "reached":
                 return now, SUCCEEDED
             if plan.status == "unreachable":
+                _count_failure(r, FailureCode.UNREACHABLE)
                 return now, Outcome(FailureCode.UNREACHABLE, plan.message or "goal unreachable on the current map")
             if not plan.action:
                 raise RuntimeError(f"local planner {type(local).__name__} answered 'move' without an action")
             now = self._act(episode, Action(plan.action), now, r)
+        _count_failure(r, FailureCode.NOT_REACHED)
         return now, Outcome(FailureCode.NOT_REACHED, f"goal not reached after {self.limits.max_local_steps} moves")
 
     def _interaction_action(self, decision: Decision, now: _Perception) -> Action:
@@ -191,6 +212,7 @@ class EpisodeRunner:
         """Execute a non-stop decision; returns the new perception and how it went."""
         if decision.kind == "marker":
             if markers is None or decision.marker_id not in markers.markers:
+                _count_failure(r, FailureCode.MARKER_NOT_IN_VIEW)
                 return now, Outcome(FailureCode.MARKER_NOT_IN_VIEW, f"marker {decision.marker_id} is not on the current view")
             x, y, _ = markers.world_point(int(decision.marker_id))
             return self._navigate(episode, NavigationGoal(point=(x, y)), now, r)
@@ -254,6 +276,7 @@ class EpisodeRunner:
         )
         seen_by_planner = s.view("planner", episode)
         index = 0
+        r.extra.update(failures={}, subgoal_index=index, subgoals=len(subgoals))
         self.hook.step_episode_start(run=self.run, episode=episode, observation=observation)
         now = self._perceive(observation)
         outcome = SUCCEEDED
@@ -307,5 +330,6 @@ class EpisodeRunner:
                 now, outcome = self._execute(episode, decision, markers, now, r)
             if ends_subgoal(subgoal, decision, outcome.succeeded):
                 index += 1
+                r.extra["subgoal_index"] = min(index, len(subgoals))
                 if index >= len(subgoals):
                     return "stop" if decision.kind == "stop" else "subgoals_done"

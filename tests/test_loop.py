@@ -154,3 +154,29 @@ def test_an_observer_error_at_episode_end_is_recorded_in_the_result(tmp_path):
                                     "step_after_action": lambda **k: None, "step_episode_end": Broken.step_episode_end})
     result = runner.run_episode(episode)
     assert "recorder disk full" in result.error and result.success is False
+
+
+def test_failure_codes_and_the_subgoal_reached_are_counted_in_extra(tmp_path):
+    """``extra["failures"]`` counts each code seen; ``subgoal_index``/``subgoals`` say how far it got."""
+    planner = Scripted([Decision(kind="marker", marker_id=4), Decision(kind="base_action", action="LookUp"),
+                        Decision(kind="base_action", action="LookUp"), Decision(kind="stop")]
+                       + [Decision(kind="base_action", action="RotateLeft")] * 9)
+    runner, episode = _runner(planner, tmp_path, limits=Limits(max_steps=4), decomposer=TwoSubgoals())
+    result = runner.run_episode(episode)
+    assert result.extra["failures"] == {"marker_not_in_view": 1, planner.failures[2].value: 2}
+    assert result.stop_reason in ("max_steps", "max_decisions")
+    assert (result.extra["subgoal_index"], result.extra["subgoals"]) == (1, 2)
+
+
+def test_a_run_without_failures_records_an_empty_count(tmp_path):
+    runner, episode = _runner(Scripted([Decision(kind="stop")]), tmp_path)
+    result = runner.run_episode(episode)
+    assert result.extra == {"failures": {}, "subgoal_index": 0, "subgoals": 0}
+
+
+def test_the_local_planner_s_failures_are_counted(tmp_path):
+    planner = Scripted([Decision(kind="navigate", target="Goal")])
+    runner, episode = _runner(planner, tmp_path, limits=Limits(max_local_steps=3))
+    runner.stages.local_planner = Spinner()
+    runner.stages.mapper = FakeMapper()
+    assert runner.run_episode(episode).extra["failures"] == {"not_reached": 1}

@@ -36,7 +36,7 @@ def test_observer_hooks_fire_in_order(toy_recipe, tmp_path, monkeypatch):
     assert len(decisions) == outcome.results[0].planner_calls
     assert len(actions) == outcome.results[0].steps
     assert decisions[-1]["decision"] == "stop"
-    assert all(r.extra == {"observed": True} for r in outcome.results)
+    assert all(r.extra["observed"] is True for r in outcome.results)
     assert events[-1]["episodes"] == 2
 
 
