@@ -1,4 +1,4 @@
-"""pyproject.toml lists every plugin package and wires every plugin module to an entry point."""
+"""pyproject.toml lists every plugin package (and the core's sub-packages) and wires every plugin module to an entry point."""
 
 from __future__ import annotations
 
@@ -16,9 +16,10 @@ def test_every_plugin_folder_is_a_listed_package():
         for p in plugins.rglob("__init__.py")
         if p.parent != plugins
     }
+    core = {f"step_framework.{p.parent.name}" for p in (ROOT / "step_framework").glob("*/__init__.py")}
     listed = set(PROJECT["tool"]["setuptools"]["packages"])
-    assert folders <= listed, f"add {sorted(folders - listed)} to [tool.setuptools] packages"
-    assert listed - {"step_framework", "step_plugins"} <= folders
+    assert folders | core <= listed, f"add {sorted((folders | core) - listed)} to [tool.setuptools] packages"
+    assert listed - {"step_framework", "step_plugins"} <= folders | core
 
 
 def test_every_plugin_module_has_an_entry_point():

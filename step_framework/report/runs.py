@@ -1,0 +1,125 @@
+"""Reading run folders (and sweeps of them) for ``step-report``.
+
+A *run folder* holds ``metrics.json`` (see :mod:`step_framework.run_folder`); a *sweep* is a
+folder whose sub-folders are run folders. Inputs may be either, or globs of them. Runs keep the
+order they were given in; a sweep's runs come in the order of their folder names.
+"""
+
+from __future__ import annotations
+
+import glob
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from ..errors import UserError
+from ..run_folder import METRICS_FILE, RECIPE_FILE, RESULTS_FILE
+from ..types import EpisodeResult
+
+
+@dataclass
+class Run:
+    """One run folder as the report reads it.
+
+    Attributes:
+        path: the folder.
+        name: the recipe's name (the folder's name when the recipe has none).
+        split: the environment's ``split`` parameter ('' when it has none).
+        seed: the recipe's seed.
+        oracle: the oracle settings the run used (``metrics.json``'s ``oracle``).
+        metrics: ``metrics.json`` as written.
+        results: the episodes of ``results.jsonl`` (a torn line is skipped).
+    """
+
+    path: Path
+    name: str
+    split: str
+    seed: int
+    oracle: tuple[str, ...]
+    metrics: dict[str, Any]
+    results: list[EpisodeResult] = field(default_factory=list)
+
+    @property
+    def complete(self) -> bool:
+        return bool(self.metrics.get("complete", True))
+
+    @property
+    def oracle_text(self) -> str:
+        return ", ".join(self.oracle) or "none"
+
+
+def _read_run(folder: Path) -> Run:
+    metrics_path = folder / METRICS_FILE
+    try:
+        metrics = json.loads(metrics_path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise UserError(f"{folder}: not a run folder (no {METRICS_FILE})",
+                        hint="give run folders written by step-run, or a folder of them") from None
+    except (OSError, ValueError) as exc:
+        raise UserError(f"{metrics_path}: unreadable ({exc})", hint="rerun or resume that run") from None
+    if not isinstance(metrics, dict) or "sr" not in metrics:
+        raise UserError(f"{metrics_path}: not a metrics file (no 'sr')", hint="give run folders written by step-run")
+    recipe: dict[str, Any] = {}
+    recipe_path = folder / RECIPE_FILE
+    if recipe_path.exists():
+        try:
+            recipe = yaml.safe_load(recipe_path.read_text(encoding="utf-8")) or {}
+        except yaml.YAMLError as exc:
+            raise UserError(f"{recipe_path}: unreadable YAML ({exc})") from None
+    env_params = (recipe.get("environment") or {}).get("params") or {}
+    oracle = metrics.get("oracle", recipe.get("oracle")) or []
+    results = []
+    results_path = folder / RESULTS_FILE
+    if results_path.exists():
+        for line in results_path.read_text(encoding="utf-8").splitlines():
+            try:
+                results.append(EpisodeResult.from_dict(json.loads(line)))
+            except (ValueError, TypeError, AttributeError):
+                continue  # a torn last line
+    return Run(
+        path=folder,
+        name=str(recipe.get("name") or folder.name),
+        split=str(env_params.get("split") or ""),
+        seed=int(recipe.get("seed") or 0),
+        oracle=tuple(str(o) for o in oracle),
+        metrics=metrics,
+        results=results,
+    )
+
+
+def _looks_like_run(folder: Path) -> bool:
+    return any((folder / name).exists() for name in (METRICS_FILE, RECIPE_FILE, RESULTS_FILE))
+
+
+def find_run_folders(inputs: list[str | Path]) -> list[Path]:
+    """The run folders named by ``inputs`` (folders, sweeps or globs), in order, each once.
+
+    Raises :class:`UserError` naming the path when an input matches nothing, or names a folder
+    that is neither a run folder nor holds any."""
+    found: list[Path] = []
+    for raw in inputs:
+        text = str(raw)
+        matches = sorted(glob.glob(text)) if glob.has_magic(text) else [text]
+        if not matches:
+            raise UserError(f"{text}: matches no folder", hint="give run folders, a sweep folder, or a glob of them")
+        for match in matches:
+            path = Path(match)
+            if not path.is_dir():
+                raise UserError(f"{path}: no such folder", hint="give run folders, a sweep folder, or a glob of them")
+            if _looks_like_run(path):
+                found.append(path)
+                continue
+            cells = [sub for sub in sorted(path.iterdir()) if sub.is_dir() and _looks_like_run(sub)]
+            if not cells:
+                raise UserError(f"{path}: no run folder found (no {METRICS_FILE} in it or its sub-folders)",
+                                hint="give run folders written by step-run, or a folder of them")
+            found.extend(cells)
+    return list(dict.fromkeys(p.resolve() for p in found))
+
+
+def load_runs(inputs: list[str | Path]) -> list[Run]:
+    """Every run named by ``inputs`` (see :func:`find_run_folders`), read."""
+    return [_read_run(folder) for folder in find_run_folders(inputs)]
