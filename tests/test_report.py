@@ -260,3 +260,12 @@ def test_a_bad_path_exits_2_naming_it_without_a_traceback(tmp_path, capsys, case
     assert main([arg, "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: ") and arg in err and "Traceback" not in err
+
+
+def test_docs_list_every_failure_mode_and_rule():
+    text = (ROOT / "docs" / "results.md").read_text(encoding="utf-8")
+    section = text[text.index("## Failure modes"):]
+    assert all(f"| {mode} |" in section for mode in fm.MODES)
+    rules = [line for line in section.splitlines() if line.startswith("| ") and line[2].isdigit()]
+    documented = [line for line in fm.__doc__.splitlines() if line[:3].strip().isdigit()]
+    assert len(rules) == len(documented) == 10
