@@ -160,46 +160,57 @@ def test_rule_1_an_error_is_an_error_before_anything_else():
     assert fm.failure_mode(_failed("stop", error="boom")) == fm.ERROR
 
 
-def test_rule_2_a_navigation_episode_that_stopped_short_is_an_object_search_failure():
-    assert fm.failure_mode(_failed("stop", {"blocked": 4}, shortest_path_m=3.0)) == fm.SEARCH
+def test_rule_2_finishing_after_many_failures_is_the_largest_failure_group():
+    """The planner gave its subgoals up: 51 failures on 269 calls (a real valid_unseen episode)."""
+    gave_up = _failed("stop", {"not_reached": 1, "unreachable": 46, "not_held": 4}, planner_calls=269)
+    assert fm.failure_mode(gave_up) == fm.NAVIGATION
+    assert fm.failure_mode(_failed("subgoals_done", {"not_visible": 3}, planner_calls=30)) == fm.INTERACTION
+    assert fm.failure_mode(_failed("stop", {"blocked": 3}, planner_calls=31)) == fm.MISALIGNMENT  # under 10 %
+    assert fm.failure_mode(_failed("stop", {"blocked": 2}, planner_calls=5)) == fm.MISALIGNMENT  # under 3
+    assert fm.failure_mode(_failed("stop", {"unreachable": 9}, planner_calls=20, shortest_path_m=3.0)) == fm.NAVIGATION
 
 
-def test_rule_3_finishing_every_subgoal_without_the_goal_is_instruction_misalignment():
+def test_rule_3_a_navigation_episode_that_stopped_short_is_an_object_search_failure():
+    assert fm.failure_mode(_failed("stop", {"blocked": 4}, planner_calls=50, shortest_path_m=3.0)) == fm.SEARCH
+    assert fm.failure_mode(_failed("stop", shortest_path_m=3.0)) == fm.SEARCH
+
+
+def test_rule_4_finishing_every_subgoal_without_the_goal_is_instruction_misalignment():
     for reason in ("stop", "subgoals_done"):
-        assert fm.failure_mode(_failed(reason, {"not_visible": 9})) == fm.MISALIGNMENT
+        assert fm.failure_mode(_failed(reason, {"not_visible": 2}, planner_calls=40)) == fm.MISALIGNMENT
         assert fm.failure_mode(_failed(reason)) == fm.MISALIGNMENT  # older records too
 
 
-def test_rule_4_an_older_record_out_of_steps_is_only_a_step_limit():
+def test_rule_5_an_older_record_out_of_steps_is_only_a_step_limit():
     assert fm.failure_mode(_failed("max_steps")) == fm.LIMIT
     assert fm.failure_mode(_failed("max_decisions")) == fm.LIMIT
 
 
-def test_rule_5_an_older_record_that_hit_the_failure_limit_is_unknown():
+def test_rule_6_an_older_record_that_hit_the_failure_limit_is_unknown():
     assert fm.failure_mode(_failed("max_failed_actions", failed_actions=10)) == fm.UNKNOWN
 
 
-def test_rule_6_mostly_no_target_is_a_segmentation_failure_unless_segmentation_was_exact():
+def test_rule_7_mostly_no_target_is_a_segmentation_failure_unless_segmentation_was_exact():
     record = _failed("max_failed_actions", {"no_target": 6, "not_visible": 4})
     assert fm.failure_mode(record) == fm.SEGMENTATION
     assert fm.failure_mode(record, oracle_segmentation=True) == fm.INTERACTION
 
 
-def test_rule_7_mostly_interaction_codes_is_an_interaction_failure():
+def test_rule_8_mostly_interaction_codes_is_an_interaction_failure():
     record = _failed("max_failed_actions", {"not_visible": 3, "out_of_reach": 3, "blocked": 4, "no_target": 1})
     assert fm.failure_mode(record) == fm.INTERACTION
 
 
-def test_rule_8_mostly_navigation_codes_is_a_navigation_failure():
+def test_rule_9_mostly_navigation_codes_is_a_navigation_failure():
     record = _failed("max_steps", {"blocked": 5, "unreachable": 2, "not_visible": 3})
     assert fm.failure_mode(record) == fm.NAVIGATION
 
 
-def test_rule_9_out_of_steps_without_any_failure_is_an_object_search_failure():
+def test_rule_10_out_of_steps_without_any_failure_is_an_object_search_failure():
     assert fm.failure_mode(_failed("max_steps", {})) == fm.SEARCH
 
 
-def test_rule_10_anything_else_is_unknown():
+def test_rule_11_anything_else_is_unknown():
     assert fm.failure_mode(_failed("max_failed_actions", {})) == fm.UNKNOWN
 
 
@@ -268,4 +279,25 @@ def test_docs_list_every_failure_mode_and_rule():
     assert all(f"| {mode} |" in section for mode in fm.MODES)
     rules = [line for line in section.splitlines() if line.startswith("| ") and line[2].isdigit()]
     documented = [line for line in fm.__doc__.splitlines() if line[:3].strip().isdigit()]
-    assert len(rules) == len(documented) == 10
+    assert len(rules) == len(documented) == 11
+
+
+def test_objectnav_rooms_script_rebuilds_the_target_s_room_from_the_split_record():
+    """scripts/objectnav_rooms.py (the --rooms file for sapien runs) finds the room the task's
+    target stands in, from the seeds a split record keeps."""
+    import importlib.util
+
+    from step_plugins.sapien_env.params import SapienEnvParams
+    from step_plugins.sapien_env.splits import SplitConfig, draw_candidate, episode_info
+
+    spec_ = importlib.util.spec_from_file_location("objectnav_rooms", ROOT / "scripts" / "objectnav_rooms.py")
+    script = importlib.util.module_from_spec(spec_)
+    spec_.loader.exec_module(script)
+    config = SplitConfig.from_params(SapienEnvParams(split="custom", episodes=1, task_types=["objectnav"]))
+    candidate = next(c for a in range(12) if (c := draw_candidate(config, 0, a)) is not None)
+    record = {"episode_id": "custom-0000", "task_type": "objectnav", "info": episode_info(candidate, 0, [])}
+    rooms = script.rooms_of(json.loads(json.dumps(record)))
+    target = candidate.layout.instances[candidate.task.subgoal_ids[0]]
+    assert rooms["target"] == target.category == candidate.task.slots["obj"]
+    assert rooms["target_room"] == candidate.layout.rooms[target.room].kind
+    assert rooms["target_room"] in rooms["target_rooms"]

@@ -10,27 +10,30 @@ lack them, and the rules that need them give ``unknown`` instead of guessing).
  #   rule (over a failed episode's record)                             mode
 === ================================================================ ==========================
  1   ``error`` is set (the episode raised)                             error
- 2   it ended on ``stop``/``subgoals_done`` (every subgoal finished)   object search failure
-     and is a navigation episode (``shortest_path_m`` set: it
-     stopped where the target is not in reach and view)
- 3   it ended on ``stop``/``subgoals_done`` otherwise: the subgoals    instruction misalignment
+ 2   it ended on ``stop``/``subgoals_done`` after many failures (at    the largest failure
+     least :data:`MIN_FAILURES`, and on :data:`FAILURE_SHARE` of its   group's mode (rules 7–9)
+     planner calls or more): the planner gave its subgoals up
+ 3   it ended on ``stop``/``subgoals_done`` (every subgoal ended) and  object search failure
+     is a navigation episode (``shortest_path_m`` set: it stopped
+     where the target is not in reach and view)
+ 4   it ended on ``stop``/``subgoals_done`` otherwise: the subgoals    instruction misalignment
      were carried out but the goal is not met, so they did not
      match the instruction or the scene
- 4   no ``failures`` count in the record (an older run) and it ran     step limit reached
+ 5   no ``failures`` count in the record (an older run) and it ran     step limit reached
      out of steps or decisions (``max_steps``/``max_decisions``)
- 5   no ``failures`` count in the record (any other stop)              unknown
- 6   the most frequent failure group is *segmentation*: ``no_target``  segmentation failure
+ 6   no ``failures`` count in the record (any other stop)              unknown
+ 7   the most frequent failure group is *segmentation*: ``no_target``  segmentation failure
      (the mask named no valid instance), counted only when the run's
      segmentation was not the exact oracle (``segmentation`` in its
      oracle settings)
- 7   the most frequent failure group is *interaction*: the target not  interaction failure
+ 8   the most frequent failure group is *interaction*: the target not  interaction failure
      visible, out of reach, not interactable, hands full, closed,
      no room … (see :data:`INTERACTION_CODES`)
- 8   the most frequent failure group is *navigation*: blocked,         navigation failure (stuck)
+ 9   the most frequent failure group is *navigation*: blocked,         navigation failure (stuck)
      unreachable, goal not reached, marker not in view, pitch limit
- 9   no failure at all and it ran out of steps or decisions: it        object search failure
+10   no failure at all and it ran out of steps or decisions: it        object search failure
      never found what the current subgoal needed
-10   anything else (e.g. ``max_failed_actions`` with an empty count)   unknown
+11   anything else (e.g. ``max_failed_actions`` with an empty count)   unknown
 === ================================================================ ==========================
 
 Ties between groups go to the group listed first (segmentation, interaction, navigation).
@@ -65,6 +68,11 @@ NAVIGATION_CODES = frozenset(c.value for c in (
 #: Every other code is an interaction's failure (the simulator's visibility, reach and state rules).
 INTERACTION_CODES = frozenset(c.value for c in FailureCode) - SEGMENTATION_CODES - NAVIGATION_CODES
 
+#: Rule 2: a finished episode with at least this many failures, on at least this share of its
+#: planner calls, gave its subgoals up (successful episodes of ``full`` fail on a few percent).
+MIN_FAILURES = 3
+FAILURE_SHARE = 0.1
+
 FINISHED = frozenset({"stop", "subgoals_done"})
 OUT_OF_BUDGET = frozenset({"max_steps", "max_decisions"})
 
@@ -91,17 +99,26 @@ def failure_mode(result: EpisodeResult, oracle_segmentation: bool = False) -> st
         return None
     if result.error:
         return ERROR
-    if result.stop_reason in FINISHED:
-        return SEARCH if result.shortest_path_m is not None else MISALIGNMENT
     failures: Any = result.extra.get("failures")
-    if not isinstance(failures, dict):
+    counted = isinstance(failures, dict)
+    groups = failure_groups(failures, oracle_segmentation) if counted else Counter()
+    total = sum(groups.values())
+    if result.stop_reason in FINISHED:
+        if total >= MIN_FAILURES and total >= FAILURE_SHARE * result.planner_calls:
+            return _largest(groups)
+        return SEARCH if result.shortest_path_m is not None else MISALIGNMENT
+    if not counted:
         return LIMIT if result.stop_reason in OUT_OF_BUDGET else UNKNOWN
-    groups = failure_groups(failures, oracle_segmentation)
-    if sum(groups.values()) > 0:
-        return max((SEGMENTATION, INTERACTION, NAVIGATION), key=lambda g: (groups[g], -MODES.index(g)))
+    if total > 0:
+        return _largest(groups)
     if result.stop_reason in OUT_OF_BUDGET:
         return SEARCH
     return UNKNOWN
+
+
+def _largest(groups: Counter[str]) -> str:
+    """The group with the most failures; ties go to the one listed first."""
+    return max((SEGMENTATION, INTERACTION, NAVIGATION), key=lambda g: (groups[g], -MODES.index(g)))
 
 
 def breakdown(results: Iterable[EpisodeResult], oracle: Iterable[str] = ()) -> Counter[str]:

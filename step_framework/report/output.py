@@ -88,7 +88,7 @@ def ladder_chart(groups: Sequence[Group], stem: Path) -> list[Path]:
 
 def failure_chart(groups: Sequence[Group], stem: Path) -> list[Path]:
     """Fig. 5 per run: a stacked bar of each run's failed episodes by mode, in percent (one
-    colour per mode, tab10 in :data:`MODES` order)."""
+    colour per mode, tab10 in :data:`MODES` order), failed/episodes above each bar."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -104,9 +104,11 @@ def failure_chart(groups: Sequence[Group], stem: Path) -> list[Path]:
         shares = [100 * c.get(mode, 0) / sum(c.values()) if sum(c.values()) else 0.0 for c in counts]
         ax.bar(xs, shares, bottom=bottom, label=mode, color=colours[MODES.index(mode) % len(colours)])
         bottom = [b + s for b, s in zip(bottom, shares)]
+    for x, c, group in zip(xs, counts, groups):  # how many failures each bar splits
+        ax.text(x, 101, f"{sum(c.values())}/{len(group.results)}", ha="center", va="bottom", fontsize=6)
     ax.set_xticks(xs, [_bar_label(g) for g in groups], fontsize=7, rotation=30, ha="right")
     ax.set_ylabel("share of failed episodes (%)")
-    ax.set_ylim(0, 100)
+    ax.set_ylim(0, 108)
     ax.set_title("Failure modes")
     if modes:
         ax.legend(fontsize=7, loc="center left", bbox_to_anchor=(1.0, 0.5))
