@@ -26,3 +26,13 @@ def test_every_plugin_module_has_an_entry_point():
     modules = {f"step_plugins.{p.parent.name}.plugin" for p in (ROOT / "plugins").glob("*/plugin.py")}
     wired = set(PROJECT["project"]["entry-points"]["step_framework"].values())
     assert modules == wired
+
+
+def test_the_core_commands_are_console_scripts():
+    from importlib import import_module
+
+    scripts = PROJECT["project"]["scripts"]
+    assert scripts["step-report"] == "step_framework.report.cli:main"
+    for target in (scripts["step-run"], scripts["step-report"]):
+        module, _, attr = target.partition(":")
+        assert callable(getattr(import_module(module), attr))

@@ -16,7 +16,7 @@ from typing import Any
 import yaml
 
 from ..errors import UserError
-from ..run_folder import METRICS_FILE, RECIPE_FILE, RESULTS_FILE
+from ..run_folder import METRICS_FILE, RECIPE_FILE, RESULTS_FILE, RunFolder
 from ..types import EpisodeResult
 
 
@@ -31,7 +31,7 @@ class Run:
         seed: the recipe's seed.
         oracle: the oracle settings the run used (``metrics.json``'s ``oracle``).
         metrics: ``metrics.json`` as written.
-        results: the episodes of ``results.jsonl`` (a torn line is skipped).
+        results: the episodes of ``results.jsonl``, one per id, as :meth:`RunFolder.finished` reads them.
     """
 
     path: Path
@@ -71,14 +71,6 @@ def _read_run(folder: Path) -> Run:
             raise UserError(f"{recipe_path}: unreadable YAML ({exc})") from None
     env_params = (recipe.get("environment") or {}).get("params") or {}
     oracle = metrics.get("oracle", recipe.get("oracle")) or []
-    results = []
-    results_path = folder / RESULTS_FILE
-    if results_path.exists():
-        for line in results_path.read_text(encoding="utf-8").splitlines():
-            try:
-                results.append(EpisodeResult.from_dict(json.loads(line)))
-            except (ValueError, TypeError, AttributeError):
-                continue  # a torn last line
     return Run(
         path=folder,
         name=str(recipe.get("name") or folder.name),
@@ -86,7 +78,7 @@ def _read_run(folder: Path) -> Run:
         seed=int(recipe.get("seed") or 0),
         oracle=tuple(str(o) for o in oracle),
         metrics=metrics,
-        results=results,
+        results=list(RunFolder(folder).finished().values()),  # a torn or repeated line as step-run reads it
     )
 
 
