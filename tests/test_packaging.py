@@ -1,4 +1,4 @@
-"""pyproject.toml lists every plugin package and wires every plugin module to an entry point."""
+"""pyproject.toml lists every plugin package (and the core's sub-packages) and wires every plugin module to an entry point."""
 
 from __future__ import annotations
 
@@ -16,12 +16,23 @@ def test_every_plugin_folder_is_a_listed_package():
         for p in plugins.rglob("__init__.py")
         if p.parent != plugins
     }
+    core = {f"step_framework.{p.parent.name}" for p in (ROOT / "step_framework").glob("*/__init__.py")}
     listed = set(PROJECT["tool"]["setuptools"]["packages"])
-    assert folders <= listed, f"add {sorted(folders - listed)} to [tool.setuptools] packages"
-    assert listed - {"step_framework", "step_plugins"} <= folders
+    assert folders | core <= listed, f"add {sorted((folders | core) - listed)} to [tool.setuptools] packages"
+    assert listed - {"step_framework", "step_plugins"} <= folders | core
 
 
 def test_every_plugin_module_has_an_entry_point():
     modules = {f"step_plugins.{p.parent.name}.plugin" for p in (ROOT / "plugins").glob("*/plugin.py")}
     wired = set(PROJECT["project"]["entry-points"]["step_framework"].values())
     assert modules == wired
+
+
+def test_the_core_commands_are_console_scripts():
+    from importlib import import_module
+
+    scripts = PROJECT["project"]["scripts"]
+    assert scripts["step-report"] == "step_framework.report.cli:main"
+    for target in (scripts["step-run"], scripts["step-report"]):
+        module, _, attr = target.partition(":")
+        assert callable(getattr(import_module(module), attr))
