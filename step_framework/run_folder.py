@@ -8,7 +8,11 @@ Layout::
       results.jsonl     one line per finished episode (appended with a single write + fsync)
       metrics.json      summary metrics (rewritten atomically after every episode)
       run.log           a line per episode, tracebacks of errors
-      episodes/<id>/    per-episode artefacts of observer plugins (recordings)
+      episodes/<id>/    per-episode artefacts of observer plugins; with ``run.record: true``:
+        episode.json      the episode's public record (id, instruction, task type, scene)
+        decisions.jsonl   one line per planner decision (see ``plugins/recorder``)
+        view_<nnn>.png    the prompted view of decision nnn; map_<nnn>.png its rendered map
+        decision_<nnn>.png, episode.mp4   the composite frame and the episode video
 """
 
 from __future__ import annotations
@@ -36,6 +40,10 @@ PROVENANCE_FILE = "provenance.json"
 RESULTS_FILE = "results.jsonl"
 METRICS_FILE = "metrics.json"
 LOG_FILE = "run.log"
+EPISODES_DIR = "episodes"
+#: In ``episodes/<id>/`` of a recorded run (written by the recorder, read by ``step-view``).
+EPISODE_FILE = "episode.json"
+DECISIONS_FILE = "decisions.jsonl"
 
 #: Settings that change how a run is executed but not its results; a resumed run may differ in them.
 EXECUTION_ONLY = (("run", "workers"), ("run", "episodes"), ("run", "record"), ("run", "out_dir"))
@@ -144,7 +152,7 @@ class RunFolder:
         if self.has_results() and overwrite:
             for name in (RESULTS_FILE, METRICS_FILE, RECIPE_FILE, PROVENANCE_FILE, LOG_FILE):
                 (self.path / name).unlink(missing_ok=True)
-            shutil.rmtree(self.path / "episodes", ignore_errors=True)
+            shutil.rmtree(self.path / EPISODES_DIR, ignore_errors=True)
         elif self.has_results() and not resume:
             raise UserError(
                 f"run folder {self.path} already holds a run",

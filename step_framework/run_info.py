@@ -6,6 +6,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from .run_folder import EPISODES_DIR
+
 if TYPE_CHECKING:
     from .recipe import Recipe
 
@@ -20,6 +22,6 @@ class RunInfo:
 
     def episode_dir(self, episode_id: str) -> Path:
         """A folder for per-episode artefacts (recordings, logs); created on demand."""
-        path = self.run_dir / "episodes" / episode_id
+        path = self.run_dir / EPISODES_DIR / episode_id
         path.mkdir(parents=True, exist_ok=True)
         return path

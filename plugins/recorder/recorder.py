@@ -1,13 +1,17 @@
-"""Per-decision pictures and an episode video of what the agent saw, thought and chose.
+"""Per-decision pictures, a decision log and an episode video of what the agent saw, thought and chose.
 
 Each decision becomes one frame: the prompted view with its markers | the Annotated Semantic
 Map | the reasoning text and the decision. Frames are written as ``decision_<nnn>.png`` in the
 episode's folder and appended to ``episode.mp4`` as they come (nothing is kept in memory);
 when the MP4 encoder is unavailable, frames are kept small and written as ``episode.gif``.
+The view and the map are also written on their own (``view_<nnn>.png``, ``map_<nnn>.png``) and
+each decision gets a line in ``decisions.jsonl`` (:func:`.decisions.decision_line`), which is
+what ``step-view`` shows.
 """
 
 from __future__ import annotations
 
+import json
 import textwrap
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -15,7 +19,10 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from step_framework.run_folder import DECISIONS_FILE
 from step_framework.types import PlannerInput, PlannerReply
+
+from .decisions import decision_line
 
 PANEL_HEIGHT = 360
 TEXT_WIDTH = 480
@@ -79,15 +86,41 @@ def compose(planner_input: PlannerInput, reply: PlannerReply, index: int) -> np.
     return np.concatenate(panels, axis=1)
 
 
+def _write_rgb(path: Path, image: np.ndarray) -> None:
+    img = np.asarray(image)
+    if img.ndim == 2:
+        img = np.repeat(img[:, :, None], 3, axis=2)
+    cv2.imwrite(str(path), cv2.cvtColor(np.ascontiguousarray(img[:, :, :3].astype(np.uint8)), cv2.COLOR_RGB2BGR))
+
+
 @dataclass
 class EpisodeRecording:
-    """Frames of one episode, written to ``folder`` as they arrive."""
+    """Frames and decision lines of one episode, written to ``folder`` as they arrive."""
 
     folder: Path
     writer: cv2.VideoWriter | None = None
     size: tuple[int, int] | None = None  # (width, height) of the video
     gif_frames: list[np.ndarray] = field(default_factory=list)
     frames: int = 0
+
+    def __post_init__(self) -> None:
+        self.log = open(self.folder / DECISIONS_FILE, "w", encoding="utf-8")  # a rerun starts it afresh
+
+    def add_decision(self, planner_input: PlannerInput, reply: PlannerReply) -> None:
+        """Write decision ``self.frames``: its view, its map, its log line and its composite frame."""
+        index = self.frames
+        files = {"frame": f"decision_{index:03d}.png"}
+        view = planner_input.prompted_view if planner_input.prompted_view is not None else planner_input.observation.rgb
+        if view is not None:
+            files["view"] = f"view_{index:03d}.png"
+            _write_rgb(self.folder / files["view"], view)
+        if planner_input.rendered_map is not None:
+            files["map"] = f"map_{index:03d}.png"
+            _write_rgb(self.folder / files["map"], planner_input.rendered_map.image)
+        line = decision_line(planner_input, reply, index, files)
+        self.log.write(json.dumps(line) + "\n")
+        self.log.flush()
+        self.add(compose(planner_input, reply, index))
 
     def add(self, frame_rgb: np.ndarray) -> None:
         bgr = cv2.cvtColor(frame_rgb, cv2.COLOR_RGB2BGR)
@@ -105,7 +138,8 @@ class EpisodeRecording:
             self.gif_frames.append(cv2.resize(frame, (self.size[0] // 2, self.size[1] // 2)))
 
     def close(self) -> Path | None:
-        """Finish the video; returns its path (None when there were no frames)."""
+        """Finish the log and the video; returns the video's path (None when there were no frames)."""
+        self.log.close()
         if self.writer is not None:
             self.writer.release()
             return self.folder / "episode.mp4"

@@ -59,3 +59,41 @@ def test_frame_shows_view_map_and_reasoning():
     assert frame[PANEL_HEIGHT // 2, view_w + PANEL_HEIGHT // 2].tolist() == [0, 0, 255]  # map panel
     text = frame[:, view_w + PANEL_HEIGHT :]
     assert (text > 200).any()  # some text was drawn
+
+
+def test_recording_writes_a_decision_log_and_separate_images(toy_recipe, tmp_path):
+    path = toy_recipe(env_params="{episodes: 1}", run="record: true")
+    run_file(path, show_progress=False)
+    run_dir = tmp_path / "runs" / "toy"
+    result = _results(run_dir)[0]
+    folder = run_dir / "episodes" / result["episode_id"]
+    assert result["extra"]["recording"]["decisions"] == "decisions.jsonl"
+    header = json.loads((folder / "episode.json").read_text())
+    assert header["episode_id"] == result["episode_id"] and header["instruction"]
+    lines = [json.loads(line) for line in (folder / "decisions.jsonl").read_text().splitlines()]
+    assert len(lines) == result["planner_calls"]
+    assert [line["index"] for line in lines] == list(range(len(lines)))
+    steps = [line["step"] for line in lines]
+    assert steps == sorted(steps)
+    for line in lines:
+        assert set(line["pose"]) == {"x", "y", "heading_deg"} and line["decision"]
+        assert (folder / line["images"]["view"]).exists() and (folder / line["images"]["frame"]).exists()
+
+
+def test_decision_line_puts_the_pose_on_the_map():
+    from step_plugins.recorder.decisions import decision_line
+    from step_framework.types import FailureCode, Subgoal
+
+    observation = Observation(np.zeros((4, 4, 3), np.uint8), np.ones((4, 4), np.float32), np.eye(3), np.eye(4),
+                              Pose2D(1.0, 2.0, 90.0))
+    w2p = np.array([[10.0, 0, 5], [0, -10.0, 100], [0, 0, 1]])  # 10 px per metre, v grows southwards
+    rendered = RenderedMap(np.zeros((120, 120, 3), np.uint8), [], w2p)
+    planner_input = PlannerInput("Find a mug.", observation, EpisodeSpec("e", "objectnav", "Find a mug."),
+                                 subgoal=Subgoal("navigate", "Mug"), rendered_map=rendered,
+                                 failure=FailureCode.BLOCKED, feedback="blocked ahead", step=7)
+    line = decision_line(planner_input, PlannerReply(Decision("stop"), reasoning="I see it."), 3, {"view": "v.png"})
+    assert line["map_pose"]["pixel"] == [15.0, 80.0]
+    assert line["map_pose"]["heading_pixel"] == [15.0, 75.0]  # heading 90° = +y = up on this map
+    assert line["subgoal"] == "navigate Mug" and line["failure"] == "blocked" and line["feedback"] == "blocked ahead"
+    assert line["decision"] == "stop" and line["reasoning"] == "I see it." and line["step"] == 7
+    json.dumps(line)
