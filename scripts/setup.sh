@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Idempotent setup for a fresh Debian 12/13 machine (run as root, or with sudo available).
 # 1. software Vulkan (Mesa lavapipe >= 24.3) unless a GPU Vulkan driver is present;
-# 2. a virtual environment in .venv with torch==2.13.0 (CPU wheel) and the project.
+# 2. Debian's chromium and chromium-driver (the viewer's browser tests drive them through selenium);
+# 3. a virtual environment in .venv with torch==2.13.0 (CPU wheel) and the project.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -32,6 +33,12 @@ if ! have_gpu_vulkan && ! mesa_is_recent; then
     $SUDO apt-get update -qq
     DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq mesa-vulkan-drivers libvulkan1 >/dev/null
   fi
+fi
+
+if [ ! -x /usr/bin/chromium ] || [ ! -x /usr/bin/chromedriver ]; then
+  echo "setup: installing chromium and chromium-driver (headless browser tests)"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq chromium chromium-driver >/dev/null
 fi
 
 if [ ! -x .venv/bin/python ]; then

@@ -18,7 +18,14 @@ def test_every_plugin_folder_is_a_listed_package():
     }
     listed = set(PROJECT["tool"]["setuptools"]["packages"])
     assert folders <= listed, f"add {sorted(folders - listed)} to [tool.setuptools] packages"
-    assert listed - {"step_framework", "step_plugins"} <= folders
+    assert {p for p in listed if p.startswith("step_plugins.")} <= folders
+
+
+def test_every_framework_package_is_listed():
+    core = ROOT / "step_framework"
+    folders = {".".join(("step_framework", *p.parent.relative_to(core).parts)) for p in core.rglob("__init__.py")}
+    listed = set(PROJECT["tool"]["setuptools"]["packages"])
+    assert folders == {p for p in listed if p.split(".")[0] == "step_framework"}, "update [tool.setuptools] packages"
 
 
 def test_every_plugin_module_has_an_entry_point():
