@@ -255,3 +255,20 @@ def test_site_moved_with_the_run_folder_still_finds_its_images(browser, recorded
     _wait(browser, lambda d: _loaded(d, "view-img") and _loaded(d, "map-img"), "images load from the moved folder")
     src = browser.execute_script("return document.getElementById('view-img').src;")
     assert "/moved/episodes/" in src
+
+
+def test_browser_hides_the_map_of_a_run_without_one(browser, toy_recipe, tmp_path):
+    """The toy world has no map renderer: its decisions show the view and no empty map."""
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.common.keys import Keys
+
+    run_file(toy_recipe(env_params="{episodes: 1}", run="record: true"), show_progress=False)
+    run_dir = tmp_path / "runs" / "toy"
+    assert _view(str(run_dir))[0] == 0
+    browser.get((run_dir / "viewer" / "index.html").resolve().as_uri())
+    _rows(browser)[0].click()
+    _wait(browser, lambda d: _loaded(d, "view-img"), "the view loads")
+    assert not browser.find_element(By.ID, "map-figure").is_displayed()
+    assert browser.execute_script("return document.getElementById('map-img').hasAttribute('src');") is False
+    browser.find_element(By.TAG_NAME, "body").send_keys(Keys.ARROW_RIGHT)
+    assert browser.find_element(By.ID, "decision-index").get_attribute("data-index") == "1"

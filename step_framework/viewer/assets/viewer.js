@@ -191,11 +191,8 @@
     $("scrub").value = String(index);
     $("prev").disabled = index === 0;
     $("next").disabled = index === ep.decisions.length - 1;
-    var view = $("view-img"), map = $("map-img");
-    view.src = d.images.view || "";
-    view.hidden = !d.images.view;
-    map.src = d.images.map || "";
-    map.hidden = !d.images.map;
+    setImage("view", d.images.view);
+    setImage("map", d.images.map);
     text("view-caption", d.prompted ? "prompted view with markers" + (d.decision_record && d.decision_record.kind === "marker" ? " (chosen: cyan ring)" : "") : "view (no markers)");
     drawView(d);
     drawMap(ep, d);
@@ -208,6 +205,12 @@
     text("pose", "x " + p.x + " m, y " + p.y + " m, heading " + p.heading_deg + "°" + (d.held_object ? " · holding " + d.held_object : ""));
     text("cost", "tokens " + d.tokens_in + " in / " + d.tokens_out + " out" + (d.latency_ms != null ? " · " + d.latency_ms.toFixed(1) + " ms" : ""));
     setHash();
+  }
+
+  function setImage(which, src) {  // a decision without that image (no map renderer) hides its figure
+    var img = $(which + "-img");
+    $(which + "-figure").hidden = !src;
+    if (src) img.src = src; else img.removeAttribute("src");
   }
 
   function setHash() {
