@@ -9,6 +9,7 @@ from __future__ import annotations
 import html
 import json
 import os
+import re
 from importlib import resources
 from pathlib import Path, PurePosixPath
 from typing import Any
@@ -40,16 +41,22 @@ def write_site(run: dict[str, Any], out_dir: Path) -> Path:
     except OSError as exc:
         raise UserError(f"cannot create {out_dir}: {exc.strerror or exc}", hint="choose another folder with --out")
     prefix = Path(os.path.relpath(Path(run["run_dir"]).resolve(), out_dir.resolve())).as_posix()
-    for episode in run["episodes"]:
-        for decision in episode["decisions"]:
-            decision["images"] = {k: _link(prefix, v) for k, v in decision["images"].items()}
-    page = (
-        _asset("index.html")
-        .replace("{{title}}", html.escape(f"step-view: {run['name']}"))
-        .replace("{{style}}", _asset("viewer.css"))
-        .replace("{{data}}", _script_json(run))
-        .replace("{{script}}", _asset("viewer.js"))
-    )
+    episodes = [
+        {**episode, "decisions": [
+            {**decision, "images": {k: _link(prefix, v) for k, v in decision["images"].items()}}
+            for decision in episode["decisions"]
+        ]}
+        for episode in run["episodes"]
+    ]
+    data = {**{k: v for k, v in run.items() if k != "run_dir"}, "episodes": episodes}  # no local paths in the page
+    parts = {
+        "title": html.escape(f"step-view: {run['name']}"),
+        "style": _asset("viewer.css"),
+        "data": _script_json(data),
+        "script": _asset("viewer.js"),
+    }
+    # one pass, so that a "{{script}}" inside the run's own text is left alone
+    page = re.sub(r"\{\{(title|style|data|script)\}\}", lambda m: parts[m.group(1)], _asset("index.html"))
     path = out_dir / PAGE
     try:
         write_atomic(path, page)

@@ -272,3 +272,18 @@ def test_browser_hides_the_map_of_a_run_without_one(browser, toy_recipe, tmp_pat
     assert browser.execute_script("return document.getElementById('map-img').hasAttribute('src');") is False
     browser.find_element(By.TAG_NAME, "body").send_keys(Keys.ARROW_RIGHT)
     assert browser.find_element(By.ID, "decision-index").get_attribute("data-index") == "1"
+
+
+def test_page_data_cannot_break_out_of_its_script(tmp_path):
+    from step_framework.viewer.site import write_site
+
+    nasty = "</script><script>alert(1)</script> {{script}} <!--"
+    run = {"run_dir": str(tmp_path), "name": nasty, "description": "", "record": True, "metrics": {},
+           "recorded_episodes": 0,
+           "episodes": [{"episode_id": "e1", "task_type": "t", "instruction": nasty, "scene_id": "", "outcome": "fail",
+                         "failure_mode": nasty, "result": {"episode_id": "e1"}, "recorded": False, "decisions": []}]}
+    page = write_site(run, tmp_path / "site").read_text(encoding="utf-8")
+    data = page.split('<script type="application/json" id="run-data">', 1)[1].split("</script>", 1)[0]
+    assert json.loads(data)["episodes"][0]["instruction"] == nasty
+    assert page.count("<script") == 2 and "<script>alert(1)" not in page
+    assert "&lt;/script&gt;" in page.split("</title>")[0]  # the title is escaped

@@ -245,4 +245,5 @@
   summary();
   buildList();
   fromHash();
+  window.addEventListener("hashchange", fromHash);  // a link edited or pasted by hand
 })();
