@@ -75,7 +75,8 @@ class Teacher(Protocol):
 class Judge(Protocol):
     """Audits a teacher's text."""
 
-    def judge(self, keyframe: Keyframe, label: Decision, text: str) -> Verdict: ...
+    def judge(self, keyframe: Keyframe, label: Decision, text: str, prompt: Any = None) -> Verdict:
+        """Pass or reject ``text``; ``prompt`` is the planner prompt the sample trains on."""
 
 
 class SkillGenerator(Protocol):

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Iterable
+from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -103,7 +104,7 @@ class RulesJudge:
     def __init__(self, params: RulesJudgeParams) -> None:
         self.params = params
 
-    def judge(self, keyframe: Keyframe, label: Decision, text: str) -> Verdict:
+    def judge(self, keyframe: Keyframe, label: Decision, text: str, prompt: Any = None) -> Verdict:
         truth = keyframe.truth
         categories = keyframe.vocabulary.categories
         visible = truth.visible_categories()

@@ -93,7 +93,7 @@ class SampleMaker:
         if not same_decision(reply.decision, label):
             return None, "consistency"
         if judge is not None:
-            verdict = judge.judge(keyframe, label, written.text)
+            verdict = judge.judge(keyframe, label, written.text, prompt)
             if not verdict.passed:
                 return None, f"judge/{verdict.reason}"
         system, user = prompt.messages[0], prompt.messages[1]
