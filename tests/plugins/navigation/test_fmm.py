@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pydantic
@@ -176,20 +175,28 @@ def test_rotation_direction_follows_heading_convention():
     assert plan.action == "RotateRight"
 
 
-def test_plan_is_fast_on_a_large_map():
+def test_a_large_map_is_cropped_to_a_window_around_agent_and_goal():
+    """Why planning stays fast on big maps (benchmarks/episode.py times it): the distance field
+    is computed on a window around agent and goal, not on the whole 480² map."""
     big = np.zeros((480, 480), dtype=bool)
     big[100:400, 240:244] = True
     big[150:170, 240:244] = False  # an opening 0.5 m beside the straight line
     planner = fresh()
     pose = Pose2D(10.0, 10.0, 0.0)
     sm = SemanticMap(np.stack([big, np.ones_like(big)]).astype(np.uint8), (), RES, (0.0, 0.0), pose)
-    goal = NavigationGoal(point=(13.0, 11.0))
-    planner.plan(sm, goal, observation(pose, 0))
-    started = time.perf_counter()
-    for i in range(10):
-        planner.plan(sm, goal, observation(pose, i + 1))
-    per_call_ms = (time.perf_counter() - started) * 100
-    assert per_call_ms < 25  # cropped window: far below the 45 ms of a full 480² FMM
+    windows = []
+    field = planner._field
+
+    def spy(semantic_map, goal_cells, tolerance_m, agent, window, *rest):
+        windows.append((window[0].stop - window[0].start, window[1].stop - window[1].start))
+        return field(semantic_map, goal_cells, tolerance_m, agent, window, *rest)
+
+    planner._field = spy
+    plan = planner.plan(sm, NavigationGoal(point=(13.0, 11.0)), observation(pose, 0))
+    assert plan.status == "move"
+    assert len(windows) == 1  # the first window already connects agent and goal
+    rows, cols = windows[0]
+    assert rows * cols < 0.1 * 480 * 480, windows
 
 
 def test_window_grows_until_the_goal_connects():
