@@ -1,0 +1,110 @@
+"""``step-train``: fine-tune a Qwen2.5-VL (or STEP) checkpoint on STEP-CoT data from a recipe.
+
+    step-train recipes/train/tiny.yaml model=PATH data.datasets=[DATASET] [KEY.PATH=VALUE ...]
+    step-train RECIPE.yaml --resume          continue from the newest checkpoint (exactly)
+    step-train RECIPE.yaml --overwrite       start the run folder again
+    torchrun --nproc_per_node=8 -m step_plugins.learning.train_cli RECIPE.yaml ...     (DDP / FSDP)
+
+The run folder (``out_dir``, default runs/train/<name>) holds recipe.yaml, provenance.json,
+train.jsonl (a line per optimiser step, plus eval lines), loss.png, checkpoints/, metrics.json
+and, at the end, model/ (a checkpoint the qwen_vl planner loads).
+
+Exit codes as ``step-run``: 0 done, 2 a user error (bad recipe, override or data; the key is
+named), 130 interrupted or stopped by ``--stop-after`` (``--resume`` continues).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import sys
+from collections.abc import Sequence
+from typing import TextIO
+
+from step_framework.cli import EXIT_INTERRUPTED, EXIT_OK, EXIT_USER_ERROR
+from step_framework.errors import UserError
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:
+        raise UserError(message, hint="see step-train --help")
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="step-train", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
+                     allow_abbrev=False)
+    parser.add_argument("recipe", help="training recipe YAML file")
+    parser.add_argument("overrides", nargs="*", metavar="KEY.PATH=VALUE", help="override recipe values (YAML)")
+    parser.add_argument("--print-recipe", action="store_true", help="print the resolved recipe and exit")
+    folder = parser.add_mutually_exclusive_group()
+    folder.add_argument("--resume", action="store_true", help="continue from the run folder's newest checkpoint")
+    folder.add_argument("--overwrite", action="store_true", help="start an existing run folder again")
+    parser.add_argument("--stop-after", type=int, default=None, metavar="N",
+                        help="stop after optimiser step N with a checkpoint, as a preempted job (then --resume)")
+    parser.add_argument("-q", "--quiet", action="store_true", help="no progress display")
+    return parser
+
+
+def load(recipe: str, overrides: Sequence[str]):  # noqa: ANN201 (LoadedRecipe)
+    from step_framework.recipe import load_recipe
+
+    from .train_params import TrainRecipe
+
+    return load_recipe(recipe, overrides, model=TrainRecipe)  # type: ignore[arg-type]
+
+
+def main(argv: Sequence[str] | None = None, out: TextIO | None = None, err: TextIO | None = None) -> int:
+    """Entry point of ``step-train``; returns the exit code."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    out = out or sys.stdout
+    err = err or sys.stderr
+    try:
+        if not argv:
+            raise UserError("no recipe given", hint="step-train RECIPE.yaml [KEY.PATH=VALUE ...]; see --help")
+        args = _parser().parse_intermixed_args(argv)
+        loaded = load(args.recipe, args.overrides)
+        if args.print_recipe:
+            out.write(loaded.to_yaml())
+            return EXIT_OK
+        if args.stop_after is not None and args.stop_after < 1:
+            raise UserError(f"--stop-after {args.stop_after}: expected a step number ≥ 1")
+        logging.basicConfig(level=logging.WARNING if args.quiet else logging.INFO, format="%(message)s")
+        from .trainer import train
+
+        outcome = train(loaded, resume=args.resume, overwrite=args.overwrite, show_progress=not args.quiet,
+                        argv=["step-train", *argv], stop_after=args.stop_after)
+        if os.environ.get("RANK", "0") != "0":
+            return EXIT_INTERRUPTED if outcome.interrupted else EXIT_OK
+        if outcome.interrupted:
+            err.write(f"stopped after step {outcome.steps_done}/{outcome.total_steps}; "
+                      f"continue with --resume ({outcome.run_dir})\n")
+            return EXIT_INTERRUPTED
+        if outcome.losses:
+            out.write(f"trained {outcome.total_steps} steps: loss {outcome.losses[0]:.4f} -> "
+                      f"{outcome.losses[-1]:.4f}\n")
+        out.write(f"run folder: {outcome.run_dir}\n")
+        return EXIT_OK
+    except UserError as exc:
+        err.write(f"error: {exc.message}\n")
+        if exc.hint:
+            err.write(f"  hint: {exc.hint}\n")
+        return EXIT_USER_ERROR
+    except KeyboardInterrupt:
+        err.write("interrupted: the newest checkpoint is kept; continue with --resume\n")
+        return EXIT_INTERRUPTED
+    finally:
+        _close_processes()
+
+
+def _close_processes() -> None:
+    try:
+        import torch.distributed as dist
+    except ImportError:
+        return
+    if dist.is_available() and dist.is_initialized():
+        dist.destroy_process_group()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,125 @@
+"""``train.jsonl`` (one line per optimiser step, plus eval lines), the PNG loss curve and the
+progress line of ``step-train``."""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any, TextIO
+
+from step_framework.run_folder import write_atomic
+
+LOG_FILE = "train.jsonl"
+CURVE_FILE = "loss.png"
+
+
+class TrainLog:
+    """Appends lines to ``train.jsonl``, each one write flushed to disk."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+
+    def lines(self) -> list[dict[str, Any]]:
+        if not self.path.exists():
+            return []
+        found = []
+        for line in self.path.read_text(encoding="utf-8").splitlines():
+            try:
+                found.append(json.loads(line))
+            except json.JSONDecodeError:
+                continue  # a torn last line
+        return found
+
+    def steps(self) -> list[dict[str, Any]]:
+        return [line for line in self.lines() if line.get("kind") == "train"]
+
+    def keep_until(self, step: int) -> None:
+        """Drop every line after optimiser step ``step`` (what a killed run logged past its checkpoint)."""
+        kept = [line for line in self.lines() if line.get("step", 0) <= step]
+        write_atomic(self.path, "".join(json.dumps(line) + "\n" for line in kept))
+
+    def append(self, line: dict[str, Any]) -> None:
+        data = (json.dumps(line) + "\n").encode("utf-8")
+        fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        try:
+            os.write(fd, data)
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+def plot_curve(lines: list[dict[str, Any]], path: Path, title: str) -> None:
+    """Training loss per step and held-out loss (and label accuracy) at each evaluation."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    train = [line for line in lines if line.get("kind") == "train"]
+    evals = [line for line in lines if line.get("kind") == "eval" and line.get("loss") is not None]
+    fig, ax = plt.subplots(figsize=(7, 4), dpi=100)
+    ax.plot([t["step"] for t in train], [t["loss"] for t in train], label="train loss", color="tab:blue")
+    if evals:
+        ax.plot([e["step"] for e in evals], [e["loss"] for e in evals], "o-", label="held-out loss",
+                color="tab:orange")
+    ax.set_xlabel("optimiser step")
+    ax.set_ylabel("loss (per supervised token)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    accuracy = [e for e in evals if e.get("accuracy") is not None]
+    if accuracy:
+        right = ax.twinx()
+        right.plot([e["step"] for e in accuracy], [e["accuracy"] for e in accuracy], "s--", color="tab:green",
+                   label="held-out label accuracy")
+        right.set_ylim(0, 1)
+        right.set_ylabel("label accuracy")
+        right.legend(loc="upper center")
+    ax.legend(loc="upper right")
+    fig.tight_layout()
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.png")
+    fig.savefig(tmp)
+    plt.close(fig)
+    os.replace(tmp, path)
+
+
+def _clock(seconds: float) -> str:
+    minutes, secs = divmod(int(round(seconds)), 60)
+    hours, minutes = divmod(minutes, 60)
+    return f"{hours}:{minutes:02d}:{secs:02d}" if hours else f"{minutes:02d}:{secs:02d}"
+
+
+class StepProgress:
+    """One redrawn line on a terminal (a line per step elsewhere): steps, loss, tokens/s, ETA."""
+
+    def __init__(self, total: int, start: int, stream: TextIO | None = None, enabled: bool = True) -> None:
+        self.total, self.start = total, start
+        self.stream = stream or sys.stderr
+        self.enabled = enabled
+        self.interactive = enabled and self.stream.isatty()
+        self._began = time.monotonic()
+
+    def update(self, step: int, loss: float, tokens_per_s: float, lr: float) -> None:
+        if not self.enabled:
+            return
+        width = 24
+        filled = int(width * step / self.total) if self.total else width
+        elapsed = time.monotonic() - self._began
+        done = step - self.start
+        eta = elapsed / done * (self.total - step) if done else 0.0
+        text = (f"[{'#' * filled}{'-' * (width - filled)}] step {step}/{self.total} loss {loss:.4f} "
+                f"lr {lr:.2e} {tokens_per_s:,.0f} tok/s elapsed {_clock(elapsed)} ETA {_clock(eta)}")
+        self.stream.write(("\r" + text) if self.interactive else text + "\n")
+        self.stream.flush()
+
+    def note(self, text: str) -> None:
+        if self.enabled:
+            self.stream.write(("\n" if self.interactive else "") + text + "\n")
+            self.stream.flush()
+
+    def close(self) -> None:
+        if self.interactive:
+            self.stream.write("\n")
+            self.stream.flush()
