@@ -489,6 +489,9 @@ def train(loaded: LoadedRecipe, resume: bool = False, overwrite: bool = False, s
     assert isinstance(recipe, TrainRecipe)
     procs = init_processes()
     autocast = resolve_precision(recipe, loaded, procs.device)
+    if procs.world > 1 and recipe.distributed == "fsdp" and recipe.freeze.policy == "lora":
+        raise UserError(f"{loaded.origin_of(('distributed',))}: distributed: fsdp with freeze.policy=lora is not "
+                        "supported", hint="LoRA models fit one device each: use distributed=ddp")
     import_plugins(loaded.plugin_modules)
     train_samples = read_parts(recipe, recipe.data.train_part)
     eval_samples = read_parts(recipe, recipe.data.eval_part)
@@ -599,9 +602,9 @@ def train(loaded: LoadedRecipe, resume: bool = False, overwrite: bool = False, s
             break
     progress.close()
     losses = [line["loss"] for line in trainlog.steps()] if procs.main else []
+    if not interrupted and recipe.save_model:
+        save_model(model, processor, folder.path / MODEL_DIR, recipe, procs)
     if not interrupted and procs.main:
-        if recipe.save_model:
-            save_model(model, processor, folder.path / MODEL_DIR, recipe)
         steps = trainlog.steps()
         metrics = {"steps": plan.total_steps, "first_loss": steps[0]["loss"] if steps else None,
                    "final_loss": steps[-1]["loss"] if steps else None, "eval": evaluation,
@@ -641,8 +644,22 @@ def save_checkpoint(model: nn.Module, optimizer: torch.optim.Optimizer, schedule
     procs.barrier()
 
 
-def save_model(model: nn.Module, processor: Any, out: Path, recipe: TrainRecipe) -> None:
-    """The trained model (LoRA merged into the LLM) and its processor, loadable by the qwen_vl planner."""
+def save_model(model: nn.Module, processor: Any, out: Path, recipe: TrainRecipe, procs: Dist) -> None:
+    """The trained model (LoRA merged into the LLM) and its processor, loadable by the qwen_vl planner
+    (under FSDP every rank gathers the full state dict and rank 0 writes it)."""
+    if recipe.distributed == "fsdp" and dist.is_initialized():
+        from torch.distributed.checkpoint.state_dict import StateDictOptions, get_model_state_dict
+
+        full = get_model_state_dict(model, options=StateDictOptions(full_state_dict=True, cpu_offload=True))
+        if procs.main:
+            base = _attr(BACKBONES[model.config.model_type][0]).from_pretrained(recipe.model, dtype=torch.float32)
+            base.load_state_dict(full)
+            base.config.use_cache = True
+            base.save_pretrained(out)
+            processor.save_pretrained(out)
+        return
+    if not procs.main:
+        return
     net = _unwrap(model)
     if recipe.freeze.policy == "lora":
         net = net.merge_and_unload()

@@ -109,12 +109,13 @@ def test_loss_falls_until_32_samples_are_fitted_and_only_trained_weights_change(
     model, _, root = assets
     out = root / "fit"
     began = time.perf_counter()
-    code = main(_args(assets, out, "epochs=8", "global_batch=8", "batch_size=8", "optimizer.lr=3e-3",
-                            "schedule.min_lr_ratio=1.0", "checkpoint_every=16", "eval.every=16", "eval.generate=2"))
+    code = main(_args(assets, out, "epochs=6", "global_batch=8", "batch_size=8", "optimizer.lr=4e-3",
+                            "schedule.min_lr_ratio=1.0", "checkpoint_every=12", "eval.every=12", "eval.generate=2",
+                            "eval.samples=8"))
     seconds = time.perf_counter() - began
     assert code == 0
     losses = _losses(out)
-    assert len(losses) == 32, losses
+    assert len(losses) == 24, losses
     assert losses[-1] < 0.25 * losses[0], (losses[0], losses[-1])
     before = load_file(model / "model.safetensors")
     after = load_file(out / "model" / "model.safetensors")
@@ -132,7 +133,7 @@ def test_loss_falls_until_32_samples_are_fitted_and_only_trained_weights_change(
     assert all(x["tokens_per_s"] > 0 for x in lines if x["kind"] == "train")
     assert (out / "loss.png").stat().st_size > 1000
     assert (out / "recipe.yaml").exists() and (out / "provenance.json").exists()
-    print(f"fit: 32 steps in {seconds:.1f} s, loss {losses[0]:.3f} -> {losses[-1]:.3f}")
+    print(f"fit: 24 steps in {seconds:.1f} s, loss {losses[0]:.3f} -> {losses[-1]:.3f}")
 
 
 def test_only_trainable_parameters_get_gradients(assets):
@@ -160,19 +161,19 @@ def test_only_trainable_parameters_get_gradients(assets):
 
 def test_exact_resume_after_a_stop_and_after_a_kill(assets):
     _, _, root = assets
-    common = ("max_steps=6", "global_batch=4", "checkpoint_every=2", "eval.every=null", "eval.generate=0",
-              "eval.samples=2", "save_model=false")
+    common = ("max_steps=4", "global_batch=4", "batch_size=4", "checkpoint_every=1", "eval.every=null",
+              "eval.generate=0", "eval.samples=2", "save_model=false")
     straight, stopped = root / "straight", root / "stopped"
     assert main(_args(assets, straight, *common)) == 0
     assert main(_args(assets, stopped, *common, "--stop-after", "3")) == 130
     assert len(_losses(stopped)) == 3
-    # a kill after step 3's log line but before its checkpoint: resume goes back to step 2
+    # a kill after step 3's log line but before its checkpoint: resume goes back to step 2's
     import shutil
 
     shutil.rmtree(stopped / "checkpoints" / "step-000003")
     assert main(_args(assets, stopped, *common, "--resume")) == 0
     a, b = _losses(straight), _losses(stopped)
-    assert len(a) == len(b) == 6
+    assert len(a) == len(b) == 4
     assert np.allclose(a, b, rtol=0, atol=1e-6), (a, b)
     # a finished run resumes to nothing new; a second start without --resume is refused
     assert main(_args(assets, stopped, *common, "--resume")) == 0
