@@ -85,7 +85,9 @@ class TrainRecipe(_Section):
     description: str = Field("", description="free text")
     plugins: list[str] = Field(default_factory=list, description="extra modules imported first (e.g. ones that "
                                "register a model or an encoder in step_plugins.learning.trainer.BACKBONES)")
-    model: str = Field(description="checkpoint to fine-tune: a local folder or a hub id available offline")
+    model: str = Field(description="checkpoint to fine-tune: a local folder or a hub id")
+    local_files_only: bool = Field(True, description="never download: a hub id must already be in the local "
+                                   "cache (`huggingface-cli download ID` first)")
     encoder: str | None = Field(None, description="module with encode_sample and collate (default: chosen by the "
                                 "checkpoint's model_type)")
     data: TrainData

@@ -257,7 +257,7 @@ def load_model(recipe: TrainRecipe) -> tuple[nn.Module, Any, str]:
     from step_plugins.vlm.qwen_vl import ImageOnlyQwenVLProcessor
 
     try:
-        config = AutoConfig.from_pretrained(recipe.model, local_files_only=True)
+        config = AutoConfig.from_pretrained(recipe.model, local_files_only=recipe.local_files_only)
     except (OSError, ValueError) as exc:
         raise UserError(f"model: cannot read the checkpoint '{recipe.model}': {exc}",
                         hint="name a folder with config.json, weights, tokenizer and processor files") from exc
@@ -267,8 +267,8 @@ def load_model(recipe: TrainRecipe) -> tuple[nn.Module, Any, str]:
                         hint=f"known: {', '.join(sorted(BACKBONES))}")
     cls = _attr(BACKBONES[model_type][0])
     try:
-        model = cls.from_pretrained(recipe.model, dtype=torch.float32, local_files_only=True)
-        processor = ImageOnlyQwenVLProcessor.from_pretrained(recipe.model, local_files_only=True)
+        model = cls.from_pretrained(recipe.model, dtype=torch.float32, local_files_only=recipe.local_files_only)
+        processor = ImageOnlyQwenVLProcessor.from_pretrained(recipe.model, local_files_only=recipe.local_files_only)
     except (OSError, ValueError) as exc:
         raise UserError(f"model: cannot load '{recipe.model}': {exc}") from exc
     if processor.chat_template is None and getattr(processor.tokenizer, "chat_template", None):
@@ -652,7 +652,8 @@ def save_model(model: nn.Module, processor: Any, out: Path, recipe: TrainRecipe,
 
         full = get_model_state_dict(model, options=StateDictOptions(full_state_dict=True, cpu_offload=True))
         if procs.main:
-            base = _attr(BACKBONES[model.config.model_type][0]).from_pretrained(recipe.model, dtype=torch.float32)
+            base = _attr(BACKBONES[model.config.model_type][0]).from_pretrained(
+                recipe.model, dtype=torch.float32, local_files_only=recipe.local_files_only)
             base.load_state_dict(full)
             base.config.use_cache = True
             base.save_pretrained(out)

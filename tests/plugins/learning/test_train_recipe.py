@@ -69,3 +69,37 @@ def test_extends_and_print_recipe(tmp_path):
     text = out.getvalue()
     assert "name: child" in text and "batch_size: 4" in text and "global_batch: 16" in text
     assert "policy: paper" in text and "warmup_steps: 2" in text  # from the parent
+
+
+def test_freeze_rules_cover_the_step_model_names():
+    from step_plugins.learning.train_freeze import BOUNDARY, LLM, LORA, PROJECTOR, VISION, group_of, trained_groups
+
+    names = {
+        "model.visual.blocks.0.attn.qkv.weight": VISION,
+        "model.map_visual.blocks.0.mlp.gate_proj.weight": VISION,
+        "model.visual.merger.mlp.0.weight": PROJECTOR,
+        "model.map_visual.merger.ln_q.weight": PROJECTOR,
+        "model.boundary_tokens.weight": BOUNDARY,
+        "model.language_model.layers.0.self_attn.q_proj.weight": LLM,
+        "lm_head.weight": LLM,
+        "base_model.model.model.language_model.layers.0.self_attn.q_proj.lora_A.default.weight": LORA,
+        "base_model.model.lm_head.weight": LLM,
+    }
+    for name, group in names.items():
+        assert group_of(name) == group, name
+    assert group_of("model.something_new.weight") is None
+    assert trained_groups("paper") == {LLM, PROJECTOR, BOUNDARY}
+    assert VISION not in trained_groups("lora") | trained_groups("frozen_llm")
+
+
+def test_warmup_then_cosine():
+    from step_plugins.learning.train_params import TrainRecipe
+    from step_plugins.learning.trainer import lr_lambda
+
+    recipe = TrainRecipe.model_validate({"name": "x", "model": "m", "data": {"datasets": ["d"]},
+                                         "schedule": {"warmup_steps": 2, "min_lr_ratio": 0.1}})
+    factor = lr_lambda(recipe, 10)
+    values = [factor(s) for s in range(10)]
+    assert values[0] < values[1] < values[2] == 1.0
+    assert all(a >= b for a, b in zip(values[2:], values[3:]))
+    assert abs(factor(10) - 0.1) < 1e-12
