@@ -20,8 +20,10 @@ Rank 0 writes the run folder; every rank saves its own RNG state.
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import importlib.util
+import json
 import inspect
 import logging
 import math
@@ -563,8 +565,10 @@ def train(loaded: LoadedRecipe, resume: bool = False, overwrite: bool = False, s
         summed = 0.0
         for k, batch in enumerate(micro):
             sync = k == len(micro) - 1
+            if recipe.distributed == "fsdp" and procs.world > 1:
+                model.set_requires_gradient_sync(sync)  # reduce-scatter once, after the last micro-batch
             context = model.no_sync() if (isinstance(model, nn.parallel.DistributedDataParallel) and not sync) \
-                else _nullcontext()
+                else contextlib.nullcontext()
             with context:
                 loss, _ = summed_loss(model, batch, autocast, procs.device)
                 # DDP and FSDP average gradients over processes: multiply back to a global token mean
@@ -611,17 +615,9 @@ def train(loaded: LoadedRecipe, resume: bool = False, overwrite: bool = False, s
                    "tokens_per_s": float(np.median([s["tokens_per_s"] for s in steps])) if steps else None,
                    "samples_per_s": float(np.median([s["samples"] / s["seconds"] for s in steps])) if steps else None,
                    "world_size": procs.world, "freeze": table}
-        write_atomic(folder.path / METRICS_FILE, __import__("json").dumps(metrics, indent=2) + "\n")
+        write_atomic(folder.path / METRICS_FILE, json.dumps(metrics, indent=2) + "\n")
     procs.barrier()
     return TrainOutcome(folder.path, step, plan.total_steps, losses, evaluation, interrupted)
-
-
-class _nullcontext:
-    def __enter__(self) -> None:
-        return None
-
-    def __exit__(self, *exc: object) -> None:
-        return None
 
 
 def save_checkpoint(model: nn.Module, optimizer: torch.optim.Optimizer, scheduler: Any, recipe: TrainRecipe,
