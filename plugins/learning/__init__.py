@@ -1,1 +1,1 @@
-"""The STEP model (dual-stream map encoder on Qwen2.5-VL), its checkpoints and training inputs."""
+"""Learning: the STEP model, encoding canonical samples for it, and `step-train` (fine-tuning on STEP-CoT)."""
