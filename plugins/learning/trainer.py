@@ -45,6 +45,7 @@ from step_framework.errors import UserError
 from step_framework.recipe import LoadedRecipe
 from step_framework.run_folder import RunFolder, provenance, write_atomic
 
+from .encode import IMAGE_KEYS
 from . import train_checkpoint as ckpt
 from .train_freeze import apply_freeze, freeze_table
 from .train_logs import CURVE_FILE, LOG_FILE, StepProgress, TrainLog, plot_curve
@@ -54,7 +55,8 @@ log = logging.getLogger(__name__)
 
 #: model_type of a checkpoint -> (model class "module:attr", encoder module with encode_sample and collate).
 BACKBONES: dict[str, tuple[str, str]] = {
-    "qwen2_5_vl": ("transformers:Qwen2_5_VLForConditionalGeneration", "step_plugins.learning.stock_encode"),
+    "qwen2_5_vl": ("transformers:Qwen2_5_VLForConditionalGeneration", "step_plugins.learning.encode"),
+    "step_qwen2_5_vl": ("step_plugins.learning.model:StepQwenVLForConditionalGeneration", "step_plugins.learning.encode"),
 }
 MODEL_DIR = "model"
 METRICS_FILE = "metrics.json"
@@ -164,13 +166,15 @@ class Encoded(torch.utils.data.Dataset):
     def __getitem__(self, index: int) -> dict[str, torch.Tensor]:
         folder, sample = self.samples[index]
         encoded = self.encoder.encode_sample(sample, folder, self.processor, self.model_config)
+        length = encoded["input_ids"].shape[-1]
+        # token rows (input ids, masks, labels, token types) as 1-D rows; image tensors as they are
+        encoded = {k: (v.reshape(-1) if k not in IMAGE_KEYS and v.shape[-1] == length else v) for k, v in encoded.items()}
         if self.max_tokens and encoded["input_ids"].shape[0] > self.max_tokens:
             supervised = (encoded["labels"] != IGNORE).nonzero()
             if supervised.numel() == 0 or int(supervised[0]) >= self.max_tokens:
                 raise UserError(f"sample {sample.id}: its prompt alone exceeds data.max_tokens={self.max_tokens}",
                                 hint="raise data.max_tokens (images cannot be cut)")
-            encoded = {k: (v[: self.max_tokens] if k in ("input_ids", "attention_mask", "labels") else v)
-                       for k, v in encoded.items()}
+            encoded = {k: (v[: self.max_tokens] if k not in IMAGE_KEYS else v) for k, v in encoded.items()}
         return encoded
 
 
@@ -416,11 +420,7 @@ def evaluate(model: nn.Module, samples: list[tuple[Path, Any]], data: Encoded, c
             for i in stream_a[procs.rank::procs.world]:
                 encoded = data[i]
                 cut = int((encoded["labels"] != IGNORE).nonzero()[0])
-                inputs = {"input_ids": encoded["input_ids"][None, :cut],
-                          "attention_mask": encoded["attention_mask"][None, :cut]}
-                for key in ("pixel_values", "image_grid_thw"):
-                    if key in encoded:
-                        inputs[key] = encoded[key]
+                inputs = {k: (v if k in IMAGE_KEYS else v[None, :cut]) for k, v in encoded.items() if k != "labels"}
                 inputs = {k: v.to(procs.device) for k, v in inputs.items()}
                 with torch.autocast(procs.device.type, dtype=autocast, enabled=autocast is not None):
                     out = net.generate(**inputs, max_new_tokens=e.max_new_tokens, do_sample=False,

@@ -16,7 +16,7 @@ import torch
 from PIL import Image
 
 from step_plugins.data.records import Sample, user_content
-from step_plugins.learning import stock_encode
+from step_plugins.learning import encode
 from step_plugins.learning.train_cli import main
 from step_plugins.learning.train_freeze import LLM, PROJECTOR, VISION, group_of
 from step_plugins.vlm.tiny import build_tiny_qwen_vl
@@ -90,16 +90,16 @@ def test_encoder_labels_only_the_assistant_turn(assets):
     model, dataset, _ = assets
     processor = ImageOnlyQwenVLProcessor.from_pretrained(model)
     samples = list(read_samples(dataset, "train"))[:2]
-    encoded = [stock_encode.encode_sample(s, dataset, processor, None) for s in samples]
+    encoded = [encode.encode_sample(s, dataset, processor, None) for s in samples]
     for sample, e in zip(samples, encoded):
         supervised = processor.tokenizer.decode(e["input_ids"][e["labels"] != -100])
         assert supervised == sample.turn("assistant") + "<|im_end|>"
         assert e["image_grid_thw"].shape == (2, 3)
-    batch = stock_encode.collate(encoded, pad_token_id=processor.tokenizer.pad_token_id)
+    batch = encode.collate(encoded, pad_token_id=processor.tokenizer.pad_token_id)
     assert batch["input_ids"].shape[0] == 2 and batch["pixel_values"].shape[0] == sum(
         e["pixel_values"].shape[0] for e in encoded)
-    short = min(range(2), key=lambda i: encoded[i]["input_ids"].shape[0])
-    length = encoded[short]["input_ids"].shape[0]
+    short = min(range(2), key=lambda i: encoded[i]["input_ids"].shape[-1])
+    length = encoded[short]["input_ids"].shape[-1]
     assert (batch["labels"][short, length:] == -100).all() and (batch["attention_mask"][short, length:] == 0).all()
 
 
@@ -146,7 +146,7 @@ def test_only_trainable_parameters_get_gradients(assets):
     model_dir, dataset, _ = assets
     processor = ImageOnlyQwenVLProcessor.from_pretrained(model_dir)
     samples = list(read_samples(dataset, "train"))[:2]
-    batch = stock_encode.collate([stock_encode.encode_sample(s, dataset, processor, None) for s in samples])
+    batch = encode.collate([encode.encode_sample(s, dataset, processor, None) for s in samples])
     for policy, trained in (("paper", {LLM, PROJECTOR}), ("frozen_llm", {PROJECTOR}), ("lora", {PROJECTOR, "LoRA adapters"})):
         from step_plugins.learning.train_params import LoraConfig
 
@@ -201,3 +201,28 @@ def test_two_gloo_processes_match_one(assets):
     print(f"torchrun 2 processes: {time.perf_counter() - began:.1f} s; losses {a} vs {b}")
     prov = json.loads((two / "provenance.json").read_text())
     assert prov["command"][0] == "step-train"
+
+
+def test_a_step_checkpoint_trains_its_map_projector_and_boundary_tokens_not_its_map_encoder(assets, tmp_path):
+    """step-train on a STEP checkpoint: the map goes through the map stream; the paper's policy
+    keeps both encoders bit-identical and trains the map projector and the boundary tokens."""
+    from safetensors.torch import load_file
+
+    from step_plugins.learning.tiny import build_tiny_step
+
+    _, dataset, _ = assets
+    step_model = build_tiny_step(tmp_path / "tiny-step")
+    out = tmp_path / "run"
+    code = main([str(RECIPE), f"model={step_model}", f"data.datasets=[{dataset}]", f"out_dir={out}", "-q",
+                 "max_steps=3", "global_batch=4", "batch_size=4", "optimizer.lr=4e-3", "checkpoint_every=3",
+                 "eval.every=3", "eval.generate=0", "eval.samples=4"])
+    assert code == 0
+    assert len(_losses(out)) == 3
+    before = load_file(step_model / "model.safetensors")
+    after = load_file(out / "model" / "model.safetensors")
+    changed = {name for name in before if not torch.equal(before[name], after[name])}
+    map_encoder = {n for n in before if "map_visual" in n and "merger" not in n}
+    map_projector = {n for n in before if "map_visual.merger" in n and n.endswith("weight") and "norm" not in n}
+    assert map_encoder and not (map_encoder & changed)
+    assert map_projector and map_projector <= changed
+    assert any("step_boundary" in n for n in changed)
