@@ -86,6 +86,21 @@ def _looks_like_run(folder: Path) -> bool:
     return any((folder / name).exists() for name in (METRICS_FILE, RECIPE_FILE, RESULTS_FILE))
 
 
+def _sweep_order(folder: Path) -> list[Path]:
+    """A folder's sub-folders: a sweep's in its plan's order (``sweep.json``), then the rest by name."""
+    from ..sweep import SWEEP_FILE
+
+    planned: list[Path] = []
+    plan = folder / SWEEP_FILE
+    if plan.is_file():
+        try:
+            planned = [folder / run["run_dir"] for run in json.loads(plan.read_text(encoding="utf-8"))["runs"]]
+        except (ValueError, KeyError, TypeError):
+            planned = []
+    rest = [sub for sub in sorted(folder.iterdir()) if sub not in planned]
+    return [p for p in planned if p.exists()] + rest
+
+
 def find_run_folders(inputs: list[str | Path]) -> list[Path]:
     """The run folders named by ``inputs`` (folders, sweeps or globs), in order, each once.
 
@@ -104,7 +119,7 @@ def find_run_folders(inputs: list[str | Path]) -> list[Path]:
             if _looks_like_run(path):
                 found.append(path)
                 continue
-            cells = [sub for sub in sorted(path.iterdir()) if sub.is_dir() and _looks_like_run(sub)]
+            cells = [sub for sub in _sweep_order(path) if sub.is_dir() and _looks_like_run(sub)]
             if not cells:
                 raise UserError(f"{path}: no run folder found (no {METRICS_FILE} in it or its sub-folders)",
                                 hint="give run folders written by step-run, or a folder of them")
