@@ -39,10 +39,19 @@ _CORPUS = (
 )
 
 
-def build_tiny_qwen_vl(path: str | Path, seed: int = 0, vocab_size: int = 400, answer: str | None = None) -> Path:
+def build_tiny_qwen_vl(
+    path: str | Path,
+    seed: int = 0,
+    vocab_size: int = 400,
+    answer: str | None = None,
+    text: dict | None = None,
+    vision: dict | None = None,
+) -> Path:
     """Write a random Qwen2.5-VL (2 layers, hidden 64) with tokenizer and processor to ``path``.
 
-    With ``answer``, greedy decoding is biased to produce exactly ``answer`` then end.
+    With ``answer``, greedy decoding is biased to produce exactly ``answer`` then end. ``text`` and
+    ``vision`` override the text and vision config entries (e.g. a ~100M-parameter model for
+    throughput figures: :data:`CONFIG_100M`).
     """
     import torch
     from tokenizers import Tokenizer, decoders, models, pre_tokenizers, trainers
@@ -86,6 +95,7 @@ def build_tiny_qwen_vl(path: str | Path, seed: int = 0, vocab_size: int = 400, a
             "bos_token_id": ids["<|endoftext|>"],
             "eos_token_id": ids["<|im_end|>"],
             "pad_token_id": ids["<|endoftext|>"],
+            **(text or {}),
         },
         vision_config={
             "depth": 2,
@@ -98,6 +108,7 @@ def build_tiny_qwen_vl(path: str | Path, seed: int = 0, vocab_size: int = 400, a
             "patch_size": 14,
             "spatial_merge_size": 2,
             "temporal_patch_size": 2,
+            **(vision or {}),
         },
         image_token_id=ids["<|image_pad|>"],
         video_token_id=ids["<|video_pad|>"],
@@ -113,6 +124,17 @@ def build_tiny_qwen_vl(path: str | Path, seed: int = 0, vocab_size: int = 400, a
     model.save_pretrained(out)
     processor.save_pretrained(out)
     return out
+
+
+#: A ~100M-parameter configuration (14 layers of hidden 768; a 4-block vision tower) for
+#: throughput figures on CPU: ``build_tiny_qwen_vl(path, text=CONFIG_100M["text"], vision=...)``.
+CONFIG_100M: dict[str, dict] = {
+    "text": {"hidden_size": 768, "intermediate_size": 2048, "num_hidden_layers": 14, "num_attention_heads": 12,
+             "num_key_value_heads": 4,
+             "rope_parameters": {"rope_type": "default", "rope_theta": 10000.0, "mrope_section": [8, 12, 12]}},
+    "vision": {"depth": 4, "hidden_size": 256, "intermediate_size": 512, "num_heads": 4, "out_hidden_size": 768,
+               "fullatt_block_indexes": [3]},
+}
 
 
 def _scripted_bias(tokenizer: object, answer: str, eos: int) -> list[list[object]]:
