@@ -226,3 +226,24 @@ def test_a_step_checkpoint_trains_its_map_projector_and_boundary_tokens_not_its_
     assert map_encoder and not (map_encoder & changed)
     assert map_projector and map_projector <= changed
     assert any("step_boundary" in n for n in changed)
+
+
+def test_a_trained_tiny_checkpoint_runs_an_episode_through_step_run(assets, tmp_path):
+    """The trainer's saved model is a checkpoint the qwen_vl planner loads: one real SAPIEN
+    episode of the full recipe runs with it (a random tiny model: its answers are noise)."""
+    from step_framework.runner import run_file
+
+    out = tmp_path / "train"
+    code = main(_args(assets, out, "max_steps=2", "global_batch=4", "batch_size=4", "checkpoint_every=2",
+                      "eval.every=2", "eval.generate=0", "eval.samples=4"))
+    assert code == 0 and (out / "model" / "config.json").exists()
+    run = tmp_path / "run"
+    outcome = run_file(ROOT / "recipes" / "full.yaml", [
+        "environment.params.split=custom", "environment.params.seed_start=4242", "environment.params.episodes=1",
+        "environment.params.rooms_max=2", "environment.params.task_types=[objectnav]",
+        f"environment.params.episodes_dir={tmp_path / 'episodes'}", "run.episodes=1", "run.max_steps=12",
+        f"planner={{type: qwen_vl, params: {{model: {out / 'model'}, device: cpu, generation: {{max_new_tokens: 8}}}}}}",
+        f"run.out_dir={run}"], show_progress=False)
+    [result] = outcome.results
+    assert result.error is None, result.error
+    assert result.planner_calls > 0 and result.tokens_out > 0
