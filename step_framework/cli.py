@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Sequence
-from typing import Any, TextIO
+from collections.abc import Callable, Sequence
+from typing import Any, NoReturn, TextIO
 
 from .errors import RunAborted, UserError
 
@@ -25,13 +25,34 @@ Run a STEP recipe: step-run RECIPE.yaml [KEY.PATH=VALUE ...]
 """
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # argparse's own errors exit 2 too, without a traceback
-        raise UserError(message, hint="see step-run --help")
+class CommandParser(argparse.ArgumentParser):
+    """argparse for every ``step-*`` command: a usage mistake is a :class:`UserError` (exit 2, no
+    traceback) whose hint names the command's ``--help``."""
+
+    def error(self, message: str) -> NoReturn:
+        raise UserError(message, hint=f"see {self.prog} --help")
+
+
+def run_command(body: Callable[[], int], err: TextIO) -> int:
+    """Run a command's body and turn its failures into exit codes: a user error is printed with
+    its hint (2), an aborted run (1), Ctrl-C (130)."""
+    try:
+        return body()
+    except UserError as exc:
+        err.write(f"error: {exc.message}\n")
+        if exc.hint:
+            err.write(f"  hint: {exc.hint}\n")
+        return EXIT_USER_ERROR
+    except RunAborted as exc:
+        err.write(f"error: {exc}\n")
+        return EXIT_EPISODE_FAILED
+    except KeyboardInterrupt:
+        err.write("interrupted\n")
+        return EXIT_INTERRUPTED
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = _Parser(
+    parser = CommandParser(
         prog="step-run",
         description=DESCRIPTION,
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -144,7 +165,8 @@ def main(argv: Sequence[str] | None = None, out: TextIO | None = None, err: Text
     argv = list(sys.argv[1:] if argv is None else argv)
     out = out or sys.stdout
     err = err or sys.stderr
-    try:
+
+    def body() -> int:
         if not argv:
             raise UserError("no recipe given", hint="step-run RECIPE.yaml [KEY.PATH=VALUE ...]; see step-run --help")
         args = _parser().parse_intermixed_args(argv)
@@ -154,14 +176,5 @@ def main(argv: Sequence[str] | None = None, out: TextIO | None = None, err: Text
             _print_plugins(out, args.plugins)
             return EXIT_OK
         return _run(args, argv, out, err)
-    except UserError as exc:
-        err.write(f"error: {exc.message}\n")
-        if exc.hint:
-            err.write(f"  hint: {exc.hint}\n")
-        return EXIT_USER_ERROR
-    except RunAborted as exc:
-        err.write(f"error: {exc}\n")
-        return EXIT_EPISODE_FAILED
-    except KeyboardInterrupt:
-        err.write("interrupted\n")
-        return EXIT_INTERRUPTED
+
+    return run_command(body, err)

@@ -15,18 +15,13 @@ import time
 from collections.abc import Sequence
 from typing import TextIO
 
-from .cli import EXIT_EPISODE_FAILED, EXIT_INTERRUPTED, EXIT_OK, EXIT_USER_ERROR, _sr_with_interval
-from .errors import RunAborted, UserError
+from .cli import EXIT_INTERRUPTED, EXIT_OK, CommandParser, _sr_with_interval, run_command
+from .errors import UserError
 from .sweep import SWEEP_FILE, is_complete, load_sweep, write_plan
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:
-        raise UserError(message, hint="see step-sweep --help")
-
-
 def _parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="step-sweep", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
+    parser = CommandParser(prog="step-sweep", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
                      allow_abbrev=False)
     parser.add_argument("sweep", help="sweep YAML file")
     parser.add_argument("overrides", nargs="*", metavar="KEY.PATH=VALUE", help="overrides for every cell")
@@ -93,18 +88,10 @@ def main(argv: Sequence[str] | None = None, out: TextIO | None = None, err: Text
     argv = list(sys.argv[1:] if argv is None else argv)
     out = out or sys.stdout
     err = err or sys.stderr
-    try:
+
+    def body() -> int:
         if not argv:
             raise UserError("no sweep file given", hint="step-sweep SWEEP.yaml [KEY.PATH=VALUE ...]")
         return sweep(argv, out, err)
-    except UserError as exc:
-        err.write(f"error: {exc.message}\n")
-        if exc.hint:
-            err.write(f"  hint: {exc.hint}\n")
-        return EXIT_USER_ERROR
-    except RunAborted as exc:
-        err.write(f"error: {exc}\n")
-        return EXIT_EPISODE_FAILED
-    except KeyboardInterrupt:
-        err.write("interrupted\n")
-        return EXIT_INTERRUPTED
+
+    return run_command(body, err)

@@ -18,8 +18,8 @@ from typing import Any, TextIO
 
 import pydantic
 
-from step_framework.cli import EXIT_EPISODE_FAILED, EXIT_INTERRUPTED, EXIT_OK, EXIT_USER_ERROR
-from step_framework.errors import RunAborted, UserError
+from step_framework.cli import EXIT_EPISODE_FAILED, EXIT_INTERRUPTED, EXIT_OK, CommandParser, run_command
+from step_framework.errors import UserError
 from step_framework.recipe import LoadedRecipe, validation_error
 
 from .params import DataRecipe
@@ -27,13 +27,8 @@ from .params import DataRecipe
 COMMANDS = ("export", "report")
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:
-        raise UserError(message, hint="see step-data --help")
-
-
 def _run_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="step-data", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
+    parser = CommandParser(prog="step-data", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
                      allow_abbrev=False)
     parser.add_argument("recipe", help="data recipe YAML file (or: export, report)")
     parser.add_argument("overrides", nargs="*", metavar="KEY.PATH=VALUE", help="override recipe values (YAML)")
@@ -125,7 +120,7 @@ def summary(manifest: dict[str, Any]) -> str:
 def export(argv: Sequence[str], out: TextIO) -> int:
     from .exporters import EXPORTERS
 
-    parser = _Parser(prog="step-data export", allow_abbrev=False,
+    parser = CommandParser(prog="step-data export", allow_abbrev=False,
                      description="Write a dataset in the format a trainer reads.")
     parser.add_argument("dataset", type=Path, help="dataset folder made by step-data")
     parser.add_argument("--format", required=True, choices=sorted(EXPORTERS), help="target trainer format")
@@ -141,7 +136,7 @@ def export(argv: Sequence[str], out: TextIO) -> int:
 def report(argv: Sequence[str], out: TextIO) -> int:
     from .stats import compute_stats, write_report
 
-    parser = _Parser(prog="step-data report", allow_abbrev=False,
+    parser = CommandParser(prog="step-data report", allow_abbrev=False,
                      description="Statistics of a dataset shaped like the paper's Tab. 1 (Markdown and PNG).")
     parser.add_argument("dataset", type=Path, help="dataset folder made by step-data")
     parser.add_argument("--tokenizer", default=None, help="tokenizer folder or hub id for exact text token counts")
@@ -166,7 +161,8 @@ def main(argv: Sequence[str] | None = None, out: TextIO | None = None, err: Text
     argv = list(sys.argv[1:] if argv is None else argv)
     out = out or sys.stdout
     err = err or sys.stderr
-    try:
+
+    def body() -> int:
         if not argv:
             raise UserError("no recipe given", hint="step-data RECIPE.yaml [KEY.PATH=VALUE ...]; see step-data --help")
         if argv[0] == "export":
@@ -174,17 +170,8 @@ def main(argv: Sequence[str] | None = None, out: TextIO | None = None, err: Text
         if argv[0] == "report":
             return report(argv[1:], out)
         return make(argv, out, err)
-    except UserError as exc:
-        err.write(f"error: {exc.message}\n")
-        if exc.hint:
-            err.write(f"  hint: {exc.hint}\n")
-        return EXIT_USER_ERROR
-    except RunAborted as exc:
-        err.write(f"error: {exc}\n")
-        return EXIT_EPISODE_FAILED
-    except KeyboardInterrupt:
-        err.write("interrupted\n")
-        return EXIT_INTERRUPTED
+
+    return run_command(body, err)
 
 
 if __name__ == "__main__":

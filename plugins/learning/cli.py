@@ -16,19 +16,14 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TextIO
 
-from step_framework.cli import EXIT_OK, EXIT_USER_ERROR
+from step_framework.cli import EXIT_OK, EXIT_USER_ERROR, CommandParser
 from step_framework.errors import UserError
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:
-        raise UserError(message, hint="see step-model --help")
-
-
 def _parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="step-model", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
+    parser = CommandParser(prog="step-model", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
                      allow_abbrev=False)
-    commands = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    commands = parser.add_subparsers(dest="command", required=True, parser_class=CommandParser)
     init = commands.add_parser("init", help="build a STEP checkpoint from a Qwen2.5-VL checkpoint")
     init.add_argument("--base", required=True, help="the Qwen2.5-VL checkpoint: a folder or a hub id")
     init.add_argument("--out", required=True, type=Path, help="the new STEP checkpoint folder (new or empty)")

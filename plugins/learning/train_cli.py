@@ -22,17 +22,12 @@ import sys
 from collections.abc import Sequence
 from typing import TextIO
 
-from step_framework.cli import EXIT_INTERRUPTED, EXIT_OK, EXIT_USER_ERROR
+from step_framework.cli import EXIT_INTERRUPTED, EXIT_OK, EXIT_USER_ERROR, CommandParser
 from step_framework.errors import UserError
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:
-        raise UserError(message, hint="see step-train --help")
-
-
 def _parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="step-train", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
+    parser = CommandParser(prog="step-train", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
                      allow_abbrev=False)
     parser.add_argument("recipe", help="training recipe YAML file")
     parser.add_argument("overrides", nargs="*", metavar="KEY.PATH=VALUE", help="override recipe values (YAML)")

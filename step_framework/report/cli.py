@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TextIO
 
-from ..cli import EXIT_OK, EXIT_USER_ERROR
+from ..cli import EXIT_OK, EXIT_USER_ERROR, CommandParser
 from ..errors import UserError
 
 DESCRIPTION = """\
@@ -29,13 +29,8 @@ charts (PNG and SVG) into --out (default: report/ beside the run folders).
 """
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:
-        raise UserError(message, hint="see step-report --help")
-
-
 def _parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="step-report", description=DESCRIPTION,
+    parser = CommandParser(prog="step-report", description=DESCRIPTION,
                      formatter_class=argparse.RawDescriptionHelpFormatter, allow_abbrev=False)
     parser.add_argument("runs", nargs="+", help="run folders, folders of run folders, or globs")
     parser.add_argument("--out", type=Path, help="where to write the report (default: report/ beside the runs)")

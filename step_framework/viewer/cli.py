@@ -11,18 +11,14 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TextIO
 
+from ..cli import CommandParser
 from ..errors import UserError
 
 EXIT_OK, EXIT_USER_ERROR = 0, 2
 
 
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:
-        raise UserError(message, hint="see step-view --help")
-
-
 def _parser() -> argparse.ArgumentParser:
-    parser = _Parser(
+    parser = CommandParser(
         prog="step-view",
         description="Write one static HTML page to browse a run folder's episodes and their recorded "
         "decisions (record them with run.record=true). Open the page from disk; no server needed.",
