@@ -129,6 +129,18 @@ def _count_failure(r: EpisodeResult, code: FailureCode) -> None:
     counts[code.value] = counts.get(code.value, 0) + 1
 
 
+def perceive(stages: Stages, observation: Observation) -> _Perception:
+    """Segment and map one observation; stages that are not privileged see it without its ground truth."""
+    public = observation.without_ground_truth()  # instance ids only for privileged stages (gt, expert)
+
+    def seen(kind: str) -> Observation:
+        return observation if kind in stages.privileged else public
+
+    segmentation = stages.segmenter.segment(seen("segmenter")) if stages.segmenter else None
+    semantic_map = stages.mapper.update(seen("mapper"), segmentation) if stages.mapper else None
+    return _Perception(observation, public, segmentation, semantic_map)
+
+
 class EpisodeRunner:
     """Runs one episode with a fixed set of stages and reports its :class:`EpisodeResult`."""
 
@@ -141,15 +153,7 @@ class EpisodeRunner:
     # -- perception --------------------------------------------------------------------
 
     def _perceive(self, observation: Observation) -> _Perception:
-        s = self.stages
-        public = observation.without_ground_truth()  # instance ids only for privileged stages (gt, expert)
-
-        def seen(kind: str) -> Observation:
-            return observation if kind in s.privileged else public
-
-        segmentation = s.segmenter.segment(seen("segmenter")) if s.segmenter else None
-        semantic_map = s.mapper.update(seen("mapper"), segmentation) if s.mapper else None
-        return _Perception(observation, public, segmentation, semantic_map)
+        return perceive(self.stages, observation)
 
     # -- acting ------------------------------------------------------------------------
 

@@ -22,11 +22,12 @@ from typing import Any
 import numpy as np
 
 from step_framework.errors import UserError
-from step_framework.loop import Limits, Stages
+from step_framework.loop import Limits, Stages, perceive
 from step_framework.plugins import load_plugins
 from step_framework.run_info import RunInfo
 from step_framework.stages import BuildContext
 from step_framework.types import (
+    Action,
     Decision,
     EpisodeResult,
     EpisodeSpec,
@@ -128,15 +129,8 @@ class DataCollector:
         return result
 
     def _perceive(self, observation: Observation) -> tuple[Observation, Segmentation | None, SemanticMap | None]:
-        s = self.stages
-        public = observation.without_ground_truth()
-
-        def seen(kind: str) -> Observation:
-            return observation if kind in s.privileged else public
-
-        segmentation = s.segmenter.segment(seen("segmenter")) if s.segmenter else None
-        semantic_map = s.mapper.update(seen("mapper"), segmentation) if s.mapper else None
-        return public, segmentation, semantic_map
+        now = perceive(self.stages, observation)  # exactly as the episode loop perceives
+        return now.public, now.segmentation, now.semantic_map
 
     def _trajectory(
         self, episode: EpisodeSpec, r: EpisodeResult, pending: list[_Pending], steps: list[ExpertStep],
@@ -194,9 +188,7 @@ class DataCollector:
             public, segmentation, semantic_map = self._perceive(observation)
 
     @staticmethod
-    def _action(decision: Decision) -> Any:
-        from step_framework.types import Action
-
+    def _action(decision: Decision) -> Action:
         return Action(str(decision.action), object_id=decision.target_id)
 
     def _keyframe(self, episode: EpisodeSpec, step: int, subgoal_index: int, frame: tuple) -> Keyframe:
