@@ -28,11 +28,13 @@ from step_framework.run_folder import write_atomic
 from step_framework.types import Decision, EpisodeSpec, record_to_dict
 from step_framework.vocabulary import Vocabulary
 from step_plugins.vlm.planner import read_answer
+from step_plugins.vlm.pointing import prompt_points
 from step_plugins.vlm.prompts import Prompt, build_prompt, describe_subgoal, downscale
 
 from .components import SkillGenerator
 from .keyframe import ImageRefs, Keyframe
 from .params import DataConfig
+from .teachers import thought_facts
 from .records import IMAGES_DIR, SAMPLES_FILE, STREAM_A_TYPE, Sample, user_content
 
 PNG_FLAGS = [cv2.IMWRITE_PNG_COMPRESSION, 1]  # lossless, fast; the same pixels give the same bytes
@@ -105,6 +107,12 @@ class SampleMaker:
             "lookahead": keyframe.lookahead,
             "pose": [round(keyframe.truth.pose.x, 4), round(keyframe.truth.pose.y, 4), round(keyframe.truth.pose.heading_deg, 2)],
             "subgoal": describe_subgoal(subgoal) if subgoal else None,
+            "subgoal_spec": None if subgoal is None else {
+                "action": subgoal.action, "target": subgoal.target, "receptacle": subgoal.receptacle},
+            "history": [d.describe() for d in keyframe.planner_input.history],
+            "holding": keyframe.planner_input.observation.held_object,
+            "facts": thought_facts(keyframe)[0].to_dict(),
+            "points": prompt_points(keyframe.planner_input, prompt.view_image, prompt.map_image).to_dict(),
         }
         messages = [
             {"role": "system", "content": system["content"][0]["text"]},

@@ -10,6 +10,7 @@ object, so the rule judge can check it.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -72,6 +73,44 @@ def map_direction(rendered: RenderedMap, here: tuple[float, float], there: tuple
     return ("up", "up-right", "right", "down-right", "down", "down-left", "left", "up-left")[int((angle + 22.5) // 45) % 8]
 
 
+@dataclass(frozen=True)
+class ThoughtFacts:
+    """What a thought states about the subgoal's object, from the ground truth at a keyframe.
+
+    ``known`` is whether the planner could know where the object is (it is in the view or
+    labelled on the map); ``sector`` and ``distance_m`` are only set when it is known."""
+
+    target: str | None
+    in_view: bool
+    on_map: bool
+    sector: str | None = None
+    distance_m: float | None = None
+    map_direction: str | None = None
+
+    @property
+    def known(self) -> bool:
+        return self.sector is not None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"target": self.target, "in_view": self.in_view, "on_map": self.on_map, "known": self.known,
+                "sector": self.sector, "distance_m": None if self.distance_m is None else round(self.distance_m, 3),
+                "map_direction": self.map_direction}
+
+
+def thought_facts(k: Keyframe) -> tuple[ThoughtFacts, SceneObject | None]:
+    """The facts a thought states at ``k``, and the nearest instance of the target if known."""
+    truth, pose = k.truth, k.truth.pose
+    target = target_of(k)
+    obj = truth.nearest(target) if target else None
+    in_view = bool(target and target in truth.visible.values())
+    on_map = bool(target and k.rendered_map and any(l.category == target for l in k.rendered_map.labels))
+    if obj is None or not (in_view or on_map):
+        return ThoughtFacts(target, in_view, on_map), None
+    direction = map_direction(k.rendered_map, (pose.x, pose.y), obj.center[:2]) if on_map and k.rendered_map else None
+    return ThoughtFacts(target, in_view, on_map, sector(bearing_deg(pose, *obj.center[:2])),
+                        floor_distance(pose, obj), direction), obj
+
+
 class TemplateTeacher:
     """Writes ``Thought: ...`` / ``Decision: ...`` from templates and the ground truth."""
 
@@ -83,7 +122,7 @@ class TemplateTeacher:
         return TeacherText(f"Thought: {thought}\nDecision: {answer}")
 
     def _thought(self, k: Keyframe, label: Decision) -> list[str]:
-        truth, pose = k.truth, k.truth.pose
+        truth = k.truth
         structural = set(k.vocabulary.structural)
         visible = sorted(
             {c for c in truth.visible.values() if c not in structural},
@@ -93,21 +132,15 @@ class TemplateTeacher:
         if truth.held:
             lines.append(f"I am holding the {truth.held}.")
         lines.append(f"In the view I see {_join(visible)}." if visible else "The view shows no objects, only the room itself.")
-        target = target_of(k)
-        obj = truth.nearest(target) if target else None
-        on_map = bool(target and k.rendered_map and any(l.category == target for l in k.rendered_map.labels))
-        known = obj is not None and (target in truth.visible.values() or on_map)
-        where = None
-        if target and obj is not None and known:
-            where = sector(bearing_deg(pose, *obj.center[:2]))
-            lines.append(f"The {target} is {SECTOR_PHRASES[where]}, about {floor_distance(pose, obj):.1f} m away.")
-            if on_map and k.rendered_map is not None:
-                direction = map_direction(k.rendered_map, (pose.x, pose.y), obj.center[:2])
-                if direction:
-                    lines.append(f"On the map it lies {MAP_PHRASES[direction]} the red arrow that marks me.")
+        facts, obj = thought_facts(k)
+        target = facts.target
+        if facts.known and obj is not None:
+            lines.append(f"The {target} is {SECTOR_PHRASES[facts.sector]}, about {facts.distance_m:.1f} m away.")
+            if facts.map_direction:
+                lines.append(f"On the map it lies {MAP_PHRASES[facts.map_direction]} the red arrow that marks me.")
         elif target:
             lines.append(f"I have not found the {target} yet: it is neither in the view nor on the map.")
-        lines.append(self._because(k, label, target, obj if known else None, where))
+        lines.append(self._because(k, label, target, obj, facts.sector))
         return lines
 
     @staticmethod

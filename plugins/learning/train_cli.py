@@ -49,6 +49,39 @@ def load(recipe: str, overrides: Sequence[str]):  # noqa: ANN201 (LoadedRecipe)
     return load_recipe(recipe, overrides, model=TrainRecipe)  # type: ignore[arg-type]
 
 
+def trainer_of(recipe: str) -> str:
+    """The recipe's ``trainer`` (``vlm`` unless it says ``step_lite``); an unreadable file is left to load()."""
+    from pathlib import Path
+
+    from step_framework.recipe import read_yaml
+
+    try:
+        return str(read_yaml(Path(recipe), "").get("trainer", "vlm"))
+    except UserError:
+        return "vlm"
+
+
+def _train_lite(args: argparse.Namespace, argv: list[str], out: TextIO) -> int:
+    from step_framework.recipe import load_recipe
+    from step_plugins.lite.train import LiteTrainRecipe, train_lite
+
+    loaded = load_recipe(args.recipe, args.overrides, model=LiteTrainRecipe)  # type: ignore[arg-type]
+    if args.print_recipe:
+        out.write(loaded.to_yaml())
+        return EXIT_OK
+    if args.resume or args.stop_after is not None:
+        raise UserError("--resume and --stop-after are for the VLM trainer; a STEP-lite run takes minutes",
+                        hint="run it again with --overwrite")
+    logging.basicConfig(level=logging.WARNING if args.quiet else logging.INFO, format="%(message)s")
+    outcome = train_lite(loaded.recipe, loaded.to_yaml(), ["step-train", *argv], show_progress=not args.quiet,
+                         overwrite=args.overwrite)
+    held = outcome.metrics["heldout"]
+    out.write(f"trained {len(outcome.losses)} epochs: loss {outcome.losses[0]:.4f} -> {outcome.losses[-1]:.4f}; "
+              f"held-out accuracy {held['accuracy']:.3f} (epoch {outcome.metrics['best_epoch']})\n")
+    out.write(f"weights: {outcome.weights} (sha256 {outcome.sha256})\nrun folder: {outcome.run_dir}\n")
+    return EXIT_OK
+
+
 def main(argv: Sequence[str] | None = None, out: TextIO | None = None, err: TextIO | None = None) -> int:
     """Entry point of ``step-train``; returns the exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -58,6 +91,8 @@ def main(argv: Sequence[str] | None = None, out: TextIO | None = None, err: Text
         if not argv:
             raise UserError("no recipe given", hint="step-train RECIPE.yaml [KEY.PATH=VALUE ...]; see --help")
         args = _parser().parse_intermixed_args(argv)
+        if trainer_of(args.recipe) == "step_lite":
+            return _train_lite(args, argv, out)
         loaded = load(args.recipe, args.overrides)
         if args.print_recipe:
             out.write(loaded.to_yaml())

@@ -78,8 +78,10 @@ class EvalConfig(_Section):
 
 
 class TrainRecipe(_Section):
-    """A ``step-train`` recipe."""
+    """A ``step-train`` recipe (the VLM trainer; ``trainer: step_lite`` recipes are
+    :class:`~step_plugins.lite.train.LiteTrainRecipe`)."""
 
+    trainer: Literal["vlm"] = Field("vlm", description="vlm: fine-tune a Qwen2.5-VL / STEP checkpoint")
     name: str = Field(description="experiment name (default run folder runs/train/<name>)")
     seed: int = Field(0, description="seeds the data order and every random number generator")
     description: str = Field("", description="free text")

@@ -1,0 +1,213 @@
+"""STEP-lite training arrays from a STEP-CoT dataset folder (``step-data``'s output).
+
+Stream A samples give the decision labels and, from ``meta.facts``, the chain-of-thought
+targets; Stream B direction samples give map-only direction questions about any labelled
+category, answered from their keyframe's map. :func:`build` encodes a part of a dataset once
+and caches the arrays in ``<dataset>/cache/`` (keyed by the shards' sizes and this encoding's
+version), so ablation runs share the work.
+
+With ``labels="base"`` (the no-marker ablation) a marker label is replaced by the base action
+the expert took at that step, read from the pose of the keyframe that follows.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+from PIL import Image
+
+from step_framework.errors import UserError
+from step_framework.types import SUBGOAL_INTERACTIONS
+from step_plugins.data.keyframe import SECTORS
+from step_plugins.data.records import STREAM_A_TYPE, Sample, read_samples, shard_paths
+from step_plugins.vlm.pointing import PromptPoints
+
+from .features import CHOICES, INTERACT, MARKER, STOP, Categories, LiteInput, encode, heat, label_points
+
+log = logging.getLogger(__name__)
+
+ENCODING_VERSION = 1
+ARRAY_FIELDS = ("view", "map_rgb", "heat", "markers", "marker_ids", "geometry", "tokens", "history")
+
+
+@dataclass
+class LiteArrays:
+    """A part of a dataset, encoded: one row per Stream A sample, plus direction questions."""
+
+    inputs: dict[str, np.ndarray]  # ARRAY_FIELDS, stacked
+    kind: np.ndarray  # int64 [N] index into CHOICES
+    marker: np.ndarray  # int64 [N] row of the labelled marker, -1 unless kind is marker
+    known: np.ndarray  # int64 [N, 2]: target known, target in view
+    sector: np.ndarray  # int64 [N] sector of the target when known, else -1
+    episode: np.ndarray  # str [N]
+    direction_row: np.ndarray  # int64 [K] Stream A row whose map the question is about
+    direction_heat: np.ndarray  # float16 [K, S, S] the asked category's labels
+    direction_sector: np.ndarray  # int64 [K]
+    dropped: dict[str, int]
+
+    def __len__(self) -> int:
+        return len(self.kind)
+
+
+def categories_of(dataset: Path) -> list[str]:
+    """Every category a subgoal of ``dataset`` names (the model's category vocabulary)."""
+    names: set[str] = set()
+    for sample in read_samples(dataset):
+        spec = sample.meta.get("subgoal_spec") if sample.stream == "A" else None
+        if spec:
+            names.update(n for n in (spec.get("target"), spec.get("receptacle")) if n)
+    return sorted(names)
+
+
+def _rgb(dataset: Path, relative: str) -> np.ndarray:
+    with Image.open(dataset / relative) as image:
+        return np.asarray(image.convert("RGB"))
+
+
+def _label_choice(sample: Sample, ids: list[int]) -> tuple[int, int] | str:
+    """(choice, marker row) of a Stream A label, or the reason it cannot be used."""
+    label = sample.label or {}
+    kind = label.get("kind")
+    if kind == "marker":
+        marker_id = label.get("marker_id")
+        return (MARKER, ids.index(marker_id)) if marker_id in ids else "marker_not_encoded"
+    if kind == "base_action":
+        action = label.get("action")
+        return (CHOICES.index(action), -1) if action in CHOICES[1:6] else "unknown_base_action"
+    if kind == "interaction":
+        spec = sample.meta.get("subgoal_spec") or {}
+        return (INTERACT, -1) if SUBGOAL_INTERACTIONS.get(spec.get("action", "")) == label.get("action") else "foreign_interaction"
+    if kind == "stop":
+        return STOP, -1
+    return f"kind_{kind}"
+
+
+def _expert_base_action(sample: Sample, following: Sample | None) -> int | None:
+    """The base action the expert took from ``sample``'s keyframe, from the next keyframe's pose."""
+    if following is None or following.step != sample.step + 1:
+        return None
+    (x0, y0, h0), (x1, y1, h1) = sample.meta["pose"], following.meta["pose"]
+    turn = (h1 - h0 + 180.0) % 360.0 - 180.0
+    if turn > 45.0:
+        return CHOICES.index("RotateLeft")
+    if turn < -45.0:
+        return CHOICES.index("RotateRight")
+    if abs(x1 - x0) + abs(y1 - y0) > 0.05:
+        return CHOICES.index("MoveAhead")
+    return None
+
+
+def _cache_key(dataset: Path, part: str, categories: list[str], labels: str) -> str:
+    stamp = [(p.name, p.stat().st_size) for p in shard_paths(dataset, part)]
+    text = json.dumps([ENCODING_VERSION, part, categories, labels, stamp])
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def build(dataset: str | Path, part: str, categories: list[str], labels: Literal["all", "base"] = "all") -> LiteArrays:
+    """Encode ``part`` (train | heldout) of ``dataset`` (cached; see the module docstring)."""
+    dataset = Path(dataset)
+    if not shard_paths(dataset, part):
+        raise UserError(f"{dataset}: no {part} shards under data/", hint="make the dataset with step-data first")
+    cache = dataset / "cache" / f"step-lite-{part}-{_cache_key(dataset, part, categories, labels)}.npz"
+    if cache.exists():
+        return _load(cache)
+    vocabulary = Categories(categories)
+    samples = list(read_samples(dataset, part))
+    stream_a = [s for s in samples if s.stream == "A" and s.type == STREAM_A_TYPE]
+    if stream_a and "points" not in stream_a[0].meta:
+        raise UserError(f"{dataset}: Stream A samples have no meta.points (made before STEP-lite's encoding)",
+                        hint="make the dataset again with this version of step-data")
+    stream_a.sort(key=lambda s: (s.episode_id, s.step, s.subgoal_index))
+    rows: list[LiteInput] = []
+    kind, marker, known, sector, episode = [], [], [], [], []
+    dropped: Counter[str] = Counter()
+    row_of: dict[str, int] = {}
+    for i, sample in enumerate(stream_a):
+        points = PromptPoints.from_dict(sample.meta["points"])
+        view = _rgb(dataset, sample.images[0]) if len(sample.images) > 0 else None
+        world = _rgb(dataset, sample.images[1]) if len(sample.images) > 1 else None
+        encoded = encode(view, world, points, vocabulary, sample.meta.get("subgoal_spec"), sample.meta.get("holding"),
+                         sample.meta.get("history", []))
+        ids = [int(m) for m in encoded.marker_ids if m >= 0]
+        choice = _label_choice(sample, ids)
+        if isinstance(choice, str):
+            dropped[choice] += 1
+            continue
+        if labels == "base" and choice[0] == MARKER:
+            following = stream_a[i + 1] if i + 1 < len(stream_a) and stream_a[i + 1].episode_id == sample.episode_id else None
+            base = _expert_base_action(sample, following)
+            if base is None:
+                dropped["no_expert_base_action"] += 1
+                continue
+            choice = (base, -1)
+        facts = sample.meta.get("facts", {})
+        row_of[sample.id.rsplit("/", 1)[0]] = len(rows)
+        rows.append(encoded)
+        kind.append(choice[0])
+        marker.append(choice[1])
+        known.append([int(bool(facts.get("known"))), int(bool(facts.get("in_view")))])
+        sector.append(SECTORS.index(facts["sector"]) if facts.get("sector") else -1)
+        episode.append(sample.episode_id)
+    d_row, d_heat, d_sector = [], [], []
+    points_of = {s.id.rsplit("/", 1)[0]: s.meta["points"] for s in stream_a}
+    for sample in samples:
+        if sample.stream != "B" or sample.type != "direction":
+            continue
+        key = sample.id.rsplit("/", 2)[0]
+        truth = sample.meta.get("truth", {})
+        if key not in row_of or truth.get("sector") not in SECTORS:
+            dropped["direction_unmatched"] += 1
+            continue
+        found = label_points(PromptPoints.from_dict(points_of[key]), truth.get("category"))
+        if len(found) == 0:
+            dropped["direction_unlabelled"] += 1
+            continue
+        d_row.append(row_of[key])
+        d_heat.append(heat(found).astype(np.float16))
+        d_sector.append(SECTORS.index(truth["sector"]))
+    if not rows:
+        raise UserError(f"{dataset}: no usable Stream A samples in {part}")
+    arrays = LiteArrays(
+        inputs={f: _stack(rows, f) for f in ARRAY_FIELDS},
+        kind=np.asarray(kind, dtype=np.int64), marker=np.asarray(marker, dtype=np.int64),
+        known=np.asarray(known, dtype=np.int64), sector=np.asarray(sector, dtype=np.int64),
+        episode=np.asarray(episode),
+        direction_row=np.asarray(d_row, dtype=np.int64),
+        direction_heat=np.stack(d_heat) if d_heat else np.zeros((0, *rows[0].heat.shape[1:]), np.float16),
+        direction_sector=np.asarray(d_sector, dtype=np.int64), dropped=dict(dropped))
+    _save(cache, arrays)
+    log.info("encoded %d Stream A and %d direction samples of %s/%s (dropped %s)", len(rows), len(d_row), dataset,
+             part, dict(dropped) or "none")
+    return arrays
+
+
+def _stack(rows: list[LiteInput], name: str) -> np.ndarray:
+    stacked = np.stack([getattr(r, name) for r in rows])
+    return stacked.astype(np.float16) if name == "heat" else stacked
+
+
+def _save(path: Path, arrays: LiteArrays) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fields: dict[str, Any] = {f"input_{k}": v for k, v in arrays.inputs.items()}
+    for name in ("kind", "marker", "known", "sector", "episode", "direction_row", "direction_heat", "direction_sector"):
+        fields[name] = getattr(arrays, name)
+    fields["dropped"] = np.asarray(json.dumps(arrays.dropped))
+    partial = path.with_suffix(".partial.npz")
+    np.savez(partial, **fields)
+    partial.replace(path)
+
+
+def _load(path: Path) -> LiteArrays:
+    with np.load(path) as data:
+        inputs = {k[len("input_"):]: data[k] for k in data.files if k.startswith("input_")}
+        rest = {k: data[k] for k in ("kind", "marker", "known", "sector", "episode", "direction_row", "direction_heat",
+                                     "direction_sector")}
+        dropped = json.loads(str(data["dropped"]))
+    return LiteArrays(inputs=inputs, dropped=dropped, **rest)

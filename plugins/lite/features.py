@@ -1,0 +1,188 @@
+"""STEP-lite's input encoding: the prompted view, the Annotated Semantic Map and the subgoal as arrays.
+
+One definition serves training (from a STEP-CoT sample: its saved images and ``meta.points``)
+and inference (from a :class:`~step_framework.types.PlannerInput` through the same prompt the
+``qwen_vl`` planner would send). The ASM's text labels are read as what they are, positions of
+named categories: the subgoal's target and receptacle become heat channels on the map and a
+few geometric features (where the nearest label of each lies from the agent and from each
+marker). Everything else the model sees is pixels.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from step_plugins.vlm.pointing import PromptPoints
+
+VIEW_HW: tuple[int, int] = (60, 80)  # the view as the model sees it (rows, cols)
+MAP_SIDE: int = 64  # the map square (agent at the centre) as the model sees it
+MAX_MARKERS: int = 48
+HISTORY: int = 8
+HEAT_SIGMA: float = 3.0  # label blob radius, in model map pixels
+
+#: Subgoal actions (see :class:`~step_framework.types.Subgoal`); index 0 is "unknown".
+SUBGOAL_ACTIONS: tuple[str, ...] = ("<unk>", "navigate", "pickup", "put", "open", "close", "toggle_on",
+                                    "toggle_off", "slice", "clean", "heat", "cool", "look")
+
+#: Decision classes of the kind head. A marker is chosen by the pointer head; ``interact``
+#: carries out the subgoal's own interaction on its object.
+CHOICES: tuple[str, ...] = ("marker", "MoveAhead", "RotateLeft", "RotateRight", "LookUp", "LookDown", "interact", "stop")
+MARKER, INTERACT, STOP = 0, 6, 7
+
+#: History tokens: what each earlier decision was (``Decision.describe()`` read by its first word).
+HISTORY_TOKENS: tuple[str, ...] = ("<pad>", "marker", "MoveAhead", "RotateLeft", "RotateRight", "LookUp", "LookDown",
+                                   "interaction", "stop", "other")
+
+#: Geometry per marker: view (u, v), map (u, v) about the agent, then target and receptacle
+#: offsets (dx, dy, distance, found) from the marker on the map.
+MARKER_FEATURES: int = 4 + 8
+#: Global geometry: target and receptacle offsets from the agent (dx, dy, distance, found).
+GLOBAL_FEATURES: int = 8
+
+
+@dataclass
+class LiteInput:
+    """One decision's encoded input (numpy; a batch stacks each field).
+
+    ``map_rgb`` is the map square without label heat; :func:`heat` draws a category's labels
+    so that one map can be queried for any category (Stream B asks about others)."""
+
+    view: np.ndarray  # uint8 [3, H, W]
+    map_rgb: np.ndarray  # uint8 [3, S, S]
+    heat: np.ndarray  # float32 [2, S, S]: target, receptacle
+    markers: np.ndarray  # float32 [MAX_MARKERS, MARKER_FEATURES]
+    marker_ids: np.ndarray  # int64 [MAX_MARKERS], -1 where no marker
+    geometry: np.ndarray  # float32 [GLOBAL_FEATURES]
+    tokens: np.ndarray  # int64 [4]: subgoal action, target, receptacle, holding (0/1)
+    history: np.ndarray  # int64 [HISTORY]
+
+
+class Categories:
+    """Category name -> index; 0 is unknown (a category the model never saw)."""
+
+    def __init__(self, names: Sequence[str]) -> None:
+        self.names = ("<unk>", *sorted(set(names) - {"<unk>"}))
+        self._index = {n: i for i, n in enumerate(self.names)}
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+    def index(self, name: str | None) -> int:
+        return self._index.get(name or "", 0)
+
+
+def history_tokens(described: Sequence[str]) -> np.ndarray:
+    """The last :data:`HISTORY` decisions (``Decision.describe()`` strings), oldest first, left-padded."""
+    out = np.zeros(HISTORY, dtype=np.int64)
+    recent = list(described)[-HISTORY:]
+    for i, text in enumerate(recent):
+        word = text.split(" ", 1)[0] if text else ""
+        if word in HISTORY_TOKENS:
+            token = HISTORY_TOKENS.index(word)
+        elif word and word[0].isupper():
+            token = HISTORY_TOKENS.index("interaction")
+        else:
+            token = HISTORY_TOKENS.index("other")
+        out[HISTORY - len(recent) + i] = token
+    return out
+
+
+def map_square(map_image: np.ndarray) -> np.ndarray:
+    """The map part of the shown ASM image (a square, the agent at its centre), legend cut off."""
+    side = min(map_image.shape[:2])
+    return map_image[:side, :side, :3]
+
+
+def _map_scale(points: PromptPoints) -> float:
+    assert points.map_size is not None
+    return MAP_SIDE / min(points.map_size)
+
+
+def label_points(points: PromptPoints, category: str | None) -> np.ndarray:
+    """Model-map pixels (x, y) of ``category``'s labels, [N, 2]."""
+    if category is None or points.map_size is None:
+        return np.zeros((0, 2), dtype=np.float32)
+    s = _map_scale(points)
+    found = [(u * s, v * s) for c, u, v in points.map_labels if c == category]
+    return np.asarray(found, dtype=np.float32).reshape(-1, 2)
+
+
+def heat(points: np.ndarray) -> np.ndarray:
+    """A [S, S] map with a Gaussian blob at each point (max 1)."""
+    if len(points) == 0:
+        return np.zeros((MAP_SIDE, MAP_SIDE), dtype=np.float32)
+    axis = np.arange(MAP_SIDE, dtype=np.float32)
+    dx = (axis[None, None, :] - points[:, 0, None, None]) ** 2
+    dy = (axis[None, :, None] - points[:, 1, None, None]) ** 2
+    return np.exp(-(dx + dy) / (2 * HEAT_SIGMA**2)).max(axis=0).astype(np.float32)
+
+
+def _offset(origin: tuple[float, float], targets: np.ndarray) -> list[float]:
+    """(dx, dy, distance, found) to the nearest of ``targets``, in map-square units (side = 2)."""
+    if len(targets) == 0:
+        return [0.0, 0.0, 0.0, 0.0]
+    d = targets - np.asarray(origin, dtype=np.float32)
+    i = int(np.argmin((d**2).sum(axis=1)))
+    dx, dy = (d[i] * 2.0 / MAP_SIDE).tolist()
+    return [dx, dy, math.hypot(dx, dy), 1.0]
+
+
+def encode(
+    view_image: np.ndarray | None,
+    map_image: np.ndarray | None,
+    points: PromptPoints,
+    categories: Categories,
+    subgoal: dict | None,
+    holding: str | None,
+    history: Sequence[str],
+) -> LiteInput:
+    """Encode one decision step. ``view_image``/``map_image`` are the images the prompt shows
+    (None when the prompt shows none); ``subgoal`` is ``{"action", "target", "receptacle"}``."""
+    h, w = VIEW_HW
+    if view_image is None:
+        view = np.zeros((3, h, w), dtype=np.uint8)
+    else:
+        view = cv2.resize(np.ascontiguousarray(view_image[..., :3]), (w, h), interpolation=cv2.INTER_AREA).transpose(2, 0, 1)
+    subgoal = subgoal or {}
+    action = subgoal.get("action")
+    target = subgoal.get("receptacle") if action == "put" and subgoal.get("receptacle") else subgoal.get("target")
+    receptacle = subgoal.get("receptacle") if action != "put" else None
+    markers = np.zeros((MAX_MARKERS, MARKER_FEATURES), dtype=np.float32)
+    marker_ids = np.full(MAX_MARKERS, -1, dtype=np.int64)
+    geometry = np.zeros(GLOBAL_FEATURES, dtype=np.float32)
+    map_rgb = np.zeros((3, MAP_SIDE, MAP_SIDE), dtype=np.uint8)
+    heats = np.zeros((2, MAP_SIDE, MAP_SIDE), dtype=np.float32)
+    have_map = map_image is not None and points.map_size is not None
+    target_pts = label_points(points, target) if have_map else np.zeros((0, 2), np.float32)
+    recep_pts = label_points(points, receptacle) if have_map else np.zeros((0, 2), np.float32)
+    centre = ((MAP_SIDE - 1) / 2.0, (MAP_SIDE - 1) / 2.0)
+    if have_map:
+        square = map_square(map_image)
+        map_rgb = cv2.resize(np.ascontiguousarray(square), (MAP_SIDE, MAP_SIDE), interpolation=cv2.INTER_AREA).transpose(2, 0, 1)
+        heats = np.stack([heat(target_pts), heat(recep_pts)])
+        geometry[:] = _offset(centre, target_pts) + _offset(centre, recep_pts)
+    ids = sorted(points.view_markers)[:MAX_MARKERS]
+    for row, marker_id in enumerate(ids):
+        u, v = points.view_markers[marker_id]
+        vw, vh = points.view_size or (1, 1)
+        feats = [2 * u / vw - 1, 2 * v / vh - 1, 0.0, 0.0]
+        offsets = [0.0] * 8
+        if have_map and marker_id in points.map_markers:
+            s = _map_scale(points)
+            mu, mv = points.map_markers[marker_id]
+            here = (mu * s, mv * s)
+            feats[2:] = [2 * here[0] / MAP_SIDE - 1, 2 * here[1] / MAP_SIDE - 1]
+            offsets = _offset(here, target_pts) + _offset(here, recep_pts)
+        markers[row] = feats + offsets
+        marker_ids[row] = marker_id
+    tokens = np.array([
+        SUBGOAL_ACTIONS.index(action) if action in SUBGOAL_ACTIONS else 0,
+        categories.index(target), categories.index(receptacle), int(bool(holding)),
+    ], dtype=np.int64)
+    return LiteInput(view.astype(np.uint8), map_rgb.astype(np.uint8), heats, markers, marker_ids, geometry, tokens,
+                     history_tokens(history))

@@ -1,0 +1,22 @@
+"""Parameters of the ``step_lite`` planner (no torch import: the registry reads them cheaply)."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from step_plugins.vlm.params import PromptParams
+
+
+class StepLiteParams(BaseModel):
+    """Which weights to load (default: the shipped ones, checked by hash) and how to run them."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    weights: str | None = Field(None, description="a STEP-lite .safetensors file (default: the shipped weights)")
+    sha256: str | None = Field(None, description="expected SHA-256 of `weights` (checked when given)")
+    device: Literal["cpu", "cuda"] = Field("cpu", description="where the network runs")
+    threads: int | None = Field(1, ge=1, description="torch CPU threads (1 suits one episode per worker)")
+    prompt: PromptParams = Field(default_factory=PromptParams,
+                                 description="the prompt whose images the model reads (as the data engine made them)")

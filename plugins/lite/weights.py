@@ -1,0 +1,75 @@
+"""STEP-lite weights on disk: one safetensors file, the config in its metadata, checked by hash.
+
+The shipped file is ``plugins/lite/weights/step-lite.safetensors``; :data:`SHIPPED_SHA256`
+is its SHA-256, so a planner never runs on weights other than the ones its model card
+describes unless a recipe names another file (and, optionally, that file's hash).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+from safetensors import safe_open
+from safetensors.torch import load_file, save_file
+
+from step_framework.errors import UserError
+
+from .model import LiteConfig, StepLite
+
+FORMAT = "step-lite/1"
+SHIPPED = Path(__file__).with_name("weights") / "step-lite.safetensors"
+#: SHA-256 of the shipped weights (docs/step-lite.md says how they were trained).
+SHIPPED_SHA256 = ""
+
+
+def sha256(path: str | Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def save(model: StepLite, path: str | Path, extra: dict | None = None) -> str:
+    """Write ``model`` to ``path`` (atomically); returns the file's SHA-256."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    state = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
+    metadata = {"format": FORMAT, "config": json.dumps(model.config.to_dict()), "extra": json.dumps(extra or {})}
+    partial = path.with_name(f".{path.name}.partial")
+    save_file(state, str(partial), metadata=metadata)
+    partial.replace(path)
+    return sha256(path)
+
+
+def load(path: str | Path | None = None, expected_sha256: str | None = None, where: str = "planner.params.weights") -> StepLite:
+    """The model in ``path`` (default: the shipped weights, checked against :data:`SHIPPED_SHA256`),
+    in eval mode. A missing file, a foreign file or a hash mismatch is a UserError naming ``where``."""
+    if path is None:
+        path, expected_sha256 = SHIPPED, expected_sha256 or SHIPPED_SHA256
+    path = Path(path)
+    if not path.is_file():
+        raise UserError(f"{where}: no STEP-lite weights at {path}",
+                        hint="train them with step-train recipes/train/step-lite.yaml, or leave the field out "
+                             "for the shipped weights")
+    if expected_sha256 and (actual := sha256(path)) != expected_sha256:
+        raise UserError(f"{where}: {path} has SHA-256 {actual}, expected {expected_sha256}",
+                        hint="the file changed since its hash was recorded; restore it or give its new hash")
+    with safe_open(str(path), framework="pt") as fh:
+        metadata = fh.metadata() or {}
+    if metadata.get("format") != FORMAT:
+        raise UserError(f"{where}: {path} is not a STEP-lite weights file (format {metadata.get('format')!r})")
+    config = LiteConfig(**json.loads(metadata["config"]))
+    model = StepLite(config)
+    model.load_state_dict(load_file(str(path)))
+    model.eval()
+    return model
+
+
+def metadata(path: str | Path) -> dict:
+    """The ``extra`` metadata saved with the weights (training provenance)."""
+    with safe_open(str(path), framework="pt") as fh:
+        return json.loads((fh.metadata() or {}).get("extra", "{}"))
+

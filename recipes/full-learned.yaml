@@ -1,0 +1,11 @@
+# recipes/full.yaml with a learned planner: STEP-lite, trained here on our own STEP-CoT data
+# (train layouts only) and shipped in plugins/lite/weights/ (checked by hash; docs/step-lite.md).
+#   step-run recipes/full-learned.yaml
+#   step-run recipes/full-learned.yaml environment.params.split=test_unseen run.episodes=null run.workers=2
+# Same stages and ground truth as full.yaml (oracle setting: the gt segmenter); only the planner differs.
+extends: full.yaml
+name: full-learned
+description: >
+  SAPIEN (valid_unseen by default) with oracle segmentation, Set-of-Mark markers, voxel semantic map,
+  Annotated Semantic Map, rule-based task breakdown, the STEP-lite learned planner and FMM.
+planner: {type: step_lite}

@@ -1,0 +1,27 @@
+# STEP-lite: the small pointing planner shipped in plugins/lite/weights/, trained on STEP-CoT
+# data from `train` layouts only (docs/step-lite.md is its model card).
+#   step-data recipes/data/stepcot.yaml                    (the dataset, data/stepcot, ~20 min)
+#   step-train recipes/train/step-lite.yaml                (~? min on 2 CPU cores)
+#   step-train recipes/train/step-lite.yaml device=cuda    (on a GPU: same recipe, faster)
+# Ablations (Tab. 3 style), each the same recipe minus one input or one kind of data:
+#   step-train recipes/train/step-lite.yaml name=lite-no-map model.use_map=false export=null
+#   step-train recipes/train/step-lite.yaml name=lite-no-markers model.use_markers=false data.labels=base export=null
+#   step-train recipes/train/step-lite.yaml name=lite-no-cot loss.cot=0 export=null
+#   step-train recipes/train/step-lite.yaml name=lite-no-stream-b loss.stream_b=0 export=null
+trainer: step_lite
+name: step-lite
+seed: 0
+data:
+  dataset: data/stepcot
+  train_part: train      # 160 train-layout episodes
+  eval_part: heldout     # the other 40 (by episode hash): picks the best epoch
+  labels: all
+model: {width: 48, hidden: 192, use_map: true, use_markers: true}
+loss: {cot: 0.5, stream_b: 0.5}
+lr: 2.0e-3
+weight_decay: 1.0e-4
+batch_size: 64
+epochs: 12
+device: auto
+threads: 2
+export: plugins/lite/weights/step-lite.safetensors
