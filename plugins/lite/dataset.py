@@ -33,7 +33,7 @@ from .features import CHOICES, INTERACT, MARKER, STOP, Categories, LiteInput, en
 
 log = logging.getLogger(__name__)
 
-ENCODING_VERSION = 1
+ENCODING_VERSION = 2
 ARRAY_FIELDS = ("view", "map_rgb", "heat", "markers", "marker_ids", "geometry", "tokens", "history")
 
 
@@ -69,6 +69,15 @@ def categories_of(dataset: Path) -> list[str]:
 def _rgb(dataset: Path, relative: str) -> np.ndarray:
     with Image.open(dataset / relative) as image:
         return np.asarray(image.convert("RGB"))
+
+
+def encode_sample(dataset: Path, sample: Sample, categories: Categories) -> LiteInput:
+    """A Stream A sample's network input, from its saved images and ``meta`` (see features)."""
+    points = PromptPoints.from_dict(sample.meta["points"])
+    view = _rgb(dataset, sample.images[0]) if len(sample.images) > 0 else None
+    world = _rgb(dataset, sample.images[1]) if len(sample.images) > 1 else None
+    return encode(view, world, points, categories, sample.meta.get("subgoal_spec"), sample.meta.get("holding"),
+                  sample.meta.get("history", []))
 
 
 def _label_choice(sample: Sample, ids: list[int]) -> tuple[int, int] | str:
@@ -130,11 +139,7 @@ def build(dataset: str | Path, part: str, categories: list[str], labels: Literal
     dropped: Counter[str] = Counter()
     row_of: dict[str, int] = {}
     for i, sample in enumerate(stream_a):
-        points = PromptPoints.from_dict(sample.meta["points"])
-        view = _rgb(dataset, sample.images[0]) if len(sample.images) > 0 else None
-        world = _rgb(dataset, sample.images[1]) if len(sample.images) > 1 else None
-        encoded = encode(view, world, points, vocabulary, sample.meta.get("subgoal_spec"), sample.meta.get("holding"),
-                         sample.meta.get("history", []))
+        encoded = encode_sample(dataset, sample, vocabulary)
         ids = [int(m) for m in encoded.marker_ids if m >= 0]
         choice = _label_choice(sample, ids)
         if isinstance(choice, str):

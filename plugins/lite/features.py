@@ -160,8 +160,9 @@ def encode(
     have_map = map_image is not None and points.map_size is not None
     target_pts = label_points(points, target) if have_map else np.zeros((0, 2), np.float32)
     recep_pts = label_points(points, receptacle) if have_map else np.zeros((0, 2), np.float32)
-    centre = ((MAP_SIDE - 1) / 2.0, (MAP_SIDE - 1) / 2.0)
     if have_map:
+        s = _map_scale(points)
+        centre = (points.map_agent[0] * s, points.map_agent[1] * s) if points.map_agent else (MAP_SIDE / 2.0,) * 2
         square = map_square(map_image)
         map_rgb = cv2.resize(np.ascontiguousarray(square), (MAP_SIDE, MAP_SIDE), interpolation=cv2.INTER_AREA).transpose(2, 0, 1)
         heats = np.stack([heat(target_pts), heat(recep_pts)])

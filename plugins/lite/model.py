@@ -36,8 +36,8 @@ class LiteConfig:
     zeroed, without markers the pointer head is never asked."""
 
     categories: list[str] = field(default_factory=list)
-    width: int = 48
-    hidden: int = 192
+    width: int = 32
+    hidden: int = 128
     use_map: bool = True
     use_markers: bool = True
 
@@ -62,8 +62,7 @@ class _Encoder(nn.Module):
 
     def __init__(self, cin: int, width: int) -> None:
         super().__init__()
-        self.body = nn.Sequential(_conv(cin + 2, width // 2, 2), _conv(width // 2, width, 2), _conv(width, width, 1),
-                                  _conv(width, width, 1))
+        self.body = nn.Sequential(_conv(cin + 2, width // 2, 2), _conv(width // 2, width, 2), _conv(width, width, 1))
 
     def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         f = self.body(_coords(x))
@@ -93,7 +92,9 @@ class StepLite(nn.Module):
         self.trunk = nn.Sequential(nn.Linear(4 * w + tokens + GLOBAL_FEATURES, h), nn.ReLU(inplace=True),
                                    nn.Linear(h, h), nn.ReLU(inplace=True))
         self.kind = nn.Linear(h, len(CHOICES))
-        self.pointer = nn.Sequential(nn.Linear(2 * w + MARKER_FEATURES + h, h), nn.ReLU(inplace=True), nn.Linear(h, 1))
+        self.marker_in = nn.Linear(2 * w + MARKER_FEATURES, h)
+        self.marker_context = nn.Linear(h, h)  # the decision context, added to every marker's features
+        self.pointer = nn.Sequential(nn.ReLU(inplace=True), nn.Linear(h, h), nn.ReLU(inplace=True), nn.Linear(h, 1))
         self.known = nn.Linear(h, 2)  # chain-of-thought heads: target known, target in view
         self.sector = nn.Linear(h, 8)
         self.direction = nn.Sequential(nn.Linear(2 * w, h), nn.ReLU(inplace=True), nn.Linear(h, 8))
@@ -123,10 +124,9 @@ class StepLite(nn.Module):
         valid = batch["marker_ids"] >= 0
         if not cfg.use_map:
             markers = torch.cat([markers[..., :2], torch.zeros_like(markers[..., 2:])], dim=-1)
-        m = markers.shape[1]
-        feats = torch.cat([_sample(fv, markers[..., 0:2]), _sample(fm, markers[..., 2:4]), markers,
-                           g.unsqueeze(1).expand(-1, m, -1)], dim=-1)
-        scores = self.pointer(feats).squeeze(-1).masked_fill(~valid, float("-inf"))
+        feats = torch.cat([_sample(fv, markers[..., 0:2]), _sample(fm, markers[..., 2:4]), markers], dim=-1)
+        hidden = self.marker_in(feats) + self.marker_context(g).unsqueeze(1)
+        scores = self.pointer(hidden).squeeze(-1).masked_fill(~valid, float("-inf"))
         no_marker = ~valid.any(dim=1)
         if not cfg.use_markers:
             no_marker = torch.ones_like(no_marker)

@@ -9,6 +9,7 @@ import torch
 from step_framework.stages import BuildContext, StageBase
 from step_framework.types import SUBGOAL_INTERACTIONS, BaseAction, Decision, Episode, PlannerInput, PlannerReply
 from step_plugins.data.keyframe import SECTORS
+from step_plugins.vlm.params import PromptParams
 from step_plugins.vlm.pointing import prompt_points
 from step_plugins.vlm.prompts import build_prompt
 
@@ -16,6 +17,18 @@ from .features import CHOICES, INTERACT, MARKER, STOP, Categories, LiteInput, en
 from .model import StepLite
 from .params import StepLiteParams
 from .weights import load
+
+
+def encode_input(planner_input: PlannerInput, categories: Categories, prompt_params: PromptParams) -> LiteInput:
+    """The network's input for one decision, computed live from the prompt a VLM planner would
+    get: exactly what the data engine's sample of the same moment encodes to."""
+    prompt = build_prompt(planner_input, prompt_params)
+    points = prompt_points(planner_input, prompt.view_image, prompt.map_image)
+    subgoal = planner_input.subgoal
+    spec = None if subgoal is None else {"action": subgoal.action, "target": subgoal.target,
+                                         "receptacle": subgoal.receptacle}
+    return encode(prompt.view_image, prompt.map_image, points, categories, spec,
+                  planner_input.observation.held_object, [d.describe() for d in planner_input.history])
 
 
 def batch_of(encoded: LiteInput, device: torch.device | str = "cpu") -> dict[str, torch.Tensor]:
@@ -37,14 +50,7 @@ class StepLitePlanner(StageBase):
         pass
 
     def encode(self, planner_input: PlannerInput) -> LiteInput:
-        """The network's input for one decision (what the data engine stored, computed live)."""
-        prompt = build_prompt(planner_input, self.params.prompt)
-        points = prompt_points(planner_input, prompt.view_image, prompt.map_image)
-        subgoal = planner_input.subgoal
-        spec = None if subgoal is None else {"action": subgoal.action, "target": subgoal.target,
-                                             "receptacle": subgoal.receptacle}
-        return encode(prompt.view_image, prompt.map_image, points, self.categories, spec,
-                      planner_input.observation.held_object, [d.describe() for d in planner_input.history])
+        return encode_input(planner_input, self.categories, self.params.prompt)
 
     @torch.no_grad()
     def decide(self, planner_input: PlannerInput) -> PlannerReply:

@@ -50,8 +50,8 @@ class LiteData(_Section):
 class LiteModelParams(_Section):
     """The network's size and input switches (see :class:`~step_plugins.lite.model.LiteConfig`)."""
 
-    width: int = Field(48, ge=8, le=256, description="channels of the view and map encoders")
-    hidden: int = Field(192, ge=16, le=2048, description="width of the trunk and heads")
+    width: int = Field(32, ge=8, le=256, description="channels of the view and map encoders")
+    hidden: int = Field(128, ge=16, le=2048, description="width of the trunk and heads")
     use_map: bool = Field(True, description="read the Annotated Semantic Map (false: the no-map ablation)")
     use_markers: bool = Field(True, description="choose markers (false: base actions only)")
 
@@ -75,7 +75,7 @@ class LiteTrainRecipe(_Section):
     lr: float = Field(2e-3, gt=0, description="peak learning rate (AdamW, cosine decay)")
     weight_decay: float = Field(1e-4, ge=0)
     batch_size: int = Field(64, ge=1)
-    epochs: int = Field(12, ge=1)
+    epochs: int = Field(8, ge=1)
     device: Literal["auto", "cpu", "cuda"] = Field("auto", description="auto: cuda when available")
     threads: int | None = Field(None, ge=1, description="CPU threads for torch (default: torch's choice)")
     out_dir: str | None = Field(None, description="run folder (default runs/train/<name>)")
@@ -198,7 +198,8 @@ def train_lite(recipe: LiteTrainRecipe, recipe_yaml: str, argv: list[str], show_
                 loss = loss + recipe.loss.cot * _cot_loss(out, torch.from_numpy(train.known[rows]).to(device),
                                                           torch.from_numpy(train.sector[rows]).to(device))
             if has_direction:
-                picks = d_order[(np.arange(len(rows)) + b * recipe.batch_size) % len(d_order)]
+                half = max(1, len(rows) // 2)  # direction questions: half a batch per step
+                picks = d_order[(np.arange(half) + b * half) % len(d_order)]
                 d_batch = _tensors(train, train.direction_row[picks], device)
                 d_batch["heat"] = torch.stack([torch.from_numpy(train.direction_heat[picks]).float().to(device),
                                                torch.zeros_like(d_batch["heat"][:, 1])], dim=1)

@@ -19,6 +19,7 @@ from step_framework.errors import UserError
 from .model import LiteConfig, StepLite
 
 FORMAT = "step-lite/1"
+METADATA_KEY = "step_lite"
 SHIPPED = Path(__file__).with_name("weights") / "step-lite.safetensors"
 #: SHA-256 of the shipped weights (docs/step-lite.md says how they were trained).
 SHIPPED_SHA256 = ""
@@ -37,7 +38,10 @@ def save(model: StepLite, path: str | Path, extra: dict | None = None) -> str:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     state = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
-    metadata = {"format": FORMAT, "config": json.dumps(model.config.to_dict()), "extra": json.dumps(extra or {})}
+    # One metadata key: safetensors writes a header's keys in no fixed order, and the file's
+    # hash must not depend on it.
+    header = {"format": FORMAT, "config": model.config.to_dict(), "extra": extra or {}}
+    metadata = {METADATA_KEY: json.dumps(header, sort_keys=True)}
     partial = path.with_name(f".{path.name}.partial")
     save_file(state, str(partial), metadata=metadata)
     partial.replace(path)
@@ -57,19 +61,26 @@ def load(path: str | Path | None = None, expected_sha256: str | None = None, whe
     if expected_sha256 and (actual := sha256(path)) != expected_sha256:
         raise UserError(f"{where}: {path} has SHA-256 {actual}, expected {expected_sha256}",
                         hint="the file changed since its hash was recorded; restore it or give its new hash")
-    with safe_open(str(path), framework="pt") as fh:
-        metadata = fh.metadata() or {}
-    if metadata.get("format") != FORMAT:
-        raise UserError(f"{where}: {path} is not a STEP-lite weights file (format {metadata.get('format')!r})")
-    config = LiteConfig(**json.loads(metadata["config"]))
+    header = _header(path)
+    if header.get("format") != FORMAT:
+        raise UserError(f"{where}: {path} is not a STEP-lite weights file (format {header.get('format')!r})",
+                        hint="name a file step-train wrote for a trainer: step_lite recipe")
+    config = LiteConfig(**header["config"])
     model = StepLite(config)
     model.load_state_dict(load_file(str(path)))
     model.eval()
     return model
 
 
+def _header(path: Path) -> dict:
+    try:
+        with safe_open(str(path), framework="pt") as fh:
+            return json.loads((fh.metadata() or {}).get(METADATA_KEY, "{}"))
+    except Exception:  # not a safetensors file at all
+        return {}
+
+
 def metadata(path: str | Path) -> dict:
     """The ``extra`` metadata saved with the weights (training provenance)."""
-    with safe_open(str(path), framework="pt") as fh:
-        return json.loads((fh.metadata() or {}).get("extra", "{}"))
+    return _header(Path(path)).get("extra", {})
 

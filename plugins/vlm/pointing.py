@@ -40,14 +40,14 @@ class PromptPoints:
     map_agent: tuple[float, float] | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready form (marker ids become string keys)."""
+        """JSON-ready form (marker ids become string keys); :meth:`from_dict` restores it exactly."""
         return {
             "view_size": list(self.view_size) if self.view_size else None,
             "map_size": list(self.map_size) if self.map_size else None,
-            "view_markers": {str(k): [round(u, 2), round(v, 2)] for k, (u, v) in sorted(self.view_markers.items())},
-            "map_markers": {str(k): [round(u, 2), round(v, 2)] for k, (u, v) in sorted(self.map_markers.items())},
-            "map_labels": [[c, round(u, 2), round(v, 2)] for c, u, v in self.map_labels],
-            "map_agent": [round(self.map_agent[0], 2), round(self.map_agent[1], 2)] if self.map_agent else None,
+            "view_markers": {str(k): list(p) for k, p in sorted(self.view_markers.items())},
+            "map_markers": {str(k): list(p) for k, p in sorted(self.map_markers.items())},
+            "map_labels": [list(label) for label in self.map_labels],
+            "map_agent": list(self.map_agent) if self.map_agent else None,
         }
 
     @classmethod
@@ -61,6 +61,11 @@ class PromptPoints:
             map_labels=tuple((str(c), float(u), float(v)) for c, u, v in data.get("map_labels", [])),
             map_agent=tuple(data["map_agent"]) if data.get("map_agent") else None,
         )
+
+
+def _px(u: float, v: float) -> tuple[float, float]:
+    """A pixel rounded to 1/100 (so that a stored copy reads back bit for bit)."""
+    return round(float(u), 2), round(float(v), 2)
 
 
 def _size(image: np.ndarray | None) -> tuple[int, int] | None:
@@ -79,7 +84,7 @@ def prompt_points(
     if view_size and planner_input.prompted_view is not None and planner_input.markers:
         full_h, full_w = planner_input.prompted_view.shape[:2]
         sx, sy = view_size[0] / full_w, view_size[1] / full_h
-        view_markers = {i: (m.pixel[0] * sx, m.pixel[1] * sy) for i, m in planner_input.markers.items()}
+        view_markers = {i: _px(m.pixel[0] * sx, m.pixel[1] * sy) for i, m in planner_input.markers.items()}
     map_markers: dict[int, tuple[float, float]] = {}
     labels: tuple[tuple[str, float, float], ...] = ()
     agent = None
@@ -91,10 +96,10 @@ def prompt_points(
 
         def to_map(x: float, y: float) -> tuple[float, float]:
             u, v = (affine[:2, :2] @ np.array([x, y]) + affine[:2, 2]) * scale
-            return float(u), float(v)
+            return _px(u, v)
 
         map_markers = {i: to_map(m.world[0], m.world[1]) for i, m in planner_input.markers.items()}
-        labels = tuple((lab.category, *(np.asarray(lab.anchor_pixel, dtype=float) * scale).tolist()) for lab in rendered.labels)
+        labels = tuple((lab.category, *_px(*(np.asarray(lab.anchor_pixel, dtype=float) * scale))) for lab in rendered.labels)
         pose = planner_input.observation.pose
         agent = to_map(pose.x, pose.y)
     return PromptPoints(view_size, map_size, view_markers, map_markers, labels, agent)

@@ -3,7 +3,8 @@
 #   step-data recipes/data/stepcot.yaml                    (the dataset, data/stepcot, ~20 min)
 #   step-train recipes/train/step-lite.yaml                (~? min on 2 CPU cores)
 #   step-train recipes/train/step-lite.yaml device=cuda    (on a GPU: same recipe, faster)
-# Ablations (Tab. 3 style), each the same recipe minus one input or one kind of data:
+# Ablations (Tab. 3 style), each the same recipe minus one input or one kind of data
+# (recipes/sweeps/lite.yaml runs them against the shipped model and the heuristic):
 #   step-train recipes/train/step-lite.yaml name=lite-no-map model.use_map=false export=null
 #   step-train recipes/train/step-lite.yaml name=lite-no-markers model.use_markers=false data.labels=base export=null
 #   step-train recipes/train/step-lite.yaml name=lite-no-cot loss.cot=0 export=null
@@ -16,12 +17,12 @@ data:
   train_part: train      # 160 train-layout episodes
   eval_part: heldout     # the other 40 (by episode hash): picks the best epoch
   labels: all
-model: {width: 48, hidden: 192, use_map: true, use_markers: true}
+model: {width: 32, hidden: 128, use_map: true, use_markers: true}
 loss: {cot: 0.5, stream_b: 0.5}
 lr: 2.0e-3
 weight_decay: 1.0e-4
 batch_size: 64
-epochs: 12
+epochs: 8
 device: auto
 threads: 2
 export: plugins/lite/weights/step-lite.safetensors

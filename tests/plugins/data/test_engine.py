@@ -189,3 +189,29 @@ def test_recipe_mistakes_exit_2_naming_the_field(override, words):
     code = cli.main([str(RECIPE), override, "--print-recipe"], out=out, err=err)
     assert code == 2 and words in err.getvalue(), err.getvalue()
     assert "Traceback" not in err.getvalue()
+
+
+def test_step_lite_encodes_a_saved_sample_exactly_as_the_planner_encodes_the_live_input(made):
+    """Train/inference parity: meta.points, the structured subgoal and the history the engine
+    stores give STEP-lite the very arrays its planner computes at that moment."""
+    from step_plugins.lite.dataset import encode_sample
+    from step_plugins.lite.features import Categories
+    from step_plugins.lite.planner import encode_input
+
+    folder, captured, _ = made
+    by_id = {s.id: s for s in read_samples(folder)}
+    categories = Categories(["Apple", "Bowl", "CounterTop", "Fridge", "Microwave", "Sink"])
+    checked = 0
+    for maker, keyframes in captured:
+        for keyframe in keyframes:
+            sample = by_id.get(f"{keyframe.key()}/action")
+            if sample is None:
+                continue
+            live = encode_input(keyframe.planner_input, categories, maker.config.prompt)
+            stored = encode_sample(folder, sample, categories)
+            for name, value in vars(live).items():
+                assert np.array_equal(value, getattr(stored, name)), (sample.id, name)
+            checked += 1
+            markers = sample.meta["points"]["view_markers"]
+            assert sorted(int(k) for k in markers) == sorted(keyframe.planner_input.markers)
+    assert checked >= 10

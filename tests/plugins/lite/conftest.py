@@ -1,0 +1,67 @@
+"""A small synthetic STEP-CoT folder whose labels STEP-lite can learn: walk to the marker nearest
+the target's label on the map (built in the canonical layout step-data writes)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+VIEW, MAP = (320, 240), (630, 480)  # (width, height) as step-data saves them
+
+
+def _sample(rng: np.random.Generator, root: Path, episode: str, step: int) -> list[dict]:
+    stem = f"images/{episode}/t{step:04d}-g00"
+    (root / "images" / episode).mkdir(parents=True, exist_ok=True)
+    Image.fromarray(rng.integers(0, 256, (VIEW[1], VIEW[0], 3), dtype=np.uint8)).save(root / f"{stem}-view.png")
+    Image.fromarray(rng.integers(0, 256, (MAP[1], MAP[0], 3), dtype=np.uint8)).save(root / f"{stem}-map.png")
+    ids = list(range(1, 7))
+    view_markers = {str(i): [float(rng.uniform(10, 310)), float(rng.uniform(120, 230))] for i in ids}
+    map_markers = {str(i): [float(rng.uniform(100, 380)), float(rng.uniform(100, 380))] for i in ids}
+    target = [float(rng.uniform(40, 440)), float(rng.uniform(40, 440))]
+    nearest = min(ids, key=lambda i: np.hypot(*(np.subtract(map_markers[str(i)], target))))
+    points = {"view_size": list(VIEW), "map_size": list(MAP), "view_markers": view_markers, "map_markers": map_markers,
+              "map_labels": [["Bowl", *target], ["Sink", 240.0, 100.0]], "map_agent": [239.5, 239.5]}
+    key = f"{episode}/t{step:04d}/g00"
+    meta = {"pose": [0.0, 0.0, 0.0], "subgoal_spec": {"action": "navigate", "target": "Bowl", "receptacle": None},
+            "history": ["RotateRight"] * (step % 3), "holding": None, "points": points,
+            "facts": {"target": "Bowl", "in_view": False, "on_map": True, "known": True, "sector": "front",
+                      "distance_m": 1.0, "map_direction": "up"}}
+    base = {"episode_id": episode, "scene_id": "layout-0", "task_type": "objectnav", "step": step, "subgoal_index": 0}
+    a = {"id": f"{key}/action", "stream": "A", "type": "action", **base,
+         "images": [f"{stem}-view.png", f"{stem}-map.png"],
+         "messages": [{"role": "user", "content": "<image>\n<image>\nWhat next?"},
+                      {"role": "assistant", "content": f"Decision: Marker {nearest}"}],
+         "label": {"kind": "marker", "marker_id": nearest, "action": None, "target": None, "target_id": None,
+                   "target_pixel": None}, "meta": meta}
+    b = {"id": f"{key}/direction/0", "stream": "B", "type": "direction", **base, "images": [f"{stem}-map.png"],
+         "messages": [{"role": "user", "content": "<image>\nWhere is the Sink?"}, {"role": "assistant", "content": "front"}],
+         "label": None, "meta": {"truth": {"category": "Sink", "sector": "front"}}}
+    return [a, b]
+
+
+@pytest.fixture(scope="session")
+def lite_dataset(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    root = tmp_path_factory.mktemp("lite") / "stepcot"
+    (root / "data").mkdir(parents=True)
+    rng = np.random.default_rng(0)
+    for part, episodes in (("train", range(8)), ("heldout", range(8, 10))):
+        lines = [json.dumps(s) for e in episodes for t in range(8) for s in _sample(rng, root, f"ep-{e}", t)]
+        (root / "data" / f"{part}-00000-of-00001.jsonl").write_text("\n".join(lines) + "\n")
+    return root
+
+
+@pytest.fixture(scope="session")
+def lite_weights(lite_dataset: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Weights of a tiny STEP-lite trained one epoch on :func:`lite_dataset`."""
+    from step_plugins.learning import train_cli
+
+    out = tmp_path_factory.mktemp("lite_weights") / "run"
+    recipe = Path(__file__).resolve().parents[3] / "recipes" / "train" / "step-lite.yaml"
+    code = train_cli.main([str(recipe), f"data.dataset={lite_dataset}", f"out_dir={out}", "epochs=1", "model.width=16",
+                           "model.hidden=32", "export=null", "-q"])
+    assert code == 0
+    return out / "model.safetensors"

@@ -1,0 +1,75 @@
+"""STEP-lite's input encoding: where labels and markers land, and what the history says."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from step_plugins.lite.features import (
+    HISTORY,
+    HISTORY_TOKENS,
+    MAP_SIDE,
+    MAX_MARKERS,
+    Categories,
+    encode,
+    history_tokens,
+)
+from step_plugins.vlm.pointing import PromptPoints
+
+POINTS = PromptPoints(
+    view_size=(320, 240), map_size=(630, 480),
+    view_markers={3: (160.0, 200.0), 1: (40.0, 230.0)},
+    map_markers={3: (240.0, 120.0), 1: (120.0, 240.0)},
+    map_labels=(("Bowl", 240.0, 60.0), ("Fridge", 420.0, 240.0), ("Bowl", 30.0, 450.0)),
+    map_agent=(239.5, 239.5),
+)
+CATEGORIES = Categories(["Fridge", "Bowl"])
+
+
+def _encode(subgoal: dict, history: list[str] = ()) -> object:
+    view = np.zeros((240, 320, 3), dtype=np.uint8)
+    world = np.zeros((480, 630, 3), dtype=np.uint8)
+    world[:, 480:] = 255  # the legend panel is cut off
+    return encode(view, world, POINTS, CATEGORIES, subgoal, None, list(history))
+
+
+def test_the_target_heat_peaks_at_its_labels_and_the_legend_is_cut_off():
+    x = _encode({"action": "navigate", "target": "Bowl"})
+    scale = MAP_SIDE / 480
+    target = x.heat[0]
+    assert target[round(60 * scale), round(240 * scale)] > 0.99
+    assert target[round(450 * scale), round(30 * scale)] > 0.99
+    assert target[round(240 * scale), round(420 * scale)] < 1e-3  # the Fridge is not the target
+    assert x.heat[1].max() == 0.0  # no receptacle
+    assert x.map_rgb.max() == 0  # the white legend is not in the square
+
+
+def test_a_put_subgoal_aims_at_its_receptacle():
+    x = _encode({"action": "put", "target": "Bowl", "receptacle": "Fridge"})
+    scale = MAP_SIDE / 480
+    assert x.heat[0][round(240 * scale), round(420 * scale)] > 0.99
+    assert x.tokens[1] == CATEGORIES.index("Fridge")
+
+
+def test_markers_are_rows_in_id_order_with_offsets_to_the_nearest_target_label():
+    x = _encode({"action": "navigate", "target": "Bowl"})
+    assert list(x.marker_ids[:3]) == [1, 3, -1] and x.markers.shape == (MAX_MARKERS, 12)
+    marker3 = x.markers[1]
+    assert np.allclose(marker3[:2], [2 * 160 / 320 - 1, 2 * 200 / 240 - 1])
+    assert np.allclose(marker3[2:4], [0.0, -0.5], atol=1e-6)  # (240, 120) of a 480 square
+    dx, dy, dist, found = marker3[4:8]
+    assert found == 1.0 and np.isclose(dx, 0.0, atol=1e-6) and np.isclose(dy, -0.25)  # Bowl at (240, 60)
+    assert np.isclose(dist, 0.25) and x.markers[1, 8:].tolist() == [0.0, 0.0, 0.0, 0.0]
+    assert x.geometry[3] == 1.0 and np.isclose(x.geometry[1], -0.75, atol=0.01)
+
+
+def test_an_unknown_category_maps_to_index_zero_and_no_map_means_zero_map_inputs():
+    x = encode(None, None, PromptPoints(), CATEGORIES, {"action": "pickup", "target": "Kettle"}, "Apple", [])
+    assert x.tokens.tolist()[1] == 0 and x.tokens[3] == 1
+    assert x.view.max() == 0 and x.map_rgb.max() == 0 and x.heat.max() == 0 and (x.marker_ids == -1).all()
+
+
+def test_history_keeps_the_last_decisions_left_padded():
+    tokens = history_tokens(["marker 4", "RotateRight", "PickupObject Apple", "stop"])
+    assert tokens[:HISTORY - 4].tolist() == [0] * (HISTORY - 4)
+    assert [HISTORY_TOKENS[t] for t in tokens[-4:]] == ["marker", "RotateRight", "interaction", "stop"]
+    assert len(history_tokens(["MoveAhead"] * 20)) == HISTORY

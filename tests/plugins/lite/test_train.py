@@ -1,0 +1,74 @@
+"""STEP-lite's trainer: from scratch, on STEP-CoT data, through step-train."""
+
+from __future__ import annotations
+
+import io
+import json
+from pathlib import Path
+
+import pytest
+
+from step_plugins.learning import train_cli
+
+ROOT = Path(__file__).resolve().parents[3]
+RECIPE = ROOT / "recipes" / "train" / "step-lite.yaml"
+SMALL = ["model.width=16", "model.hidden=32", "batch_size=16", "lr=3.0e-3", "export=null", "threads=2"]
+
+
+def _step_train(*args: str) -> tuple[int, str, str]:
+    out, err = io.StringIO(), io.StringIO()
+    code = train_cli.main([str(RECIPE), *SMALL, "-q", *args], out=out, err=err)
+    return code, out.getvalue(), err.getvalue()
+
+
+def test_a_few_epochs_from_scratch_lower_the_loss_and_write_loadable_weights(lite_dataset, tmp_path):
+    code, out, err = _step_train(f"data.dataset={lite_dataset}", f"out_dir={tmp_path / 'run'}", "epochs=6")
+    assert code == 0, err
+    metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    losses = metrics["losses"]
+    assert losses[-1] < 0.8 * losses[0], losses
+    assert metrics["train_samples"] == 64 and metrics["heldout_samples"] == 16
+    assert metrics["direction_samples"] == 64
+    from step_plugins.lite.weights import load, sha256
+
+    weights = tmp_path / "run" / "model.safetensors"
+    assert sha256(weights) == metrics["sha256"]
+    model = load(weights, metrics["sha256"])
+    assert model.config.categories == ["Bowl"]
+    lines = [json.loads(line) for line in (tmp_path / "run" / "train.jsonl").read_text().splitlines()]
+    assert [line["epoch"] for line in lines if line["kind"] == "eval"] == list(range(1, 7))
+    assert (tmp_path / "run" / "loss.png").stat().st_size > 0
+
+
+def test_the_same_recipe_and_seed_give_the_same_weights(lite_dataset, tmp_path):
+    digests = []
+    for name in ("a", "b"):
+        code, _, err = _step_train(f"data.dataset={lite_dataset}", f"out_dir={tmp_path / name}", "epochs=1")
+        assert code == 0, err
+        digests.append(json.loads((tmp_path / name / "metrics.json").read_text())["sha256"])
+    assert digests[0] == digests[1]
+
+
+@pytest.mark.parametrize(
+    ("override", "words"),
+    [("model.width=2", "model.width"), ("loss.cot=-1", "loss.cot"), ("data.labels=markers", "data.labels"),
+     ("epochs=0", "epochs")],
+)
+def test_recipe_mistakes_exit_2_naming_the_field(lite_dataset, override, words):
+    code, _, err = _step_train(f"data.dataset={lite_dataset}", override)
+    assert code == 2 and words in err and "Traceback" not in err
+
+
+def test_a_dataset_made_before_the_pointing_metadata_is_refused_with_the_fix(lite_dataset, tmp_path):
+    old = tmp_path / "old"
+    (old / "data").mkdir(parents=True)
+    for part in ("train", "heldout"):
+        lines = (lite_dataset / "data" / f"{part}-00000-of-00001.jsonl").read_text().splitlines()
+        stripped = []
+        for line in lines:
+            sample = json.loads(line)
+            sample["meta"].pop("points", None)
+            stripped.append(json.dumps(sample))
+        (old / "data" / f"{part}-00000-of-00001.jsonl").write_text("\n".join(stripped) + "\n")
+    code, _, err = _step_train(f"data.dataset={old}", f"out_dir={tmp_path / 'run'}")
+    assert code == 2 and "meta.points" in err and "step-data" in err
