@@ -1,32 +1,31 @@
 """Running a recipe: build the stages, run the split's episodes, write the run folder.
 
 Episodes run in this process (``run.workers: 1``) or in N spawned worker processes, each of
-which builds its own stages. Results are appended as episodes finish; metrics are computed
-over the results in split order, so they do not depend on the number of workers.
+which builds its own stages (see :mod:`step_framework.executors`). Results are appended as
+episodes finish, one record per episode id, and a resumed run skips the ids it holds; metrics
+are computed over the results in split order, so they do not depend on the number of workers.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import json
 import logging
-import multiprocessing
-import multiprocessing.util
 import random
 import signal
 import sys
 import threading
-import traceback
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from concurrent.futures.process import BrokenProcessPool
-from contextlib import contextmanager
+from contextlib import closing, contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
-from .errors import RunAborted, UserError
+from .errors import UserError
+from .executors import EpisodeWorker, Executor, LocalExecutor, ProcessExecutor
 from .loop import EpisodeRunner, Limits, Stages
 from .metrics import CORE_KEYS
 from .plugins import Plugins, load_plugins
@@ -39,12 +38,6 @@ from .stages import STAGE_KINDS, STAGE_PROTOCOLS, BuildContext, protocol_methods
 from .types import EpisodeResult, EpisodeSpec
 
 log = logging.getLogger("step_framework.run")
-
-
-class EpisodeWorker(Protocol):
-    """Runs one episode with built stages and reports its result (:class:`EpisodeRunner` does)."""
-
-    def run_episode(self, episode: EpisodeSpec) -> EpisodeResult: ...
 
 
 #: What a run does with each episode: ``job(stages, hook, run, limits)`` gives the worker that
@@ -167,38 +160,67 @@ def compute_metrics(plugins: Plugins, results: list[EpisodeResult]) -> dict[str,
 
 # --------------------------------------------------------------------------- workers
 
-_worker: dict[str, Any] = {}
+
+class SeededWorker:
+    """A job's worker that seeds the global generators from the recipe and the episode before
+    each episode, and closes the stages it was given (a :class:`~step_framework.executors.BuiltWorker`)."""
+
+    def __init__(self, recipe: Recipe, worker: EpisodeWorker, stages: Stages | None = None) -> None:
+        self.recipe = recipe
+        self.worker = worker
+        self.stages = stages
+
+    def run_episode(self, episode: EpisodeSpec) -> EpisodeResult:
+        seed_everything(_episode_seed(self.recipe, episode))
+        return self.worker.run_episode(episode)
+
+    def close(self) -> None:
+        if self.stages is not None:
+            close_stages(self.stages)
 
 
-def _worker_init(
-    recipe_data: dict[str, Any], recipe_model: type[Recipe], job: EpisodeJob, modules: list[str], run_dir: str,
-    counter: Any,
-) -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C
-    with counter.get_lock():
-        counter.value += 1
-        index = counter.value
-    try:
-        recipe = recipe_model.model_validate(recipe_data)
-        plugins = load_plugins(modules)
+@dataclass(frozen=True)
+class StageWorkerFactory:
+    """Builds a recipe's stages and episode job in a worker process (a
+    :class:`~step_framework.executors.WorkerFactory`: plain data, so it pickles)."""
+
+    recipe_data: dict[str, Any]
+    recipe_model: type[Recipe]
+    job: EpisodeJob
+    plugin_modules: tuple[str, ...]
+    run_dir: str
+
+    def key(self) -> str:
+        named = [self.recipe_data, _qualname(self.recipe_model), _qualname(self.job), self.plugin_modules, self.run_dir]
+        return hashlib.sha256(json.dumps(named, sort_keys=True).encode()).hexdigest()
+
+    def build(self, index: int) -> SeededWorker:
+        recipe = self.recipe_model.model_validate(self.recipe_data)
+        plugins = load_plugins(list(self.plugin_modules))
         stages = build_stages(recipe, plugins)
-        # closes simulators and models when the pool shuts this process down
-        multiprocessing.util.Finalize(None, close_stages, args=(stages,), exitpriority=10)
-        run = RunInfo(recipe, Path(run_dir), worker=index)
-        plugins.hook.step_run_start(run=run)
-        _worker.update(recipe=recipe, runner=job(stages, plugins.hook, run, _limits(recipe)))
-    except BaseException as exc:  # reported back through the first episode this worker takes
-        if isinstance(exc, UserError):
-            _worker["error"] = {"user_error": exc.message, "hint": exc.hint}
-        else:
-            _worker["error"] = {"traceback": traceback.format_exc()}
+        try:
+            run = RunInfo(recipe, Path(self.run_dir), worker=index)
+            plugins.hook.step_run_start(run=run)
+            return SeededWorker(recipe, self.job(stages, plugins.hook, run, _limits(recipe)), stages)
+        except BaseException:
+            close_stages(stages)
+            raise
 
 
-def _worker_run(episode: EpisodeSpec) -> dict[str, Any]:
-    if "error" in _worker:
-        return {"worker_error": _worker["error"]}
-    seed_everything(_episode_seed(_worker["recipe"], episode))
-    return _worker["runner"].run_episode(episode).to_dict()
+def _qualname(obj: Any) -> str:
+    return f"{obj.__module__}.{getattr(obj, '__qualname__', type(obj).__qualname__)}"
+
+
+def _executor(
+    loaded: LoadedRecipe, plugins: Plugins, job: EpisodeJob, stages: Stages | None, run: RunInfo
+) -> Executor:
+    """The executor ``run.workers`` asks for (``stages``: built here, for one process)."""
+    recipe = loaded.recipe
+    if stages is not None:
+        return LocalExecutor(SeededWorker(recipe, job(stages, plugins.hook, run, _limits(recipe))))
+    modules = tuple(info.module for info in plugins.infos if info.distribution == "" and info.module)
+    factory = StageWorkerFactory(loaded.to_dict(), type(recipe), job, modules, str(run.run_dir))
+    return ProcessExecutor(factory, recipe.run.workers)
 
 
 class StopRequest:
@@ -325,21 +347,19 @@ def _run_episodes(
     plugins.hook.step_run_start(run=run)
     try:
         with graceful_interrupt() as stop:
-            if stages is not None:
-                results = _run_here(job(stages, plugins.hook, run, _limits(recipe)), recipe, todo, stop)
-            else:
-                results = _run_in_workers(loaded, plugins, job, folder.path, todo, stop)
-            for result in results:
-                folder.append(result)
-                finished[result.episode_id] = result
-                progress.update(result)
-                log.info("episode %s: %s", result.episode_id, _summary(result))
-                if result.error:
-                    log.error("episode %s raised:\n%s", result.episode_id, result.error)
-                    if fail_fast:
-                        outcome.failed_fast = result
-                        break
-                folder.write_metrics(_final_metrics(plugins, recipe, finished, order, complete=False))
+            executor = _executor(loaded, plugins, job, stages, run)
+            with closing(executor.map(todo, lambda: stop.requested)) as results:
+                for result in results:
+                    folder.append(result)
+                    finished[result.episode_id] = result
+                    progress.update(result)
+                    log.info("episode %s: %s", result.episode_id, _summary(result))
+                    if result.error:
+                        log.error("episode %s raised:\n%s", result.episode_id, result.error)
+                        if fail_fast:
+                            outcome.failed_fast = result
+                            break
+                    folder.write_metrics(_final_metrics(plugins, recipe, finished, order, complete=False))
             outcome.interrupted = stop.requested and len(finished) < len(episodes)
     except KeyboardInterrupt:
         outcome.interrupted = True
@@ -371,61 +391,6 @@ def _summary(result: EpisodeResult) -> str:
         f"{outcome} stop={result.stop_reason} steps={result.steps} calls={result.planner_calls} "
         f"gc={result.conditions_met}/{result.conditions_total} time={result.duration_s:.2f}s"
     )
-
-
-def _run_here(
-    runner: EpisodeWorker, recipe: Recipe, todo: list[EpisodeSpec], stop: StopRequest
-) -> Iterator[EpisodeResult]:
-    for episode in todo:
-        if stop.requested:
-            return
-        seed_everything(_episode_seed(recipe, episode))
-        yield runner.run_episode(episode)
-
-
-def _succeeded(future: Any) -> bool:
-    return future.done() and not future.cancelled() and future.exception() is None
-
-
-def _run_in_workers(
-    loaded: LoadedRecipe, plugins: Plugins, job: EpisodeJob, run_dir: Path, todo: list[EpisodeSpec], stop: StopRequest
-) -> Iterator[EpisodeResult]:
-    if not todo:
-        return
-    ctx = multiprocessing.get_context("spawn")
-    counter = ctx.Value("i", 0)
-    modules = [info.module for info in plugins.infos if info.distribution == "" and info.module]
-    workers = min(loaded.recipe.run.workers, len(todo))
-    pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_init,
-                               initargs=(loaded.to_dict(), type(loaded.recipe), job, modules, str(run_dir), counter))
-    futures = {pool.submit(_worker_run, episode): episode for episode in todo}
-    cancelled = False
-    try:
-        for future in as_completed(futures):
-            if stop.requested and not cancelled:
-                cancelled = True
-                for pending in futures:
-                    pending.cancel()
-            if future.cancelled():
-                continue
-            try:
-                data = future.result()
-            except BrokenProcessPool as exc:
-                lost = sorted(e.episode_id for f, e in futures.items() if not _succeeded(f))
-                raise RunAborted(
-                    f"a worker process died while running episode(s) {', '.join(lost[:8])}"
-                    f"{' …' if len(lost) > 8 else ''}; finished episodes are kept, continue with --resume"
-                ) from exc
-            if "worker_error" in data:
-                error = data["worker_error"]
-                if "user_error" in error:
-                    raise UserError(error["user_error"], hint=error["hint"])
-                raise RunAborted("a worker process failed to build its stages:\n" + error["traceback"])
-            yield EpisodeResult.from_dict(data)
-    finally:
-        for pending in futures:
-            pending.cancel()
-        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def run_file(
