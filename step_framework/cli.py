@@ -7,6 +7,7 @@ unknown stage, bad override), 130 interrupted (what was written is kept; ``--res
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from collections.abc import Callable, Sequence
 from typing import Any, NoReturn, TextIO
@@ -21,6 +22,7 @@ Run a STEP recipe: step-run RECIPE.yaml [KEY.PATH=VALUE ...]
   step-run recipes/full.yaml
   step-run recipes/full.yaml planner.type=expert run.episodes=5 run.out_dir=runs/try
   step-run recipes/full.yaml --print-recipe
+  step-run recipes/full.yaml run.workers=8 --backend ray [--address HOST:6379]
   step-run plugins              list installed plugins and the stages they provide
 """
 
@@ -31,6 +33,19 @@ class CommandParser(argparse.ArgumentParser):
 
     def error(self, message: str) -> NoReturn:
         raise UserError(message, hint=f"see {self.prog} --help")
+
+
+def add_executor_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--backend`` and ``--address``: shorthands for the recipe's ``run.backend`` and ``run.address``."""
+    parser.add_argument("--backend", metavar="{local,ray}",
+                        help="where episodes run (run.backend): local processes (default) or Ray tasks")
+    parser.add_argument("--address", help="Ray cluster to join (run.address); unset: start a local Ray instance")
+
+
+def executor_overrides(args: argparse.Namespace) -> list[str]:
+    """``--backend``/``--address`` as overrides, to apply after the command line's own."""
+    given = {"run.backend": args.backend, "run.address": args.address}
+    return [f"{key}={json.dumps(value)}" for key, value in given.items() if value is not None]
 
 
 def run_command(body: Callable[[], int], err: TextIO) -> int:
@@ -66,6 +81,7 @@ def _parser() -> argparse.ArgumentParser:
     folder.add_argument("--overwrite", action="store_true", help="start an existing run folder again")
     parser.add_argument("--fail-fast", action="store_true", help="stop at the first episode that raises")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress display")
+    add_executor_arguments(parser)
     parser.add_argument(
         "-p", dest="plugins", action="append", default=[], metavar="MODULE", help="load an extra plugin module"
     )
@@ -135,7 +151,7 @@ def format_metrics(metrics: dict[str, Any]) -> str:
 def _run(args: argparse.Namespace, argv: Sequence[str], out: TextIO, err: TextIO) -> int:
     from .runner import prepare, run_recipe
 
-    plugins, loaded = prepare(args.recipe, args.overrides, args.plugins)
+    plugins, loaded = prepare(args.recipe, [*args.overrides, *executor_overrides(args)], args.plugins)
     if args.print_recipe:
         out.write(loaded.to_yaml())
         return EXIT_OK

@@ -55,7 +55,8 @@ def step_run_start(run: RunInfo) -> None:
     """Called once per process, after the stages are built and before the first episode.
 
     The main process calls it with worker 0; with ``run.workers: N`` each worker process
-    calls it again with its own index (1…N).
+    calls it again with its own index (1…N). On Ray (``run.backend: ray``) each Ray worker
+    process calls it once per recipe it builds, with its process id as the index.
 
     :param run: the run's recipe, folder and worker index.
     """

@@ -13,11 +13,11 @@ import copy
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import pydantic
 import yaml
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from .errors import UserError
 from .registry import StageRegistry
@@ -47,8 +47,21 @@ class RunConfig(BaseModel):
     max_failed_actions: int = Field(default=10, ge=1, description="failed actions before an episode ends")
     max_local_steps: int = Field(default=40, ge=1, description="moves the local planner may take per decision")
     out_dir: str | None = Field(default=None, description="run folder (default runs/<name>)")
-    workers: int = Field(default=1, ge=1, description="episodes run in this many processes")
+    workers: int = Field(default=1, ge=1, description="episodes run in this many processes (Ray: tasks at a time)")
+    backend: Literal["local", "ray"] = Field(
+        default="local", description="where episodes run: local processes, or Ray tasks (`pip install -e .[ray]`)"
+    )
+    address: str | None = Field(
+        default=None,
+        description="Ray cluster to join (`auto`, `HOST:6379`, `ray://HOST:10001`); unset: start a local Ray instance",
+    )
     record: bool = Field(default=False, description="ask recorder plugins to save per-decision images")
+
+    @model_validator(mode="after")
+    def _address_needs_ray(self) -> RunConfig:
+        if self.address is not None and self.backend != "ray":
+            raise ValueError("address names a Ray cluster: set run.backend: ray (--backend ray), or remove it")
+        return self
 
 
 class Recipe(BaseModel):

@@ -46,7 +46,9 @@ EPISODE_FILE = "episode.json"
 DECISIONS_FILE = "decisions.jsonl"
 
 #: Settings that change how a run is executed but not its results; a resumed run may differ in them.
-EXECUTION_ONLY = (("run", "workers"), ("run", "episodes"), ("run", "record"), ("run", "out_dir"))
+EXECUTION_ONLY = (
+    ("run", "workers"), ("run", "backend"), ("run", "address"), ("run", "episodes"), ("run", "record"), ("run", "out_dir")
+)
 
 #: Distributions whose versions every provenance file records (besides the plugins').
 TRACKED_DISTRIBUTIONS = (
@@ -62,6 +64,7 @@ TRACKED_DISTRIBUTIONS = (
     "scikit-fmm",
     "opencv-python-headless",
     "gymnasium",
+    "ray",
 )
 
 

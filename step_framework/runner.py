@@ -1,9 +1,10 @@
 """Running a recipe: build the stages, run the split's episodes, write the run folder.
 
-Episodes run in this process (``run.workers: 1``) or in N spawned worker processes, each of
-which builds its own stages (see :mod:`step_framework.executors`). Results are appended as
-episodes finish, one record per episode id, and a resumed run skips the ids it holds; metrics
-are computed over the results in split order, so they do not depend on the number of workers.
+Episodes run in this process (``run.workers: 1``), in N spawned worker processes, or as Ray
+tasks (``run.backend: ray``); the worker processes build their own stages (see
+:mod:`step_framework.executors`). Results are appended as episodes finish, one record per
+episode id, and a resumed run skips the ids it holds; metrics are computed over the results in
+split order, so they depend neither on the number of workers nor on the backend.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import signal
 import sys
 import threading
 from collections.abc import Callable, Iterator, Sequence
-from contextlib import closing, contextmanager
+from contextlib import AbstractContextManager, closing, contextmanager, nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -25,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from .errors import UserError
-from .executors import EpisodeWorker, Executor, LocalExecutor, ProcessExecutor
+from .executors import EpisodeWorker, Executor, LocalExecutor, ProcessExecutor, RayExecutor, ray_session
 from .loop import EpisodeRunner, Limits, Stages
 from .metrics import CORE_KEYS
 from .plugins import Plugins, load_plugins
@@ -42,7 +43,7 @@ log = logging.getLogger("step_framework.run")
 
 #: What a run does with each episode: ``job(stages, hook, run, limits)`` gives the worker that
 #: runs them. ``step-run`` uses :class:`EpisodeRunner`; ``step-data`` passes its collector.
-#: Workers are spawned processes, so a job must be importable (a module-level class or function).
+#: Workers are spawned processes or Ray workers, so a job must be importable (a module-level class or function).
 EpisodeJob = Callable[[Stages, Any, RunInfo, Limits], EpisodeWorker]
 
 
@@ -214,13 +215,24 @@ def _qualname(obj: Any) -> str:
 def _executor(
     loaded: LoadedRecipe, plugins: Plugins, job: EpisodeJob, stages: Stages | None, run: RunInfo
 ) -> Executor:
-    """The executor ``run.workers`` asks for (``stages``: built here, for one process)."""
+    """The executor ``run.backend`` and ``run.workers`` ask for (``stages``: built here, for one process)."""
     recipe = loaded.recipe
     if stages is not None:
         return LocalExecutor(SeededWorker(recipe, job(stages, plugins.hook, run, _limits(recipe))))
     modules = tuple(info.module for info in plugins.infos if info.distribution == "" and info.module)
     factory = StageWorkerFactory(loaded.to_dict(), type(recipe), job, modules, str(run.run_dir))
+    if recipe.run.backend == "ray":
+        return RayExecutor(factory, recipe.run.workers, recipe.run.address)
     return ProcessExecutor(factory, recipe.run.workers)
+
+
+def executor_session(recipes: Sequence[Recipe]) -> AbstractContextManager[None]:
+    """Keep one Ray session open across several runs (a sweep's cells), so Ray's worker
+    processes, and the stages they built, outlive each run; nothing to do without Ray."""
+    on_ray = [r for r in recipes if r.run.backend == "ray"]
+    if not on_ray:
+        return nullcontext()
+    return ray_session(on_ray[0].run.address, max(r.run.workers for r in on_ray))
 
 
 class StopRequest:
@@ -300,30 +312,31 @@ def run_recipe(
 
     ``job`` says what is done with each episode (see :data:`EpisodeJob`)."""
     recipe = loaded.recipe
-    in_process = recipe.run.workers == 1
-    # Build before touching the run folder: a stage that cannot be built leaves nothing behind.
-    stages = build_stages(recipe, plugins) if in_process else None
-    try:
-        if stages is not None:
-            episodes = _select(stages.environment.episodes(), recipe)
-        else:
-            environment = build_environment(recipe, plugins)
-            try:
-                episodes = _select(environment.episodes(), recipe)
-            finally:
-                environment.close()
-        folder = RunFolder(recipe.out_dir)
-        distributions = [info.distribution for info in plugins.infos]
-        folder.prepare(loaded.to_dict(), provenance(distributions, list(argv)), resume=resume, overwrite=overwrite)
-        handler = _attach_log(folder.path)
+    with executor_session([recipe]):  # Ray joined (or started) before anything is built or written
+        in_process = recipe.run.backend == "local" and recipe.run.workers == 1
+        # Build before touching the run folder: a stage that cannot be built leaves nothing behind.
+        stages = build_stages(recipe, plugins) if in_process else None
         try:
-            return _run_episodes(plugins, loaded, job, stages, folder, episodes, fail_fast, show_progress)
+            if stages is not None:
+                episodes = _select(stages.environment.episodes(), recipe)
+            else:
+                environment = build_environment(recipe, plugins)
+                try:
+                    episodes = _select(environment.episodes(), recipe)
+                finally:
+                    environment.close()
+            folder = RunFolder(recipe.out_dir)
+            distributions = [info.distribution for info in plugins.infos]
+            folder.prepare(loaded.to_dict(), provenance(distributions, list(argv)), resume=resume, overwrite=overwrite)
+            handler = _attach_log(folder.path)
+            try:
+                return _run_episodes(plugins, loaded, job, stages, folder, episodes, fail_fast, show_progress)
+            finally:
+                log.removeHandler(handler)
+                handler.close()
         finally:
-            log.removeHandler(handler)
-            handler.close()
-    finally:
-        if stages is not None:
-            close_stages(stages)
+            if stages is not None:
+                close_stages(stages)
 
 
 def _run_episodes(
@@ -341,7 +354,8 @@ def _run_episodes(
     order = {e.episode_id: i for i, e in enumerate(episodes)}
     finished = {k: v for k, v in folder.finished().items() if k in order}
     todo = [e for e in episodes if e.episode_id not in finished]
-    log.info("run %s: %d episodes, %d already done, workers=%d", recipe.name, len(episodes), len(finished), recipe.run.workers)
+    log.info("run %s: %d episodes, %d already done, workers=%d, backend=%s", recipe.name, len(episodes), len(finished),
+             recipe.run.workers, recipe.run.backend)
     progress = Progress(len(episodes), list(finished.values()), enabled=show_progress)
     outcome = RunOutcome(folder.path, {})
     plugins.hook.step_run_start(run=run)

@@ -1,6 +1,6 @@
 """``step-data``: make a STEP-CoT dataset from a recipe, export it for a trainer, report on it.
 
-    step-data recipes/data/stepcot.yaml [KEY.PATH=VALUE ...] [--resume | --overwrite]
+    step-data recipes/data/stepcot.yaml [KEY.PATH=VALUE ...] [--resume | --overwrite] [--backend ray]
     step-data export DATASET --format qwen|llamafactory|parquet [--out DIR] [--part train|heldout]
     step-data report DATASET [--tokenizer FOLDER_OR_HUB_ID]
 
@@ -18,7 +18,15 @@ from typing import Any, TextIO
 
 import pydantic
 
-from step_framework.cli import EXIT_EPISODE_FAILED, EXIT_INTERRUPTED, EXIT_OK, CommandParser, run_command
+from step_framework.cli import (
+    EXIT_EPISODE_FAILED,
+    EXIT_INTERRUPTED,
+    EXIT_OK,
+    CommandParser,
+    add_executor_arguments,
+    executor_overrides,
+    run_command,
+)
 from step_framework.errors import UserError
 from step_framework.recipe import LoadedRecipe, validation_error
 
@@ -38,6 +46,7 @@ def _run_parser() -> argparse.ArgumentParser:
     folder.add_argument("--overwrite", action="store_true", help="start an existing dataset folder again")
     parser.add_argument("--fail-fast", action="store_true", help="stop at the first episode that raises")
     parser.add_argument("-q", "--quiet", action="store_true", help="no progress display")
+    add_executor_arguments(parser)
     parser.add_argument("-p", dest="plugins", action="append", default=[], metavar="MODULE",
                         help="load an extra plugin module")
     return parser
@@ -76,7 +85,7 @@ def make(argv: Sequence[str], out: TextIO, err: TextIO) -> int:
     from .dataset import assemble
 
     args = _run_parser().parse_intermixed_args(argv)
-    plugins, loaded = prepare(args.recipe, args.overrides, args.plugins, model=DataRecipe)
+    plugins, loaded = prepare(args.recipe, [*args.overrides, *executor_overrides(args)], args.plugins, model=DataRecipe)
     validate_data(loaded, plugins.stages)
     if args.print_recipe:
         out.write(loaded.to_yaml())

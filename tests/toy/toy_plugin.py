@@ -42,6 +42,8 @@ class GridParams(BaseModel):
     kill_at: int | None = Field(None, description="SIGKILL this process when resetting episode number N")
     interrupt_at: int | None = Field(None, description="SIGINT this process when resetting episode number N")
     interrupts: int = Field(1, ge=1, description="how many SIGINTs interrupt_at sends")
+    die_once_on: str | None = Field(None, description="episode id whose first reset ends this process at once")
+    die_marker: str | None = Field(None, description="file that remembers die_once_on happened (across processes)")
 
 
 class GridWorld(StageBase):
@@ -96,6 +98,10 @@ class GridWorld(StageBase):
         if self.params.interrupt_at is not None and self.resets == self.params.interrupt_at:
             for _ in range(self.params.interrupts):
                 os.kill(os.getpid(), signal.SIGINT)
+        if episode.episode_id == self.params.die_once_on and self.params.die_marker:
+            if not os.path.exists(self.params.die_marker):
+                open(self.params.die_marker, "w").close()
+                os._exit(1)
         if episode.episode_id in self.params.crash_on:
             raise RuntimeError(f"scene of {episode.episode_id} failed to load")
         self.cell = (1, 1)
