@@ -18,5 +18,10 @@ class StepLiteParams(BaseModel):
     sha256: str | None = Field(None, description="expected SHA-256 of `weights` (checked when given)")
     device: Literal["cpu", "cuda"] = Field("cpu", description="where the network runs")
     threads: int | None = Field(1, ge=1, description="torch CPU threads (1 suits one episode per worker)")
+    avoid_failed: bool = Field(True, description="rule out, at the next call, the decision that just failed "
+                                                 "(same marker, base action or interaction)")
+    temperature: float = Field(0.0, ge=0.0, le=5.0, description="0: argmax; above 0: draw the choice and the "
+                                                               "marker at this temperature (seeded per episode)")
+    seed: int = Field(0, description="added to the episode seed for draws")
     prompt: PromptParams = Field(default_factory=PromptParams,
                                  description="the prompt whose images the model reads (as the data engine made them)")

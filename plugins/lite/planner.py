@@ -43,11 +43,14 @@ class StepLitePlanner(StageBase):
         self.model = model.to(params.device)
         self.params = params
         self.categories = Categories(model.config.categories)
+        self._rng = torch.Generator().manual_seed(params.seed)
+        self._failed: set[Decision] = set()
         if params.threads and params.device == "cpu":
             torch.set_num_threads(params.threads)
 
     def reset(self, episode: Episode) -> None:
-        pass
+        self._rng = torch.Generator().manual_seed(self.params.seed + episode.seed)
+        self._failed.clear()
 
     def encode(self, planner_input: PlannerInput) -> LiteInput:
         return encode_input(planner_input, self.categories, self.params.prompt)
@@ -57,24 +60,58 @@ class StepLitePlanner(StageBase):
         started = time.perf_counter()
         encoded = self.encode(planner_input)
         out = self.model(batch_of(encoded, self.params.device))
-        kind = out["kind"][0].clone()
+        kind, scores = out["kind"][0].clone(), out["markers"][0].clone()
         interaction = SUBGOAL_INTERACTIONS.get(planner_input.subgoal.action) if planner_input.subgoal else None
         if interaction is None:
             kind[INTERACT] = float("-inf")
-        choice = int(kind.argmax())
-        probs = torch.softmax(kind, dim=0)
-        decision = self._decision(choice, out["markers"][0], encoded, planner_input, interaction)
+        masked = self._mask_failed(planner_input, encoded, kind, scores) if self.params.avoid_failed else ""
+        choice = self._pick(kind)
+        row = self._pick(scores) if choice == MARKER else -1
+        decision = self._decision(choice, row, encoded, planner_input, interaction)
         known = torch.sigmoid(out["known"][0])
-        reasoning = (f"target known {known[0]:.2f}, in view {known[1]:.2f}, sector {SECTORS[int(out['sector'][0].argmax())]}; "
-                     f"{CHOICES[choice]} p={probs[choice]:.2f}")
+        p = torch.softmax(kind, dim=0)[choice]
+        reasoning = (f"target known {known[0]:.2f}, in view {known[1]:.2f}, sector "
+                     f"{SECTORS[int(out['sector'][0].argmax())]}; {CHOICES[choice]} p={p:.2f}{masked}")
         return PlannerReply(decision=decision, reasoning=reasoning,
                             latency_ms=round((time.perf_counter() - started) * 1000.0, 3))
 
+    def _pick(self, logits: torch.Tensor) -> int:
+        """Argmax, or a draw at ``temperature`` from the episode's own generator."""
+        if self.params.temperature == 0:
+            return int(logits.argmax())
+        probs = torch.softmax(logits / self.params.temperature, dim=0)
+        return int(torch.multinomial(probs, 1, generator=self._rng))
+
+    def _mask_failed(self, planner_input: PlannerInput, encoded: LiteInput, kind: torch.Tensor, scores: torch.Tensor) -> str:
+        """Rule out every decision that failed since the last one that worked (the network cannot
+        see why a decision failed, so it would repeat it, or swap between two that fail): those
+        markers, base actions or the interaction."""
+        if planner_input.failure is None or not planner_input.history:
+            self._failed.clear()
+            return ""
+        self._failed.add(planner_input.history[-1])
+        kind_masked, scores_masked = kind.clone(), scores.clone()
+        for failed in self._failed:
+            if failed.kind == "marker":
+                scores_masked[torch.from_numpy(np.flatnonzero(encoded.marker_ids == failed.marker_id))] = float("-inf")
+            elif failed.kind == "interaction":
+                kind_masked[INTERACT] = float("-inf")
+            elif failed.kind == "base_action" and failed.action in CHOICES:
+                kind_masked[CHOICES.index(str(failed.action))] = float("-inf")
+        if torch.isinf(scores_masked).all():
+            kind_masked[MARKER] = float("-inf")
+        if torch.isinf(kind_masked).all():  # everything failed here: let the network choose again
+            self._failed.clear()
+            return ""
+        kind.copy_(kind_masked)
+        scores.copy_(scores_masked)
+        return " (not " + ", ".join(sorted(d.describe() for d in self._failed)) + ": failed here)"
+
     @staticmethod
-    def _decision(choice: int, scores: torch.Tensor, encoded: LiteInput, planner_input: PlannerInput,
+    def _decision(choice: int, row: int, encoded: LiteInput, planner_input: PlannerInput,
                   interaction: str | None) -> Decision:
         if choice == MARKER:
-            return Decision(kind="marker", marker_id=int(encoded.marker_ids[int(scores.argmax())]))
+            return Decision(kind="marker", marker_id=int(encoded.marker_ids[row]))
         if choice == STOP:
             return Decision(kind="stop")
         if choice == INTERACT:

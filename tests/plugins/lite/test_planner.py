@@ -6,8 +6,26 @@ from pathlib import Path
 
 import pytest
 
+import dataclasses
+
+import numpy as np
+
 from step_framework.errors import UserError
 from step_framework.runner import run_file
+from step_framework.types import (
+    Decision,
+    EpisodeSpec,
+    FailureCode,
+    MapLabel,
+    Marker,
+    Observation,
+    PlannerInput,
+    Pose2D,
+    RenderedMap,
+    Subgoal,
+)
+from step_plugins.lite.params import StepLiteParams
+from step_plugins.lite.planner import StepLitePlanner
 from step_plugins.lite.weights import load, sha256
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -38,3 +56,85 @@ def test_a_file_that_is_not_step_lite_weights_is_refused(tmp_path):
         load(bogus)
     with pytest.raises(UserError, match="no STEP-lite weights"):
         load(tmp_path / "missing.safetensors")
+
+
+def _input(subgoal: Subgoal) -> PlannerInput:
+    rng = np.random.default_rng(5)
+    view = rng.integers(0, 256, (12, 16, 3), dtype=np.uint8).repeat(20, 0).repeat(20, 1)
+    world = rng.integers(0, 256, (24, 32, 3), dtype=np.uint8).repeat(20, 0).repeat(20, 1)[:, :630]
+    episode = EpisodeSpec("e", "pick_and_place_simple", "Put a bowl in the sink.", (subgoal,))
+    return PlannerInput(
+        instruction=episode.instruction, episode=episode, subgoal=subgoal, subgoals=(subgoal,),
+        observation=Observation(view, np.ones((240, 320), np.float32), np.eye(3), np.eye(4), Pose2D(1.0, 1.0, 90.0)),
+        prompted_view=view, markers={i: Marker(i, (25.0 * i, 200.0), (1.0 + 0.1 * i, 1.2, 0.0)) for i in range(1, 9)},
+        rendered_map=RenderedMap(world, [MapLabel("Bowl", (250.0, 120.0), (250.0, 110.0), (0, 0, 1, 1), (1.5, 2.0))],
+                                 np.array([[40.0, 0.0, 200.0], [0.0, -40.0, 280.0], [0.0, 0.0, 1.0]])),
+    )
+
+
+@pytest.mark.parametrize(
+    ("failed", "masked_choice", "masked_rows"),
+    [(Decision(kind="marker", marker_id=3), None, [2]), (Decision(kind="interaction", action="PickupObject", target="Bowl"),
+     "interact", []), (Decision(kind="base_action", action="MoveAhead"), "MoveAhead", [])],
+)
+def test_the_decision_that_just_failed_is_ruled_out_at_the_next_call(lite_weights, failed, masked_choice, masked_rows):
+    import torch
+
+    from step_plugins.lite.features import CHOICES
+
+    planner = StepLitePlanner(load(lite_weights), StepLiteParams(weights=str(lite_weights)))
+    pi = dataclasses.replace(_input(Subgoal("pickup", "Bowl")), history=[failed], failure=FailureCode.BLOCKED)
+    encoded = planner.encode(pi)
+    kind, scores = torch.zeros(len(CHOICES)), torch.where(torch.from_numpy(encoded.marker_ids) >= 0, 0.0, float("-inf"))
+    note = planner._mask_failed(pi, encoded, kind, scores)
+    assert "failed here" in note
+    assert [CHOICES[i] for i in torch.nonzero(torch.isinf(kind)).flatten().tolist()] == ([masked_choice] if masked_choice else [])
+    assert torch.nonzero(torch.isinf(scores[:8])).flatten().tolist() == masked_rows
+    assert planner._mask_failed(dataclasses.replace(pi, failure=None), encoded, kind.clone(), scores.clone()) == ""
+
+
+def test_failed_decisions_add_up_until_one_works(lite_weights):
+    """Two markers that fail one after the other are both ruled out (no swapping between them)."""
+    import torch
+
+    planner = StepLitePlanner(load(lite_weights), StepLiteParams(weights=str(lite_weights)))
+    pi = _input(Subgoal("navigate", "Bowl"))
+    encoded = planner.encode(pi)
+    fresh = lambda: (torch.zeros(8), torch.where(torch.from_numpy(encoded.marker_ids) >= 0, 0.0, float("-inf")))  # noqa: E731
+    for marker_id in (2, 5):
+        kind, scores = fresh()
+        planner._mask_failed(dataclasses.replace(pi, history=[Decision(kind="marker", marker_id=marker_id)],
+                                                 failure=FailureCode.UNREACHABLE), encoded, kind, scores)
+    assert torch.nonzero(torch.isinf(scores[:8])).flatten().tolist() == [1, 4]
+    kind, scores = fresh()
+    planner._mask_failed(dataclasses.replace(pi, history=[Decision(kind="base_action", action="RotateLeft")]),
+                         encoded, kind, scores)
+    assert not torch.isinf(scores[:8]).any()  # a decision worked: the slate is clean
+
+
+def test_a_failed_only_marker_rules_out_walking_to_markers(lite_weights):
+    import torch
+
+    from step_plugins.lite.features import MARKER
+
+    planner = StepLitePlanner(load(lite_weights), StepLiteParams(weights=str(lite_weights)))
+    pi = _input(Subgoal("navigate", "Bowl"))
+    pi = dataclasses.replace(pi, markers={4: pi.markers[4]}, history=[Decision(kind="marker", marker_id=4)],
+                             failure=FailureCode.UNREACHABLE)
+    reply = planner.decide(pi)
+    assert reply.decision.kind != "marker" and "failed here" in reply.reasoning
+    encoded = planner.encode(pi)
+    kind, scores = torch.zeros(8), torch.where(torch.from_numpy(encoded.marker_ids) >= 0, 0.0, float("-inf"))
+    planner._mask_failed(pi, encoded, kind, scores)
+    assert torch.isinf(kind[MARKER])
+
+
+def test_draws_at_a_temperature_repeat_with_the_episode_seed(lite_weights):
+    params = StepLiteParams(weights=str(lite_weights), temperature=2.0)
+    pi = _input(Subgoal("navigate", "Bowl"))
+    runs = []
+    for _ in range(2):
+        planner = StepLitePlanner(load(lite_weights), params)
+        planner.reset(pi.episode)
+        runs.append([planner.decide(pi).decision for _ in range(12)])
+    assert runs[0] == runs[1] and len({d.describe() for d in runs[0]}) > 1
