@@ -22,7 +22,7 @@ FORMAT = "step-lite/1"
 METADATA_KEY = "step_lite"
 SHIPPED = Path(__file__).with_name("weights") / "step-lite.safetensors"
 #: SHA-256 of the shipped weights (docs/step-lite.md says how they were trained).
-SHIPPED_SHA256 = ""
+SHIPPED_SHA256 = "19c6e7c816e08296e8a4f64c9301d202d0c9a4418081a5bdcb37b96c5f06e16f"
 
 
 def sha256(path: str | Path) -> str:
@@ -44,6 +44,7 @@ def save(model: StepLite, path: str | Path, extra: dict | None = None) -> str:
     metadata = {METADATA_KEY: json.dumps(header, sort_keys=True)}
     partial = path.with_name(f".{path.name}.partial")
     save_file(state, str(partial), metadata=metadata)
+    partial.chmod(0o644)
     partial.replace(path)
     return sha256(path)
 
