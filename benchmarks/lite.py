@@ -12,8 +12,6 @@ then one optimiser step of a training batch. Prints ``<part> median_ms=<x> p90_m
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
 from collections.abc import Callable
 
 import numpy as np
@@ -24,17 +22,8 @@ from step_plugins.lite.params import StepLiteParams
 from step_plugins.lite.planner import StepLitePlanner, batch_of
 from step_plugins.lite.train import _cot_loss, _decision_loss
 from step_plugins.lite.weights import load
+from timing import timed  # benchmarks/timing.py: the script folder is on sys.path
 
-
-def timed(fn: Callable[[], object], repeats: int) -> tuple[float, float]:
-    fn()  # warm up
-    samples = []
-    for _ in range(repeats):
-        started = time.perf_counter()
-        fn()
-        samples.append((time.perf_counter() - started) * 1000.0)
-    samples.sort()
-    return statistics.median(samples), samples[min(len(samples) - 1, int(0.9 * len(samples)))]
 
 
 def planner_input() -> PlannerInput:

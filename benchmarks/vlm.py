@@ -11,9 +11,7 @@ the tiny models (CPU). Prints ``<part> median_ms=<x> p90_ms=<y>``.
 from __future__ import annotations
 
 import argparse
-import statistics
 import tempfile
-import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -28,6 +26,7 @@ from step_plugins.vlm.params import GenerationParams, GroundedSAMParams, PromptP
 from step_plugins.vlm.parser import parse_decision
 from step_plugins.vlm.planner import make_qwen_vl_planner
 from step_plugins.vlm.prompts import build_prompt
+from timing import timed  # benchmarks/timing.py: the script folder is on sys.path
 
 ANSWER = (
     "Thought: The instruction asks me to put the apple in the fridge. On the map the fridge is "
@@ -35,16 +34,6 @@ ANSWER = (
     "closer to the counter top. I should walk to Marker 4.\nDecision: Marker 4"
 )
 
-
-def timed(fn: Callable[[], object], repeats: int) -> tuple[float, float]:
-    fn()  # warm up
-    samples = []
-    for _ in range(repeats):
-        started = time.perf_counter()
-        fn()
-        samples.append((time.perf_counter() - started) * 1000.0)
-    samples.sort()
-    return statistics.median(samples), samples[min(len(samples) - 1, int(0.9 * len(samples)))]
 
 
 def planner_input(size: int) -> PlannerInput:
