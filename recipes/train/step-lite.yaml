@@ -1,7 +1,7 @@
 # STEP-lite: the small pointing planner shipped in plugins/lite/weights/, trained on STEP-CoT
 # data from `train` layouts only (docs/step-lite.md is its model card).
 #   step-data recipes/data/stepcot.yaml                    (the dataset, data/stepcot, ~20 min)
-#   step-train recipes/train/step-lite.yaml                (~? min on 2 CPU cores)
+#   step-train recipes/train/step-lite.yaml                (about 19 min on 2 shared CPU cores)
 #   step-train recipes/train/step-lite.yaml device=cuda    (on a GPU: same recipe, faster)
 # Ablations (Tab. 3 style), each the same recipe minus one input or one kind of data
 # (recipes/sweeps/lite.yaml runs them against the shipped model and the heuristic):
