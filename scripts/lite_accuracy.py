@@ -16,21 +16,10 @@ import numpy as np
 import torch
 
 from step_framework.metrics import wilson_interval
-from step_plugins.lite.dataset import LiteArrays, build
-from step_plugins.lite.features import CHOICES, MARKER
-from step_plugins.lite.train import _tensors, predict
+from step_plugins.lite.dataset import build
+from step_plugins.lite.features import CHOICES
+from step_plugins.lite.train import correct_rows
 from step_plugins.lite.weights import load
-
-
-def correct(model: torch.nn.Module, arrays: LiteArrays) -> np.ndarray:
-    right = np.zeros(len(arrays), dtype=bool)
-    with torch.no_grad():
-        for start in range(0, len(arrays), 256):
-            rows = np.arange(start, min(start + 256, len(arrays)))
-            choice, chosen = predict(model, _tensors(arrays, rows, torch.device("cpu")))
-            kind, marker = torch.from_numpy(arrays.kind[rows]), torch.from_numpy(arrays.marker[rows])
-            right[rows] = ((choice == kind) & ((kind != MARKER) | (chosen == marker))).numpy()
-    return right
 
 
 def main() -> None:
@@ -41,7 +30,7 @@ def main() -> None:
     args = parser.parse_args()
     model = load(args.weights)
     arrays = [build(args.dataset, part, model.config.categories, args.labels) for part in ("train", "heldout")]
-    right = np.concatenate([correct(model, a) for a in arrays])
+    right = np.concatenate([correct_rows(model, a, torch.device("cpu"))[0] for a in arrays])
     kinds = np.concatenate([a.kind for a in arrays])
     report = {"dataset": args.dataset, "weights": args.weights or "shipped", "n": int(len(right))}
     lo, hi = wilson_interval(int(right.sum()), len(right))

@@ -113,15 +113,10 @@ def _cot_loss(out: dict[str, torch.Tensor], known: torch.Tensor, sector: torch.T
     return loss
 
 
-def predict(model: StepLite, batch: dict[str, torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
-    """(choice, marker row) per row of ``batch``: the argmax decision."""
-    out = model(batch)
-    return out["kind"].argmax(dim=1), out["markers"].masked_fill(torch.isinf(out["markers"]), -1e9).argmax(dim=1)
-
-
 @torch.no_grad()
-def evaluate(model: StepLite, arrays: LiteArrays, device: torch.device, batch_size: int = 256) -> dict[str, Any]:
-    """Held-out decision accuracy (choice and, for markers, the marker), overall and per label kind."""
+def correct_rows(model: StepLite, arrays: LiteArrays, device: torch.device, batch_size: int = 256) -> tuple[np.ndarray, float]:
+    """Per row: is the argmax decision the label (the choice and, for markers, the marker)?
+    Also the mean decision loss."""
     model.eval()
     right = np.zeros(len(arrays), dtype=bool)
     loss_sum = 0.0
@@ -131,12 +126,17 @@ def evaluate(model: StepLite, arrays: LiteArrays, device: torch.device, batch_si
         kind, marker = torch.from_numpy(arrays.kind[rows]).to(device), torch.from_numpy(arrays.marker[rows]).to(device)
         out = model(batch)
         loss_sum += float(_decision_loss(out, kind, marker)) * len(rows)
-        choice, chosen = predict(model, batch)
-        ok = (choice == kind) & ((kind != MARKER) | (chosen == marker))
-        right[rows] = ok.cpu().numpy()
+        choice = out["kind"].argmax(dim=1)
+        chosen = out["markers"].masked_fill(torch.isinf(out["markers"]), -1e9).argmax(dim=1)
+        right[rows] = ((choice == kind) & ((kind != MARKER) | (chosen == marker))).cpu().numpy()
+    return right, loss_sum / max(1, len(arrays))
+
+
+def evaluate(model: StepLite, arrays: LiteArrays, device: torch.device) -> dict[str, Any]:
+    """Held-out decision accuracy (choice and, for markers, the marker), overall and per label kind."""
+    right, loss = correct_rows(model, arrays, device)
     per_kind = {CHOICES[k]: round(float(right[arrays.kind == k].mean()), 4) for k in np.unique(arrays.kind)}
-    return {"loss": loss_sum / max(1, len(arrays)), "accuracy": float(right.mean()), "n": int(len(arrays)),
-            "per_choice": per_kind}
+    return {"loss": loss, "accuracy": float(right.mean()), "n": int(len(arrays)), "per_choice": per_kind}
 
 
 def _device(name: str) -> torch.device:
