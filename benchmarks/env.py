@@ -6,8 +6,11 @@ Prints two lines:
   (state update, RGB-D + instance segmentation render, observation assembly); a walk that moves
   ahead when it can and turns or looks otherwise. Target on 2 cores: median ≤ 15 ms.
 * ``scene_build median_ms=<x> p90_ms=<y>``: generating a 4-room layout and building its SAPIEN
-  scene up to the first rendered frame (the process-wide shader compilation is paid once
+  scene up to the first rendered frame (the process-wide first picture is paid once
   before timing, as the environment keeps its render context alive). Target ≤ 2 s.
+* ``first_picture pack=<ours|stock> s=<x>``: a fresh process's first picture, which every
+  worker pays once: with our shader pack and with SAPIEN's stock "minimal" pack, whose BRDF
+  look-up table is built then (see ``step_plugins.sapien_env.shader``).
 
     .venv/bin/python benchmarks/env.py [--steps 300] [--scenes 10]
 """
@@ -16,6 +19,8 @@ from __future__ import annotations
 
 import argparse
 import random
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -77,6 +82,23 @@ def bench_build(scenes: int) -> list[float]:
     return times
 
 
+FIRST_PICTURE = """
+import sys, time
+from step_plugins.sapien_env import scene, shader
+if sys.argv[1] == "stock":
+    scene.shader_dir = lambda: str(shader.STOCK)
+shader.shader_dir()  # derived (or found) before the clock starts
+started = time.perf_counter()
+scene._keep_render_context_alive()
+print(time.perf_counter() - started)
+"""
+
+
+def bench_first_picture(pack: str) -> float:
+    done = subprocess.run([sys.executable, "-c", FIRST_PICTURE, pack], capture_output=True, text=True, check=True)
+    return float(done.stdout.split()[-1])
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=300)
@@ -86,6 +108,8 @@ def main() -> None:
     build_times = bench_build(args.scenes)
     _report("env_step", step_times)
     _report("scene_build", build_times)
+    for pack in ("ours", "stock"):
+        print(f"first_picture pack={pack} s={bench_first_picture(pack):.2f}")
 
 
 if __name__ == "__main__":

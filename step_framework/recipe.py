@@ -56,6 +56,12 @@ class RunConfig(BaseModel):
         description="Ray cluster to join (`auto`, `HOST:6379`, `ray://HOST:10001`); unset: start a local Ray instance",
     )
     record: bool = Field(default=False, description="ask recorder plugins to save per-decision images")
+    threads: int | None = Field(
+        default=None,
+        ge=1,
+        description="CPU threads each worker's native pools (software renderer, torch) may use; "
+        "unset: this machine's cores divided by workers",
+    )
 
     @model_validator(mode="after")
     def _address_needs_ray(self) -> RunConfig:

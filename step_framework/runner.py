@@ -36,6 +36,7 @@ from .run_folder import LOG_FILE, RunFolder, provenance
 from .progress import Progress
 from .run_info import RunInfo
 from .stages import STAGE_KINDS, STAGE_PROTOCOLS, BuildContext, protocol_methods
+from .threads import thread_budget
 from .types import EpisodeResult, EpisodeSpec
 
 log = logging.getLogger("step_framework.run")
@@ -82,6 +83,7 @@ def _build(recipe: Recipe, plugins: Plugins, kinds: Sequence[str]) -> dict[str, 
         registry=plugins.stages,
         stage_types={kind: config.type if config else None for kind, config in configs.items()},
         stage_params={kind: spec.params.model_validate(configs[kind].params) for kind, spec in specs.items()},
+        threads=thread_budget(recipe.run.threads, recipe.run.workers),
     )
     public = PublicCatalogue(plugins.stages)
     for kind in STAGE_KINDS:

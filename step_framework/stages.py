@@ -84,6 +84,8 @@ class BuildContext:
         stage_params: the validated params of each stage kind the recipe turns on.
         stages: the stages built so far, by kind (privileged factories only).
         environment_vocabulary: the built environment's :meth:`Environment.vocabulary`.
+        threads: CPU threads this worker's native thread pools may use
+            (:func:`step_framework.threads.thread_budget`); a factory caps the pools it owns.
     """
 
     seed: int
@@ -93,6 +95,7 @@ class BuildContext:
     stage_params: dict[str, BaseModel] = field(default_factory=dict)
     stages: dict[str, Any] = field(default_factory=dict)
     environment_vocabulary: Vocabulary | None = None
+    threads: int | None = None
 
     def vocabulary(self) -> Vocabulary | None:
         """The built environment's household facts (None before it is built)."""

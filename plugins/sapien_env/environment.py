@@ -14,6 +14,7 @@ from . import layout as layout_mod
 from .camera import camera_to_world, intrinsics
 from .expert import CameraSpec, Expert
 from .params import SapienEnvParams
+from .scene import cap_render_threads
 from .sim import Simulator
 from .splits import SplitConfig, load_or_build
 from .tasks import goal_conditions
@@ -188,5 +189,6 @@ class SapienEnvironment:
 
 def build(params: SapienEnvParams, context: BuildContext) -> SapienEnvironment:
     """Factory of the ``sapien`` environment."""
+    cap_render_threads(context.threads)
     return SapienEnvironment(params)
 

@@ -4,7 +4,7 @@ Everything is render-only except openables, which are real SAPIEN articulations 
 root link and a revolute door or prismatic drawer) driven by ``set_qpos``. Object poses come
 from :class:`~.world.World` and are pushed before every picture. One small anchor scene with a
 camera stays alive for the whole process so that a new episode's scene does not pay the
-shader compilation again (SAPIEN drops that work when its last scene goes away).
+render context's set-up again (SAPIEN drops it when its last scene goes away).
 """
 
 from __future__ import annotations
@@ -16,26 +16,39 @@ from dataclasses import dataclass, field
 import numpy as np
 import sapien
 
+from step_framework.threads import available_cores
+
 from .layout import WALL_HEIGHT, Instance, Layout, Room
+from .shader import shader_dir
 from .shapes import Part
 from .world import World
 
 _ANCHOR: list[object] = []
-#: SAPIEN's forward "minimal" shader: one pass, colour plus a PositionSegmentation target
-#: (camera-space position in mm and the entity id), about twice as fast on lavapipe as "default".
-SHADER = os.path.join(os.path.dirname(sapien.__file__), "vulkan_shader", "minimal")
 
 
 def add_camera(scene: sapien.Scene, name: str, width: int, height: int, fovy: float, near: float, far: float):
-    """A camera with this module's shader (set per camera, so other SAPIEN users are unaffected)."""
+    """A camera with our shader pack (:func:`~.shader.shader_dir`: SAPIEN's forward "minimal" pack, one
+    pass, colour plus camera-space position and entity id, about twice as fast on lavapipe as
+    "default"). It is set per camera, so other SAPIEN users are unaffected."""
     mount = sapien.Entity()
-    camera = sapien.render.RenderCameraComponent(width, height, SHADER)
+    camera = sapien.render.RenderCameraComponent(width, height, shader_dir())
     camera.set_fovy(fovy, compute_x=True)
     camera.near, camera.far = near, far
     mount.add_component(camera)
     mount.name = camera.name = name
     scene.add_entity(mount)
     return camera
+
+
+def cap_render_threads(threads: int | None) -> None:
+    """Give lavapipe ``threads`` rasterizer threads instead of one per core (``LP_NUM_THREADS``).
+
+    Lavapipe reads the variable once, when SAPIEN opens its device for the process's first
+    scene, so this acts only before that. A value already in the environment (the user's) wins,
+    and a budget of every core changes nothing."""
+    if threads is None or _ANCHOR or "LP_NUM_THREADS" in os.environ or threads >= available_cores():
+        return
+    os.environ["LP_NUM_THREADS"] = str(threads)
 
 
 def _keep_render_context_alive() -> None:
