@@ -47,7 +47,8 @@ DECISIONS_FILE = "decisions.jsonl"
 
 #: Settings that change how a run is executed but not its results; a resumed run may differ in them.
 EXECUTION_ONLY = (
-    ("run", "workers"), ("run", "backend"), ("run", "address"), ("run", "episodes"), ("run", "record"), ("run", "out_dir")
+    ("run", "workers"), ("run", "threads"), ("run", "backend"), ("run", "address"), ("run", "episodes"), ("run", "record"),
+    ("run", "out_dir"),
 )
 
 #: Distributions whose versions every provenance file records (besides the plugins').

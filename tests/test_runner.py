@@ -234,3 +234,16 @@ def test_stages_are_closed_in_every_process(toy_recipe, tmp_path, monkeypatch):
     run_file(toy_recipe(), ["run.workers=2"], show_progress=False)
     closed = list(tmp_path.glob("closed-*"))
     assert len(closed) == 3  # the main process (which listed the split) and both workers
+
+
+@pytest.mark.parametrize(("run", "expected"), [("workers: 1", 4), ("workers: 2", 2), ("workers: 2, threads: 3", 3)])
+def test_factories_get_the_worker_thread_budget(toy_recipe, monkeypatch, run, expected):
+    from step_framework import runner, threads
+
+    contexts = []
+    original = runner.BuildContext
+    monkeypatch.setattr(runner, "BuildContext", lambda **fields: contexts.append(original(**fields)) or contexts[-1])
+    monkeypatch.setattr(threads, "available_cores", lambda: 4)
+    plugins, loaded = runner.prepare(toy_recipe(run=run))
+    runner.build_stages(loaded.recipe, plugins)
+    assert [c.threads for c in contexts] == [expected]
