@@ -12,6 +12,12 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 from .instructions import TASK_TYPES
 
 CACHE_ENV = "STEP_CACHE_DIR"
+
+
+def step_cache_root() -> Path:
+    """Where the plugin caches what it derives: ``$STEP_CACHE_DIR``, else ``~/.cache/step``."""
+    root = os.environ.get(CACHE_ENV)
+    return Path(root) if root else Path.home() / ".cache" / "step"
 #: The splits (ALFRED's five, plus ``custom``) and what each is for.
 SPLITS: dict[str, str] = {
     "train": "training and tuning: 200 layouts",
@@ -115,5 +121,4 @@ class SapienEnvParams(BaseModel):
             return None
         if self.episodes_dir != "auto":
             return Path(self.episodes_dir).expanduser()
-        root = os.environ.get(CACHE_ENV)
-        return (Path(root) if root else Path.home() / ".cache" / "step") / "sapien_env"
+        return step_cache_root() / "sapien_env"

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import sapien
 
-from .params import CACHE_ENV
+from .params import step_cache_root
 
 log = logging.getLogger(__name__)
 
@@ -62,11 +62,6 @@ def _derived_sources() -> dict[str, str] | None:
     return out
 
 
-def _cache_root() -> Path:
-    root = os.environ.get(CACHE_ENV)
-    return (Path(root) if root else Path.home() / ".cache" / "step") / "sapien_shader"
-
-
 def _write(sources: dict[str, str], folder: Path) -> None:
     """Write the pack to ``folder/minimal`` beside a link to SAPIEN's shared folder, atomically
     (two worker processes may race to write it)."""
@@ -95,7 +90,7 @@ def shader_dir() -> str:
         return str(STOCK)
     # the pack links to this installation's shared folder: another installation gets its own pack
     digest = hashlib.sha256(repr([str(STOCK), sorted(sources.items())]).encode()).hexdigest()[:16]
-    folder = _cache_root() / f"{sapien.__version__}-{digest}"
+    folder = step_cache_root() / "sapien_shader" / f"{sapien.__version__}-{digest}"
     try:
         if not (folder / "minimal").is_dir():
             _write(sources, folder)
