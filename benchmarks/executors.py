@@ -57,10 +57,13 @@ class _Arrivals(logging.Handler):
     def __init__(self) -> None:
         super().__init__(logging.INFO)
         self.times: list[float] = []
+        self.first_id: str | None = None
 
     def emit(self, record: logging.LogRecord) -> None:
         if record.msg.startswith("episode ") and record.levelno == logging.INFO:
             self.times.append(time.perf_counter())
+            if self.first_id is None:
+                self.first_id = str(record.args[0])
 
 
 def _cpu_s() -> float:
@@ -80,19 +83,11 @@ def _run(recipe: str, overrides: list[str], folder: Path) -> Measured:
         logger.removeHandler(arrivals)
     results = [r.to_dict() for r in outcome.results]
     times = arrivals.times
-    first_duration = next(r["duration_s"] for r in results if r["episode_id"] == _first_arrival(folder))
+    first_duration = next((r["duration_s"] for r in results if r["episode_id"] == arrivals.first_id), 0.0)
     startup = times[0] - started - first_duration if times else 0.0
     tail = times[-1] - times[-2] if len(times) > 1 else 0.0
     same = [{k: v for k, v in r.items() if k not in WALL_CLOCK} for r in results]
     return Measured(command_s, startup, tail, cpu_s, same)
-
-
-def _first_arrival(folder: Path) -> str:
-    """The episode whose result came first (the run log names episodes in the order they finished)."""
-    for line in (folder / "run.log").read_text(encoding="utf-8").splitlines():
-        if " INFO episode " in line:
-            return line.split(" INFO episode ", 1)[1].split(":", 1)[0]
-    raise SystemExit(f"{folder / 'run.log'}: no episode finished")
 
 
 def _overrides(setting: str) -> list[str]:
