@@ -1,11 +1,13 @@
-"""The shader pack our cameras use: SAPIEN's forward "minimal" pack without its BRDF look-up table.
+"""The shader pack our cameras use: SAPIEN's forward "minimal" pack without image-based lighting.
 
-The "minimal" pack declares a BRDF look-up table for image-based lighting. SAPIEN builds that
-table (512×512) with a compute shader when a process takes its first picture. On lavapipe this
-costs about 20 CPU-seconds, every process, every worker. The table only scales the environment
-map's specular reflection, and our scenes have no environment map: the sampled colour is black and
-the term is zero. So we derive the pack from the installed SAPIEN at run time. The derived pack
-drops the table's declaration and makes that one term zero; everything else is SAPIEN's own file.
+The "minimal" pack lights every pixel from an environment map as well as from the scene's
+lights: it samples the map for the diffuse and specular terms and for the background, and it
+declares a BRDF look-up table that scales the specular term. Our scenes set no environment map,
+so SAPIEN binds a black one: every sample is zero and adds nothing. Yet on lavapipe the samples
+cost about a fifth of each picture, and SAPIEN builds the 512×512 table with a compute shader at
+a process's first picture (about 20 CPU-seconds, every process, every worker). So we derive the
+pack from the installed SAPIEN at run time: each environment-map sample becomes zero, the
+table's declaration goes and its one lookup becomes zero; everything else is SAPIEN's own file.
 ``tests/plugins/sapien_env/test_shader.py`` checks that frames are byte-identical with both packs.
 
 The derived pack is written once per SAPIEN installation under the step cache
@@ -35,15 +37,25 @@ _SHARED = "common"  # the sibling folder the pack's files include from (``../com
 _DECLARATION = re.compile(r"^layout\(set = \d+, binding = \d+\) uniform sampler2D samplerBRDFLUT;\n", re.MULTILINE)
 _LOOKUP = re.compile(r"texture\(samplerBRDFLUT, [^;]*\)\.xy;")
 _ZERO = "vec2(0.0);  // step: no environment map, so no BRDF look-up table (see step_plugins.sapien_env.shader)"
+_ENVIRONMENT = "samplerEnvironment"
+_ENVIRONMENT_DECLARATION = re.compile(r"^layout\(set = \d+, binding = \d+\) uniform samplerCube samplerEnvironment;$",
+                                      re.MULTILINE)
+_ENVIRONMENT_SAMPLE = re.compile(r"textureLod\(samplerEnvironment, [^()]*\)")
+_BLACK = "vec4(0.0)"
 
 
 def _derive(source: str) -> str | None:
-    """``source`` without the look-up table, or None when it does not read as expected."""
-    declared = len(_DECLARATION.findall(source))
-    used = len(_LOOKUP.findall(source))
-    if declared != 1 or used > 1 or source.count("samplerBRDFLUT") != declared + used:
-        return None
-    return _LOOKUP.sub(_ZERO, _DECLARATION.sub("", source))
+    """``source`` without image-based lighting, or None when it does not read as expected."""
+    if "samplerBRDFLUT" in source:
+        declared = len(_DECLARATION.findall(source))
+        used = len(_LOOKUP.findall(source))
+        if declared != 1 or used > 1 or source.count("samplerBRDFLUT") != declared + used:
+            return None
+        source = _LOOKUP.sub(_ZERO, _DECLARATION.sub("", source))
+    samples = len(_ENVIRONMENT_SAMPLE.findall(source))
+    if source.count(_ENVIRONMENT) != len(_ENVIRONMENT_DECLARATION.findall(source)) + samples:
+        return None  # the map is used in a way we do not know to be zero
+    return _ENVIRONMENT_SAMPLE.sub(_BLACK, source)
 
 
 def _sources() -> dict[str, str]:
@@ -53,12 +65,10 @@ def _sources() -> dict[str, str]:
 def _derived_sources() -> dict[str, str] | None:
     out = {}
     for name, text in _sources().items():
-        if "samplerBRDFLUT" not in text:
-            out[name] = text
-        elif (derived := _derive(text)) is not None:
-            out[name] = derived
-        else:
+        derived = _derive(text)
+        if derived is None:
             return None
+        out[name] = derived
     return out
 
 

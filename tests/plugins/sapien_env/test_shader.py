@@ -1,4 +1,4 @@
-"""Our shader pack: SAPIEN's "minimal" pack without the BRDF look-up table, with the same pictures."""
+"""Our shader pack: SAPIEN's "minimal" pack without image-based lighting, with the same pictures."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from step_plugins.sapien_env import scene, shader
 from step_plugins.sapien_env.environment import SapienEnvironment
 
 
-def test_derived_pack_drops_only_the_table(monkeypatch, tmp_path):
+def test_derived_pack_drops_only_image_based_lighting(monkeypatch, tmp_path):
     monkeypatch.setenv("STEP_CACHE_DIR", str(tmp_path))
     shader.shader_dir.cache_clear()
     try:
@@ -25,6 +25,8 @@ def test_derived_pack_drops_only_the_table(monkeypatch, tmp_path):
     changed = {name for name in stock if derived[name] != stock[name]}
     assert changed == {name for name, text in stock.items() if "samplerBRDFLUT" in text} and changed
     assert not any("samplerBRDFLUT" in text for text in derived.values())
+    assert sum("textureLod(samplerEnvironment" in text for text in stock.values()) == 2  # gbuffer and composite
+    assert not any("textureLod(samplerEnvironment" in text for text in derived.values())
     assert (folder.parent / "common" / "lights.glsl").is_file()  # what the pack's files include
 
 
@@ -33,6 +35,9 @@ def test_unexpected_sapien_files_fall_back_to_the_stock_pack(monkeypatch, tmp_pa
     assert "samplerBRDFLUT" not in shader._derive(source)
     assert shader._derive(source + "vec2 b = texture(samplerBRDFLUT, uv).xy;\n") is None  # a second use
     assert shader._derive("uniform sampler2D samplerBRDFLUT;\n") is None  # declared another way
+    cube = "layout(set = 2, binding = 7) uniform samplerCube samplerEnvironment;\n"
+    assert shader._derive(cube + "vec3 c = textureLod(samplerEnvironment, n, 5).rgb;\n") == cube + "vec3 c = vec4(0.0).rgb;\n"
+    assert shader._derive(cube + "vec4 c = texture(samplerEnvironment, n);\n") is None  # sampled another way
     monkeypatch.setenv("STEP_CACHE_DIR", str(tmp_path))
     monkeypatch.setattr(shader, "_sources", lambda: {"gbuffer.frag": "uniform sampler2D samplerBRDFLUT;\n"})
     shader.shader_dir.cache_clear()
