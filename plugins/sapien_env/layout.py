@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import math
 import random
-from collections import deque
 from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 
 from . import shapes
@@ -135,22 +135,8 @@ def point_free(layout: Layout, x: float, y: float) -> bool:
 
 
 def components(free: np.ndarray) -> np.ndarray:
-    """4-connected component labels of ``free`` (0 = blocked)."""
-    labels = np.zeros(free.shape, dtype=np.int32)
-    current = 0
-    rows, cols = free.shape
-    for r0, c0 in zip(*np.nonzero(free)):
-        if labels[r0, c0]:
-            continue
-        current += 1
-        labels[r0, c0] = current
-        queue = deque([(r0, c0)])
-        while queue:
-            r, c = queue.popleft()
-            for nr, nc in ((r + 1, c), (r - 1, c), (r, c + 1), (r, c - 1)):
-                if 0 <= nr < rows and 0 <= nc < cols and free[nr, nc] and not labels[nr, nc]:
-                    labels[nr, nc] = current
-                    queue.append((nr, nc))
+    """4-connected component labels of ``free``: 0 where blocked, 1..n on the n components."""
+    _, labels = cv2.connectedComponents(free.astype(np.uint8), connectivity=4, ltype=cv2.CV_32S)
     return labels
 
 

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 
 from step_plugins.sapien_env import layout, topdown
 from step_plugins.sapien_env.vocabulary import OBJECT_RECEPTACLES, OBJECTS, RECEPTACLES
@@ -21,6 +24,34 @@ def test_same_seed_same_layout_and_objects_follow_their_own_seed():
     assert furniture(a) == furniture(b)
     objects = lambda lay: [(i.category, i.x, i.y) for i in lay.instances.values() if i.slot is not None]  # noqa: E731
     assert objects(a) != objects(b)
+
+
+def _flood_labels(free: np.ndarray) -> np.ndarray:
+    """Reference: 4-connected flood fill from each unlabelled free cell in row-major order."""
+    labels = np.zeros(free.shape, dtype=np.int32)
+    for start in zip(*np.nonzero(free)):
+        if labels[start]:
+            continue
+        labels[start] = labels.max() + 1
+        stack = [start]
+        while stack:
+            r, c = stack.pop()
+            for n in ((r + 1, c), (r - 1, c), (r, c + 1), (r, c - 1)):
+                if 0 <= n[0] < free.shape[0] and 0 <= n[1] < free.shape[1] and free[n] and not labels[n]:
+                    labels[n] = labels[start]
+                    stack.append(n)
+    return labels
+
+
+@settings(max_examples=60, deadline=None)
+@given(arrays(bool, st.tuples(st.integers(1, 12), st.integers(1, 12))))
+def test_components_are_the_4_connected_regions(free):
+    got, want = layout.components(free), _flood_labels(free)
+    assert got.shape == free.shape and ((got == 0) == ~free).all()
+    assert got.max() == want.max()
+    # the same regions under some renaming of the labels
+    pairs = set(zip(got[free].tolist(), want[free].tolist()))
+    assert len(pairs) == want.max()
 
 
 @pytest.mark.parametrize("n_rooms", [1, 2, 3, 4])
