@@ -8,16 +8,21 @@ Prints two lines:
 * ``scene_build median_ms=<x> p90_ms=<y>``: generating a 4-room layout and building its SAPIEN
   scene up to the first rendered frame (the process-wide first picture is paid once
   before timing, as the environment keeps its render context alive). Target ≤ 2 s.
+* ``picture pack=<ours|stock> wall_ms=<x> cpu_ms=<y>``: one 320×240 picture of a 4-room
+  apartment (render, readback, frame assembly) with our shader pack and with SAPIEN's stock
+  "minimal" pack: two cameras in the same scenes, taking turns, so the machine's drift slows
+  both alike; ``cpu_ms`` counts lavapipe's threads too. Frames must be byte-identical (exit 1).
 * ``first_picture pack=<ours|stock> s=<x>``: a fresh process's first picture, which every
   worker pays once: with our shader pack and with SAPIEN's stock "minimal" pack, whose BRDF
   look-up table is built then (see ``step_plugins.sapien_env.shader``).
 
-    .venv/bin/python benchmarks/env.py [--steps 300] [--scenes 10]
+    .venv/bin/python benchmarks/env.py [--steps 300] [--scenes 10] [--pictures 60]
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import random
 import subprocess
 import sys
@@ -26,7 +31,7 @@ import time
 import numpy as np
 
 from step_framework.types import Action
-from step_plugins.sapien_env import layout
+from step_plugins.sapien_env import layout, scene, shader
 from step_plugins.sapien_env.environment import SapienEnvironment
 from step_plugins.sapien_env.params import SapienEnvParams
 from step_plugins.sapien_env.scene import SceneRenderer, _keep_render_context_alive
@@ -82,6 +87,41 @@ def bench_build(scenes: int) -> list[float]:
     return times
 
 
+def bench_packs(pictures: int, scenes: int = 3) -> dict[str, tuple[float, float]]:
+    """Per pack, mean (wall, CPU) seconds of a picture, the packs taking turns in the same scenes."""
+    _keep_render_context_alive()
+    packs = {"ours": shader.shader_dir(), "stock": str(shader.STOCK)}
+    spent = {name: [0.0, 0.0] for name in packs}
+    digests = {name: hashlib.sha256() for name in packs}
+    for k in range(scenes):
+        lay = layout.generate(2_000_001 + k, 4)
+        world = World.from_layout(lay, start_pose(lay, random.Random(k), 30.0))
+        renderer = SceneRenderer(lay, 320, 240, 90.0)
+        fovy = renderer.camera.fovy
+        cameras = {}
+        for name, folder in packs.items():
+            scene.shader_dir = lambda folder=folder: folder  # add_camera reads the pack from here
+            cameras[name] = scene.add_camera(renderer.scene, name, 320, 240, fovy, 0.03, 30.0)
+            renderer.camera = cameras[name]
+            renderer.render(world)  # warm-up (the stock pack builds its BRDF table here)
+        for i in range(pictures):
+            world.agent.heading = (world.agent.heading + 7.0) % 360.0
+            for name in (list(packs) if i % 2 else list(packs)[::-1]):
+                renderer.camera = cameras[name]
+                wall, cpu = time.perf_counter(), time.process_time()
+                frame = renderer.render(world)
+                spent[name][0] += time.perf_counter() - wall
+                spent[name][1] += time.process_time() - cpu
+                for array in (frame.rgb, frame.depth, frame.instance_ids):
+                    digests[name].update(array.tobytes())
+        renderer.close()
+    scene.shader_dir = shader.shader_dir
+    if len({d.hexdigest() for d in digests.values()}) != 1:
+        sys.exit("the two packs rendered different frames")
+    n = pictures * scenes
+    return {name: (w / n, c / n) for name, (w, c) in spent.items()}
+
+
 FIRST_PICTURE = """
 import sys, time
 from step_plugins.sapien_env import scene, shader
@@ -103,11 +143,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=300)
     parser.add_argument("--scenes", type=int, default=10)
+    parser.add_argument("--pictures", type=int, default=60, help="pictures per pack and scene (3 scenes)")
     args = parser.parse_args()
     step_times = bench_step(args.steps)
     build_times = bench_build(args.scenes)
     _report("env_step", step_times)
     _report("scene_build", build_times)
+    for name, (wall, cpu) in bench_packs(args.pictures).items():
+        print(f"picture pack={name} wall_ms={wall * 1000:.2f} cpu_ms={cpu * 1000:.2f}")
     for pack in ("ours", "stock"):
         print(f"first_picture pack={pack} s={bench_first_picture(pack):.2f}")
 

@@ -48,9 +48,9 @@ def executor_overrides(args: argparse.Namespace) -> list[str]:
     return [f"{key}={json.dumps(value)}" for key, value in given.items() if value is not None]
 
 
-def run_command(body: Callable[[], int], err: TextIO) -> int:
+def run_command(body: Callable[[], int], err: TextIO, interrupted: str = "interrupted") -> int:
     """Run a command's body and turn its failures into exit codes: a user error is printed with
-    its hint (2), an aborted run (1), Ctrl-C (130)."""
+    its hint (2), an aborted run (1), Ctrl-C (130, printing ``interrupted``)."""
     try:
         return body()
     except UserError as exc:
@@ -62,7 +62,7 @@ def run_command(body: Callable[[], int], err: TextIO) -> int:
         err.write(f"error: {exc}\n")
         return EXIT_EPISODE_FAILED
     except KeyboardInterrupt:
-        err.write("interrupted\n")
+        err.write(f"{interrupted}\n")
         return EXIT_INTERRUPTED
 
 

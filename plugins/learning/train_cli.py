@@ -22,7 +22,7 @@ import sys
 from collections.abc import Sequence
 from typing import TextIO
 
-from step_framework.cli import EXIT_INTERRUPTED, EXIT_OK, EXIT_USER_ERROR, CommandParser
+from step_framework.cli import EXIT_INTERRUPTED, EXIT_OK, CommandParser, run_command
 from step_framework.errors import UserError
 
 
@@ -88,43 +88,40 @@ def main(argv: Sequence[str] | None = None, out: TextIO | None = None, err: Text
     out = out or sys.stdout
     err = err or sys.stderr
     try:
-        if not argv:
-            raise UserError("no recipe given", hint="step-train RECIPE.yaml [KEY.PATH=VALUE ...]; see --help")
-        args = _parser().parse_intermixed_args(argv)
-        if trainer_of(args.recipe) == "step_lite":
-            return _train_lite(args, argv, out)
-        loaded = load(args.recipe, args.overrides)
-        if args.print_recipe:
-            out.write(loaded.to_yaml())
-            return EXIT_OK
-        if args.stop_after is not None and args.stop_after < 1:
-            raise UserError(f"--stop-after {args.stop_after}: expected a step number ≥ 1")
-        logging.basicConfig(level=logging.WARNING if args.quiet else logging.INFO, format="%(message)s")
-        from .trainer import train
-
-        outcome = train(loaded, resume=args.resume, overwrite=args.overwrite, show_progress=not args.quiet,
-                        argv=["step-train", *argv], stop_after=args.stop_after)
-        if os.environ.get("RANK", "0") != "0":
-            return EXIT_INTERRUPTED if outcome.interrupted else EXIT_OK
-        if outcome.interrupted:
-            err.write(f"stopped after step {outcome.steps_done}/{outcome.total_steps}; "
-                      f"continue with --resume ({outcome.run_dir})\n")
-            return EXIT_INTERRUPTED
-        if outcome.losses:
-            out.write(f"trained {outcome.total_steps} steps: loss {outcome.losses[0]:.4f} -> "
-                      f"{outcome.losses[-1]:.4f}\n")
-        out.write(f"run folder: {outcome.run_dir}\n")
-        return EXIT_OK
-    except UserError as exc:
-        err.write(f"error: {exc.message}\n")
-        if exc.hint:
-            err.write(f"  hint: {exc.hint}\n")
-        return EXIT_USER_ERROR
-    except KeyboardInterrupt:
-        err.write("interrupted: the newest checkpoint is kept; continue with --resume\n")
-        return EXIT_INTERRUPTED
+        return run_command(lambda: _run(argv, out, err), err,
+                           interrupted="interrupted: the newest checkpoint is kept; continue with --resume")
     finally:
         _close_processes()
+
+
+def _run(argv: list[str], out: TextIO, err: TextIO) -> int:
+    if not argv:
+        raise UserError("no recipe given", hint="step-train RECIPE.yaml [KEY.PATH=VALUE ...]; see --help")
+    args = _parser().parse_intermixed_args(argv)
+    if trainer_of(args.recipe) == "step_lite":
+        return _train_lite(args, argv, out)
+    loaded = load(args.recipe, args.overrides)
+    if args.print_recipe:
+        out.write(loaded.to_yaml())
+        return EXIT_OK
+    if args.stop_after is not None and args.stop_after < 1:
+        raise UserError(f"--stop-after {args.stop_after}: expected a step number ≥ 1")
+    logging.basicConfig(level=logging.WARNING if args.quiet else logging.INFO, format="%(message)s")
+    from .trainer import train
+
+    outcome = train(loaded, resume=args.resume, overwrite=args.overwrite, show_progress=not args.quiet,
+                    argv=["step-train", *argv], stop_after=args.stop_after)
+    if os.environ.get("RANK", "0") != "0":
+        return EXIT_INTERRUPTED if outcome.interrupted else EXIT_OK
+    if outcome.interrupted:
+        err.write(f"stopped after step {outcome.steps_done}/{outcome.total_steps}; "
+                  f"continue with --resume ({outcome.run_dir})\n")
+        return EXIT_INTERRUPTED
+    if outcome.losses:
+        out.write(f"trained {outcome.total_steps} steps: loss {outcome.losses[0]:.4f} -> "
+                  f"{outcome.losses[-1]:.4f}\n")
+    out.write(f"run folder: {outcome.run_dir}\n")
+    return EXIT_OK
 
 
 def _close_processes() -> None:
