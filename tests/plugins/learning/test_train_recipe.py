@@ -103,3 +103,15 @@ def test_warmup_then_cosine():
     assert values[0] < values[1] < values[2] == 1.0
     assert all(a >= b for a, b in zip(values[2:], values[3:]))
     assert abs(factor(10) - 0.1) < 1e-12
+
+
+def test_ctrl_c_exits_130_and_says_the_checkpoint_is_kept(monkeypatch):
+    from step_plugins.learning import train_cli
+
+    def interrupted(*args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(train_cli, "_run", interrupted)
+    err = io.StringIO()
+    assert train_cli.main([str(RECIPE)], out=io.StringIO(), err=err) == 130
+    assert err.getvalue() == "interrupted: the newest checkpoint is kept; continue with --resume\n"
