@@ -31,10 +31,10 @@ import time
 import numpy as np
 
 from step_framework.types import Action
-from step_plugins.sapien_env import layout, scene, shader
+from step_plugins.sapien_env import layout, shader
 from step_plugins.sapien_env.environment import SapienEnvironment
 from step_plugins.sapien_env.params import SapienEnvParams
-from step_plugins.sapien_env.scene import SceneRenderer, _keep_render_context_alive
+from step_plugins.sapien_env.scene import SceneRenderer, _keep_render_context_alive, add_camera
 from step_plugins.sapien_env.splits import start_pose
 from step_plugins.sapien_env.world import World
 
@@ -100,8 +100,7 @@ def bench_packs(pictures: int, scenes: int = 3) -> dict[str, tuple[float, float]
         fovy = renderer.camera.fovy
         cameras = {}
         for name, folder in packs.items():
-            scene.shader_dir = lambda folder=folder: folder  # add_camera reads the pack from here
-            cameras[name] = scene.add_camera(renderer.scene, name, 320, 240, fovy, 0.03, 30.0)
+            cameras[name] = add_camera(renderer.scene, name, 320, 240, fovy, 0.03, 30.0, pack=folder)
             renderer.camera = cameras[name]
             renderer.render(world)  # warm-up (the stock pack builds its BRDF table here)
         for i in range(pictures):
@@ -115,7 +114,6 @@ def bench_packs(pictures: int, scenes: int = 3) -> dict[str, tuple[float, float]
                 for array in (frame.rgb, frame.depth, frame.instance_ids):
                     digests[name].update(array.tobytes())
         renderer.close()
-    scene.shader_dir = shader.shader_dir
     if len({d.hexdigest() for d in digests.values()}) != 1:
         sys.exit("the two packs rendered different frames")
     n = pictures * scenes

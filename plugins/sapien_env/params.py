@@ -18,6 +18,8 @@ def step_cache_root() -> Path:
     """Where the plugin caches what it derives: ``$STEP_CACHE_DIR``, else ``~/.cache/step``."""
     root = os.environ.get(CACHE_ENV)
     return Path(root) if root else Path.home() / ".cache" / "step"
+
+
 #: The splits (ALFRED's five, plus ``custom``) and what each is for.
 SPLITS: dict[str, str] = {
     "train": "training and tuning: 200 layouts",

@@ -26,12 +26,14 @@ from .world import World
 _ANCHOR: list[object] = []
 
 
-def add_camera(scene: sapien.Scene, name: str, width: int, height: int, fovy: float, near: float, far: float):
+def add_camera(scene: sapien.Scene, name: str, width: int, height: int, fovy: float, near: float, far: float,
+               pack: str | None = None):
     """A camera with our shader pack (:func:`~.shader.shader_dir`: SAPIEN's forward "minimal" pack, one
     pass, colour plus camera-space position and entity id, about twice as fast on lavapipe as
-    "default"). It is set per camera, so other SAPIEN users are unaffected."""
+    "default"), or with the pack folder ``pack``. It is set per camera, so other SAPIEN users are
+    unaffected."""
     mount = sapien.Entity()
-    camera = sapien.render.RenderCameraComponent(width, height, shader_dir())
+    camera = sapien.render.RenderCameraComponent(width, height, pack or shader_dir())
     camera.set_fovy(fovy, compute_x=True)
     camera.near, camera.far = near, far
     mount.add_component(camera)
