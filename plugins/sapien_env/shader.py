@@ -4,9 +4,9 @@ The "minimal" pack lights every pixel from an environment map as well as from th
 lights: it samples the map for the diffuse and specular terms and for the background, and it
 declares a BRDF look-up table that scales the specular term. Our scenes set no environment map,
 and the one SAPIEN binds instead is black (the frames are the same without it): every sample is
-zero and adds nothing. Yet on lavapipe the samples
-cost about a fifth of each picture, and SAPIEN builds the 512×512 table with a compute shader at
-a process's first picture (about 20 CPU-seconds, every process, every worker). So we derive the
+zero and adds nothing. Yet on lavapipe the samples cost about a fifth of each picture, and
+SAPIEN builds the 512×512 table with a compute shader at a process's first picture (about 20
+CPU-seconds, every process, every worker). So we derive the
 pack from the installed SAPIEN at run time: each environment-map sample becomes zero, the
 table's declaration goes and its one lookup becomes zero; everything else is SAPIEN's own file.
 ``tests/plugins/sapien_env/test_shader.py`` checks that frames are byte-identical with both packs.
