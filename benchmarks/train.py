@@ -23,7 +23,7 @@ import tempfile
 from pathlib import Path
 
 from step_plugins.learning.train_cli import main as step_train
-from step_plugins.vlm.tiny import CONFIG_100M, build_tiny_qwen_vl
+from step_plugins.step_model.tiny import CONFIG_100M, build_tiny_qwen_vl
 
 ROOT = Path(__file__).resolve().parent.parent
 MODELS = {"tiny": {}, "100m": CONFIG_100M}
@@ -48,7 +48,7 @@ def run(name: str, dataset: Path, steps: int, batch: int, step_checkpoint: bool,
     dims = MODELS[name]
     model = build_tiny_qwen_vl(tmp / f"{name}-base", text=dims.get("text"), vision=dims.get("vision"))
     if step_checkpoint:
-        from step_plugins.learning.checkpoint import init_step_checkpoint
+        from step_plugins.step_model.checkpoint import init_step_checkpoint
 
         model = init_step_checkpoint(model, tmp / f"{name}-step")
     out = tmp / f"{name}-run"

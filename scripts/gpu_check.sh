@@ -23,8 +23,8 @@ echo "== a ~100M STEP checkpoint"
 $py - "$work" <<'PY'
 import sys
 from pathlib import Path
-from step_plugins.learning.checkpoint import init_step_checkpoint
-from step_plugins.vlm.tiny import CONFIG_100M, build_tiny_qwen_vl
+from step_plugins.step_model.checkpoint import init_step_checkpoint
+from step_plugins.step_model.tiny import CONFIG_100M, build_tiny_qwen_vl
 work = Path(sys.argv[1])
 if not (work / "step" / "config.json").exists():
     base = build_tiny_qwen_vl(work / "base", text=CONFIG_100M["text"], vision=CONFIG_100M["vision"])

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import torch
 
-from step_plugins.learning.model import StepQwenVLConfig, StepQwenVLForConditionalGeneration, model_parts
+from step_plugins.step_model.model import StepQwenVLConfig, StepQwenVLForConditionalGeneration, model_parts
 
 #: Qwen2.5-VL-7B-Instruct's dimensions (its config.json on the hub).
 QWEN25_VL_7B = {

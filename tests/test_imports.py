@@ -1,4 +1,4 @@
-"""No import cycles in ``step_framework`` or ``step_plugins``.
+"""No import cycles in ``step_framework`` or ``step_plugins``, and one layer per package.
 
 Every ``.py`` file of both packages is parsed with :mod:`ast` (nothing is imported). An edge
 A -> B is recorded for every ``import`` or ``from ... import`` statement in A's file that names
@@ -13,6 +13,11 @@ A cycle (a strongly connected component of more than one module, or a module imp
 fails the test, naming the modules in order and the file:line of each import on the way round.
 The fix is to move the shared piece down a floor, into a module both sides import; not to hide
 the import in a function (that still counts).
+
+Packages are checked too: each plugin package (``step_plugins.<name>``) and the core sit in one
+layer of :data:`LAYERS`, and a package imports only packages of lower layers (the same edges,
+lazy ones included). So the packages form no cycle, and a package added without a layer fails
+until CONTRIBUTING.md's layer map and :data:`LAYERS` say where it goes.
 """
 
 from __future__ import annotations
@@ -26,6 +31,18 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+
+#: The layers, bottom to top: a package may import the packages of the layers below its own,
+#: never its own layer's other packages, never a higher layer. CONTRIBUTING.md shows the same map.
+LAYERS: tuple[tuple[str, ...], ...] = (
+    ("step_framework", "step_plugins"),
+    ("step_plugins.sapien_env", "step_plugins.perception", "step_plugins.navigation", "step_plugins.planning",
+     "step_plugins.recorder"),
+    ("step_plugins.step_model",),
+    ("step_plugins.vlm",),
+    ("step_plugins.data",),
+    ("step_plugins.learning", "step_plugins.lite"),
+)
 
 
 @dataclass(frozen=True)
@@ -210,6 +227,80 @@ def test_the_walk_sees_both_packages_and_their_imports(graph_and_modules):
     assert "step_plugins.sapien_env.params" in graph["step_plugins.sapien_env.splits"]  # relative, module level
     assert "step_framework.types" in graph["step_plugins.sapien_env.splits"]  # absolute
     assert "step_plugins.vlm.qwen_vl" in graph["step_plugins.vlm.backends"]  # inside a function
+
+
+def package_of(module: str) -> str:
+    """The package a module belongs to for the layer rule: ``step_plugins.<name>`` or the top package."""
+    parts = module.split(".")
+    return ".".join(parts[:2]) if parts[0] == "step_plugins" and len(parts) > 1 else parts[0]
+
+
+#: package -> {imported package: (importing module, line) of the first such import}
+PackageGraph = dict[str, dict[str, tuple[str, int]]]
+
+
+def package_graph(graph: Graph) -> PackageGraph:
+    """The module graph collapsed to packages (an edge per package pair, with one import that makes it)."""
+    packages: PackageGraph = {package_of(module): {} for module in graph}
+    for module, targets in sorted(graph.items()):
+        for target, line in sorted(targets.items(), key=lambda item: item[1]):
+            here, there = package_of(module), package_of(target)
+            if here != there:
+                packages[here].setdefault(there, (module, line))
+    return packages
+
+
+def layer_violations(packages: PackageGraph, layers: tuple[tuple[str, ...], ...] = LAYERS) -> list[str]:
+    """Every import of a package by one in the same or a lower layer, as ``a -> b (module:line)``."""
+    level = {package: i for i, layer in enumerate(layers) for package in layer}
+    found = []
+    for here, targets in sorted(packages.items()):
+        for there, (module, line) in sorted(targets.items()):
+            if there in level and here in level and level[there] >= level[here]:
+                kind = "same layer" if level[there] == level[here] else "higher layer"
+                found.append(f"{here} -> {there} ({kind}; {module} line {line})")
+    return found
+
+
+def test_every_package_has_a_layer(graph_and_modules):
+    graph, _ = graph_and_modules
+    placed = {package for layer in LAYERS for package in layer}
+    missing = sorted(set(package_graph(graph)) - placed)
+    assert not missing, f"packages without a layer: {missing}; add each to LAYERS and to CONTRIBUTING.md's map"
+
+
+def test_no_package_imports_its_own_layer_or_a_higher_one(graph_and_modules):
+    graph, _ = graph_and_modules
+    violations = layer_violations(package_graph(graph))
+    assert not violations, (
+        "imports that break the layers (move the shared piece into a lower package):\n  " + "\n  ".join(violations)
+    )
+
+
+def test_the_packages_form_no_cycle(graph_and_modules):
+    graph, _ = graph_and_modules
+    packages = {here: dict.fromkeys(targets, 1) for here, targets in package_graph(graph).items()}
+    tangles = [component for component in strongly_connected(packages) if len(component) > 1]
+    assert not tangles, f"packages that import one another: {tangles}"
+
+
+def test_the_layer_rule_catches_a_lazy_upward_import_and_a_sibling_import():
+    graph: Graph = {
+        "step_plugins.low.a": {"step_framework.types": 1},
+        "step_plugins.low.b": {"step_plugins.high.x": 7},  # a lazy import counts like any other
+        "step_plugins.high.x": {"step_plugins.low.a": 2, "step_plugins.side.y": 3},
+        "step_plugins.side.y": {},
+        "step_framework.types": {},
+    }
+    layers = (("step_framework",), ("step_plugins.low",), ("step_plugins.high", "step_plugins.side"))
+    assert package_graph(graph)["step_plugins.high"] == {
+        "step_plugins.low": ("step_plugins.high.x", 2), "step_plugins.side": ("step_plugins.high.x", 3)}
+    assert layer_violations(package_graph(graph), layers) == [
+        "step_plugins.high -> step_plugins.side (same layer; step_plugins.high.x line 3)",
+        "step_plugins.low -> step_plugins.high (higher layer; step_plugins.low.b line 7)",
+    ]
+    del graph["step_plugins.low.b"]["step_plugins.high.x"], graph["step_plugins.high.x"]["step_plugins.side.y"]
+    assert layer_violations(package_graph(graph), layers) == []
 
 
 # --------------------------------------------------------------------------- the finder itself

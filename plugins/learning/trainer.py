@@ -56,7 +56,7 @@ log = logging.getLogger(__name__)
 #: model_type of a checkpoint -> (model class "module:attr", encoder module with encode_sample and collate).
 BACKBONES: dict[str, tuple[str, str]] = {
     "qwen2_5_vl": ("transformers:Qwen2_5_VLForConditionalGeneration", "step_plugins.learning.encode"),
-    "step_qwen2_5_vl": ("step_plugins.learning.model:StepQwenVLForConditionalGeneration", "step_plugins.learning.encode"),
+    "step_qwen2_5_vl": ("step_plugins.step_model.model:StepQwenVLForConditionalGeneration", "step_plugins.learning.encode"),
 }
 MODEL_DIR = "model"
 METRICS_FILE = "metrics.json"
@@ -260,7 +260,7 @@ def load_model(recipe: TrainRecipe) -> tuple[nn.Module, Any, str]:
     """(model, processor, model_type) of the recipe's checkpoint, in fp32 on the CPU."""
     from transformers import AutoConfig
 
-    from step_plugins.vlm.qwen_vl import ImageOnlyQwenVLProcessor
+    from step_plugins.step_model.processor import ImageOnlyQwenVLProcessor
 
     try:
         config = AutoConfig.from_pretrained(recipe.model, local_files_only=recipe.local_files_only)

@@ -4,11 +4,11 @@ The checkpoint needs the usual files: ``config.json`` and weights, the tokenizer
 image processor's config and a chat template. Either kind loads: a stock Qwen2.5-VL checkpoint
 (the map, when shown, is the turn's second image) or a STEP checkpoint (``step_dual_stream:
 true`` in ``config.json``, made by ``step-model init``), whose map image (``Prompt.map_image``)
-goes through the map stream of :mod:`step_plugins.learning.model`.
+goes through the map stream of :mod:`step_plugins.step_model.model`.
 
 Images go through the Pillow-based ``Qwen2VLImageProcessorPil`` (no torchvision);
-:class:`ImageOnlyQwenVLProcessor` is the stock processor without its video half, which would
-need torchvision.
+:class:`~step_plugins.step_model.processor.ImageOnlyQwenVLProcessor` is the stock processor
+without its video half, which would need torchvision.
 """
 
 from __future__ import annotations
@@ -21,22 +21,18 @@ import numpy as np
 import torch
 from PIL import Image
 from transformers import Qwen2_5_VLForConditionalGeneration
-from transformers.models.qwen2_5_vl.processing_qwen2_5_vl import Qwen2_5_VLProcessor
 
 from step_framework.errors import UserError
+from step_plugins.step_model.chat import encode_chat
+from step_plugins.step_model.checkpoint import is_step_checkpoint
+from step_plugins.step_model.model import StepQwenVLForConditionalGeneration
+from step_plugins.step_model.processor import ImageOnlyQwenVLProcessor
 
 from .chat import Completion
 from .params import GenerationParams, QwenVLBackendParams
 from .prompts import Prompt
 
 log = logging.getLogger(__name__)
-
-
-class ImageOnlyQwenVLProcessor(Qwen2_5_VLProcessor):
-    """``Qwen2_5_VLProcessor`` with an image processor and a tokenizer only (no video)."""
-
-    def __init__(self, image_processor: Any = None, tokenizer: Any = None, chat_template: str | None = None, **kwargs: Any) -> None:
-        super().__init__(image_processor, tokenizer, None, chat_template=chat_template, **kwargs)
 
 
 def resolve_device(device: str) -> str:
@@ -73,14 +69,6 @@ def chat_messages(prompt: Prompt) -> tuple[list[dict[str, Any]], list[Image.Imag
                 parts.append({"type": "text", "text": part["text"]})
         messages.append({"role": message["role"], "content": parts})
     return messages, images
-
-
-def is_step_checkpoint(model: str, local_files_only: bool = False) -> bool:
-    """Whether ``model`` (folder or hub id) is a STEP checkpoint (read from its ``config.json``)."""
-    from transformers import PretrainedConfig
-
-    config, _ = PretrainedConfig.get_config_dict(model, local_files_only=local_files_only)
-    return bool(config.get("step_dual_stream"))
 
 
 def step_chat_messages(prompt: Prompt) -> tuple[list[dict[str, Any]], list[Image.Image], list[Image.Image]]:
@@ -123,8 +111,6 @@ class QwenVLBackend:
             self.step = is_step_checkpoint(params.model, params.local_files_only)
             model_class: Any = Qwen2_5_VLForConditionalGeneration
             if self.step:
-                from step_plugins.learning.model import StepQwenVLForConditionalGeneration
-
                 model_class = StepQwenVLForConditionalGeneration
             self.model = model_class.from_pretrained(params.model, **kwargs)
         except (OSError, ValueError) as exc:
@@ -172,8 +158,6 @@ class QwenVLBackend:
     def encode(self, prompt: Prompt) -> Any:
         """The model inputs for ``prompt`` (token ids, pixel values, grids) on the device."""
         if self.step:
-            from step_plugins.learning.encode import encode_chat
-
             messages, views, maps = step_chat_messages(prompt)
             inputs = encode_chat(self.processor, messages, views, maps, self.model.config,
                                  add_generation_prompt=True, images_kwargs=self._images_kwargs)

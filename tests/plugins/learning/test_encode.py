@@ -7,7 +7,7 @@ import torch
 
 from step_plugins.learning.encode import IGNORE_INDEX, collate, encode_sample, image_kind
 
-from .conftest import make_sample
+from ..conftest import make_sample
 
 
 def _unmasked(encoded, tokenizer) -> str:
@@ -43,7 +43,7 @@ def test_stream_a_images_split_into_view_and_map(step_model, step_processor, dat
 def test_stock_config_keeps_both_images_as_images(tiny_base, dataset_dir, stream_a):
     from transformers import AutoConfig
 
-    from step_plugins.vlm.qwen_vl import ImageOnlyQwenVLProcessor
+    from step_plugins.step_model.processor import ImageOnlyQwenVLProcessor
 
     processor = ImageOnlyQwenVLProcessor.from_pretrained(tiny_base)
     config = AutoConfig.from_pretrained(tiny_base)

@@ -35,13 +35,13 @@ def _planner_input(with_map: bool = True) -> PlannerInput:
 
 @pytest.fixture(scope="module")
 def scripted_step(tmp_path_factory):
-    from step_plugins.learning.tiny import build_tiny_step
+    from step_plugins.step_model.tiny import build_tiny_step
 
     return build_tiny_step(tmp_path_factory.mktemp("scripted") / "step", answer="Decision: forward")
 
 
 def test_planner_loads_a_step_checkpoint_and_sends_the_map_through_the_map_stream(tiny_step):
-    from step_plugins.learning.model import StepQwenVLForConditionalGeneration
+    from step_plugins.step_model.model import StepQwenVLForConditionalGeneration
 
     planner = _planner(tiny_step, generation={"max_new_tokens": 6})
     try:

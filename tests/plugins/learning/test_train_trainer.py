@@ -19,7 +19,7 @@ from step_plugins.data.records import Sample, user_content
 from step_plugins.learning import encode
 from step_plugins.learning.train_cli import main
 from step_plugins.learning.train_freeze import LLM, PROJECTOR, VISION, group_of
-from step_plugins.vlm.tiny import build_tiny_qwen_vl
+from step_plugins.step_model.tiny import build_tiny_qwen_vl
 
 ROOT = Path(__file__).resolve().parents[3]
 RECIPE = ROOT / "recipes" / "train" / "tiny.yaml"
@@ -85,7 +85,7 @@ def _losses(out: Path) -> list[float]:
 
 def test_encoder_labels_only_the_assistant_turn(assets):
     from step_plugins.data.records import read_samples
-    from step_plugins.vlm.qwen_vl import ImageOnlyQwenVLProcessor
+    from step_plugins.step_model.processor import ImageOnlyQwenVLProcessor
 
     model, dataset, _ = assets
     processor = ImageOnlyQwenVLProcessor.from_pretrained(model)
@@ -140,7 +140,7 @@ def test_only_trainable_parameters_get_gradients(assets):
     from step_plugins.data.records import read_samples
     from step_plugins.learning.trainer import summed_loss
     from step_plugins.learning.train_freeze import apply_freeze
-    from step_plugins.vlm.qwen_vl import ImageOnlyQwenVLProcessor
+    from step_plugins.step_model.processor import ImageOnlyQwenVLProcessor
     from transformers import Qwen2_5_VLForConditionalGeneration
 
     model_dir, dataset, _ = assets
@@ -208,7 +208,7 @@ def test_a_step_checkpoint_trains_its_map_projector_and_boundary_tokens_not_its_
     keeps both encoders bit-identical and trains the map projector and the boundary tokens."""
     from safetensors.torch import load_file
 
-    from step_plugins.learning.tiny import build_tiny_step
+    from step_plugins.step_model.tiny import build_tiny_step
 
     _, dataset, _ = assets
     step_model = build_tiny_step(tmp_path / "tiny-step")

@@ -16,8 +16,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TextIO
 
-from step_framework.cli import EXIT_OK, EXIT_USER_ERROR, CommandParser
-from step_framework.errors import UserError
+from step_framework.cli import EXIT_OK, CommandParser, run_command
+
+from .checkpoint import init_step_checkpoint
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -35,19 +36,14 @@ def main(argv: Sequence[str] | None = None, out: TextIO | None = None, err: Text
     """Entry point of ``step-model``; returns the exit code."""
     argv = list(sys.argv[1:] if argv is None else argv)
     out = out or sys.stdout
-    err = err or sys.stderr
-    try:
-        args = _parser().parse_args(argv)
-        from .checkpoint import init_step_checkpoint
 
+    def body() -> int:
+        args = _parser().parse_args(argv)
         path = init_step_checkpoint(args.base, args.out, local_files_only=not args.online)
         out.write(f"wrote STEP checkpoint {path}\n")
         return EXIT_OK
-    except UserError as exc:
-        err.write(f"error: {exc.message}\n")
-        if exc.hint:
-            err.write(f"  hint: {exc.hint}\n")
-        return EXIT_USER_ERROR
+
+    return run_command(body, err or sys.stderr)
 
 
 if __name__ == "__main__":

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from step_plugins.learning.cli import main
+from step_plugins.step_model.cli import main
 
 
 def _main(*argv):
@@ -23,7 +23,7 @@ def _main(*argv):
 def test_init_writes_a_step_checkpoint(tiny_base, tmp_path):
     from transformers import AutoTokenizer, Qwen2_5_VLForConditionalGeneration
 
-    from step_plugins.learning.model import BOUNDARY_TOKENS, MAP_TOKEN, StepQwenVLForConditionalGeneration
+    from step_plugins.step_model.model import BOUNDARY_TOKENS, MAP_TOKEN, StepQwenVLForConditionalGeneration
 
     code, out, err = _main("init", "--base", str(tiny_base), "--out", str(tmp_path / "step"))
     assert code == 0, err

@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from step_plugins.learning.encode import encode_sample
-from step_plugins.learning.model import (
+from step_plugins.step_model.model import (
     BOUNDARY_TOKENS,
     MAP_TOKEN,
     StepQwenVLConfig,
@@ -16,7 +16,7 @@ from step_plugins.learning.model import (
     is_step_config,
 )
 
-from .conftest import make_sample
+from ..conftest import make_sample
 
 
 def _inputs(processor, config, dataset_dir, sample):
@@ -158,7 +158,7 @@ def test_map_tokens_without_map_pixels_are_an_error(step_model, step_processor, 
 
 
 def test_model_parts_cover_every_parameter_once(step_model):
-    from step_plugins.learning.model import model_parts
+    from step_plugins.step_model.model import model_parts
 
     parts = model_parts(step_model)
     names = [name for members in parts.values() for name, _ in members]

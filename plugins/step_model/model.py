@@ -10,7 +10,7 @@
 * ``s_inst``, ``s_map``, ``s_view`` — three special tokens of the vocabulary whose input
   embeddings are *not* rows of ``embed_tokens`` but the three rows of ``model.step_boundary``
   (a learned ``nn.Embedding(3, hidden)``), spliced in wherever the token ids appear. The chat
-  template of a STEP checkpoint places them (see :mod:`step_plugins.learning.checkpoint`).
+  template of a STEP checkpoint places them (see :mod:`step_plugins.step_model.checkpoint`).
 
 Why tokens and not free parameters inserted into the sequence: a boundary token is an ordinary
 text position, so Qwen's 3D rotary positions (mrope) stay exactly what ``get_rope_index``

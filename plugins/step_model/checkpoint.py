@@ -1,4 +1,5 @@
-"""``init_step_checkpoint``: a STEP checkpoint folder made from a base Qwen2.5-VL checkpoint.
+"""STEP checkpoints: :func:`is_step_checkpoint`, and :func:`init_step_checkpoint`, a STEP checkpoint
+folder made from a base Qwen2.5-VL checkpoint.
 
 What it adds to the base:
 
@@ -25,7 +26,8 @@ import torch
 
 from step_framework.errors import UserError
 
-from .model import BOUNDARY_TOKENS, MAP_TOKEN, StepQwenVLConfig, StepQwenVLForConditionalGeneration
+from .model import BOUNDARY_TOKENS, MAP_TOKEN, StepQwenVLConfig, StepQwenVLForConditionalGeneration, is_step_config
+from .processor import ImageOnlyQwenVLProcessor
 
 #: Where each boundary embedding starts: the mean embedding of this word's tokens.
 BOUNDARY_SEEDS = ("Instruction", "map", "view")
@@ -52,6 +54,14 @@ STEP_CHAT_TEMPLATE = (
 )
 
 
+def is_step_checkpoint(model: str | Path, local_files_only: bool = False) -> bool:
+    """Whether ``model`` (folder or hub id) is a STEP checkpoint (read from its ``config.json``)."""
+    from transformers import PretrainedConfig
+
+    config, _ = PretrainedConfig.get_config_dict(str(model), local_files_only=local_files_only)
+    return is_step_config(config)
+
+
 def _base_config(base: str | Path, local_files_only: bool) -> dict:
     from transformers import PretrainedConfig
 
@@ -63,7 +73,7 @@ def _base_config(base: str | Path, local_files_only: bool) -> dict:
             hint="--base must be a Qwen2.5-VL folder (config.json, weights, tokenizer, processor config) "
             "or a hub id available offline",
         ) from exc
-    if config.get("step_dual_stream"):
+    if is_step_config(config):
         raise UserError(f"'{base}' is already a STEP checkpoint", hint="give the Qwen2.5-VL checkpoint it came from")
     if config.get("model_type") != "qwen2_5_vl":
         raise UserError(
@@ -79,8 +89,6 @@ def init_step_checkpoint(base: str | Path, out: Path, local_files_only: bool = T
     Raises :class:`UserError` when ``base`` cannot be read or is not a Qwen2.5-VL checkpoint,
     or when ``out`` exists and is not empty.
     """
-    from step_plugins.vlm.qwen_vl import ImageOnlyQwenVLProcessor
-
     out = Path(out)
     if out.exists() and any(out.iterdir()):
         raise UserError(f"the output folder '{out}' exists and is not empty", hint="give a new or empty folder")
