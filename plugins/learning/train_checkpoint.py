@@ -9,11 +9,17 @@ A checkpoint is a folder ``checkpoints/step-NNNNNN/`` holding
   step, so the step is the data position).
 
 It is written under ``step-NNNNNN.tmp`` and renamed when complete; only complete folders count.
+
+Loading never runs code from the files: every ``.pt`` file is read with ``weights_only=True``,
+which builds tensors, containers and plain values only, plus the few NumPy types that
+``numpy.random.get_state()`` pickles (:data:`ALLOWED_GLOBALS`, as transformers' trainer allows
+for its RNG files). A file that needs anything else is refused with a :class:`UserError`.
 """
 
 from __future__ import annotations
 
 import json
+import pickle
 import random
 import shutil
 from pathlib import Path
@@ -21,6 +27,12 @@ from typing import Any
 
 import numpy as np
 import torch
+from numpy._core.multiarray import _reconstruct
+
+from step_framework.errors import UserError
+
+#: What an RNG file may hold besides tensors and plain values: NumPy's generator state array.
+ALLOWED_GLOBALS = (_reconstruct, np.ndarray, np.dtype, type(np.dtype(np.uint32)))
 
 CHECKPOINTS_DIR = "checkpoints"
 STATE_FILE = "state.json"
@@ -87,7 +99,7 @@ def publish(run_dir: Path, step: int, keep: int) -> Path:
 def load(path: Path, rank: int) -> dict[str, Any]:
     """Everything a checkpoint holds for process ``rank``."""
     def read(name: str) -> Any:
-        return torch.load(path / name, map_location="cpu", weights_only=False)
+        return load_file(path / name)
 
     rng = path / f"rng-rank{rank}.pt"
     return {
@@ -97,3 +109,16 @@ def load(path: Path, rank: int) -> dict[str, Any]:
         "scheduler": read("scheduler.pt"),
         "rng": read(rng.name) if rng.exists() else None,
     }
+
+
+def load_file(path: Path) -> Any:
+    """One checkpoint file, read without running any code from it (see the module docstring)."""
+    try:
+        with torch.serialization.safe_globals(list(ALLOWED_GLOBALS)):
+            return torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as exc:
+        reason = str(exc).split("WeightsUnpickler error:")[-1].strip().splitlines()[0]
+        raise UserError(
+            f"refusing to load '{path}': it holds objects a training checkpoint never holds ({reason})",
+            hint="resume only from checkpoints that step-train wrote; start the run again without --resume",
+        ) from exc

@@ -9,5 +9,9 @@
 * :mod:`.cli` — ``step-model init``;
 * :mod:`.tiny` — tiny random checkpoints with the real file layout, for tests.
 
-This package registers no stage and imports only the core, torch and transformers.
+Importing the package registers the STEP model with transformers' Auto classes, so
+``AutoConfig``/``AutoModel``/``AutoModelForImageTextToText.from_pretrained`` load a STEP
+checkpoint. It registers no stage and imports only the core, torch and transformers.
 """
+
+from . import model as _model  # noqa: F401  (the Auto-class registration)

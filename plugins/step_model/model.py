@@ -69,6 +69,7 @@ def is_step_config(config: Any) -> bool:
 class StepQwenVLModel(Qwen2_5_VLModel):
     """``Qwen2_5_VLModel`` with the map tower, the boundary embeddings and eq. 6's splicing."""
 
+    config_class = StepQwenVLConfig
     config: StepQwenVLConfig
 
     def __init__(self, config: StepQwenVLConfig) -> None:
@@ -311,13 +312,19 @@ CHECKPOINT_KEY_MAPPING = {
 
 
 def _register() -> None:
+    """Make transformers' Auto classes know a STEP checkpoint (``AutoConfig``, ``AutoModel``,
+    ``AutoModelForImageTextToText``) and load its hub-layout weights."""
+    from transformers import AutoModel, AutoModelForImageTextToText
     from transformers.conversion_mapping import get_checkpoint_conversion_mapping, register_checkpoint_conversion_mapping
     from transformers.core_model_loading import WeightRenaming
 
-    try:
-        AutoConfig.register(STEP_MODEL_TYPE, StepQwenVLConfig)
-    except ValueError:  # already registered (module reloaded)
-        pass
+    for auto, target in ((AutoConfig, STEP_MODEL_TYPE), (AutoModel, StepQwenVLConfig),
+                         (AutoModelForImageTextToText, StepQwenVLConfig)):
+        entry = {AutoConfig: StepQwenVLConfig, AutoModel: StepQwenVLModel}.get(auto, StepQwenVLForConditionalGeneration)
+        try:
+            auto.register(target, entry)
+        except ValueError:  # already registered (module reloaded)
+            pass
     name = StepQwenVLForConditionalGeneration.__name__
     if get_checkpoint_conversion_mapping(name) is None:
         register_checkpoint_conversion_mapping(
