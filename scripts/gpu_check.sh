@@ -3,7 +3,10 @@
 #   1. a short bf16 training run (gradient checkpointing on) of a ~100M-parameter STEP model on
 #      STEP-CoT samples the data engine makes here, printing training tokens/s;
 #   2. one planner episode with the trained checkpoint on the GPU, printing planner latency and
-#      generated tokens/s.
+#      generated tokens/s;
+#   3. the STEP model at the paper's size (7B, random weights in bf16): one Tab. 4 planner call
+#      (1.5k tokens in with two images, 0.5k out) and a lora and a paper training step with
+#      gradient checkpointing (scripts/gpu_real_size.py; what does not fit is named, not fatal).
 #   bash scripts/gpu_check.sh [work_dir]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -53,4 +56,6 @@ calls, latency_ms, out = m["planner_calls_mean"], m["planner_latency_ms_mean"], 
 print(f"planner: {calls:.0f} calls, {latency_ms / max(calls, 1):.0f} ms per call, "
       f"{out / max(latency_ms / 1000, 1e-9):.1f} generated tokens/s")
 PY
+echo "== STEP-7B at the paper's size (random weights, bf16)"
+$py scripts/gpu_real_size.py --size 7b --device cuda
 echo "gpu_check: done ($work)"

@@ -42,21 +42,24 @@ PUBLISHED_PARAMETERS: dict[str, int] = {"7b": 8_292_166_656, "3b": 3_754_622_976
 QWEN_TOKENIZER_SIZE = 151665
 
 
-def stock_config(size: str) -> Qwen2_5_VLConfig:
-    """The stock Qwen2.5-VL config of ``size`` (``7b`` or ``3b``)."""
-    dims = PUBLISHED[size]
-    text = {**copy.deepcopy(dims["text"]), "tie_word_embeddings": dims["tie_word_embeddings"], **_TOKENS}
+def stock_config(size: str | dict[str, Any]) -> Qwen2_5_VLConfig:
+    """The stock Qwen2.5-VL config of ``size`` (``7b``, ``3b``, or dimensions shaped like
+    :data:`PUBLISHED`'s entries)."""
+    dims = PUBLISHED[size] if isinstance(size, str) else size
+    tokens = dims.get("tokens", _TOKENS)
+    text = {**copy.deepcopy(dims["text"]), "tie_word_embeddings": dims["tie_word_embeddings"], **tokens}
     return Qwen2_5_VLConfig(text_config=text, vision_config=copy.deepcopy(dims["vision"]),
-                            tie_word_embeddings=dims["tie_word_embeddings"], **_TOKENS)
+                            tie_word_embeddings=dims["tie_word_embeddings"], **tokens)
 
 
-def step_config(size: str) -> StepQwenVLConfig:
+def step_config(size: str | dict[str, Any]) -> StepQwenVLConfig:
     """The STEP config of ``size``: the stock one plus four added tokens (the boundary tokens and
     ``<|map_pad|>``), as ``step-model init`` adds them to the vocabulary's end."""
     stock = stock_config(size).to_dict()
     for key in ("architectures", "model_type", "transformers_version"):
         stock.pop(key, None)
-    first = QWEN_TOKENIZER_SIZE  # the embedding keeps spare rows past the tokenizer: no resize
+    vocab = stock["text_config"]["vocab_size"]
+    first = min(QWEN_TOKENIZER_SIZE, vocab - 4)  # spare embedding rows past the tokenizer: no resize
     return StepQwenVLConfig(**stock, step_dual_stream=True, map_token_id=first + len(BOUNDARY_TOKENS),
                             boundary_token_ids=list(range(first, first + len(BOUNDARY_TOKENS))))
 
