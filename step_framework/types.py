@@ -376,6 +376,13 @@ class Subgoal(Record):
     receptacle: str | None = None
     text: str = ""
 
+    @property
+    def aimed_at(self) -> str | None:
+        """The category this subgoal's interaction acts on: a put's receptacle (where the held
+        target goes), else the target. The one home of that rule: planners, labels, teachers
+        and features all ask here."""
+        return self.receptacle if self.action == "put" and self.receptacle else self.target
+
 
 #: The interaction that carries out each primitive subgoal action (navigate needs none).
 SUBGOAL_INTERACTIONS: dict[str, str] = {

@@ -64,3 +64,12 @@ def test_a_subgoal_ends_on_stop_or_on_its_own_interaction_succeeding():
 
 def test_failure_codes_are_strings_for_json():
     assert json.dumps(FailureCode.NO_ROOM) == '"no_room"'
+
+
+def test_a_put_aims_at_its_receptacle_and_every_other_subgoal_at_its_target():
+    assert Subgoal("put", "Apple", "Fridge").aimed_at == "Fridge"
+    assert Subgoal("put", "Knife").aimed_at == "Knife"  # put down wherever: no receptacle named
+    assert Subgoal("pickup", "Apple").aimed_at == "Apple"
+    assert Subgoal("open", "Fridge", "Apple").aimed_at == "Fridge"
+    assert Subgoal("follow_instruction").aimed_at is None
+    assert "aimed_at" not in Subgoal("put", "Apple", "Fridge").to_dict()

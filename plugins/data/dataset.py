@@ -21,9 +21,11 @@ from PIL import Image
 from step_framework.run_folder import PROVENANCE_FILE, write_atomic
 from step_framework.types import EpisodeResult
 
-from .records import DATA_DIR, MANIFEST_FILE, PARTS, SAMPLES_FILE, STREAM_A_TYPE
+from .records import DATA_DIR, MANIFEST_FILE, MAP, PARTS, SAMPLES_FILE, STREAM_A_TYPE, VIEW, Sample
 
-FORMAT = "step-cot/1"
+#: The sample format (docs/data.md, "Format versions"): 2 names each image's role and keeps the
+#: history as decision records; readers still read 1.
+FORMAT = "step-cot/2"
 
 
 def assign_parts(episode_ids: Sequence[str], heldout_fraction: float, seed: int) -> dict[str, str]:
@@ -102,9 +104,10 @@ def assemble(
             counts[part][f"{sample['stream']}/{sample['type']}"] += 1
             if sample["type"] == STREAM_A_TYPE and sample["label"]:
                 labels[part][sample["label"]["kind"]] += 1
-                if not image_sizes and len(sample["images"]) == 2:
-                    image_sizes = {"view": _image_size(dataset, sample["images"][0]),
-                                   "map": _image_size(dataset, sample["images"][1])}
+                record = Sample.from_dict(sample)
+                view, world = record.image(VIEW), record.image(MAP)
+                if not image_sizes and view and world:
+                    image_sizes = {"view": _image_size(dataset, view), "map": _image_size(dataset, world)}
             lines[part].append(line)
     shards = {part: _write_shards(dataset, part, lines[part], shard_samples) for part in PARTS}
     provenance_path = dataset / PROVENANCE_FILE

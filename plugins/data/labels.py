@@ -87,9 +87,7 @@ class SubgoalTracker:
             if SUBGOAL_INTERACTIONS.get(self.subgoals[j].action) == decision.action
         ]
         for j in same_verb:
-            subgoal = self.subgoals[j]
-            named = subgoal.receptacle if subgoal.action == "put" and subgoal.receptacle else subgoal.target
-            if named == decision.target:
+            if self.subgoals[j].aimed_at == decision.target:
                 return j
         return same_verb[0] if same_verb else None
 

@@ -35,7 +35,7 @@ from .components import SkillGenerator
 from .keyframe import ImageRefs, Keyframe
 from .params import DataConfig
 from .teachers import thought_facts
-from .records import IMAGES_DIR, SAMPLES_FILE, STREAM_A_TYPE, Sample, user_content
+from .records import IMAGES_DIR, MAP, NORTH_MAP, SAMPLES_FILE, STREAM_A_TYPE, VIEW, Sample, user_content
 
 PNG_FLAGS = [cv2.IMWRITE_PNG_COMPRESSION, 1]  # lossless, fast; the same pixels give the same bytes
 
@@ -100,7 +100,7 @@ class SampleMaker:
                 return None, f"judge/{verdict.reason}"
         system, user = prompt.messages[0], prompt.messages[1]
         user_text = next(p["text"] for p in user["content"] if p["type"] == "text")
-        images = [r for r in (keyframe.images.view, keyframe.images.map) if r]
+        shown = [(r, role) for r, role in ((keyframe.images.view, VIEW), (keyframe.images.map, MAP)) if r]
         subgoal = keyframe.subgoal
         meta = {
             "teacher": teacher_name,
@@ -109,23 +109,24 @@ class SampleMaker:
             "subgoal": describe_subgoal(subgoal) if subgoal else None,
             "subgoal_spec": None if subgoal is None else {
                 "action": subgoal.action, "target": subgoal.target, "receptacle": subgoal.receptacle},
-            "history": [d.describe() for d in keyframe.planner_input.history],
+            "history": [record_to_dict(d) for d in keyframe.planner_input.history],
             "holding": keyframe.planner_input.observation.held_object,
             "facts": thought_facts(keyframe)[0].to_dict(),
             "points": prompt_points(keyframe.planner_input, prompt.view_image, prompt.map_image).to_dict(),
         }
         messages = [
             {"role": "system", "content": system["content"][0]["text"]},
-            {"role": "user", "content": user_content(user_text, len(images))},
+            {"role": "user", "content": user_content(user_text, len(shown))},
             {"role": "assistant", "content": written.text},
         ]
         sample = Sample(**self._base(keyframe, "A", STREAM_A_TYPE, f"{keyframe.key()}/{STREAM_A_TYPE}"),
-                        images=images, messages=messages, label=record_to_dict(label), meta=meta)
+                        images=[r for r, _ in shown], messages=messages, label=record_to_dict(label), meta=meta,
+                        image_roles=[role for _, role in shown])
         return sample, None
 
     def stream_b(self, keyframe: Keyframe, skills: Sequence[tuple[str, SkillGenerator]]) -> list[Sample]:
         out = []
-        refs = {"view": keyframe.images.view, "map": keyframe.images.map, "north_map": keyframe.images.north_map}
+        refs = {VIEW: keyframe.images.view, MAP: keyframe.images.map, NORTH_MAP: keyframe.images.north_map}
         for name, generator in skills:
             for i, skill in enumerate(generator.generate(keyframe)):
                 images = [refs[k] for k in skill.images]
@@ -136,7 +137,8 @@ class SampleMaker:
                     {"role": "assistant", "content": skill.answer},
                 ]
                 out.append(Sample(**self._base(keyframe, "B", skill.skill, f"{keyframe.key()}/{name}/{i}"),
-                                  images=images, messages=messages, label=None, meta={"truth": skill.truth}))
+                                  images=images, messages=messages, label=None, meta={"truth": skill.truth},
+                                  image_roles=list(skill.images)))
         return out
 
 

@@ -53,13 +53,8 @@ def _join(names: list[str]) -> str:
 
 
 def target_of(keyframe: Keyframe) -> str | None:
-    """The object the current subgoal is about: the receptacle of a put, else its target."""
-    subgoal = keyframe.subgoal
-    if subgoal is None:
-        return None
-    if subgoal.action == "put" and subgoal.receptacle:
-        return subgoal.receptacle
-    return subgoal.target
+    """The object the current subgoal is about (:attr:`~step_framework.types.Subgoal.aimed_at`)."""
+    return None if keyframe.subgoal is None else keyframe.subgoal.aimed_at
 
 
 def map_direction(rendered: RenderedMap, here: tuple[float, float], there: tuple[float, float]) -> str | None:

@@ -13,8 +13,8 @@ is tokenised segment by segment so that the assistant turns are known exactly:
 Tokenising the prompt and the answer apart is what ``generate()`` sees as well: the prompt ends
 with ``<|im_start|>assistant\\n`` and the model writes the answer's tokens after it.
 
-Images: with a STEP config the map (file names ending ``-map.png`` or ``-north.png``) goes to
-``map_pixel_values``/``map_grid_thw`` and the view (``-view.png``) to
+Images: with a STEP config the map (a sample image whose role, :meth:`Sample.roles`, is ``map``
+or ``north_map``) goes to ``map_pixel_values``/``map_grid_thw`` and the view (``view``) to
 ``pixel_values``/``image_grid_thw``; with a stock config every image is an ordinary image, in
 ``<image>`` tag order, as the stock ``qwen_vl`` planner sends them.
 """
@@ -28,23 +28,21 @@ from typing import Any
 import torch
 from PIL import Image
 
+from step_plugins.data import records
 from step_plugins.data.records import Sample, strip_image_tags
 
 from .model import MAP_TOKEN, is_step_config
 
 IGNORE_INDEX = -100
 VIEW, MAP = "image", "map"
-#: File-name endings of the canonical images and the stream each one takes.
-IMAGE_KINDS = {"-view.png": VIEW, "-map.png": MAP, "-north.png": MAP}
+#: The stream each role of a sample image (:data:`~step_plugins.data.records.IMAGE_ROLES`) takes.
+IMAGE_KINDS = {records.VIEW: VIEW, records.MAP: MAP, records.NORTH_MAP: MAP}
 END_OF_TURN = "<|im_end|>"
 
 
-def image_kind(path: str) -> str:
-    """``image`` (the view) or ``map`` for a canonical image path, from its suffix."""
-    for suffix, kind in IMAGE_KINDS.items():
-        if path.endswith(suffix):
-            return kind
-    raise ValueError(f"image '{path}': cannot tell view from map (expected a name ending in {', '.join(IMAGE_KINDS)})")
+def image_kinds(sample: Sample) -> list[str]:
+    """``image`` (the view) or ``map`` for each of a sample's images, from the roles it records."""
+    return [IMAGE_KINDS[role] for role in sample.roles()]
 
 
 def _image_tokens(processor: Any) -> tuple[str, int]:
@@ -156,7 +154,7 @@ def sample_chat(sample: Sample | dict[str, Any], step: bool) -> tuple[list[dict[
     """(messages with image parts, view paths, map paths) of a canonical sample."""
     if isinstance(sample, dict):
         sample = Sample.from_dict(sample)
-    kinds = [image_kind(path) if step else VIEW for path in sample.images]
+    kinds = image_kinds(sample) if step else [VIEW] * len(sample.images)
     messages: list[dict[str, Any]] = []
     for message in sample.messages:
         content = message["content"]

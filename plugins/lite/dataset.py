@@ -24,9 +24,9 @@ import numpy as np
 from PIL import Image
 
 from step_framework.errors import UserError
-from step_framework.types import SUBGOAL_INTERACTIONS
+from step_framework.types import SUBGOAL_INTERACTIONS, Subgoal
 from step_plugins.data.keyframe import SECTORS
-from step_plugins.data.records import STREAM_A_TYPE, Sample, read_samples, shard_paths
+from step_plugins.data.records import MAP, STREAM_A_TYPE, VIEW, Sample, read_samples, shard_paths
 from step_plugins.vlm.pointing import PromptPoints
 
 from .features import CHOICES, INTERACT, MARKER, STOP, Categories, LiteInput, encode, heat, label_points
@@ -74,10 +74,12 @@ def _rgb(dataset: Path, relative: str) -> np.ndarray:
 def encode_sample(dataset: Path, sample: Sample, categories: Categories) -> LiteInput:
     """A Stream A sample's network input, from its saved images and ``meta`` (see features)."""
     points = PromptPoints.from_dict(sample.meta["points"])
-    view = _rgb(dataset, sample.images[0]) if len(sample.images) > 0 else None
-    world = _rgb(dataset, sample.images[1]) if len(sample.images) > 1 else None
-    return encode(view, world, points, categories, sample.meta.get("subgoal_spec"), sample.meta.get("holding"),
-                  sample.meta.get("history", []))
+    view_path, map_path = sample.image(VIEW), sample.image(MAP)
+    view = None if view_path is None else _rgb(dataset, view_path)
+    world = None if map_path is None else _rgb(dataset, map_path)
+    spec = sample.meta.get("subgoal_spec")
+    return encode(view, world, points, categories, Subgoal.from_dict(spec) if spec else None,
+                  sample.meta.get("holding"), sample.history())
 
 
 def _label_choice(sample: Sample, ids: list[int]) -> tuple[int, int] | str:
@@ -137,7 +139,7 @@ def build(dataset: str | Path, part: str, categories: list[str], labels: Literal
     rows: list[LiteInput] = []
     kind, marker, known, sector, episode = [], [], [], [], []
     dropped: Counter[str] = Counter()
-    row_of: dict[str, int] = {}
+    row_of: dict[tuple[str, int, int], int] = {}
     for i, sample in enumerate(stream_a):
         encoded = encode_sample(dataset, sample, vocabulary)
         ids = [int(m) for m in encoded.marker_ids if m >= 0]
@@ -153,7 +155,7 @@ def build(dataset: str | Path, part: str, categories: list[str], labels: Literal
                 continue
             choice = (base, -1)
         facts = sample.meta.get("facts", {})
-        row_of[sample.id.rsplit("/", 1)[0]] = len(rows)
+        row_of[sample.keyframe()] = len(rows)
         rows.append(encoded)
         kind.append(choice[0])
         marker.append(choice[1])
@@ -161,11 +163,11 @@ def build(dataset: str | Path, part: str, categories: list[str], labels: Literal
         sector.append(SECTORS.index(facts["sector"]) if facts.get("sector") else -1)
         episode.append(sample.episode_id)
     d_row, d_heat, d_sector = [], [], []
-    points_of = {s.id.rsplit("/", 1)[0]: s.meta["points"] for s in stream_a}
+    points_of = {s.keyframe(): s.meta["points"] for s in stream_a}
     for sample in samples:
         if sample.stream != "B" or sample.type != "direction":
             continue
-        key = sample.id.rsplit("/", 2)[0]
+        key = sample.keyframe()
         truth = sample.meta.get("truth", {})
         if key not in row_of or truth.get("sector") not in SECTORS:
             dropped["direction_unmatched"] += 1

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from step_framework.types import BaseAction, Decision, Subgoal
 from step_plugins.vlm.pointing import PromptPoints
 
 VIEW_HW: tuple[int, int] = (60, 80)  # the view as the model sees it (rows, cols)
@@ -34,9 +35,11 @@ SUBGOAL_ACTIONS: tuple[str, ...] = ("<unk>", "navigate", "pickup", "put", "open"
 CHOICES: tuple[str, ...] = ("marker", "MoveAhead", "RotateLeft", "RotateRight", "LookUp", "LookDown", "interact", "stop")
 MARKER, INTERACT, STOP = 0, 6, 7
 
-#: History tokens: what each earlier decision was (``Decision.describe()`` read by its first word).
+#: History tokens: what each earlier decision was, from its ``kind`` and ``action``
+#: (:func:`history_token`); ``other`` is a navigate decision or an unknown base action.
 HISTORY_TOKENS: tuple[str, ...] = ("<pad>", "marker", "MoveAhead", "RotateLeft", "RotateRight", "LookUp", "LookDown",
                                    "interaction", "stop", "other")
+_BASE_ACTIONS = frozenset(a.value for a in BaseAction)
 
 #: Geometry per marker: view (u, v), map (u, v) about the agent, then target and receptacle
 #: offsets (dx, dy, distance, found) from the marker on the map.
@@ -76,19 +79,23 @@ class Categories:
         return self._index.get(name or "", 0)
 
 
-def history_tokens(described: Sequence[str]) -> np.ndarray:
-    """The last :data:`HISTORY` decisions (``Decision.describe()`` strings), oldest first, left-padded."""
+def history_token(decision: Decision) -> int:
+    """The :data:`HISTORY_TOKENS` index of one earlier decision, from its record fields."""
+    if decision.kind == "base_action":
+        name = str(decision.action) if decision.action in _BASE_ACTIONS else "other"
+    elif decision.kind in ("marker", "interaction", "stop"):
+        name = decision.kind
+    else:
+        name = "other"
+    return HISTORY_TOKENS.index(name)
+
+
+def history_tokens(history: Sequence[Decision]) -> np.ndarray:
+    """The last :data:`HISTORY` decisions, oldest first, left-padded."""
     out = np.zeros(HISTORY, dtype=np.int64)
-    recent = list(described)[-HISTORY:]
-    for i, text in enumerate(recent):
-        word = text.split(" ", 1)[0] if text else ""
-        if word in HISTORY_TOKENS:
-            token = HISTORY_TOKENS.index(word)
-        elif word and word[0].isupper():
-            token = HISTORY_TOKENS.index("interaction")
-        else:
-            token = HISTORY_TOKENS.index("other")
-        out[HISTORY - len(recent) + i] = token
+    recent = list(history)[-HISTORY:]
+    for i, decision in enumerate(recent):
+        out[HISTORY - len(recent) + i] = history_token(decision)
     return out
 
 
@@ -137,21 +144,20 @@ def encode(
     map_image: np.ndarray | None,
     points: PromptPoints,
     categories: Categories,
-    subgoal: dict | None,
+    subgoal: Subgoal | None,
     holding: str | None,
-    history: Sequence[str],
+    history: Sequence[Decision],
 ) -> LiteInput:
     """Encode one decision step. ``view_image``/``map_image`` are the images the prompt shows
-    (None when the prompt shows none); ``subgoal`` is ``{"action", "target", "receptacle"}``."""
+    (None when the prompt shows none); ``history`` holds the earlier decisions, oldest first."""
     h, w = VIEW_HW
     if view_image is None:
         view = np.zeros((3, h, w), dtype=np.uint8)
     else:
         view = cv2.resize(np.ascontiguousarray(view_image[..., :3]), (w, h), interpolation=cv2.INTER_AREA).transpose(2, 0, 1)
-    subgoal = subgoal or {}
-    action = subgoal.get("action")
-    target = subgoal.get("receptacle") if action == "put" and subgoal.get("receptacle") else subgoal.get("target")
-    receptacle = subgoal.get("receptacle") if action != "put" else None
+    action = None if subgoal is None else subgoal.action
+    target = None if subgoal is None else subgoal.aimed_at
+    receptacle = None if subgoal is None or action == "put" else subgoal.receptacle
     markers = np.zeros((MAX_MARKERS, MARKER_FEATURES), dtype=np.float32)
     marker_ids = np.full(MAX_MARKERS, -1, dtype=np.int64)
     geometry = np.zeros(GLOBAL_FEATURES, dtype=np.float32)

@@ -24,11 +24,8 @@ def encode_input(planner_input: PlannerInput, categories: Categories, prompt_par
     get: exactly what the data engine's sample of the same moment encodes to."""
     prompt = build_prompt(planner_input, prompt_params)
     points = prompt_points(planner_input, prompt.view_image, prompt.map_image)
-    subgoal = planner_input.subgoal
-    spec = None if subgoal is None else {"action": subgoal.action, "target": subgoal.target,
-                                         "receptacle": subgoal.receptacle}
-    return encode(prompt.view_image, prompt.map_image, points, categories, spec,
-                  planner_input.observation.held_object, [d.describe() for d in planner_input.history])
+    return encode(prompt.view_image, prompt.map_image, points, categories, planner_input.subgoal,
+                  planner_input.observation.held_object, planner_input.history)
 
 
 def batch_of(encoded: LiteInput, device: torch.device | str = "cpu") -> dict[str, torch.Tensor]:
@@ -117,8 +114,7 @@ class StepLitePlanner(StageBase):
         if choice == INTERACT:
             subgoal = planner_input.subgoal
             assert subgoal is not None and interaction is not None
-            target = subgoal.receptacle if subgoal.action == "put" and subgoal.receptacle else subgoal.target
-            return Decision(kind="interaction", action=interaction, target=target)
+            return Decision(kind="interaction", action=interaction, target=subgoal.aimed_at)
         return Decision(kind="base_action", action=BaseAction(CHOICES[choice]).value)
 
 

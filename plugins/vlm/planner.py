@@ -34,12 +34,13 @@ def known_categories(planner_input: PlannerInput) -> list[str]:
 
 
 def _put_into_receptacle(decision: Decision, planner_input: PlannerInput) -> Decision:
-    """``put Apple`` names the held object; the interaction's target is where it goes."""
+    """``put Apple`` names the held object; the interaction's target is where the subgoal aims
+    (:attr:`~step_framework.types.Subgoal.aimed_at`)."""
     subgoal = planner_input.subgoal
     if decision.action != Interaction.PUT.value or subgoal is None or not subgoal.receptacle:
         return decision
     if decision.target in {planner_input.observation.held_object, subgoal.target}:
-        return dataclasses.replace(decision, target=subgoal.receptacle)
+        return dataclasses.replace(decision, target=subgoal.aimed_at)
     return decision
 
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 import pytest
 import torch
 
-from step_plugins.learning.encode import IGNORE_INDEX, collate, encode_sample, image_kind
+from step_plugins.data.records import Sample
+from step_plugins.learning.encode import IGNORE_INDEX, collate, encode_sample, image_kinds
 
 from .conftest import make_sample
 
@@ -62,11 +63,17 @@ def test_stream_b_without_images_and_without_system_turn(step_model, step_proces
         assert torch.isfinite(step_model(**encoded).loss)
 
 
-def test_image_kinds_come_from_the_file_name():
-    assert image_kind("images/e/t0001-g00-view.png") == "image"
-    assert image_kind("images/e/t0001-g00-map.png") == image_kind("images/e/t0001-g00-north.png") == "map"
-    with pytest.raises(ValueError, match="cannot tell view from map"):
-        image_kind("images/e/picture.png")
+def test_image_kinds_come_from_the_roles_the_sample_records():
+    named = make_sample(["a.png", "b.png", "c.png"], "Which way?", "90")
+    sample = Sample.from_dict({**named, "image_roles": ["map", "view", "north_map"]})
+    assert image_kinds(sample) == ["map", "image", "map"]
+
+
+def test_a_step_cot_1_sample_without_roles_is_read_by_its_file_names():
+    old = Sample.from_dict(make_sample(["t0001-g00-view.png", "t0001-g00-map.png", "t0001-g00-north.png"], "?", "."))
+    assert old.image_roles is None and image_kinds(old) == ["image", "map", "map"]
+    with pytest.raises(ValueError, match="no image_roles"):
+        image_kinds(Sample.from_dict(make_sample(["picture.png"], "?", ".")))
 
 
 def test_tag_count_must_match_the_images(step_model, step_processor, dataset_dir, stream_a):

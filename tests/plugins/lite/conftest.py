@@ -1,5 +1,6 @@
 """A small synthetic STEP-CoT folder whose labels STEP-lite can learn: walk to the marker nearest
-the target's label on the map (built in the canonical layout step-data writes)."""
+the target's label on the map (built in the canonical layout step-data writes, format
+step-cot/2; :func:`as_step_cot_1` rewrites a sample as step-cot/1 wrote it)."""
 
 from __future__ import annotations
 
@@ -27,7 +28,9 @@ def _sample(rng: np.random.Generator, root: Path, episode: str, step: int) -> li
               "map_labels": [["Bowl", *target], ["Sink", 240.0, 100.0]], "map_agent": [239.5, 239.5]}
     key = f"{episode}/t{step:04d}/g00"
     meta = {"pose": [0.0, 0.0, 0.0], "subgoal_spec": {"action": "navigate", "target": "Bowl", "receptacle": None},
-            "history": ["RotateRight"] * (step % 3), "holding": None, "points": points,
+            "history": [{"kind": "base_action", "marker_id": None, "action": "RotateRight", "target": None,
+                         "target_id": None, "target_pixel": None}] * (step % 3),
+            "holding": None, "points": points,
             "facts": {"target": "Bowl", "in_view": False, "on_map": True, "known": True, "sector": "front",
                       "distance_m": 1.0, "map_direction": "up"}}
     base = {"episode_id": episode, "scene_id": "layout-0", "task_type": "objectnav", "step": step, "subgoal_index": 0}
@@ -36,11 +39,21 @@ def _sample(rng: np.random.Generator, root: Path, episode: str, step: int) -> li
          "messages": [{"role": "user", "content": "<image>\n<image>\nWhat next?"},
                       {"role": "assistant", "content": f"Decision: Marker {nearest}"}],
          "label": {"kind": "marker", "marker_id": nearest, "action": None, "target": None, "target_id": None,
-                   "target_pixel": None}, "meta": meta}
+                   "target_pixel": None}, "meta": meta, "image_roles": ["view", "map"]}
     b = {"id": f"{key}/direction/0", "stream": "B", "type": "direction", **base, "images": [f"{stem}-map.png"],
          "messages": [{"role": "user", "content": "<image>\nWhere is the Sink?"}, {"role": "assistant", "content": "front"}],
-         "label": None, "meta": {"truth": {"category": "Sink", "sector": "front"}}}
+         "label": None, "meta": {"truth": {"category": "Sink", "sector": "front"}}, "image_roles": ["map"]}
     return [a, b]
+
+
+def as_step_cot_1(sample: dict) -> dict:
+    """``sample`` as step-cot/1 wrote it: no image roles, the history as ``describe()`` text."""
+    from step_framework.types import Decision
+
+    old = {k: v for k, v in sample.items() if k != "image_roles"}
+    if "history" in sample["meta"]:
+        old["meta"] = {**sample["meta"], "history": [Decision.from_dict(d).describe() for d in sample["meta"]["history"]]}
+    return old
 
 
 @pytest.fixture(scope="session")

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
+from step_framework.types import Decision, Subgoal
 from step_plugins.lite.features import (
     HISTORY,
     HISTORY_TOKENS,
@@ -25,7 +28,7 @@ POINTS = PromptPoints(
 CATEGORIES = Categories(["Fridge", "Bowl"])
 
 
-def _encode(subgoal: dict, history: list[str] = ()) -> object:
+def _encode(subgoal: Subgoal, history: list[Decision] = ()) -> object:
     view = np.zeros((240, 320, 3), dtype=np.uint8)
     world = np.zeros((480, 630, 3), dtype=np.uint8)
     world[:, 480:] = 255  # the legend panel is cut off
@@ -33,7 +36,7 @@ def _encode(subgoal: dict, history: list[str] = ()) -> object:
 
 
 def test_the_target_heat_peaks_at_its_labels_and_the_legend_is_cut_off():
-    x = _encode({"action": "navigate", "target": "Bowl"})
+    x = _encode(Subgoal("navigate", "Bowl"))
     scale = MAP_SIDE / 480
     target = x.heat[0]
     assert target[round(60 * scale), round(240 * scale)] > 0.99
@@ -44,14 +47,14 @@ def test_the_target_heat_peaks_at_its_labels_and_the_legend_is_cut_off():
 
 
 def test_a_put_subgoal_aims_at_its_receptacle():
-    x = _encode({"action": "put", "target": "Bowl", "receptacle": "Fridge"})
+    x = _encode(Subgoal("put", "Bowl", "Fridge"))
     scale = MAP_SIDE / 480
     assert x.heat[0][round(240 * scale), round(420 * scale)] > 0.99
     assert x.tokens[1] == CATEGORIES.index("Fridge")
 
 
 def test_markers_are_rows_in_id_order_with_offsets_to_the_nearest_target_label():
-    x = _encode({"action": "navigate", "target": "Bowl"})
+    x = _encode(Subgoal("navigate", "Bowl"))
     assert list(x.marker_ids[:3]) == [1, 3, -1] and x.markers.shape == (MAX_MARKERS, 12)
     marker3 = x.markers[1]
     assert np.allclose(marker3[:2], [2 * 160 / 320 - 1, 2 * 200 / 240 - 1])
@@ -63,13 +66,32 @@ def test_markers_are_rows_in_id_order_with_offsets_to_the_nearest_target_label()
 
 
 def test_an_unknown_category_maps_to_index_zero_and_no_map_means_zero_map_inputs():
-    x = encode(None, None, PromptPoints(), CATEGORIES, {"action": "pickup", "target": "Kettle"}, "Apple", [])
+    x = encode(None, None, PromptPoints(), CATEGORIES, Subgoal("pickup", "Kettle"), "Apple", [])
     assert x.tokens.tolist()[1] == 0 and x.tokens[3] == 1
     assert x.view.max() == 0 and x.map_rgb.max() == 0 and x.heat.max() == 0 and (x.marker_ids == -1).all()
 
 
+MARKER_4 = Decision(kind="marker", marker_id=4)
+PICKUP = Decision(kind="interaction", action="PickupObject", target="Apple")
+
+
 def test_history_keeps_the_last_decisions_left_padded():
-    tokens = history_tokens(["marker 4", "RotateRight", "PickupObject Apple", "stop"])
-    assert tokens[:HISTORY - 4].tolist() == [0] * (HISTORY - 4)
-    assert [HISTORY_TOKENS[t] for t in tokens[-4:]] == ["marker", "RotateRight", "interaction", "stop"]
-    assert len(history_tokens(["MoveAhead"] * 20)) == HISTORY
+    tokens = history_tokens([MARKER_4, Decision(kind="base_action", action="RotateRight"), PICKUP,
+                             Decision(kind="stop"), Decision(kind="navigate", target="Fridge")])
+    assert tokens[:HISTORY - 5].tolist() == [0] * (HISTORY - 5)
+    assert [HISTORY_TOKENS[t] for t in tokens[-5:]] == ["marker", "RotateRight", "interaction", "stop", "other"]
+    assert len(history_tokens([Decision(kind="base_action", action="MoveAhead")] * 20)) == HISTORY
+
+
+class _Worded(Decision):
+    """A decision that describes itself in other words: the features must not read them."""
+
+    def describe(self) -> str:
+        raise AssertionError("STEP-lite's features read describe()")
+
+
+def test_history_features_come_from_the_record_fields_never_from_describe():
+    history = [MARKER_4, PICKUP, Decision(kind="base_action", action="LookDown"), Decision(kind="stop")]
+    worded = [_Worded(**{f.name: getattr(d, f.name) for f in dataclasses.fields(d)}) for d in history]
+    plain, reworded = _encode(Subgoal("pickup", "Bowl"), history), _encode(Subgoal("pickup", "Bowl"), worded)
+    assert np.array_equal(plain.history, reworded.history) and plain.history[-4:].tolist() == [1, 7, 6, 8]

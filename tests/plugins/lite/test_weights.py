@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from step_framework.types import Decision, Subgoal
 from step_plugins.lite.features import MAX_MARKERS, Categories, encode
 from step_plugins.lite.planner import batch_of
 from step_plugins.lite.weights import SHIPPED, SHIPPED_SHA256, load, sha256
@@ -35,10 +36,10 @@ def fixed_inputs(categories: list[str]) -> list[dict[str, torch.Tensor]]:
             map_labels=((categories[i % len(categories)], float(rng.uniform(0, 480)), float(rng.uniform(0, 480))),),
             map_agent=(239.5, 239.5),
         )
-        subgoal = {"action": ("navigate", "pickup", "put", "open")[i % 4], "target": categories[i % len(categories)],
-                   "receptacle": categories[(i + 1) % len(categories)]}
-        encoded = encode(view, world, points, vocabulary, subgoal, None if i % 2 else "Apple",
-                         ["marker 3", "RotateRight"][: i % 3])
+        subgoal = Subgoal(("navigate", "pickup", "put", "open")[i % 4], categories[i % len(categories)],
+                          categories[(i + 1) % len(categories)])
+        history = [Decision(kind="marker", marker_id=3), Decision(kind="base_action", action="RotateRight")]
+        encoded = encode(view, world, points, vocabulary, subgoal, None if i % 2 else "Apple", history[: i % 3])
         assert (encoded.marker_ids >= 0).sum() == 12 < MAX_MARKERS
         out.append(batch_of(encoded))
     return out
