@@ -71,3 +71,10 @@ def test_decision_chain_jumps_by_the_lookahead_after_a_marker():
     stop = Decision(kind="stop")
     keyed = [(0, marker, 3), (1, AHEAD, None), (2, AHEAD, None), (3, LEFT, None), (4, stop, None), (4, PICKUP, None)]
     assert decision_chain(keyed) == [0, 3, 4, 5]
+
+
+def test_an_interaction_carries_out_the_subgoal_it_aims_at():
+    subgoals = [Subgoal("put", "Knife"), Subgoal("put", "Apple", "Fridge")]
+    put_down, to_fridge = (Decision(kind="interaction", action="PutObject", target=t) for t in ("Knife", "Fridge"))
+    assert [SubgoalTracker(subgoals).match(d) for d in (put_down, to_fridge)] == [0, 1]
+    assert [s.aimed_at for s in subgoals] == ["Knife", "Fridge"]

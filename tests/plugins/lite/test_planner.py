@@ -138,3 +138,33 @@ def test_draws_at_a_temperature_repeat_with_the_episode_seed(lite_weights):
         planner.reset(pi.episode)
         runs.append([planner.decide(pi).decision for _ in range(12)])
     assert runs[0] == runs[1] and len({d.describe() for d in runs[0]}) > 1
+
+
+@pytest.mark.parametrize(("subgoal", "target"), [
+    (Subgoal("put", "Bowl", "Sink"), "Sink"), (Subgoal("put", "Bowl"), "Bowl"), (Subgoal("pickup", "Bowl"), "Bowl"),
+])
+def test_the_interaction_aims_where_the_subgoal_aims(subgoal, target):
+    from step_plugins.lite.features import INTERACT
+
+    decision = StepLitePlanner._decision(INTERACT, -1, None, _input(subgoal), "PutObject")
+    assert decision == Decision(kind="interaction", action="PutObject", target=target) and target == subgoal.aimed_at
+
+
+class _Reworded(Decision):
+    """The same decision, described in other words (the prompt shows them; features must not read them)."""
+
+    def describe(self) -> str:
+        return "something else entirely"
+
+
+def test_the_live_encoding_reads_the_history_records_not_their_text():
+    from step_plugins.lite.features import Categories
+    from step_plugins.lite.planner import encode_input
+
+    history = [Decision(kind="marker", marker_id=3), Decision(kind="base_action", action="RotateLeft")]
+    plain = _input(Subgoal("pickup", "Bowl"))
+    plain = dataclasses.replace(plain, history=history)
+    reworded = dataclasses.replace(plain, history=[_Reworded(**dataclasses.asdict(d)) for d in history])
+    categories, prompt = Categories(["Bowl"]), StepLiteParams().prompt
+    a, b = encode_input(plain, categories, prompt), encode_input(reworded, categories, prompt)
+    assert a.history[-2:].tolist() == [1, 3] and np.array_equal(a.history, b.history)
