@@ -2,8 +2,8 @@
 
 The chat encoding itself is the STEP model's (:func:`step_plugins.step_model.chat.encode_chat`),
 the same one the ``qwen_vl`` planner uses for its prompts, so training and inference see the same
-tokens. Images: with a STEP config the map (file names ending ``-map.png`` or ``-north.png``) goes
-to ``map_pixel_values``/``map_grid_thw`` and the view (``-view.png``) to
+tokens. Images: with a STEP config the map (a sample image whose role, :meth:`Sample.roles`, is
+``map`` or ``north_map``) goes to ``map_pixel_values``/``map_grid_thw`` and the view (``view``) to
 ``pixel_values``/``image_grid_thw``; with a stock config every image is an ordinary image, in
 ``<image>`` tag order, as the stock ``qwen_vl`` planner sends them.
 """
@@ -17,27 +17,25 @@ from typing import Any
 import torch
 from PIL import Image
 
+from step_plugins.data import records
 from step_plugins.data.records import Sample, strip_image_tags
 from step_plugins.step_model.chat import IGNORE_INDEX, MAP, VIEW, encode_chat
 from step_plugins.step_model.model import is_step_config
 
-#: File-name endings of the canonical images and the stream each one takes.
-IMAGE_KINDS = {"-view.png": VIEW, "-map.png": MAP, "-north.png": MAP}
+#: The stream each role of a sample image (:data:`~step_plugins.data.records.IMAGE_ROLES`) takes.
+IMAGE_KINDS = {records.VIEW: VIEW, records.MAP: MAP, records.NORTH_MAP: MAP}
 
 
-def image_kind(path: str) -> str:
-    """``image`` (the view) or ``map`` for a canonical image path, from its suffix."""
-    for suffix, kind in IMAGE_KINDS.items():
-        if path.endswith(suffix):
-            return kind
-    raise ValueError(f"image '{path}': cannot tell view from map (expected a name ending in {', '.join(IMAGE_KINDS)})")
+def image_kinds(sample: Sample) -> list[str]:
+    """``image`` (the view) or ``map`` for each of a sample's images, from the roles it records."""
+    return [IMAGE_KINDS[role] for role in sample.roles()]
 
 
 def sample_chat(sample: Sample | dict[str, Any], step: bool) -> tuple[list[dict[str, Any]], list[str], list[str]]:
     """(messages with image parts, view paths, map paths) of a canonical sample."""
     if isinstance(sample, dict):
         sample = Sample.from_dict(sample)
-    kinds = [image_kind(path) if step else VIEW for path in sample.images]
+    kinds = image_kinds(sample) if step else [VIEW] * len(sample.images)
     messages: list[dict[str, Any]] = []
     for message in sample.messages:
         content = message["content"]
