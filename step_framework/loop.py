@@ -26,6 +26,7 @@ import traceback
 from dataclasses import dataclass, fields
 from typing import Any
 
+from .observer import EpisodeObserver
 from .run_info import RunInfo
 from .stages import (
     Environment,
@@ -142,13 +143,19 @@ def perceive(stages: Stages, observation: Observation) -> _Perception:
 
 
 class EpisodeRunner:
-    """Runs one episode with a fixed set of stages and reports its :class:`EpisodeResult`."""
+    """Runs one episode with a fixed set of stages and reports its :class:`EpisodeResult`.
 
-    def __init__(self, stages: Stages, hook: Any, run: RunInfo, limits: Limits) -> None:
+    ``observer`` is told what the life-cycle hooks are told, for this runner only (see
+    :mod:`.observer`)."""
+
+    def __init__(
+        self, stages: Stages, hook: Any, run: RunInfo, limits: Limits, observer: EpisodeObserver | None = None
+    ) -> None:
         self.stages = stages
         self.hook = hook
         self.run = run
         self.limits = limits
+        self.observer = observer or EpisodeObserver()
 
     # -- perception --------------------------------------------------------------------
 
@@ -169,6 +176,7 @@ class EpisodeRunner:
             r.failed_actions += 1
             _count_failure(r, observation.last_action_failure or FailureCode.OTHER)
         self.hook.step_after_action(run=self.run, episode=episode, action=action, observation=observation)
+        self.observer.after_action(episode, action, observation)
         if r.failed_actions >= self.limits.max_failed_actions:
             raise EpisodeAborted("max_failed_actions")
         return self._perceive(observation)
@@ -282,6 +290,7 @@ class EpisodeRunner:
         index = 0
         r.extra.update(failures={}, subgoal_index=index, subgoals=len(subgoals))
         self.hook.step_episode_start(run=self.run, episode=episode, observation=observation)
+        self.observer.episode_start(episode, observation)
         now = self._perceive(observation)
         outcome = SUCCEEDED
         history: list[Decision] = []
@@ -328,6 +337,7 @@ class EpisodeRunner:
             r.parse_failures += int(reply.parse_failed)
             history.append(decision)
             self.hook.step_after_decision(run=self.run, episode=episode, planner_input=planner_input, reply=reply)
+            self.observer.after_decision(episode, planner_input, reply)
             if decision.kind == "stop":
                 outcome = SUCCEEDED
             else:

@@ -63,6 +63,13 @@ def validate_data(loaded: LoadedRecipe, registry: Any) -> None:
             f"planner '{recipe.planner.type}' is not a privileged expert",
             hint="use `planner: {type: expert}`",
         )
+    if recipe.task_decomposer is not None:
+        raise UserError(
+            f"{loaded.origin_of(('task_decomposer', 'type'))}: task_decomposer.type: step-data follows the episode's "
+            f"ground-truth subgoals, but decomposer '{recipe.task_decomposer.type}' would set the subgoals the "
+            "episode loop ends on",
+            hint="set `task_decomposer: null`",
+        )
     d = recipe.data
     named = [("teacher", ("data", "teacher"), d.teacher)]
     if d.judge is not None:

@@ -30,6 +30,7 @@ from step_plugins.vlm.planner import VLMPlanner
 ROOT = Path(__file__).resolve().parents[3]
 RECIPE = ROOT / "recipes" / "data" / "stepcot.yaml"
 BROKEN = ROOT / "tests" / "toy" / "broken_teacher.py"
+OBSERVER = ROOT / "tests" / "toy" / "observer_plugin.py"
 SMALL = [
     "environment.params.split=custom",
     "environment.params.seed_start=4242",
@@ -52,7 +53,13 @@ def cache(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def made(tmp_path_factory, cache):
+def hook_log(tmp_path_factory) -> Path:
+    """Where the test observer plugin logs the life-cycle hooks of the ``made`` run."""
+    return tmp_path_factory.mktemp("hooks") / "events.jsonl"
+
+
+@pytest.fixture(scope="module")
+def made(tmp_path_factory, cache, hook_log):
     """The dataset of one in-process run, and the keyframes its samples were made from."""
     folder = tmp_path_factory.mktemp("stepcot") / "d"
     captured = []
@@ -64,8 +71,10 @@ def made(tmp_path_factory, cache):
 
     mp = pytest.MonkeyPatch()
     mp.setattr(collect, "write_episode", keep)
+    mp.setenv("STEP_TEST_OBSERVER_LOG", str(hook_log))
     try:
-        code, out, err = _step_data(f"environment.params.episodes_dir={cache}", f"run.out_dir={folder}", "run.workers=1")
+        code, out, err = _step_data(f"environment.params.episodes_dir={cache}", f"run.out_dir={folder}", "run.workers=1",
+                                    f"-p{OBSERVER}")
     finally:
         mp.undo()
     assert code == 0, err
@@ -100,6 +109,25 @@ def test_streams_are_made_and_stream_a_passes_validation(made):
     labels = {s.label["kind"] for s in samples if s.stream == "A"}
     assert {"marker", "interaction", "stop"} <= labels, labels
     assert "Stream A validation" in out
+
+
+def test_episodes_run_through_the_episode_loop_and_its_decisions_are_the_keyframes(made, hook_log):
+    """The loop's life-cycle hooks see every decision and action of every episode, and with
+    ``keyframes: every`` the keyframes sit exactly at the expert's acting decisions."""
+    folder, captured, _ = made
+    events = [json.loads(line) for line in hook_log.read_text().splitlines()]
+    results = [json.loads(line) for line in (folder / "results.jsonl").read_text().splitlines()]
+    assert len(results) == 3 and len(captured) == 3
+    for result in results:
+        mine = [e for e in events if e.get("episode") == result["episode_id"]]
+        assert sum(e["event"] == "after_decision" for e in mine) == result["planner_calls"]
+        assert sum(e["event"] == "after_action" for e in mine) == result["steps"] > 0
+        assert result["extra"]["observed"] is True  # step_episode_end ran on this very result
+    for _, keyframes in captured:
+        episode_id = keyframes[0].episode.episode_id
+        decided = [e for e in events if e["event"] == "after_decision" and e["episode"] == episode_id]
+        acting = {e["step"] for e in decided if e["decision"] != "stop"}
+        assert acting <= {k.step for k in keyframes} <= {e["step"] for e in decided}
 
 
 def test_every_sample_has_one_tag_per_existing_image_and_a_consistent_answer(made):
@@ -179,6 +207,7 @@ def test_a_teacher_that_names_the_wrong_marker_is_always_rejected(cache, tmp_pat
     ("override", "words"),
     [
         ("planner.type=heuristic", "not a privileged expert"),
+        ("task_decomposer={type: rules}", "task_decomposer.type: step-data follows the episode's ground-truth"),
         ("data.teacher.type=tempalte", "data.teacher.type"),
         ("data.lookahead=0", "data.lookahead"),
         ("data.skills=[{type: pose, params: {every: 0}}]", "data.skills.0.params.every"),
