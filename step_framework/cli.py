@@ -9,10 +9,11 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import warnings
 from collections.abc import Callable, Sequence
 from typing import Any, NoReturn, TextIO
 
-from .errors import RunAborted, UserError
+from .errors import RunAborted, StageApiDeprecationWarning, UserError
 
 EXIT_OK, EXIT_EPISODE_FAILED, EXIT_USER_ERROR, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -50,7 +51,10 @@ def executor_overrides(args: argparse.Namespace) -> list[str]:
 
 def run_command(body: Callable[[], int], err: TextIO, interrupted: str = "interrupted") -> int:
     """Run a command's body and turn its failures into exit codes: a user error is printed with
-    its hint (2), an aborted run (1), Ctrl-C (130, printing ``interrupted``)."""
+    its hint (2), an aborted run (1), Ctrl-C (130, printing ``interrupted``). A stage that uses a
+    deprecated form of the stage API is shown once per place (Python hides DeprecationWarnings
+    raised outside ``__main__``)."""
+    warnings.filterwarnings("default", category=StageApiDeprecationWarning)
     try:
         return body()
     except UserError as exc:

@@ -20,6 +20,14 @@ class UserError(Exception):
     def __str__(self) -> str:
         return f"{self.message}\n  hint: {self.hint}" if self.hint else self.message
 
+    def __reduce__(self) -> tuple[type, tuple[str, str]]:  # the hint survives a worker process
+        return type(self), (self.message, self.hint)
+
 
 class RunAborted(Exception):
     """The run could not go on (a worker process died or failed to start); written results stay."""
+
+
+class StageApiDeprecationWarning(DeprecationWarning):
+    """A stage uses a form of the previous stage API that still works for one minor version
+    (``CHANGELOG.md`` names the new form); the ``step-*`` commands show it."""

@@ -23,9 +23,10 @@ from __future__ import annotations
 import math
 import time
 import traceback
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from typing import Any
 
+from .contract import StageChecks, StageContractError
 from .run_info import RunInfo
 from .stages import (
     Environment,
@@ -86,6 +87,8 @@ class Stages:
     local_planner: LocalPlanner | None = None
     #: kinds whose stage is registered as privileged: they see the episode's ground truth
     privileged: frozenset[str] = frozenset()
+    #: the registered name of each kind's stage (the recipe's ``type:``), for error messages
+    names: dict[str, str | None] = field(default_factory=dict)
 
     def all(self) -> list[Any]:
         """The stages that are on, in field order."""
@@ -93,11 +96,14 @@ class Stages:
 
     def on(self) -> list[tuple[str, Any]]:
         """(kind, stage) of every stage that is on, in field order."""
-        return [(f.name, stage) for f in fields(self) if f.name != "privileged" and (stage := getattr(self, f.name)) is not None]
+        return [(f.name, stage) for f in fields(self) if f.name not in _NOT_STAGES and (stage := getattr(self, f.name)) is not None]
 
     def view(self, kind: str, episode: EpisodeSpec) -> Episode:
         """What ``kind``'s stage may see of ``episode``: all of it if privileged, else its public part."""
         return episode if kind in self.privileged or kind == "environment" else episode.public()
+
+
+_NOT_STAGES = frozenset({"privileged", "names"})
 
 
 @dataclass(frozen=True)
@@ -129,15 +135,17 @@ def _count_failure(r: EpisodeResult, code: FailureCode) -> None:
     counts[code.value] = counts.get(code.value, 0) + 1
 
 
-def perceive(stages: Stages, observation: Observation) -> _Perception:
+def perceive(stages: Stages, observation: Observation, checks: StageChecks | None = None) -> _Perception:
     """Segment and map one observation; stages that are not privileged see it without its ground truth."""
     public = observation.without_ground_truth()  # instance ids only for privileged stages (gt, expert)
+    call = (checks or StageChecks(stages.names)).call
 
     def seen(kind: str) -> Observation:
         return observation if kind in stages.privileged else public
 
-    segmentation = stages.segmenter.segment(seen("segmenter")) if stages.segmenter else None
-    semantic_map = stages.mapper.update(seen("mapper"), segmentation) if stages.mapper else None
+    segmenter, mapper = stages.segmenter, stages.mapper
+    segmentation = call("segmenter", segmenter, "segment", seen("segmenter")) if segmenter else None
+    semantic_map = call("mapper", mapper, "update", seen("mapper"), segmentation) if mapper else None
     return _Perception(observation, public, segmentation, semantic_map)
 
 
@@ -149,11 +157,12 @@ class EpisodeRunner:
         self.hook = hook
         self.run = run
         self.limits = limits
+        self.checks = StageChecks(stages.names)
 
     # -- perception --------------------------------------------------------------------
 
     def _perceive(self, observation: Observation) -> _Perception:
-        return perceive(self.stages, observation)
+        return perceive(self.stages, observation, self.checks)
 
     # -- acting ------------------------------------------------------------------------
 
@@ -161,7 +170,7 @@ class EpisodeRunner:
         if r.steps >= self.limits.max_steps:
             raise EpisodeAborted("max_steps")
         before = now.observation.pose
-        observation = self.stages.environment.step(action)
+        observation = self.checks.call("environment", self.stages.environment, "step", action)
         r.steps += 1
         after = observation.pose
         r.path_length_m += math.hypot(after.x - before.x, after.y - before.y)
@@ -183,7 +192,7 @@ class EpisodeRunner:
                 "the planner chose a navigation goal but the recipe has no local_planner and mapper"
             )
         for _ in range(self.limits.max_local_steps):
-            plan = local.plan(now.semantic_map, goal, now.public)
+            plan = self.checks.call("local_planner", local, "plan", now.semantic_map, goal, now.public)
             if plan.status == "reached":
                 return now, SUCCEEDED
             if plan.status == "unreachable":
@@ -246,14 +255,18 @@ class EpisodeRunner:
             result.stop_reason = self._loop(episode, result)
         except EpisodeAborted as aborted:
             result.stop_reason = aborted.reason
+        except StageContractError:  # every episode would fail the same way: the run stops
+            raise
         except Exception:  # one broken episode must not end the run
             result.stop_reason = "error"
             result.error = traceback.format_exc()
         try:
-            status = s.environment.goal_status(stopped=result.stop_reason == "stop")
+            status = self.checks.call("environment", s.environment, "goal_status", stopped=result.stop_reason == "stop")
             result.success = bool(status.success) and result.error is None
             result.conditions_met = int(status.conditions_met)
             result.conditions_total = int(status.conditions_total)
+        except StageContractError:
+            raise
         except Exception:
             if result.error is None:
                 result.error = traceback.format_exc()
@@ -269,14 +282,14 @@ class EpisodeRunner:
 
     def _loop(self, episode: EpisodeSpec, r: EpisodeResult) -> str:
         """The decision loop; counts into ``r`` and returns the stop reason."""
-        s = self.stages
-        observation = s.environment.reset(episode)
+        s, call = self.stages, self.checks.call
+        observation = call("environment", s.environment, "reset", episode)
         for kind, stage in s.on():
             if kind != "environment" and hasattr(stage, "reset"):
                 stage.reset(s.view(kind, episode))
         decomposer = s.task_decomposer
         subgoals: tuple[Subgoal, ...] = (
-            tuple(decomposer.decompose(s.view("task_decomposer", episode))) if decomposer else ()
+            tuple(call("task_decomposer", decomposer, "decompose", s.view("task_decomposer", episode))) if decomposer else ()
         )
         seen_by_planner = s.view("planner", episode)
         index = 0
@@ -290,11 +303,12 @@ class EpisodeRunner:
                 return "max_steps"
             if r.planner_calls >= self.limits.max_steps:
                 return "max_decisions"
-            markers = s.marker_prompter.prompt(now.public, now.segmentation) if s.marker_prompter else None
+            prompter = s.marker_prompter
+            markers = call("marker_prompter", prompter, "prompt", now.public, now.segmentation) if prompter else None
             subgoal = subgoals[index] if index < len(subgoals) else None
             focus = [name for name in (subgoal.target, subgoal.receptacle) if name] if subgoal else []
             rendered = (
-                s.map_renderer.render(now.semantic_map, focus=focus)
+                call("map_renderer", s.map_renderer, "render", now.semantic_map, focus=focus)
                 if s.map_renderer and now.semantic_map is not None
                 else None
             )
@@ -316,7 +330,7 @@ class EpisodeRunner:
                 step=r.steps,
             )
             asked = time.perf_counter()
-            reply = s.planner.decide(planner_input)
+            reply = self.checks.reply(s.planner, s.planner.decide(planner_input))
             latency_ms = reply.latency_ms
             if latency_ms is None:  # planners that do not time themselves are timed here
                 latency_ms = (time.perf_counter() - asked) * 1000.0

@@ -66,7 +66,8 @@ def build_stages(recipe: Recipe, plugins: Plugins) -> Stages:
     privileged = frozenset(
         kind for kind in STAGE_KINDS if (config := recipe.stage(kind)) and plugins.stages.get(kind, config.type).privileged
     )
-    return Stages(**_build(recipe, plugins, STAGE_KINDS), privileged=privileged)
+    names = {kind: config.type if (config := recipe.stage(kind)) else None for kind in STAGE_KINDS}
+    return Stages(**_build(recipe, plugins, STAGE_KINDS), privileged=privileged, names=names)
 
 
 def build_environment(recipe: Recipe, plugins: Plugins) -> Any:

@@ -12,10 +12,13 @@ from __future__ import annotations
 
 import dataclasses
 import enum
-from dataclasses import dataclass, field
+import warnings
+from dataclasses import InitVar, dataclass, field
 from typing import Any, Literal, TypeVar
 
 import numpy as np
+
+from .errors import StageApiDeprecationWarning
 
 R = TypeVar("R")
 
@@ -566,6 +569,24 @@ class Decision(Record):
     target: str | None = None
     target_id: int | None = None
     target_pixel: tuple[int, int] | None = None
+    #: Deprecated since 0.2.0, refused from 0.3.0: the reasoning belongs in
+    #: :attr:`PlannerReply.reasoning`. Still accepted (with a warning) and carried there by the loop.
+    reasoning: InitVar[str | None] = None
+
+    def __post_init__(self, reasoning: str | None) -> None:
+        if reasoning is not None:
+            warnings.warn(
+                "Decision(reasoning=...) is deprecated: return PlannerReply(decision, reasoning=...) from decide "
+                "(step_framework.types.PlannerReply); refused from 0.3.0 (CHANGELOG.md, 0.2.0)",
+                StageApiDeprecationWarning,
+                stacklevel=3,
+            )
+            object.__setattr__(self, "_reasoning", str(reasoning))
+
+    @property
+    def deprecated_reasoning(self) -> str:
+        """What a planner written for 0.1.0 passed as ``reasoning=`` ('' otherwise)."""
+        return self.__dict__.get("_reasoning", "")
 
     def describe(self) -> str:
         """Short human-readable form, e.g. ``marker 7`` or ``PickupObject Apple``."""
