@@ -93,8 +93,8 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _print_plugins(out: TextIO, extra: Sequence[str]) -> None:
+    from .kinds import CORE
     from .plugins import load_plugins
-    from .registry import KINDS
 
     plugins = load_plugins(extra)
     by_plugin: dict[str, list[str]] = {}
@@ -106,10 +106,11 @@ def _print_plugins(out: TextIO, extra: Sequence[str]) -> None:
         out.write(f"  {info.name} ({origin}) {info.module}\n")
         for stage in by_plugin.get(info.name, []):
             out.write(f"      {stage}\n")
-    out.write("stages (and data engine components):\n")
-    for kind in KINDS:
-        specs = [s for s in plugins.stages if s.kind == kind]
-        out.write(f"  {kind}: {', '.join(s.name for s in specs) or '(none installed)'}\n")
+    out.write("stages by kind (the episode loop's kinds, then those plugins declare):\n")
+    for kind in plugins.stages.kinds:
+        specs = [s for s in plugins.stages if s.kind == kind.name]
+        declared = "" if kind.plugin == CORE else f"  [declared by {kind.plugin}: {kind.summary}]"
+        out.write(f"  {kind.name}: {', '.join(s.name for s in specs) or '(none installed)'}{declared}\n")
         for spec in specs:
             if spec.summary:
                 out.write(f"      {spec.name}: {spec.summary}\n")

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 import pluggy
 
 if TYPE_CHECKING:
+    from .kinds import KindRegistry
     from .registry import StageRegistry
     from .run_info import RunInfo
     from .types import Action, EpisodeResult, EpisodeSpec, Observation, PlannerInput, PlannerReply
@@ -25,12 +26,38 @@ hookspec = pluggy.HookspecMarker("step_framework")
 
 
 @hookspec
+def step_register_kinds(kinds: KindRegistry) -> None:
+    """Declare the stage kinds this plugin introduces, beyond the episode loop's eight.
+
+    Call ``kinds.add(name, methods, summary=...)`` once per kind: ``methods`` names the methods
+    every stage of the kind must have (a tuple of names, or a ``typing.Protocol`` class whose
+    public methods they are), ``summary`` is one line for ``step-run plugins``. Any plugin may
+    then register stages of the kind in ``step_register_stages``, and code that builds them
+    finds them with ``registry.get(kind, name)``. The episode loop never builds them: the
+    plugin that declares a kind owns when and how its stages run (``step-data`` builds the
+    data plugin's ``teacher``, ``judge`` and ``skill`` stages). Every plugin's kinds are
+    declared before any stage is registered, so the order plugins load in does not matter;
+    a kind declared twice, or a stage of a kind no plugin declares, fails at start-up.
+
+    Example (a learning plugin declaring trainers)::
+
+        @hookimpl
+        def step_register_kinds(kinds):
+            kinds.add("trainer", ("train",), summary="fits a model to a dataset from a training recipe")
+
+    :param kinds: the run's kinds, the loop's eight included.
+    """
+
+
+@hookspec
 def step_register_stages(registry: StageRegistry) -> None:
     """Register the stages this plugin provides.
 
     Call ``registry.add(kind, name, factory, params=ParamsModel)`` once per stage. Keep this
     cheap: pass the factory as a ``"module:attribute"`` string so that heavy libraries
-    (torch, transformers, sapien) are imported only when a recipe builds the stage.
+    (torch, transformers, sapien) are imported only when a recipe builds the stage. ``kind``
+    is one of the episode loop's eight or a kind some plugin declares in
+    ``step_register_kinds``.
 
     :param registry: the run's stage registry.
     """

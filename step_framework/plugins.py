@@ -14,6 +14,7 @@ import pluggy
 
 from . import hookspecs
 from .errors import UserError
+from .kinds import KindRegistry
 from .registry import StageRegistry
 
 ENTRY_POINT_GROUP = "step_framework"
@@ -131,9 +132,16 @@ def load_plugins(modules: Sequence[str] = (), autoload: bool | None = None) -> P
             hint="check the spelling against step_framework/hookspecs.py (every hook starts with step_)",
         ) from exc
 
-    stages = StageRegistry()
-    for impl in reversed(manager.hook.step_register_stages.get_hookimpls()):
-        stages.current_plugin = impl.plugin_name
-        impl.function(registry=stages)
-    stages.current_plugin = "?"
+    kinds = KindRegistry()
+    _fill(kinds, manager.hook.step_register_kinds, "kinds")  # every kind before any stage
+    stages = StageRegistry(kinds)
+    _fill(stages, manager.hook.step_register_stages, "registry")
     return Plugins(manager, stages, infos)
+
+
+def _fill(registry: KindRegistry | StageRegistry, hook: pluggy.HookCaller, argument: str) -> None:
+    """Call each plugin's ``hook`` with ``registry``, crediting what it adds to that plugin."""
+    for impl in reversed(hook.get_hookimpls()):
+        registry.current_plugin = impl.plugin_name
+        impl.function(**{argument: registry})
+    registry.current_plugin = "?"

@@ -11,10 +11,8 @@ from typing import Any
 import pydantic
 
 from .errors import UserError
-from .stages import COMPONENT_KINDS, STAGE_KINDS, BuildContext
-
-#: Everything the registry holds: the loop's stages, then the data engine's components.
-KINDS: tuple[str, ...] = STAGE_KINDS + COMPONENT_KINDS
+from .kinds import KindRegistry
+from .stages import BuildContext
 
 StageFactory = Callable[[pydantic.BaseModel, BuildContext], Any]
 #: What ground truth a stage stands in for, as a label (e.g. ``"segmentation"``), or a function
@@ -33,8 +31,8 @@ class StageSpec:
     """One registered stage.
 
     Attributes:
-        kind: one of :data:`~step_framework.stages.STAGE_KINDS` or
-            :data:`~step_framework.stages.COMPONENT_KINDS`.
+        kind: one of :data:`~step_framework.stages.STAGE_KINDS` or a kind a plugin declared
+            (:class:`~step_framework.kinds.KindRegistry`).
         name: the name recipes use in ``type:``.
         factory: ``factory(params, context) -> stage``, or a ``"module:attribute"`` string
             resolved only when the stage is built (keeps registration import-light).
@@ -80,10 +78,12 @@ class StageSpec:
 
 
 class StageRegistry:
-    """Stages by kind and name. Plugins fill it in their ``step_register_stages`` hook."""
+    """Stages by kind and name. Plugins fill it in their ``step_register_stages`` hook; ``kinds``
+    holds the kinds it accepts (the loop's, and those declared in ``step_register_kinds``)."""
 
-    def __init__(self) -> None:
+    def __init__(self, kinds: KindRegistry | None = None) -> None:
         self._specs: dict[tuple[str, str], StageSpec] = {}
+        self.kinds = kinds if kinds is not None else KindRegistry()
         self.current_plugin = "?"
 
     def add(
@@ -100,11 +100,7 @@ class StageRegistry:
 
         ``privileged`` stages receive the ground truth of each episode; ``oracle`` labels the
         ground truth a stage stands in for (see :class:`StageSpec`)."""
-        if kind not in KINDS:
-            raise UserError(
-                f"plugin {self.current_plugin} registers a stage of unknown kind '{kind}'",
-                hint=f"kinds are: {', '.join(KINDS)}",
-            )
+        self.kinds.get(kind, where=f"plugin {self.current_plugin} registers {kind} '{name}': ")
         if not (isinstance(params, type) and issubclass(params, pydantic.BaseModel)):
             raise UserError(
                 f"plugin {self.current_plugin}: {kind} '{name}' params must be a pydantic "
@@ -138,7 +134,8 @@ class StageRegistry:
         return sorted(name for (k, name) in self._specs if k == kind)
 
     def __iter__(self) -> Iterator[StageSpec]:
-        return iter(sorted(self._specs.values(), key=lambda s: (KINDS.index(s.kind), s.name)))
+        order = {kind: i for i, kind in enumerate(self.kinds.names())}
+        return iter(sorted(self._specs.values(), key=lambda s: (order[s.kind], s.name)))
 
     def __len__(self) -> int:
         return len(self._specs)

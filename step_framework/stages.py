@@ -1,4 +1,7 @@
-"""The eight stage kinds: one typed protocol each, and the order the loop builds them in.
+"""The episode loop's eight stage kinds: one typed protocol each, and the order the loop builds them in.
+
+Kinds outside the loop (the data engine's teachers, a trainer) are declared by their plugins
+through ``step_register_kinds`` (:mod:`step_framework.kinds`).
 
 A stage is any object with the protocol's methods; :class:`StageBase` supplies the optional
 ones (``reset``, ``close``). A stage is built by its factory as ``factory(params, context)``
@@ -47,11 +50,6 @@ STAGE_KINDS: tuple[str, ...] = (
     "local_planner",
     "planner",
 )
-
-#: Components the STEP-CoT data engine composes (``step-data``), registered like stages: a
-#: ``teacher`` writes the chain of thought for a labelled sample, a ``judge`` audits it, a ``skill``
-#: generates one kind of primitive-skill question and answer (Stream B).
-COMPONENT_KINDS: tuple[str, ...] = ("teacher", "judge", "skill")
 
 #: Stages a recipe must name; every other stage may be ``null`` (turned off).
 REQUIRED_STAGES: frozenset[str] = frozenset({"environment", "planner"})
@@ -222,18 +220,12 @@ STAGE_PROTOCOLS: dict[str, type] = {
 }
 
 
-#: The methods each data engine component kind must have (its protocols, which name the data
-#: engine's own records, live with it in ``step_plugins.data.components``).
-COMPONENT_METHODS: dict[str, tuple[str, ...]] = {"teacher": ("write",), "judge": ("judge",), "skill": ("generate",)}
+def methods_of(protocol: type) -> list[str]:
+    """Names of the public methods a ``Protocol`` class declares, sorted."""
+    return sorted(name for name, value in vars(protocol).items() if callable(value) and not name.startswith("_"))
 
 
 def protocol_methods(kind: str) -> list[str]:
-    """Names of the methods a stage (or data engine component) of ``kind`` must have."""
-    if kind in COMPONENT_METHODS:
-        return sorted(COMPONENT_METHODS[kind])
-    proto = STAGE_PROTOCOLS[kind]
-    return sorted(
-        name
-        for name, value in vars(proto).items()
-        if callable(value) and not name.startswith("_")
-    )
+    """Names of the methods a stage of the loop's ``kind`` must have (other kinds:
+    :meth:`~step_framework.kinds.KindRegistry.methods`)."""
+    return methods_of(STAGE_PROTOCOLS[kind])

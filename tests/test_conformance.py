@@ -7,9 +7,9 @@ import inspect
 import pydantic
 import pytest
 
+from step_framework.kinds import CORE, KindRegistry
 from step_framework.plugins import load_plugins
-from step_framework.registry import KINDS
-from step_framework.stages import protocol_methods
+from step_framework.stages import STAGE_KINDS
 
 PLUGINS = load_plugins()
 SPECS = list(PLUGINS.stages)
@@ -61,9 +61,13 @@ def test_stage_is_documented(spec):
 @pytest.mark.parametrize("spec", SPECS, ids=_id)
 def test_stage_class_has_the_protocol_methods(spec):
     cls = _stage_class(spec)
-    missing = [m for m in protocol_methods(spec.kind) if not callable(getattr(cls, m, None))]
+    missing = [m for m in PLUGINS.stages.kinds.methods(spec.kind) if not callable(getattr(cls, m, None))]
     assert not missing, f"{cls.__name__} lacks {missing} of the {spec.kind} protocol"
 
 
-def test_kinds_are_known():
-    assert {spec.kind for spec in SPECS} <= set(KINDS)
+def test_the_core_names_only_the_loops_kinds_and_the_data_plugin_declares_its_own():
+    assert KindRegistry().names() == list(STAGE_KINDS)
+    declared = {kind.name: kind.plugin for kind in PLUGINS.stages.kinds if kind.plugin != CORE}
+    assert {name: declared.get(name) for name in ("teacher", "judge", "skill")} == dict.fromkeys(
+        ("teacher", "judge", "skill"), "data")
+    assert PLUGINS.stages.kinds.methods("teacher") == ["write"]

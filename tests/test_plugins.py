@@ -8,12 +8,15 @@ from pathlib import Path
 
 import pytest
 
+from step_framework import __version__
 from step_framework.cli import main
 from step_framework.errors import UserError
 from step_framework.plugins import load_plugins
 
 BAD = Path(__file__).parent / "bad_plugins"
 TOY = Path(__file__).parent / "toy" / "toy_plugin.py"
+KIND = Path(__file__).parent / "toy" / "kind_plugin.py"
+SCORER = Path(__file__).parent / "toy" / "scorer_plugin.py"
 
 
 def test_misspelt_hook_fails_at_start_naming_the_plugin_and_hook():
@@ -33,7 +36,38 @@ def test_duplicate_stage_names_both_plugins():
 def test_unknown_stage_kind():
     with pytest.raises(UserError) as info:
         load_plugins([str(BAD / "unknown_kind.py")], autoload=False)
-    assert "unknown kind 'detector'" in info.value.message and "planner" in info.value.hint
+    assert "registers detector 'yolo': unknown kind 'detector' (no installed plugin declares it)" in info.value.message
+    assert "planner" in info.value.hint and "step_register_kinds" in info.value.hint
+
+
+def test_a_kind_a_plugin_declares_takes_stages_from_any_plugin_loaded_in_any_order():
+    plugins = load_plugins([str(SCORER), str(KIND)], autoload=False)  # the stage's plugin loads first
+    spec = plugins.stages.get("scorer", "steps")
+    assert spec.plugin == str(SCORER) and plugins.stages.kinds.get("scorer").plugin == str(KIND)
+    assert plugins.stages.kinds.methods("scorer") == ["score"]
+    assert spec.build(spec.params(), None).score(type("Result", (), {"steps": 7})) == 7.0
+    assert [s.kind for s in plugins.stages][-1] == "scorer"  # declared kinds list after the loop's
+
+
+def test_a_stage_of_a_kind_its_declaring_plugin_did_not_load_is_refused():
+    with pytest.raises(UserError) as info:
+        load_plugins([str(SCORER)], autoload=False)
+    assert "registers scorer 'steps': unknown kind 'scorer'" in info.value.message
+    assert "step_register_kinds" in info.value.hint
+
+
+def test_a_kind_declared_twice_names_both_plugins():
+    with pytest.raises(UserError) as info:
+        load_plugins([str(KIND), str(BAD / "redeclared_kind.py")], autoload=False)
+    message = info.value.message
+    assert "declares kind 'scorer'" in message and "redeclared_kind" in message and "kind_plugin" in message
+
+
+def test_step_run_plugins_lists_a_declared_kind_with_its_plugin(capsys):
+    assert main(["plugins", "-p", str(KIND), "-p", str(SCORER)]) == 0
+    out = capsys.readouterr().out
+    assert f"  scorer: steps  [declared by {KIND}: scores a finished episode]" in out
+    assert f"      scorer steps" in out and "  planner: " in out
 
 
 def test_import_failure_names_the_plugin(capsys, toy_recipe):
@@ -46,7 +80,7 @@ def test_import_failure_names_the_plugin(capsys, toy_recipe):
 def test_step_run_plugins_lists_plugins_versions_and_stages(capsys):
     assert main(["plugins", "-p", str(TOY)]) == 0
     out = capsys.readouterr().out
-    assert "step-framework 0.1.0" in out
+    assert f"step-framework {__version__}" in out
     assert "environment toy_grid" in out and "planner toy_greedy" in out
     assert "local" in out  # a plugin loaded by path has no distribution
 

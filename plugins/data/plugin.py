@@ -1,9 +1,20 @@
-"""Registers the data engine's components: teachers, judges and skill generators."""
+"""Declares the data engine's kinds (teacher, judge, skill) and registers its components."""
 
 from __future__ import annotations
 
 from step_framework import hookimpl
+from step_framework.kinds import KindRegistry
 from step_framework.registry import NoParams, StageRegistry
+
+
+@hookimpl
+def step_register_kinds(kinds: KindRegistry) -> None:
+    """The kinds ``step-data`` composes; their protocols live in step_plugins.data.components."""
+    from .components import Judge, SkillGenerator, Teacher  # records and protocols only: no torch
+
+    kinds.add("teacher", Teacher, summary="writes the chain of thought that leads to a keyframe's label (Stream A)")
+    kinds.add("judge", Judge, summary="audits a teacher's text against the ground truth")
+    kinds.add("skill", SkillGenerator, summary="turns a keyframe into primitive-skill questions and answers (Stream B)")
 
 
 @hookimpl
