@@ -5,5 +5,5 @@ Plugin authors need only :data:`hookimpl` and the types in :mod:`step_framework.
 
 from .plugins import hookimpl
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 __all__ = ["__version__", "hookimpl"]
