@@ -43,6 +43,34 @@ def add_executor_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--address", help="Ray cluster to join (run.address); unset: start a local Ray instance")
 
 
+def add_recipe_arguments(
+    parser: argparse.ArgumentParser,
+    *,
+    recipe_help: str = "recipe YAML file",
+    resume_help: str = "continue a run folder, skipping finished episodes",
+    overwrite_help: str = "start an existing run folder again",
+    episodes: bool = True,
+) -> None:
+    """The arguments of every command that runs a recipe (``step-run``, ``step-data``,
+    ``step-train``): the recipe, its overrides, ``--print-recipe``, ``--resume``/``--overwrite``
+    of its folder and ``-q``; with ``episodes`` also ``--fail-fast``, ``--backend``/``--address``
+    (:func:`add_executor_arguments`) and ``-p`` (extra plugin modules)."""
+    parser.add_argument("recipe", help=recipe_help)
+    parser.add_argument("overrides", nargs="*", metavar="KEY.PATH=VALUE", help="override recipe values (YAML)")
+    parser.add_argument("--print-recipe", action="store_true", help="print the resolved recipe and exit")
+    folder = parser.add_mutually_exclusive_group()
+    folder.add_argument("--resume", action="store_true", help=resume_help)
+    folder.add_argument("--overwrite", action="store_true", help=overwrite_help)
+    parser.add_argument("-q", "--quiet", action="store_true", help="no progress display")
+    if not episodes:
+        return
+    parser.add_argument("--fail-fast", action="store_true", help="stop at the first episode that raises")
+    add_executor_arguments(parser)
+    parser.add_argument(
+        "-p", dest="plugins", action="append", default=[], metavar="MODULE", help="load an extra plugin module"
+    )
+
+
 def executor_overrides(args: argparse.Namespace) -> list[str]:
     """``--backend``/``--address`` as overrides, to apply after the command line's own."""
     given = {"run.backend": args.backend, "run.address": args.address}
@@ -77,18 +105,7 @@ def _parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
         allow_abbrev=False,
     )
-    parser.add_argument("recipe", help="recipe YAML file, or 'plugins'")
-    parser.add_argument("overrides", nargs="*", metavar="KEY.PATH=VALUE", help="override recipe values (YAML)")
-    parser.add_argument("--print-recipe", action="store_true", help="print the resolved recipe and exit")
-    folder = parser.add_mutually_exclusive_group()
-    folder.add_argument("--resume", action="store_true", help="continue a run folder, skipping finished episodes")
-    folder.add_argument("--overwrite", action="store_true", help="start an existing run folder again")
-    parser.add_argument("--fail-fast", action="store_true", help="stop at the first episode that raises")
-    parser.add_argument("-q", "--quiet", action="store_true", help="no progress display")
-    add_executor_arguments(parser)
-    parser.add_argument(
-        "-p", dest="plugins", action="append", default=[], metavar="MODULE", help="load an extra plugin module"
-    )
+    add_recipe_arguments(parser, recipe_help="recipe YAML file, or 'plugins'")
     return parser
 
 

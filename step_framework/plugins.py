@@ -2,10 +2,7 @@
 
 from __future__ import annotations
 
-import importlib
-import importlib.util
 import os
-import sys
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from importlib.metadata import entry_points
@@ -14,6 +11,7 @@ import pluggy
 
 from . import hookspecs
 from .errors import UserError
+from .importing import import_module_or_file
 from .kinds import KindRegistry
 from .registry import StageRegistry
 
@@ -55,25 +53,11 @@ def _new_manager() -> pluggy.PluginManager:
     return manager
 
 
-def _import_file(path: str) -> object:
-    name = "step_local_plugin_" + "".join(c if c.isalnum() else "_" for c in path)
-    if name in sys.modules:
-        return sys.modules[name]
-    spec = importlib.util.spec_from_file_location(name, path)
-    if spec is None or spec.loader is None:
-        raise ImportError(f"cannot load {path}")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    spec.loader.exec_module(module)
-    return module
-
-
-def _import_plugin(module_name: str, origin: str) -> object:
-    """Import a plugin by dotted name, or by file path when it ends in ``.py``."""
+def import_plugin(module_name: str, origin: str) -> object:
+    """Import a plugin by dotted name, or by file path when it ends in ``.py``; a failure is a
+    :class:`UserError` that names the plugin and ``origin`` (who asked for it)."""
     try:
-        if module_name.endswith(".py"):
-            return _import_file(module_name)
-        return importlib.import_module(module_name)
+        return import_module_or_file(module_name)
     except Exception as exc:  # a broken plugin must name itself, whatever it raised
         raise UserError(
             f"plugin '{module_name}' ({origin}) failed to import: {type(exc).__name__}: {exc}",
@@ -107,11 +91,11 @@ def load_plugins(modules: Sequence[str] = (), autoload: bool | None = None) -> P
         infos.append(info)
 
     for module_name in INTERNAL_PLUGINS:
-        register(_import_plugin(module_name, "internal"), PluginInfo(module_name, module_name, "step-framework"))
+        register(import_plugin(module_name, "internal"), PluginInfo(module_name, module_name, "step-framework"))
     if autoload:
         for ep in sorted(entry_points(group=ENTRY_POINT_GROUP), key=lambda e: e.name):
             dist = ep.dist
-            obj = _import_plugin(ep.value, f"entry point '{ep.name}'")
+            obj = import_plugin(ep.value, f"entry point '{ep.name}'")
             register(
                 obj,
                 PluginInfo(
@@ -122,7 +106,7 @@ def load_plugins(modules: Sequence[str] = (), autoload: bool | None = None) -> P
                 ),
             )
     for module_name in modules:
-        register(_import_plugin(module_name, "named by the recipe or -p"), PluginInfo(module_name, module_name))
+        register(import_plugin(module_name, "named by the recipe or -p"), PluginInfo(module_name, module_name))
 
     try:
         manager.check_pending()

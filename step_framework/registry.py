@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import difflib
-import importlib
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
@@ -11,6 +10,7 @@ from typing import Any
 import pydantic
 
 from .errors import UserError
+from .importing import import_attribute
 from .kinds import KindRegistry
 from .stages import BuildContext
 
@@ -62,10 +62,8 @@ class StageSpec:
     def resolve_factory(self) -> StageFactory:
         if not isinstance(self.factory, str):
             return self.factory
-        module_name, _, attr = self.factory.partition(":")
         try:
-            module = importlib.import_module(module_name)
-            return getattr(module, attr)
+            return import_attribute(self.factory)
         except (ImportError, AttributeError) as exc:
             raise UserError(
                 f"{self.kind} '{self.name}' (plugin {self.plugin}) cannot be loaded from "

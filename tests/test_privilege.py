@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from step_framework.plugins import _import_file
+from step_framework.importing import import_module_or_file
 from step_framework.runner import prepare, run_file
 from step_framework.types import Episode, EpisodeSpec
 
@@ -27,7 +27,7 @@ def _recipe(tmp_path: Path, planner: str) -> Path:
 
 
 def _seen(tmp_path: Path, planner: str) -> list[tuple[str, object]]:
-    peek = _import_file(str(TOY / "peek_plugin.py"))  # the module the recipe's plugins: loads
+    peek = import_module_or_file(str(TOY / "peek_plugin.py"))  # the module the recipe's plugins: loads
     peek.SEEN.clear()
     run_file(_recipe(tmp_path, planner), show_progress=False)
     return list(peek.SEEN)

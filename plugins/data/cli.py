@@ -23,7 +23,7 @@ from step_framework.cli import (
     EXIT_INTERRUPTED,
     EXIT_OK,
     CommandParser,
-    add_executor_arguments,
+    add_recipe_arguments,
     executor_overrides,
     run_command,
 )
@@ -38,17 +38,9 @@ COMMANDS = ("export", "report")
 def _run_parser() -> argparse.ArgumentParser:
     parser = CommandParser(prog="step-data", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
                      allow_abbrev=False)
-    parser.add_argument("recipe", help="data recipe YAML file (or: export, report)")
-    parser.add_argument("overrides", nargs="*", metavar="KEY.PATH=VALUE", help="override recipe values (YAML)")
-    parser.add_argument("--print-recipe", action="store_true", help="print the resolved recipe and exit")
-    folder = parser.add_mutually_exclusive_group()
-    folder.add_argument("--resume", action="store_true", help="continue a dataset folder, skipping finished episodes")
-    folder.add_argument("--overwrite", action="store_true", help="start an existing dataset folder again")
-    parser.add_argument("--fail-fast", action="store_true", help="stop at the first episode that raises")
-    parser.add_argument("-q", "--quiet", action="store_true", help="no progress display")
-    add_executor_arguments(parser)
-    parser.add_argument("-p", dest="plugins", action="append", default=[], metavar="MODULE",
-                        help="load an extra plugin module")
+    add_recipe_arguments(parser, recipe_help="data recipe YAML file (or: export, report)",
+                         resume_help="continue a dataset folder, skipping finished episodes",
+                         overwrite_help="start an existing dataset folder again")
     return parser
 
 

@@ -22,22 +22,17 @@ import sys
 from collections.abc import Sequence
 from typing import TextIO
 
-from step_framework.cli import EXIT_INTERRUPTED, EXIT_OK, CommandParser, run_command
+from step_framework.cli import EXIT_INTERRUPTED, EXIT_OK, CommandParser, add_recipe_arguments, run_command
 from step_framework.errors import UserError
 
 
 def _parser() -> argparse.ArgumentParser:
     parser = CommandParser(prog="step-train", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
                      allow_abbrev=False)
-    parser.add_argument("recipe", help="training recipe YAML file")
-    parser.add_argument("overrides", nargs="*", metavar="KEY.PATH=VALUE", help="override recipe values (YAML)")
-    parser.add_argument("--print-recipe", action="store_true", help="print the resolved recipe and exit")
-    folder = parser.add_mutually_exclusive_group()
-    folder.add_argument("--resume", action="store_true", help="continue from the run folder's newest checkpoint")
-    folder.add_argument("--overwrite", action="store_true", help="start an existing run folder again")
+    add_recipe_arguments(parser, recipe_help="training recipe YAML file", episodes=False,
+                         resume_help="continue from the run folder's newest checkpoint")
     parser.add_argument("--stop-after", type=int, default=None, metavar="N",
                         help="stop after optimiser step N with a checkpoint, as a preempted job (then --resume)")
-    parser.add_argument("-q", "--quiet", action="store_true", help="no progress display")
     return parser
 
 

@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import contextlib
 import importlib
-import importlib.util
 import json
 import inspect
 import logging
@@ -42,6 +41,8 @@ import torch.distributed as dist
 from torch import nn
 
 from step_framework.errors import UserError
+from step_framework.importing import import_attribute
+from step_framework.plugins import import_plugin
 from step_framework.recipe import LoadedRecipe
 from step_framework.run_folder import RunFolder, provenance, write_atomic
 
@@ -61,11 +62,6 @@ BACKBONES: dict[str, tuple[str, str]] = {
 MODEL_DIR = "model"
 METRICS_FILE = "metrics.json"
 IGNORE = -100
-
-
-def _attr(spec: str) -> Any:
-    module, _, name = spec.partition(":")
-    return getattr(importlib.import_module(module), name)
 
 
 def encoder_for(model_type: str, override: str | None = None) -> ModuleType:
@@ -271,7 +267,7 @@ def load_model(recipe: TrainRecipe) -> tuple[nn.Module, Any, str]:
     if model_type not in BACKBONES:
         raise UserError(f"model: checkpoints of model_type '{model_type}' cannot be trained yet",
                         hint=f"known: {', '.join(sorted(BACKBONES))}")
-    cls = _attr(BACKBONES[model_type][0])
+    cls = import_attribute(BACKBONES[model_type][0])
     try:
         model = cls.from_pretrained(recipe.model, dtype=torch.float32, local_files_only=recipe.local_files_only)
         processor = ImageOnlyQwenVLProcessor.from_pretrained(recipe.model, local_files_only=recipe.local_files_only)
@@ -466,17 +462,6 @@ class TrainOutcome:
     interrupted: bool = False
 
 
-def import_plugins(modules: Sequence[str]) -> None:
-    for entry in modules:
-        if entry.endswith(".py"):
-            spec = importlib.util.spec_from_file_location(Path(entry).stem, entry)
-            assert spec and spec.loader
-            module = importlib.util.module_from_spec(spec)
-            spec.loader.exec_module(module)
-        else:
-            importlib.import_module(entry)
-
-
 def seed_everything(seed: int) -> None:
     random.seed(seed)
     np.random.seed(seed % 2**32)
@@ -494,7 +479,8 @@ def train(loaded: LoadedRecipe, resume: bool = False, overwrite: bool = False, s
     if procs.world > 1 and recipe.distributed == "fsdp" and recipe.freeze.policy == "lora":
         raise UserError(f"{loaded.origin_of(('distributed',))}: distributed: fsdp with freeze.policy=lora is not "
                         "supported", hint="LoRA models fit one device each: use distributed=ddp")
-    import_plugins(loaded.plugin_modules)
+    for entry in loaded.plugin_modules:
+        import_plugin(entry, "named by the training recipe")
     train_samples = read_parts(recipe, recipe.data.train_part)
     eval_samples = read_parts(recipe, recipe.data.eval_part)
     plan = make_plan(recipe, loaded, len(train_samples), procs.world)
@@ -648,7 +634,7 @@ def save_model(model: nn.Module, processor: Any, out: Path, recipe: TrainRecipe,
 
         full = get_model_state_dict(model, options=StateDictOptions(full_state_dict=True, cpu_offload=True))
         if procs.main:
-            base = _attr(BACKBONES[model.config.model_type][0]).from_pretrained(
+            base = import_attribute(BACKBONES[model.config.model_type][0]).from_pretrained(
                 recipe.model, dtype=torch.float32, local_files_only=recipe.local_files_only)
             base.load_state_dict(full)
             base.config.use_cache = True

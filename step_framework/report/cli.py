@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TextIO
 
-from ..cli import EXIT_OK, EXIT_USER_ERROR, CommandParser
+from ..cli import EXIT_OK, CommandParser, run_command
 from ..errors import UserError
 
 DESCRIPTION = """\
@@ -74,29 +74,25 @@ def default_out(folders: Sequence[Path]) -> Path:
 
 def main(argv: Sequence[str] | None = None, out: TextIO | None = None, err: TextIO | None = None) -> int:
     """Entry point of ``step-report``; returns the exit code."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    return run_command(lambda: _report(argv, out or sys.stdout), err or sys.stderr)
+
+
+def _report(argv: Sequence[str], out: TextIO) -> int:
     from .output import write_report
     from .runs import load_runs
     from .tables import all_tables, group_runs
 
-    argv = list(sys.argv[1:] if argv is None else argv)
-    out = out or sys.stdout
-    err = err or sys.stderr
+    args = _parser().parse_args(argv)
+    runs = load_runs(args.runs)
+    rooms = read_rooms(args.rooms)
+    target = args.out or default_out([r.path for r in runs])
+    tables = all_tables(runs, rooms)
     try:
-        args = _parser().parse_args(argv)
-        runs = load_runs(args.runs)
-        rooms = read_rooms(args.rooms)
-        target = args.out or default_out([r.path for r in runs])
-        tables = all_tables(runs, rooms)
-        try:
-            written = write_report(tables, group_runs(runs), target, [r.path for r in runs])
-        except OSError as exc:
-            raise UserError(f"cannot write the report into {target}: {exc.strerror or exc}",
-                            hint="choose a writable folder with --out") from None
-    except UserError as exc:
-        err.write(f"error: {exc.message}\n")
-        if exc.hint:
-            err.write(f"  hint: {exc.hint}\n")
-        return EXIT_USER_ERROR
+        written = write_report(tables, group_runs(runs), target, [r.path for r in runs])
+    except OSError as exc:
+        raise UserError(f"cannot write the report into {target}: {exc.strerror or exc}",
+                        hint="choose a writable folder with --out") from None
     out.write(f"{len(runs)} runs -> {target}\n")
     for path in written:
         out.write(f"  {path.name}\n")
