@@ -9,11 +9,10 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import warnings
 from collections.abc import Callable, Sequence
 from typing import Any, NoReturn, TextIO
 
-from .errors import RunAborted, StageApiDeprecationWarning, UserError
+from .errors import RunAborted, UserError, show_stage_api_deprecations
 
 EXIT_OK, EXIT_EPISODE_FAILED, EXIT_USER_ERROR, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -82,7 +81,7 @@ def run_command(body: Callable[[], int], err: TextIO, interrupted: str = "interr
     its hint (2), an aborted run (1), Ctrl-C (130, printing ``interrupted``). A stage that uses a
     deprecated form of the stage API is shown once per place (Python hides DeprecationWarnings
     raised outside ``__main__``)."""
-    warnings.filterwarnings("default", category=StageApiDeprecationWarning)
+    show_stage_api_deprecations()
     try:
         return body()
     except UserError as exc:

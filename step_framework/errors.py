@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 
 class UserError(Exception):
     """A mistake in a recipe, an override or the installed plugins.
@@ -31,3 +33,10 @@ class RunAborted(Exception):
 class StageApiDeprecationWarning(DeprecationWarning):
     """A stage uses a form of the previous stage API that still works for one minor version
     (``CHANGELOG.md`` names the new form); the ``step-*`` commands show it."""
+
+
+def show_stage_api_deprecations() -> None:
+    """Show each :class:`StageApiDeprecationWarning` once per place: Python hides a
+    DeprecationWarning raised outside ``__main__``, and a plugin's author would never see it.
+    The ``step-*`` commands call it, and so does each worker process of a run."""
+    warnings.filterwarnings("default", category=StageApiDeprecationWarning)

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import UserError
+from .errors import UserError, show_stage_api_deprecations
 from .executors import EpisodeWorker, Executor, LocalExecutor, ProcessExecutor, RayExecutor, ray_session
 from .loop import EpisodeRunner, Limits, Stages
 from .metrics import CORE_KEYS
@@ -199,6 +199,7 @@ class StageWorkerFactory:
         return hashlib.sha256(json.dumps(named, sort_keys=True).encode()).hexdigest()
 
     def build(self, index: int) -> SeededWorker:
+        show_stage_api_deprecations()  # as the command that started this worker process does
         recipe = self.recipe_model.model_validate(self.recipe_data)
         plugins = load_plugins(list(self.plugin_modules))
         stages = build_stages(recipe, plugins)

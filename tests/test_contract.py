@@ -23,11 +23,11 @@ TOY = TESTS / "toy" / "toy_plugin.py"
 
 @pytest.fixture
 def old_recipe(write_recipe, tmp_path):
-    def make(stages: str) -> Path:
+    def make(stages: str, run: str = "") -> Path:
         return write_recipe(
             f"name: old\nplugins: ['{TOY}', '{OLD}']\n"
             "environment: {type: toy_grid, params: {episodes: 3}}\n"
-            f"{stages}\nrun: {{out_dir: '{tmp_path / 'runs'}'}}\n"
+            f"{stages}\nrun: {{out_dir: '{tmp_path / 'runs'}', {run}}}\n"
         )
 
     return make
@@ -63,11 +63,14 @@ def test_a_planner_written_for_0_1_0_runs_warns_once_and_keeps_its_reasoning(old
     assert all("CHANGELOG.md, 0.2.0" in m for m in messages)
 
 
-def test_step_run_shows_the_deprecation_and_succeeds(old_recipe, run_step, tmp_path):
-    ran = run_step([str(old_recipe("planner: {type: turn, params: {turns: 1}}")), "-q"], cwd=tmp_path)
+@pytest.mark.parametrize("processes", [1, 2])
+def test_step_run_shows_the_deprecation_and_succeeds(old_recipe, run_step, tmp_path, processes):
+    recipe = old_recipe("planner: {type: turn, params: {turns: 1}}", run=f"workers: {processes}")
+    ran = run_step([str(recipe), "-q"], cwd=tmp_path)
     assert ran.returncode == 0, ran.stderr
     shown = [line for line in ran.stderr.splitlines() if "StageApiDeprecationWarning" in line]
-    assert len(shown) == 3, ran.stderr  # each place once: decide's bare Decision, and each reasoning= line
+    # each of 3 places once per process that ran an episode: decide's bare Decision, each reasoning= line
+    assert len(shown) in ({3} if processes == 1 else {3, 6}), ran.stderr
     assert all("PlannerReply" in line for line in shown) and "Traceback" not in ran.stderr
 
 
@@ -88,6 +91,14 @@ def test_a_stage_returning_a_wrong_type_stops_the_run_with_exit_2(old_recipe, tm
     assert "CHANGELOG.md, 0.2.0" in err and "Traceback" not in err
     results = tmp_path / "runs" / "results.jsonl"
     assert not results.exists() or results.read_text() == ""  # stopped in the first episode
+
+
+def test_a_wrong_type_in_a_worker_process_stops_the_run_with_its_hint(old_recipe, tmp_path, capsys):
+    assert main([str(old_recipe("planner: {type: spoken}", run="workers: 2")), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert "error: planner 'spoken' (SpokenPlanner).decide() returned str" in err
+    assert "hint: return a PlannerReply" in err and "CHANGELOG.md, 0.2.0" in err and "Traceback" not in err
+    assert not (tmp_path / "runs" / "results.jsonl").exists()
 
 
 def test_a_list_holding_a_wrong_item_names_the_item():
