@@ -12,7 +12,7 @@ import sys
 from collections.abc import Callable, Sequence
 from typing import Any, NoReturn, TextIO
 
-from .errors import RunAborted, UserError
+from .errors import RunAborted, UserError, show_stage_api_deprecations
 
 EXIT_OK, EXIT_EPISODE_FAILED, EXIT_USER_ERROR, EXIT_INTERRUPTED = 0, 1, 2, 130
 
@@ -42,6 +42,34 @@ def add_executor_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--address", help="Ray cluster to join (run.address); unset: start a local Ray instance")
 
 
+def add_recipe_arguments(
+    parser: argparse.ArgumentParser,
+    *,
+    recipe_help: str = "recipe YAML file",
+    resume_help: str = "continue a run folder, skipping finished episodes",
+    overwrite_help: str = "start an existing run folder again",
+    episodes: bool = True,
+) -> None:
+    """The arguments of every command that runs a recipe (``step-run``, ``step-data``,
+    ``step-train``): the recipe, its overrides, ``--print-recipe``, ``--resume``/``--overwrite``
+    of its folder and ``-q``; with ``episodes`` also ``--fail-fast``, ``--backend``/``--address``
+    (:func:`add_executor_arguments`) and ``-p`` (extra plugin modules)."""
+    parser.add_argument("recipe", help=recipe_help)
+    parser.add_argument("overrides", nargs="*", metavar="KEY.PATH=VALUE", help="override recipe values (YAML)")
+    parser.add_argument("--print-recipe", action="store_true", help="print the resolved recipe and exit")
+    folder = parser.add_mutually_exclusive_group()
+    folder.add_argument("--resume", action="store_true", help=resume_help)
+    folder.add_argument("--overwrite", action="store_true", help=overwrite_help)
+    parser.add_argument("-q", "--quiet", action="store_true", help="no progress display")
+    if not episodes:
+        return
+    parser.add_argument("--fail-fast", action="store_true", help="stop at the first episode that raises")
+    add_executor_arguments(parser)
+    parser.add_argument(
+        "-p", dest="plugins", action="append", default=[], metavar="MODULE", help="load an extra plugin module"
+    )
+
+
 def executor_overrides(args: argparse.Namespace) -> list[str]:
     """``--backend``/``--address`` as overrides, to apply after the command line's own."""
     given = {"run.backend": args.backend, "run.address": args.address}
@@ -50,7 +78,10 @@ def executor_overrides(args: argparse.Namespace) -> list[str]:
 
 def run_command(body: Callable[[], int], err: TextIO, interrupted: str = "interrupted") -> int:
     """Run a command's body and turn its failures into exit codes: a user error is printed with
-    its hint (2), an aborted run (1), Ctrl-C (130, printing ``interrupted``)."""
+    its hint (2), an aborted run (1), Ctrl-C (130, printing ``interrupted``). A stage that uses a
+    deprecated form of the stage API is shown once per place (Python hides DeprecationWarnings
+    raised outside ``__main__``)."""
+    show_stage_api_deprecations()
     try:
         return body()
     except UserError as exc:
@@ -73,24 +104,13 @@ def _parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
         allow_abbrev=False,
     )
-    parser.add_argument("recipe", help="recipe YAML file, or 'plugins'")
-    parser.add_argument("overrides", nargs="*", metavar="KEY.PATH=VALUE", help="override recipe values (YAML)")
-    parser.add_argument("--print-recipe", action="store_true", help="print the resolved recipe and exit")
-    folder = parser.add_mutually_exclusive_group()
-    folder.add_argument("--resume", action="store_true", help="continue a run folder, skipping finished episodes")
-    folder.add_argument("--overwrite", action="store_true", help="start an existing run folder again")
-    parser.add_argument("--fail-fast", action="store_true", help="stop at the first episode that raises")
-    parser.add_argument("-q", "--quiet", action="store_true", help="no progress display")
-    add_executor_arguments(parser)
-    parser.add_argument(
-        "-p", dest="plugins", action="append", default=[], metavar="MODULE", help="load an extra plugin module"
-    )
+    add_recipe_arguments(parser, recipe_help="recipe YAML file, or 'plugins'")
     return parser
 
 
 def _print_plugins(out: TextIO, extra: Sequence[str]) -> None:
+    from .kinds import CORE
     from .plugins import load_plugins
-    from .registry import KINDS
 
     plugins = load_plugins(extra)
     by_plugin: dict[str, list[str]] = {}
@@ -102,10 +122,11 @@ def _print_plugins(out: TextIO, extra: Sequence[str]) -> None:
         out.write(f"  {info.name} ({origin}) {info.module}\n")
         for stage in by_plugin.get(info.name, []):
             out.write(f"      {stage}\n")
-    out.write("stages (and data engine components):\n")
-    for kind in KINDS:
-        specs = [s for s in plugins.stages if s.kind == kind]
-        out.write(f"  {kind}: {', '.join(s.name for s in specs) or '(none installed)'}\n")
+    out.write("stages by kind (the episode loop's kinds, then those plugins declare):\n")
+    for kind in plugins.stages.kinds:
+        specs = [s for s in plugins.stages if s.kind == kind.name]
+        declared = "" if kind.plugin == CORE else f"  [declared by {kind.plugin}: {kind.summary}]"
+        out.write(f"  {kind.name}: {', '.join(s.name for s in specs) or '(none installed)'}{declared}\n")
         for spec in specs:
             if spec.summary:
                 out.write(f"      {spec.name}: {spec.summary}\n")
