@@ -10,8 +10,8 @@ from .memory import Point
 
 
 def target_of(subgoal: Subgoal) -> str | None:
-    """The category a subgoal's last step acts on (the receptacle for put)."""
-    return subgoal.receptacle if subgoal.action == "put" else subgoal.target
+    """The category a subgoal's last step acts on (:attr:`Subgoal.aimed_at`)."""
+    return subgoal.aimed_at
 
 
 def places_to_skip(ctx: Context, subgoal: Subgoal | None, target: str) -> list[Point]:
