@@ -24,7 +24,8 @@ import numpy as np
 
 from step_framework.loop import EpisodeRunner, Limits, Stages
 from step_framework.run_info import RunInfo
-from step_framework.runner import build_stages, close_stages, prepare, seed_everything
+from step_framework.runner import build_stages, close_stages, prepare
+from step_framework.seeding import seed_everything
 
 #: Stage attribute -> (printed part, the methods timed).
 PARTS: dict[str, tuple[str, tuple[str, ...]]] = {

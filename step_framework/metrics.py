@@ -17,6 +17,7 @@ a region (ObjectNav), where SPL is defined. Interaction tasks (ALFRED) leave it 
 path efficiency is PLW-SR/GC. No task-type name is needed here.
 
 Errored episodes count as failures with the conditions the environment reported.
+:func:`compute_metrics` merges these with every other plugin's ``step_compute_metrics``.
 """
 
 from __future__ import annotations
@@ -26,7 +27,8 @@ from collections.abc import Sequence
 from statistics import fmean
 from typing import Any
 
-from .plugins import hookimpl
+from .errors import UserError
+from .plugins import Plugins, hookimpl
 from .types import EpisodeResult
 
 #: Keys every metrics.json carries (and every ``by_task_type`` entry).
@@ -136,3 +138,30 @@ def summarize(results: Sequence[EpisodeResult]) -> dict[str, Any]:
 @hookimpl
 def step_compute_metrics(results: list[EpisodeResult]) -> dict[str, Any]:
     return summarize(results)
+
+
+def _merged(plugins: Plugins, results: list[EpisodeResult]) -> dict[str, Any]:
+    """Every ``step_compute_metrics`` implementation's figures in one mapping, core keys first."""
+    out: dict[str, Any] = {}
+    owner: dict[str, str] = {}
+    for impl in plugins.hook.step_compute_metrics.get_hookimpls():
+        values = impl.function(results=results)
+        for key, value in (values or {}).items():
+            if key in out:
+                raise UserError(
+                    f"metric {key!r} is computed by both {owner[key]} and {impl.plugin_name}",
+                    hint="rename the metric in one plugin, or uninstall one of them",
+                )
+            out[key], owner[key] = value, impl.plugin_name
+    return {k: out[k] for k in CORE_KEYS if k in out} | {k: v for k, v in out.items() if k not in CORE_KEYS}
+
+
+def compute_metrics(plugins: Plugins, results: list[EpisodeResult]) -> dict[str, Any]:
+    """Merge every ``step_compute_metrics`` implementation's figures, overall and per task type
+    (``by_task_type``); two plugins computing the same key is a :class:`UserError`."""
+    metrics = _merged(plugins, results)
+    by_type: dict[str, Any] = {}
+    for task_type in sorted({r.task_type for r in results}):
+        by_type[task_type] = _merged(plugins, [r for r in results if r.task_type == task_type])
+    metrics["by_task_type"] = by_type
+    return metrics

@@ -9,7 +9,8 @@ from typing import TextIO
 from .types import EpisodeResult
 
 
-def _clock(seconds: float) -> str:
+def clock(seconds: float) -> str:
+    """``m:ss`` or ``h:mm:ss`` of a duration, rounded to the second (elapsed times and ETAs)."""
     seconds = int(round(seconds))
     hours, rest = divmod(seconds, 3600)
     minutes, secs = divmod(rest, 60)
@@ -45,7 +46,7 @@ class Progress:
         remaining = self.total - self.done
         eta = elapsed / self._new_this_run * remaining if self._new_this_run else 0.0
         sr = 100.0 * self.successes / self.counted if self.counted else 0.0
-        text = f"[{bar}] {self.done}/{self.total} SR {sr:5.1f}% elapsed {_clock(elapsed)} ETA {_clock(eta)}"
+        text = f"[{bar}] {self.done}/{self.total} SR {sr:5.1f}% elapsed {clock(elapsed)} ETA {clock(eta)}"
         if last is not None and not self.interactive:
             outcome = "error" if last.error else ("success" if last.success else "fail")
             text += f" | {last.episode_id}: {outcome} ({last.stop_reason}, {last.steps} steps, {last.duration_s:.1f}s)"

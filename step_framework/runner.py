@@ -13,7 +13,6 @@ import dataclasses
 import hashlib
 import json
 import logging
-import random
 import signal
 import sys
 import threading
@@ -23,18 +22,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from .errors import UserError
 from .executors import EpisodeWorker, Executor, LocalExecutor, ProcessExecutor, RayExecutor, ray_session
 from .loop import EpisodeRunner, Limits, Stages
-from .metrics import CORE_KEYS
+from .metrics import compute_metrics
 from .plugins import Plugins, load_plugins
 from .recipe import LoadedRecipe, Recipe, load_recipe, validate_stages, with_plugins
 from .registry import PublicCatalogue
 from .run_folder import LOG_FILE, RunFolder, provenance
 from .progress import Progress
 from .run_info import RunInfo
+from .seeding import seed_everything
 from .stages import STAGE_KINDS, STAGE_PROTOCOLS, BuildContext, protocol_methods
 from .threads import thread_budget
 from .types import EpisodeResult, EpisodeSpec
@@ -115,15 +113,6 @@ def close_stages(stages: Stages) -> None:
             close()
 
 
-def seed_everything(seed: int) -> None:
-    """Seed the global generators stages might use (Python, numpy, torch if loaded)."""
-    random.seed(seed)
-    np.random.seed(seed % 2**32)
-    torch = sys.modules.get("torch")
-    if torch is not None:
-        torch.manual_seed(seed)
-
-
 def _limits(recipe: Recipe) -> Limits:
     run = recipe.run
     return Limits(run.max_steps, run.max_failed_actions, run.max_local_steps)
@@ -131,34 +120,6 @@ def _limits(recipe: Recipe) -> Limits:
 
 def _episode_seed(recipe: Recipe, episode: EpisodeSpec) -> int:
     return (recipe.seed * 1_000_003 + episode.seed) % 2**31
-
-
-# --------------------------------------------------------------------------- metrics
-
-
-def compute_metrics(plugins: Plugins, results: list[EpisodeResult]) -> dict[str, Any]:
-    """Merge every ``step_compute_metrics`` implementation's figures, overall and per task type."""
-
-    def merged(subset: list[EpisodeResult]) -> dict[str, Any]:
-        out: dict[str, Any] = {}
-        owner: dict[str, str] = {}
-        for impl in plugins.hook.step_compute_metrics.get_hookimpls():
-            values = impl.function(results=subset)
-            for key, value in (values or {}).items():
-                if key in out:
-                    raise UserError(
-                        f"metric {key!r} is computed by both {owner[key]} and {impl.plugin_name}",
-                        hint="rename the metric in one plugin, or uninstall one of them",
-                    )
-                out[key], owner[key] = value, impl.plugin_name
-        return {k: out[k] for k in CORE_KEYS if k in out} | {k: v for k, v in out.items() if k not in CORE_KEYS}
-
-    metrics = merged(results)
-    by_type: dict[str, Any] = {}
-    for task_type in sorted({r.task_type for r in results}):
-        by_type[task_type] = merged([r for r in results if r.task_type == task_type])
-    metrics["by_task_type"] = by_type
-    return metrics
 
 
 # --------------------------------------------------------------------------- workers

@@ -27,6 +27,7 @@ from .cli import (
     run_command,
 )
 from .errors import UserError
+from .progress import clock
 from .sweep import SWEEP_FILE, is_complete, load_sweep, write_plan
 
 
@@ -42,12 +43,6 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("-q", "--quiet", action="store_true", help="no per-episode progress display")
     add_executor_arguments(parser)
     return parser
-
-
-def _clock(seconds: float) -> str:
-    minutes, s = divmod(int(seconds), 60)
-    h, m = divmod(minutes, 60)
-    return f"{h}:{m:02d}:{s:02d}" if h else f"{m:02d}:{s:02d}"
 
 
 def sweep(argv: Sequence[str], out: TextIO, err: TextIO) -> int:
@@ -83,10 +78,10 @@ def sweep(argv: Sequence[str], out: TextIO, err: TextIO) -> int:
             cells_timed += 1
             time_spent += spent
             left = len(runs) - index
-            eta = f", ETA {_clock(time_spent / cells_timed * left)}" if left else ""
+            eta = f", ETA {clock(time_spent / cells_timed * left)}" if left else ""
             out.write(f"{header}: SR {_sr_with_interval(outcome.metrics).strip()} over {len(outcome.results)} episodes "
-                      f"in {_clock(spent)}; sweep: {index}/{len(runs)} cells, {episodes_done} episodes, "
-                      f"elapsed {_clock(time.monotonic() - started)}{eta}\n")
+                      f"in {clock(spent)}; sweep: {index}/{len(runs)} cells, {episodes_done} episodes, "
+                      f"elapsed {clock(time.monotonic() - started)}{eta}\n")
             out.flush()
             if outcome.interrupted:
                 err.write(f"interrupted in {run.run_dir}: continue the sweep with --resume\n")

@@ -6,7 +6,8 @@ from pathlib import Path
 
 from step_framework.loop import EpisodeRunner
 from step_framework.run_info import RunInfo
-from step_framework.runner import _episode_seed, _limits, build_stages, close_stages, prepare, seed_everything
+from step_framework.runner import _episode_seed, _limits, build_stages, close_stages, prepare
+from step_framework.seeding import seed_everything
 from step_framework.types import FailureCode
 from step_plugins.sapien_env import world
 
