@@ -35,10 +35,10 @@ def _parameters(model: Path) -> dict[str, int]:
     from transformers import AutoConfig
 
     from step_plugins.learning.train_freeze import VISION, group_of
-    from step_plugins.learning.trainer import BACKBONES, _attr
+    from step_plugins.learning.train_backbones import model_class
 
     model_type = AutoConfig.from_pretrained(model).model_type
-    net = _attr(BACKBONES[model_type][0]).from_pretrained(model, dtype=torch.float32)
+    net = model_class(model_type).from_pretrained(model, dtype=torch.float32)
     total = sum(p.numel() for p in net.parameters())
     trained = sum(p.numel() for n, p in net.named_parameters() if group_of(n) != VISION)
     return {"total": total, "trained": trained}

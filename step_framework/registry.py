@@ -11,10 +11,10 @@ from typing import Any
 import pydantic
 
 from .errors import UserError
-from .stages import COMPONENT_KINDS, STAGE_KINDS, BuildContext
+from .stages import COMPONENT_KINDS, STAGE_KINDS, TRAINER_KINDS, BuildContext
 
 #: Everything the registry holds: the loop's stages, then the data engine's components.
-KINDS: tuple[str, ...] = STAGE_KINDS + COMPONENT_KINDS
+KINDS: tuple[str, ...] = STAGE_KINDS + COMPONENT_KINDS + TRAINER_KINDS  # issue 20 stand-in: TRAINER_KINDS
 
 StageFactory = Callable[[pydantic.BaseModel, BuildContext], Any]
 #: What ground truth a stage stands in for, as a label (e.g. ``"segmentation"``), or a function
@@ -33,8 +33,9 @@ class StageSpec:
     """One registered stage.
 
     Attributes:
-        kind: one of :data:`~step_framework.stages.STAGE_KINDS` or
-            :data:`~step_framework.stages.COMPONENT_KINDS`.
+        kind: one of :data:`~step_framework.stages.STAGE_KINDS`,
+            :data:`~step_framework.stages.COMPONENT_KINDS` or
+            :data:`~step_framework.stages.TRAINER_KINDS`.
         name: the name recipes use in ``type:``.
         factory: ``factory(params, context) -> stage``, or a ``"module:attribute"`` string
             resolved only when the stage is built (keeps registration import-light).

@@ -53,6 +53,11 @@ STAGE_KINDS: tuple[str, ...] = (
 #: generates one kind of primitive-skill question and answer (Stream B).
 COMPONENT_KINDS: tuple[str, ...] = ("teacher", "judge", "skill")
 
+# issue 20 stand-in, until plugins declare their kinds (step_register_kinds): step-train's trainers
+# (step_framework.training.Trainer), registered by the plugins that own them (learning, lite).
+TRAINER_KINDS: tuple[str, ...] = ("trainer",)
+TRAINER_METHODS: dict[str, tuple[str, ...]] = {"trainer": ("train",)}
+
 #: Stages a recipe must name; every other stage may be ``null`` (turned off).
 REQUIRED_STAGES: frozenset[str] = frozenset({"environment", "planner"})
 
@@ -231,6 +236,8 @@ def protocol_methods(kind: str) -> list[str]:
     """Names of the methods a stage (or data engine component) of ``kind`` must have."""
     if kind in COMPONENT_METHODS:
         return sorted(COMPONENT_METHODS[kind])
+    if kind in TRAINER_METHODS:  # issue 20 stand-in (see TRAINER_KINDS)
+        return sorted(TRAINER_METHODS[kind])
     proto = STAGE_PROTOCOLS[kind]
     return sorted(
         name

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import inspect
+import typing
 
 import pydantic
 import pytest
@@ -13,6 +14,9 @@ from step_framework.stages import protocol_methods
 
 PLUGINS = load_plugins()
 SPECS = list(PLUGINS.stages)
+#: A trainer's params are its whole recipe schema (a name and data have no defaults).
+BUILT_WITH_DEFAULTS = [spec for spec in SPECS if spec.kind != "trainer"]
+TRAINERS = [spec for spec in SPECS if spec.kind == "trainer"]
 
 
 def _id(spec) -> str:
@@ -23,7 +27,7 @@ def test_some_default_stages_are_registered():
     assert SPECS, "no stage registered through the step_framework entry points"
 
 
-@pytest.mark.parametrize("spec", SPECS, ids=_id)
+@pytest.mark.parametrize("spec", BUILT_WITH_DEFAULTS, ids=_id)
 def test_default_params_validate_and_round_trip(spec):
     params = spec.params()
     again = spec.params.model_validate(params.model_dump(mode="json"))
@@ -63,6 +67,14 @@ def test_stage_class_has_the_protocol_methods(spec):
     cls = _stage_class(spec)
     missing = [m for m in protocol_methods(spec.kind) if not callable(getattr(cls, m, None))]
     assert not missing, f"{cls.__name__} lacks {missing} of the {spec.kind} protocol"
+
+
+@pytest.mark.parametrize("spec", TRAINERS, ids=_id)
+def test_a_trainer_recipe_names_its_trainer(spec):
+    """step-train finds the trainer by the recipe's ``trainer:``; its schema must accept that name."""
+    field = spec.params.model_fields.get("trainer")
+    assert field is not None, f"{spec.params.__name__} has no trainer field"
+    assert typing.get_args(field.annotation) == (spec.name,), f"{spec.params.__name__}.trainer must be Literal['{spec.name}']"
 
 
 def test_kinds_are_known():

@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from step_framework.cli import format_metrics
-from step_framework.metrics import CORE_KEYS, summarize, wilson_interval
+from step_framework.errors import UserError
+from step_framework.metrics import CORE_KEYS, compute_metrics, summarize, wilson_interval
+from step_framework.plugins import load_plugins
 from step_framework.types import EpisodeResult
 
 
@@ -85,3 +89,18 @@ def test_costs_and_errors():
 def test_empty_results():
     m = summarize([])
     assert m["episodes"] == 0 and m["sr"] == 0.0 and m["spl"] is None and m["sr_ci95"] is None
+
+
+
+def test_compute_metrics_merges_plugins_overall_and_per_task_type():
+    results = [EpisodeResult("a", "pick", success=True, conditions_met=1, conditions_total=1, steps=4),
+               EpisodeResult("b", "look", success=False, conditions_met=0, conditions_total=2, steps=9),
+               EpisodeResult("c", "pick", success=True, conditions_met=2, conditions_total=2, steps=6)]
+    metrics = compute_metrics(load_plugins(autoload=False), results)
+    assert list(metrics)[: len(CORE_KEYS)] == list(CORE_KEYS)
+    assert metrics["episodes"] == 3 and metrics["sr"] == pytest.approx(2 / 3)
+    assert sorted(metrics["by_task_type"]) == ["look", "pick"]
+    assert metrics["by_task_type"]["pick"]["episodes"] == 2 and metrics["by_task_type"]["pick"]["sr"] == 1.0
+    clashing = load_plugins([str(Path(__file__).parent / "toy" / "clashing_metric_plugin.py")], autoload=False)
+    with pytest.raises(UserError, match="metric 'sr' is computed by both"):
+        compute_metrics(clashing, results)

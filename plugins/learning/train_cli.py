@@ -1,4 +1,6 @@
-"""``step-train``: fine-tune a Qwen2.5-VL (or STEP) checkpoint on STEP-CoT data from a recipe.
+"""``step-train``: run a training recipe with the trainer its ``trainer:`` names (``vlm``, the
+default, fine-tunes a Qwen2.5-VL or STEP checkpoint on STEP-CoT data; ``step_lite`` trains STEP-lite).
+Trainers are found in the registry (kind ``trainer``), so any installed plugin can add one.
 
     step-train recipes/train/tiny.yaml model=PATH data.datasets=[DATASET] [KEY.PATH=VALUE ...]
     step-train RECIPE.yaml --resume          continue from the newest checkpoint (exactly)
@@ -24,6 +26,10 @@ from typing import TextIO
 
 from step_framework.cli import EXIT_INTERRUPTED, EXIT_OK, CommandParser, run_command
 from step_framework.errors import UserError
+from step_framework.recipe import LoadedRecipe
+from step_framework.registry import StageSpec
+from step_framework.stages import BuildContext
+from step_framework.training import TrainRequest
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -41,16 +47,8 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def load(recipe: str, overrides: Sequence[str]):  # noqa: ANN201 (LoadedRecipe)
-    from step_framework.recipe import load_recipe
-
-    from .train_params import TrainRecipe
-
-    return load_recipe(recipe, overrides, model=TrainRecipe)  # type: ignore[arg-type]
-
-
 def trainer_of(recipe: str) -> str:
-    """The recipe's ``trainer`` (``vlm`` unless it says ``step_lite``); an unreadable file is left to load()."""
+    """The recipe's ``trainer`` (``vlm`` when it names none); an unreadable file is left to the loader."""
     from pathlib import Path
 
     from step_framework.recipe import read_yaml
@@ -61,25 +59,18 @@ def trainer_of(recipe: str) -> str:
         return "vlm"
 
 
-def _train_lite(args: argparse.Namespace, argv: list[str], out: TextIO) -> int:
+def load(recipe: str, overrides: Sequence[str]) -> tuple[StageSpec, LoadedRecipe]:
+    """(the trainer's registry entry, the recipe validated against its schema); the recipe's
+    ``plugins:`` are imported (one may add a backbone or a trainer's helpers)."""
+    from step_framework.plugins import load_plugins
     from step_framework.recipe import load_recipe
-    from step_plugins.lite.train import LiteTrainRecipe, train_lite
 
-    loaded = load_recipe(args.recipe, args.overrides, model=LiteTrainRecipe)  # type: ignore[arg-type]
-    if args.print_recipe:
-        out.write(loaded.to_yaml())
-        return EXIT_OK
-    if args.resume or args.stop_after is not None:
-        raise UserError("--resume and --stop-after are for the VLM trainer; a STEP-lite run takes minutes",
-                        hint="run it again with --overwrite")
-    logging.basicConfig(level=logging.WARNING if args.quiet else logging.INFO, format="%(message)s")
-    outcome = train_lite(loaded.recipe, loaded.to_yaml(), ["step-train", *argv], show_progress=not args.quiet,
-                         overwrite=args.overwrite)
-    held = outcome.metrics["heldout"]
-    out.write(f"trained {len(outcome.losses)} epochs: loss {outcome.losses[0]:.4f} -> {outcome.losses[-1]:.4f}; "
-              f"held-out accuracy {held['accuracy']:.3f} (epoch {outcome.metrics['best_epoch']})\n")
-    out.write(f"weights: {outcome.weights} (sha256 {outcome.sha256})\nrun folder: {outcome.run_dir}\n")
-    return EXIT_OK
+    plugins = load_plugins()
+    spec = plugins.stages.get("trainer", trainer_of(recipe), where=f"{recipe}: trainer: ")
+    loaded = load_recipe(recipe, overrides, model=spec.params)  # type: ignore[arg-type]
+    if loaded.plugin_modules:
+        load_plugins(loaded.plugin_modules)
+    return spec, loaded
 
 
 def main(argv: Sequence[str] | None = None, out: TextIO | None = None, err: TextIO | None = None) -> int:
@@ -98,30 +89,22 @@ def _run(argv: list[str], out: TextIO, err: TextIO) -> int:
     if not argv:
         raise UserError("no recipe given", hint="step-train RECIPE.yaml [KEY.PATH=VALUE ...]; see --help")
     args = _parser().parse_intermixed_args(argv)
-    if trainer_of(args.recipe) == "step_lite":
-        return _train_lite(args, argv, out)
-    loaded = load(args.recipe, args.overrides)
+    spec, loaded = load(args.recipe, args.overrides)
     if args.print_recipe:
         out.write(loaded.to_yaml())
         return EXIT_OK
     if args.stop_after is not None and args.stop_after < 1:
         raise UserError(f"--stop-after {args.stop_after}: expected a step number ≥ 1")
     logging.basicConfig(level=logging.WARNING if args.quiet else logging.INFO, format="%(message)s")
-    from .trainer import train
-
-    outcome = train(loaded, resume=args.resume, overwrite=args.overwrite, show_progress=not args.quiet,
-                    argv=["step-train", *argv], stop_after=args.stop_after)
+    recipe = loaded.recipe
+    trainer = spec.build(recipe, BuildContext(seed=recipe.seed, recipe_name=recipe.name))
+    outcome = trainer.train(TrainRequest(loaded, resume=args.resume, overwrite=args.overwrite,
+                                         stop_after=args.stop_after, show_progress=not args.quiet,
+                                         argv=("step-train", *argv)))
     if os.environ.get("RANK", "0") != "0":
         return EXIT_INTERRUPTED if outcome.interrupted else EXIT_OK
-    if outcome.interrupted:
-        err.write(f"stopped after step {outcome.steps_done}/{outcome.total_steps}; "
-                  f"continue with --resume ({outcome.run_dir})\n")
-        return EXIT_INTERRUPTED
-    if outcome.losses:
-        out.write(f"trained {outcome.total_steps} steps: loss {outcome.losses[0]:.4f} -> "
-                  f"{outcome.losses[-1]:.4f}\n")
-    out.write(f"run folder: {outcome.run_dir}\n")
-    return EXIT_OK
+    (err if outcome.interrupted else out).write("".join(line + "\n" for line in outcome.summary))
+    return EXIT_INTERRUPTED if outcome.interrupted else EXIT_OK
 
 
 def _close_processes() -> None:

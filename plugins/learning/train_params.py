@@ -79,24 +79,24 @@ class EvalConfig(_Section):
 
 class TrainRecipe(_Section):
     """A ``step-train`` recipe (the VLM trainer; ``trainer: step_lite`` recipes are
-    :class:`~step_plugins.lite.train.LiteTrainRecipe`)."""
+    :class:`~step_plugins.lite.train_params.LiteTrainRecipe`)."""
 
     trainer: Literal["vlm"] = Field("vlm", description="vlm: fine-tune a Qwen2.5-VL / STEP checkpoint")
     name: str = Field(description="experiment name (default run folder runs/train/<name>)")
     seed: int = Field(0, description="seeds the data order and every random number generator")
     description: str = Field("", description="free text")
     plugins: list[str] = Field(default_factory=list, description="extra modules imported first (e.g. ones that "
-                               "register a model or an encoder in step_plugins.learning.trainer.BACKBONES)")
+                               "register a model or an encoder in step_plugins.learning.train_backbones.BACKBONES)")
     model: str = Field(description="checkpoint to fine-tune: a local folder or a hub id")
     local_files_only: bool = Field(True, description="never download: a hub id must already be in the local "
                                    "cache (`huggingface-cli download ID` first)")
     encoder: str | None = Field(None, description="module with encode_sample and collate (default: chosen by the "
                                 "checkpoint's model_type)")
-    data: TrainData
-    freeze: FreezeConfig = Field(default_factory=FreezeConfig)
-    lora: LoraConfig = Field(default_factory=LoraConfig)
-    optimizer: OptimizerConfig = Field(default_factory=OptimizerConfig)
-    schedule: ScheduleConfig = Field(default_factory=ScheduleConfig)
+    data: TrainData = Field(description="the datasets, parts and streams")
+    freeze: FreezeConfig = Field(default_factory=FreezeConfig, description="what trains")
+    lora: LoraConfig = Field(default_factory=LoraConfig, description="LoRA adapters (freeze.policy: lora)")
+    optimizer: OptimizerConfig = Field(default_factory=OptimizerConfig, description="AdamW settings")
+    schedule: ScheduleConfig = Field(default_factory=ScheduleConfig, description="the learning-rate schedule")
     batch_size: int = Field(1, ge=1, description="samples per forward pass on each device")
     global_batch: int = Field(8, ge=1, description="samples per optimiser step, over all devices; gradient "
                               "accumulation = global_batch / (batch_size * world_size)")
@@ -105,7 +105,7 @@ class TrainRecipe(_Section):
     checkpoint_every: int | None = Field(None, ge=1, description="save a resumable checkpoint every N steps "
                                          "(null: at the end only)")
     keep_checkpoints: int = Field(2, ge=1, description="newest checkpoints kept")
-    eval: EvalConfig = Field(default_factory=EvalConfig)
+    eval: EvalConfig = Field(default_factory=EvalConfig, description="held-out evaluation during training")
     precision: Literal["auto", "fp32", "bf16"] = Field(
         "auto", description="auto: bf16 autocast on CUDA, fp32 on CPU; bf16 on CPU is refused")
     gradient_checkpointing: bool = Field(False, description="recompute activations in backward (CUDA only; "

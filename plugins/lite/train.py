@@ -1,4 +1,5 @@
-"""Train STEP-lite from STEP-CoT data: the recipe schema and the loop (``step-train`` runs it).
+"""Train STEP-lite from STEP-CoT data: ``step-train``'s ``step_lite`` trainer (its recipe schema is
+:class:`~step_plugins.lite.train_params.LiteTrainRecipe`).
 
 The loss is the decision's cross-entropy (the kind, then the marker when the label is one),
 plus ``loss.cot`` times the chain-of-thought heads' losses (target known / in view, its
@@ -13,73 +14,33 @@ from __future__ import annotations
 import logging
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 import torch
 import torch.nn.functional as F
-from pydantic import BaseModel, ConfigDict, Field
 
 from step_framework.errors import UserError
-from step_framework.run_folder import provenance, write_atomic
+from step_framework.param_groups import weight_decay_groups
+from step_framework.recipe import LoadedRecipe
+from step_framework.run_folder import METRICS_FILE, write_atomic
+from step_framework.seeding import seed_everything
+from step_framework.stages import BuildContext
+from step_framework.train_log import CURVE_FILE, LOG_FILE, TrainFolder, TrainLog, plot_curve
+from step_framework.training import TrainOutcome, TrainRequest
 
 from .dataset import LiteArrays, build, categories_of
 from .features import CHOICES, MARKER
 from .model import LiteConfig, StepLite
+from .train_params import LiteTrainRecipe
 from .weights import save
 
 log = logging.getLogger(__name__)
 
-
-class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid")
-
-
-class LiteData(_Section):
-    """Where the samples come from."""
-
-    dataset: str = Field(description="a STEP-CoT dataset folder made by step-data on train layouts")
-    train_part: Literal["train", "heldout"] = Field("train", description="the part that trains")
-    eval_part: Literal["train", "heldout"] = Field("heldout", description="the part that picks the best epoch")
-    labels: Literal["all", "base"] = Field("all", description="base: markers replaced by the expert's base action "
-                                                             "(the no-marker ablation)")
-
-
-class LiteModelParams(_Section):
-    """The network's size and input switches (see :class:`~step_plugins.lite.model.LiteConfig`)."""
-
-    width: int = Field(32, ge=8, le=256, description="channels of the view and map encoders")
-    hidden: int = Field(128, ge=16, le=2048, description="width of the trunk and heads")
-    use_map: bool = Field(True, description="read the Annotated Semantic Map (false: the no-map ablation)")
-    use_markers: bool = Field(True, description="choose markers (false: base actions only)")
-
-
-class LiteLoss(_Section):
-    cot: float = Field(0.5, ge=0.0, description="weight of the chain-of-thought heads (0: the no-CoT ablation)")
-    stream_b: float = Field(0.5, ge=0.0, description="weight of Stream B's direction loss (0: the no-Stream-B ablation)")
-
-
-class LiteTrainRecipe(_Section):
-    """A ``step-train`` recipe with ``trainer: step_lite``."""
-
-    trainer: Literal["step_lite"]
-    name: str = Field(description="experiment name (default run folder runs/train/<name>)")
-    seed: int = Field(0, description="seeds initialisation and the data order")
-    description: str = Field("", description="free text")
-    plugins: list[str] = Field(default_factory=list, description="extra modules imported first")
-    data: LiteData
-    model: LiteModelParams = Field(default_factory=LiteModelParams)
-    loss: LiteLoss = Field(default_factory=LiteLoss)
-    lr: float = Field(2e-3, gt=0, description="peak learning rate (AdamW, cosine decay)")
-    weight_decay: float = Field(1e-4, ge=0)
-    batch_size: int = Field(64, ge=1)
-    epochs: int = Field(8, ge=1)
-    device: Literal["auto", "cpu", "cuda"] = Field("auto", description="auto: cuda when available")
-    threads: int | None = Field(None, ge=1, description="CPU threads for torch (default: torch's choice)")
-    out_dir: str | None = Field(None, description="run folder (default runs/train/<name>)")
-    export: str | None = Field(None, description="also copy the best weights here (how the shipped file is made)")
+WEIGHTS_FILE = "model.safetensors"
 
 
 @dataclass
@@ -147,21 +108,114 @@ def _device(name: str) -> torch.device:
     return torch.device("cpu")
 
 
-def train_lite(recipe: LiteTrainRecipe, recipe_yaml: str, argv: list[str], show_progress: bool = True,
+class LiteTrainer:
+    """``step-train``'s ``step_lite`` trainer: STEP-lite from scratch, the best epoch's weights kept."""
+
+    def __init__(self, recipe: LiteTrainRecipe, context: BuildContext) -> None:
+        self.recipe = recipe
+
+    def train(self, request: TrainRequest) -> TrainOutcome:
+        if request.resume or request.stop_after is not None:
+            raise UserError("--resume and --stop-after are for the VLM trainer; a STEP-lite run takes minutes",
+                            hint="run it again with --overwrite")
+        outcome = train_lite(request.loaded, request.argv, show_progress=request.show_progress,
+                             overwrite=request.overwrite)
+        held = outcome.metrics["heldout"]
+        return TrainOutcome(outcome.run_dir, (
+            f"trained {len(outcome.losses)} epochs: loss {outcome.losses[0]:.4f} -> {outcome.losses[-1]:.4f}; "
+            f"held-out accuracy {held['accuracy']:.3f} (epoch {outcome.metrics['best_epoch']})",
+            f"weights: {outcome.weights} (sha256 {outcome.sha256})", f"run folder: {outcome.run_dir}"))
+
+
+@dataclass
+class _Fit:
+    """What the epochs of one run share."""
+
+    recipe: LiteTrainRecipe
+    model: StepLite
+    train: LiteArrays
+    device: torch.device
+    rng: np.random.Generator
+    optimiser: torch.optim.Optimizer
+    schedule: torch.optim.lr_scheduler.LambdaLR
+    steps_per_epoch: int
+    has_direction: bool
+    step: int = 0
+
+
+def _start_folder(loaded: LoadedRecipe, argv: Sequence[str], overwrite: bool) -> TrainFolder:
+    """The run folder with ``recipe.yaml`` and ``provenance.json`` written; a finished run is kept
+    unless ``overwrite``, and an unfinished one starts again (STEP-lite has no resume)."""
+    folder = TrainFolder(loaded.recipe.folder, outputs=(WEIGHTS_FILE,))
+    if (folder.path / METRICS_FILE).exists() and not overwrite:
+        raise UserError(f"{folder.path} already holds a finished STEP-lite run", hint="--overwrite, or another out_dir")
+    folder.start(loaded, argv, overwrite=True)
+    return folder
+
+
+def _fit(recipe: LiteTrainRecipe, train: LiteArrays, config: LiteConfig, device: torch.device,
+         rng: np.random.Generator) -> _Fit:
+    """The network, AdamW (every parameter decays) and the cosine schedule; ``rng`` orders the data."""
+    model = StepLite(config).to(device)
+    optimiser = torch.optim.AdamW(weight_decay_groups(model.named_parameters(), recipe.weight_decay), lr=recipe.lr)
+    steps_per_epoch = math.ceil(len(train) / recipe.batch_size)
+    total = steps_per_epoch * recipe.epochs
+    schedule = torch.optim.lr_scheduler.LambdaLR(optimiser, lambda s: 0.5 * (1 + math.cos(math.pi * min(s, total) / total)))
+    has_direction = len(train.direction_row) > 0 and recipe.loss.stream_b > 0 and config.use_map
+    return _Fit(recipe, model, train, device, rng, optimiser, schedule, steps_per_epoch, has_direction)
+
+
+def _epoch(fit: _Fit) -> float:
+    """One pass over the training rows in a fresh order; the mean training loss."""
+    recipe, train, device, model = fit.recipe, fit.train, fit.device, fit.model
+    model.train()
+    order = fit.rng.permutation(len(train))
+    d_order = fit.rng.permutation(len(train.direction_row)) if fit.has_direction else None
+    epoch_loss, seen = 0.0, 0
+    for b in range(fit.steps_per_epoch):
+        rows = order[b * recipe.batch_size:(b + 1) * recipe.batch_size]
+        batch = _tensors(train, rows, device)
+        kind = torch.from_numpy(train.kind[rows]).to(device)
+        out = model(batch)
+        loss = _decision_loss(out, kind, torch.from_numpy(train.marker[rows]).to(device))
+        if recipe.loss.cot > 0:
+            loss = loss + recipe.loss.cot * _cot_loss(out, torch.from_numpy(train.known[rows]).to(device),
+                                                      torch.from_numpy(train.sector[rows]).to(device))
+        if d_order is not None:
+            loss = loss + recipe.loss.stream_b * _direction_loss(fit, d_order, len(rows), b)
+        fit.optimiser.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(model.parameters(), 5.0)
+        fit.optimiser.step()
+        fit.schedule.step()
+        fit.step += 1
+        epoch_loss += loss.item() * len(rows)
+        seen += len(rows)
+    return epoch_loss / seen
+
+
+def _direction_loss(fit: _Fit, d_order: np.ndarray, rows: int, b: int) -> torch.Tensor:
+    """Stream B's direction loss on half a batch of map-only questions (step ``b`` of the epoch)."""
+    train, device = fit.train, fit.device
+    half = max(1, rows // 2)
+    picks = d_order[(np.arange(half) + b * half) % len(d_order)]
+    d_batch = _tensors(train, train.direction_row[picks], device)
+    d_batch["heat"] = torch.stack([torch.from_numpy(train.direction_heat[picks]).float().to(device),
+                                   torch.zeros_like(d_batch["heat"][:, 1])], dim=1)
+    sector = torch.from_numpy(train.direction_sector[picks]).to(device)
+    return F.cross_entropy(fit.model.direction_logits(d_batch), sector)
+
+
+def train_lite(loaded: LoadedRecipe, argv: Sequence[str], show_progress: bool = True,
                overwrite: bool = False) -> LiteOutcome:
     """Train, evaluate every epoch, keep the best epoch's weights; returns where they are."""
-    run_dir = Path(recipe.out_dir or f"runs/train/{recipe.name}")
-    if (run_dir / "metrics.json").exists() and not overwrite:
-        raise UserError(f"{run_dir} already holds a finished STEP-lite run", hint="--overwrite, or another out_dir")
-    run_dir.mkdir(parents=True, exist_ok=True)
-    write_atomic(run_dir / "recipe.yaml", recipe_yaml)
-    import json
-
-    write_atomic(run_dir / "provenance.json", json.dumps(provenance(["step-framework"], argv), indent=2) + "\n")
+    recipe = loaded.recipe
+    assert isinstance(recipe, LiteTrainRecipe)
+    folder = _start_folder(loaded, argv, overwrite)
     if recipe.threads:
         torch.set_num_threads(recipe.threads)
     device = _device(recipe.device)
-    torch.manual_seed(recipe.seed)
+    seed_everything(recipe.seed)
     rng = np.random.default_rng(recipe.seed)
     dataset = Path(recipe.data.dataset)
     started = time.perf_counter()
@@ -170,73 +224,41 @@ def train_lite(recipe: LiteTrainRecipe, recipe_yaml: str, argv: list[str], show_
     held = build(dataset, recipe.data.eval_part, categories, recipe.data.labels)
     encode_s = time.perf_counter() - started
     config = LiteConfig(categories=categories, **recipe.model.model_dump())
-    model = StepLite(config).to(device)
-    optimiser = torch.optim.AdamW(model.parameters(), lr=recipe.lr, weight_decay=recipe.weight_decay)
-    steps_per_epoch = math.ceil(len(train) / recipe.batch_size)
-    total = steps_per_epoch * recipe.epochs
-    schedule = torch.optim.lr_scheduler.LambdaLR(optimiser, lambda s: 0.5 * (1 + math.cos(math.pi * min(s, total) / total)))
-    from step_plugins.learning.train_logs import TrainLog, plot_curve
-
-    train_log = TrainLog(run_dir / "train.jsonl")
+    fit = _fit(recipe, train, config, device, rng)
+    train_log = TrainLog(folder.path / LOG_FILE)
     write_atomic(train_log.path, "")
-    weights = run_dir / "model.safetensors"
-    best, losses, step = -1.0, [], 0
-    has_direction = len(train.direction_row) > 0 and recipe.loss.stream_b > 0 and config.use_map
+    weights = folder.path / WEIGHTS_FILE
+    best, losses = -1.0, []
     train_started = time.perf_counter()
     for epoch in range(1, recipe.epochs + 1):
-        model.train()
-        order = rng.permutation(len(train))
-        d_order = rng.permutation(len(train.direction_row)) if has_direction else None
-        epoch_loss, seen = 0.0, 0
-        for b in range(steps_per_epoch):
-            rows = order[b * recipe.batch_size:(b + 1) * recipe.batch_size]
-            batch = _tensors(train, rows, device)
-            kind = torch.from_numpy(train.kind[rows]).to(device)
-            out = model(batch)
-            loss = _decision_loss(out, kind, torch.from_numpy(train.marker[rows]).to(device))
-            if recipe.loss.cot > 0:
-                loss = loss + recipe.loss.cot * _cot_loss(out, torch.from_numpy(train.known[rows]).to(device),
-                                                          torch.from_numpy(train.sector[rows]).to(device))
-            if has_direction:
-                half = max(1, len(rows) // 2)  # direction questions: half a batch per step
-                picks = d_order[(np.arange(half) + b * half) % len(d_order)]
-                d_batch = _tensors(train, train.direction_row[picks], device)
-                d_batch["heat"] = torch.stack([torch.from_numpy(train.direction_heat[picks]).float().to(device),
-                                               torch.zeros_like(d_batch["heat"][:, 1])], dim=1)
-                sector = torch.from_numpy(train.direction_sector[picks]).to(device)
-                loss = loss + recipe.loss.stream_b * F.cross_entropy(model.direction_logits(d_batch), sector)
-            optimiser.zero_grad(set_to_none=True)
-            loss.backward()
-            torch.nn.utils.clip_grad_norm_(model.parameters(), 5.0)
-            optimiser.step()
-            schedule.step()
-            step += 1
-            epoch_loss += loss.item() * len(rows)
-            seen += len(rows)
-        losses.append(epoch_loss / seen)
-        result = evaluate(model, held, device)
-        train_log.append({"kind": "train", "step": step, "epoch": epoch, "loss": round(losses[-1], 5),
-                          "elapsed_s": round(time.perf_counter() - train_started, 1)})
-        train_log.append({"kind": "eval", "step": step, "epoch": epoch, "loss": round(result["loss"], 5),
+        losses.append(_epoch(fit))
+        result = evaluate(fit.model, held, device)
+        elapsed = time.perf_counter() - train_started
+        train_log.append({"kind": "train", "step": fit.step, "epoch": epoch, "loss": round(losses[-1], 5),
+                          "elapsed_s": round(elapsed, 1)})
+        train_log.append({"kind": "eval", "step": fit.step, "epoch": epoch, "loss": round(result["loss"], 5),
                           "accuracy": round(result["accuracy"], 4)})
         if show_progress:
             log.info("epoch %d/%d: train loss %.4f, held-out loss %.4f, accuracy %.3f (%.0f s)", epoch, recipe.epochs,
-                     losses[-1], result["loss"], result["accuracy"], time.perf_counter() - train_started)
+                     losses[-1], result["loss"], result["accuracy"], elapsed)
         if result["accuracy"] > best:
-            best = result["accuracy"]
-            best_epoch, best_result = epoch, result
-            digest = save(model, weights, extra={"recipe": recipe.name, "epoch": epoch, "seed": recipe.seed,
-                                                 "dataset": str(dataset), "heldout_accuracy": round(best, 4)})
-    plot_curve(train_log.lines(), run_dir / "loss.png", f"STEP-lite {recipe.name}")
+            best, best_epoch, best_result = result["accuracy"], epoch, result
+            digest = save(fit.model, weights, extra={"recipe": recipe.name, "epoch": epoch, "seed": recipe.seed,
+                                                     "dataset": str(dataset), "heldout_accuracy": round(best, 4)})
+    plot_curve(train_log.lines(), folder.path / CURVE_FILE, f"STEP-lite {recipe.name}")
     metrics = {"best_epoch": best_epoch, "heldout": best_result, "train_samples": len(train),
                "heldout_samples": len(held), "direction_samples": int(len(train.direction_row)),
                "dropped": {"train": train.dropped, "heldout": held.dropped},
-               "parameters": sum(p.numel() for p in model.parameters()), "encode_s": round(encode_s, 1),
+               "parameters": sum(p.numel() for p in fit.model.parameters()), "encode_s": round(encode_s, 1),
                "train_s": round(time.perf_counter() - train_started, 1), "device": str(device),
                "threads": torch.get_num_threads(), "sha256": digest, "losses": [round(x, 5) for x in losses]}
-    write_atomic(run_dir / "metrics.json", json.dumps(metrics, indent=2) + "\n")
+    folder.write_metrics(metrics)
+    _export(recipe, weights)
+    return LiteOutcome(folder.path, weights, digest, metrics, losses)
+
+
+def _export(recipe: LiteTrainRecipe, weights: Path) -> None:
     if recipe.export:
         export = Path(recipe.export)
         export.parent.mkdir(parents=True, exist_ok=True)
         export.write_bytes(weights.read_bytes())
-    return LiteOutcome(run_dir, weights, digest, metrics, losses)

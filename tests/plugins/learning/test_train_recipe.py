@@ -94,7 +94,7 @@ def test_freeze_rules_cover_the_step_model_names():
 
 def test_warmup_then_cosine():
     from step_plugins.learning.train_params import TrainRecipe
-    from step_plugins.learning.trainer import lr_lambda
+    from step_plugins.learning.train_optim import lr_lambda
 
     recipe = TrainRecipe.model_validate({"name": "x", "model": "m", "data": {"datasets": ["d"]},
                                          "schedule": {"warmup_steps": 2, "min_lr_ratio": 0.1}})

@@ -138,7 +138,7 @@ def test_loss_falls_until_32_samples_are_fitted_and_only_trained_weights_change(
 
 def test_only_trainable_parameters_get_gradients(assets):
     from step_plugins.data.records import read_samples
-    from step_plugins.learning.trainer import summed_loss
+    from step_plugins.learning.train_loss import summed_loss
     from step_plugins.learning.train_freeze import apply_freeze
     from step_plugins.vlm.qwen_vl import ImageOnlyQwenVLProcessor
     from transformers import Qwen2_5_VLForConditionalGeneration

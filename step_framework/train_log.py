@@ -1,19 +1,63 @@
-"""``train.jsonl`` (one line per optimiser step, plus eval lines), the PNG loss curve and the
-progress line of ``step-train``."""
+"""A training run's outputs, for every ``step-train`` trainer: its folder (``recipe.yaml`` and
+``provenance.json`` written as a run's are), ``train.jsonl`` (one line per step or epoch, plus
+eval lines), the PNG loss curve and the progress line."""
 
 from __future__ import annotations
 
 import json
 import os
+import shutil
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, TextIO
 
-from step_framework.run_folder import write_atomic
+from .errors import UserError
+from .progress import clock
+from .recipe import LoadedRecipe
+from .run_folder import METRICS_FILE, RunFolder, provenance, write_atomic
 
 LOG_FILE = "train.jsonl"
 CURVE_FILE = "loss.png"
+
+
+class TrainFolder(RunFolder):
+    """A training run's folder: ``train.jsonl`` plays the part of ``results.jsonl``.
+
+    :param outputs: the trainer's own files and folders in it (checkpoints, weights), removed
+        with the log, the curve and ``metrics.json`` when a run starts again (``--overwrite``).
+    """
+
+    def __init__(self, path: Path, outputs: Sequence[str] = ()) -> None:
+        super().__init__(path)
+        self.outputs = tuple(outputs)
+
+    @property
+    def results_path(self) -> Path:
+        return self.path / LOG_FILE
+
+    def clear(self) -> None:
+        """Remove what an earlier run wrote (its recipe and provenance are rewritten by :meth:`start`)."""
+        for name in (LOG_FILE, CURVE_FILE, METRICS_FILE, *self.outputs):
+            target = self.path / name
+            if target.is_dir():
+                shutil.rmtree(target, ignore_errors=True)
+            else:
+                target.unlink(missing_ok=True)
+
+    def start(self, loaded: LoadedRecipe, argv: Sequence[str], resume: bool = False, overwrite: bool = False,
+              distributions: Sequence[str] = ("step-framework",)) -> None:
+        """Clear (``overwrite``) or check (``resume``) the folder, then write ``recipe.yaml`` and
+        ``provenance.json`` as :meth:`RunFolder.prepare` does for ``step-run``. Mistakes name the
+        training recipe's ``out_dir`` key."""
+        if overwrite and self.has_results():
+            self.clear()
+        try:
+            self.prepare(loaded.to_dict(), provenance(list(distributions), list(argv)), resume, overwrite)
+        except UserError as exc:  # the run folder's words name step-run's key
+            raise UserError(exc.message.replace("run.out_dir", "out_dir"),
+                            exc.hint.replace("run.out_dir", "out_dir")) from None
 
 
 class TrainLog:
@@ -85,12 +129,6 @@ def plot_curve(lines: list[dict[str, Any]], path: Path, title: str) -> None:
     os.replace(tmp, path)
 
 
-def _clock(seconds: float) -> str:
-    minutes, secs = divmod(int(round(seconds)), 60)
-    hours, minutes = divmod(minutes, 60)
-    return f"{hours}:{minutes:02d}:{secs:02d}" if hours else f"{minutes:02d}:{secs:02d}"
-
-
 class StepProgress:
     """One redrawn line on a terminal (a line per step elsewhere): steps, loss, tokens/s, ETA."""
 
@@ -110,7 +148,7 @@ class StepProgress:
         done = step - self.start
         eta = elapsed / done * (self.total - step) if done else 0.0
         text = (f"[{'#' * filled}{'-' * (width - filled)}] step {step}/{self.total} loss {loss:.4f} "
-                f"lr {lr:.2e} {tokens_per_s:,.0f} tok/s elapsed {_clock(elapsed)} ETA {_clock(eta)}")
+                f"lr {lr:.2e} {tokens_per_s:,.0f} tok/s elapsed {clock(elapsed)} ETA {clock(eta)}")
         self.stream.write(("\r" + text) if self.interactive else text + "\n")
         self.stream.flush()
 

@@ -1,0 +1,63 @@
+"""The schema of a ``trainer: step_lite`` recipe (no torch import: the registry reads it cheaply)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class LiteData(_Section):
+    """Where the samples come from."""
+
+    dataset: str = Field(description="a STEP-CoT dataset folder made by step-data on train layouts")
+    train_part: Literal["train", "heldout"] = Field("train", description="the part that trains")
+    eval_part: Literal["train", "heldout"] = Field("heldout", description="the part that picks the best epoch")
+    labels: Literal["all", "base"] = Field("all", description="base: markers replaced by the expert's base action "
+                                                             "(the no-marker ablation)")
+
+
+class LiteModelParams(_Section):
+    """The network's size and input switches (see :class:`~step_plugins.lite.model.LiteConfig`)."""
+
+    width: int = Field(32, ge=8, le=256, description="channels of the view and map encoders")
+    hidden: int = Field(128, ge=16, le=2048, description="width of the trunk and heads")
+    use_map: bool = Field(True, description="read the Annotated Semantic Map (false: the no-map ablation)")
+    use_markers: bool = Field(True, description="choose markers (false: base actions only)")
+
+
+class LiteLoss(_Section):
+    """Weights of the auxiliary losses next to the decision's cross-entropy."""
+
+    cot: float = Field(0.5, ge=0.0, description="weight of the chain-of-thought heads (0: the no-CoT ablation)")
+    stream_b: float = Field(0.5, ge=0.0, description="weight of Stream B's direction loss (0: the no-Stream-B ablation)")
+
+
+class LiteTrainRecipe(_Section):
+    """A ``step-train`` recipe with ``trainer: step_lite``."""
+
+    trainer: Literal["step_lite"] = Field(description="step_lite: train STEP-lite from scratch")
+    name: str = Field(description="experiment name (default run folder runs/train/<name>)")
+    seed: int = Field(0, description="seeds initialisation and the data order")
+    description: str = Field("", description="free text")
+    plugins: list[str] = Field(default_factory=list, description="extra modules imported first")
+    data: LiteData = Field(description="the dataset and its parts")
+    model: LiteModelParams = Field(default_factory=LiteModelParams, description="the network")
+    loss: LiteLoss = Field(default_factory=LiteLoss, description="auxiliary loss weights")
+    lr: float = Field(2e-3, gt=0, description="peak learning rate (AdamW, cosine decay)")
+    weight_decay: float = Field(1e-4, ge=0, description="AdamW's decoupled weight decay (every parameter)")
+    batch_size: int = Field(64, ge=1, description="samples per optimiser step")
+    epochs: int = Field(8, ge=1, description="passes over the training samples")
+    device: Literal["auto", "cpu", "cuda"] = Field("auto", description="auto: cuda when available")
+    threads: int | None = Field(None, ge=1, description="CPU threads for torch (default: torch's choice)")
+    out_dir: str | None = Field(None, description="run folder (default runs/train/<name>)")
+    export: str | None = Field(None, description="also copy the best weights here (how the shipped file is made)")
+
+    @property
+    def folder(self) -> Path:
+        return Path(self.out_dir or f"runs/train/{self.name}")
