@@ -72,3 +72,19 @@ def test_a_dataset_made_before_the_pointing_metadata_is_refused_with_the_fix(lit
         (old / "data" / f"{part}-00000-of-00001.jsonl").write_text("\n".join(stripped) + "\n")
     code, _, err = _step_train(f"data.dataset={old}", f"out_dir={tmp_path / 'run'}")
     assert code == 2 and "meta.points" in err and "step-data" in err
+
+
+def test_the_run_folder_holds_the_printed_recipe_and_a_finished_run_is_kept(lite_dataset, tmp_path):
+    args = (f"data.dataset={lite_dataset}", f"out_dir={tmp_path / 'run'}", "epochs=1")
+    code, printed, err = _step_train(*args, "--print-recipe")
+    assert code == 0, err
+    code, _, err = _step_train(*args)
+    assert code == 0, err
+    assert (tmp_path / "run" / "recipe.yaml").read_text() == printed
+    assert json.loads((tmp_path / "run" / "provenance.json").read_text())["command"][0] == "step-train"
+    code, _, err = _step_train(*args)
+    assert code == 2 and "already holds a finished STEP-lite run" in err
+    code, _, err = _step_train(*args, "--resume")
+    assert code == 2 and "--resume and --stop-after are for the VLM trainer" in err
+    code, _, err = _step_train(*args, "--overwrite")
+    assert code == 0, err
