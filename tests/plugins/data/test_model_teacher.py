@@ -11,6 +11,7 @@ import pydantic
 import pytest
 from PIL import Image
 
+from step_framework.kinds import KindRegistry
 from step_framework.registry import StageRegistry
 from step_framework.stages import BuildContext
 from step_framework.types import (
@@ -27,6 +28,7 @@ from step_framework.types import (
 )
 from step_framework.vocabulary import Vocabulary
 from step_plugins.data import model_teacher
+from step_plugins.data import plugin as data_plugin
 from step_plugins.data.keyframe import Keyframe, Truth
 from step_plugins.data.model_teacher import (
     JUDGE_REJECTED,
@@ -49,7 +51,10 @@ TEACHER_ANSWER = "Thought: the Apple is on the CounterTop near Marker 3, so I wa
 
 
 def _registry() -> StageRegistry:
-    registry = StageRegistry()
+    kinds = KindRegistry()
+    kinds.current_plugin = "data"
+    data_plugin.step_register_kinds(kinds)
+    registry = StageRegistry(kinds)
     registry.current_plugin = "data"
     model_teacher.register(registry)
     return registry
