@@ -18,9 +18,11 @@ import numpy as np
 import pydantic
 import pytest
 
+from step_framework.kinds import KindRegistry
 from step_framework.registry import StageRegistry
 from step_framework.stages import BuildContext
 from step_framework.types import PlannerInput, Pose2D, SceneObject
+from step_plugins.data import plugin as data_plugin
 from step_plugins.data import skills
 from step_plugins.data.keyframe import SECTORS, Keyframe, Truth
 
@@ -89,9 +91,17 @@ def frames() -> list[Frame]:
     return out
 
 
-def _build(name: str, **params):
-    registry = StageRegistry()
+def _registry() -> StageRegistry:
+    """A registry that knows the data plugin's kinds, with the skills registered."""
+    kinds = KindRegistry()
+    data_plugin.step_register_kinds(kinds)
+    registry = StageRegistry(kinds)
     skills.register(registry)
+    return registry
+
+
+def _build(name: str, **params):
+    registry = _registry()
     spec = registry.get("skill", name)
     return spec.resolve_factory()(spec.params(**params), BuildContext(seed=0))
 
@@ -363,8 +373,7 @@ def test_templates_and_choices_vary_with_the_keyframe(frames):
 
 
 def test_registration():
-    registry = StageRegistry()
-    skills.register(registry)
+    registry = _registry()
     assert registry.names("skill") == sorted(NAMES)
     for name in NAMES:
         spec = registry.get("skill", name)
