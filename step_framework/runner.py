@@ -93,6 +93,8 @@ def _build(recipe: Recipe, plugins: Plugins, kinds: Sequence[str]) -> dict[str, 
         spec = specs[kind]
         # the environment holds the ground truth: only privileged factories get the built stages
         seen = context if spec.privileged else dataclasses.replace(context, stages={}, registry=public)
+        if not spec.privileged and context.environment_vocabulary is not None:  # and no held-out wording
+            seen = dataclasses.replace(seen, environment_vocabulary=context.environment_vocabulary.public())
         stage = spec.build(context.stage_params[kind], seen)
         missing = [m for m in protocol_methods(kind) if not callable(getattr(stage, m, None))]
         if missing:

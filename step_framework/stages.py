@@ -72,7 +72,8 @@ class BuildContext:
     builds a stage inside itself (a wrapper) looks it up in ``registry``. Only privileged
     factories (an expert) see the built stages: the environment holds the ground truth, so
     every other factory gets ``stages`` empty and reads the household facts through
-    :meth:`vocabulary`.
+    :meth:`vocabulary`, which for them is the environment's :meth:`Vocabulary.public` record
+    (no held-out phrases); privileged factories get the whole one.
 
     Attributes:
         seed: the recipe's seed.
@@ -81,7 +82,8 @@ class BuildContext:
         stage_types: the registered name the recipe gives each stage kind (None when off).
         stage_params: the validated params of each stage kind the recipe turns on.
         stages: the stages built so far, by kind (privileged factories only).
-        environment_vocabulary: the built environment's :meth:`Environment.vocabulary`.
+        environment_vocabulary: the built environment's :meth:`Environment.vocabulary` (its
+            public copy for factories that are not privileged).
         threads: CPU threads this worker's native thread pools may use
             (:func:`step_framework.threads.thread_budget`); a factory caps the pools it owns.
     """
@@ -123,7 +125,9 @@ class Environment(Protocol):
     def vocabulary(self) -> Vocabulary:
         """The benchmark's household facts: categories in a fixed order and what they afford.
 
-        The one source every other stage reads (segmenters, mappers, decomposers, planners)."""
+        The one source every other stage reads (segmenters, mappers, decomposers, planners).
+        The whole record, ``held_out`` phrases included: the runner gives stages that are not
+        privileged its :meth:`~step_framework.vocabulary.Vocabulary.public` copy."""
 
     def reset(self, episode: EpisodeSpec) -> Observation:
         """Load the episode's scene and return the first observation."""

@@ -400,15 +400,16 @@ SUBGOAL_INTERACTIONS: dict[str, str] = {
 
 #: The words people use for each subgoal action (``clean``/``heat``/``cool`` are macros an
 #: environment expands), in the order parsers try them: switching before the bare verbs
-#: ("turn on" before "turn"), placing before taking, walking last.
+#: ("turn on" before "turn"), placing before taking, walking last. None is a word that only an
+#: environment's held-out phrasings use (tests/plugins/test_reserved_phrasings.py).
 SUBGOAL_VERBS: tuple[tuple[str, tuple[str, ...]], ...] = (
-    ("toggle_on", ("turn on", "switch on", "power on", "activate", "toggle on", "toggle_on")),
-    ("toggle_off", ("turn off", "switch off", "power off", "deactivate", "toggle off", "toggle_off")),
+    ("toggle_on", ("turn on", "power on", "activate", "toggle on", "toggle_on")),
+    ("toggle_off", ("turn off", "power off", "deactivate", "toggle off", "toggle_off")),
     ("open", ("open",)),
-    ("close", ("close", "shut")),
-    ("slice", ("slice", "cut", "chop")),
-    ("put", ("put", "place", "set", "drop", "leave")),
-    ("pickup", ("pick up", "pickup", "pick_up", "take", "grab", "lift", "get")),
+    ("close", ("close",)),
+    ("slice", ("slice", "chop")),
+    ("put", ("put", "place", "drop", "leave")),
+    ("pickup", ("pick up", "pickup", "pick_up", "take", "lift", "get")),
     ("navigate", ("navigate to", "go to", "walk to", "goto", "go", "walk", "head", "move", "turn", "navigate",
                   "find", "locate", "approach")),
     ("clean", ("clean", "wash", "rinse")),

@@ -4,10 +4,16 @@ An environment's :meth:`~step_framework.stages.Environment.vocabulary` is the on
 what its categories are and what they afford: segmenters, mappers, decomposers and planners
 read it from the built environment instead of keeping tables of their own. A third-party
 environment fills one in for its own world, and the default stages follow it.
+
+An environment may hold some of its phrases back for evaluation (:attr:`Vocabulary.held_out`,
+e.g. the wording only its unseen splits use). The environment returns the whole record; the
+runner hands stages that are not privileged its :meth:`Vocabulary.public` copy, which neither
+lists those phrases nor says which they were.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -57,6 +63,8 @@ class Vocabulary:
         phrases: words people use for a category, beyond its own name (``"fridge"`` for
             ``Fridge``), lower case; instruction parsers match them.
         plurals: plural forms that English rules miss (``"knife": "knives"``).
+        held_out: phrases of ``phrases`` that only privileged stages may read (the wording an
+            evaluation keeps for itself); :meth:`public` drops them, and their plurals.
     """
 
     categories: tuple[str, ...]
@@ -75,11 +83,12 @@ class Vocabulary:
     expansions: Mapping[str, tuple[Subgoal, ...]] = field(default_factory=dict)
     phrases: Mapping[str, str] = field(default_factory=dict)
     plurals: Mapping[str, str] = field(default_factory=dict)
+    held_out: frozenset[str] = frozenset()
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "categories", tuple(self.categories))
         for name in ("structural", "traversable", "pickupable", "receptacles", "movable_receptacles",
-                     "openable", "toggleable", "sliceable", "slicers", "lamps", "large"):
+                     "openable", "toggleable", "sliceable", "slicers", "lamps", "large", "held_out"):
             object.__setattr__(self, name, frozenset(getattr(self, name)))
         object.__setattr__(self, "usual_places",
                            _frozen_mapping({k: tuple(v) for k, v in self.usual_places.items()}))
@@ -89,6 +98,22 @@ class Vocabulary:
         unknown = sorted(self.named() - set(self.categories))
         if unknown:
             raise ValueError(f"vocabulary names categories it does not list: {', '.join(unknown)}")
+        stray = sorted(self.held_out - set(self.phrases))
+        if stray:
+            raise ValueError(f"vocabulary holds out phrases it does not list: {', '.join(stray)}")
+
+    def public(self) -> Vocabulary:
+        """This record as stages that are not privileged see it: without the :attr:`held_out`
+        phrases, their plural forms, or the list of which they were."""
+        if not self.held_out:
+            return self
+        hidden = self.held_out
+        return dataclasses.replace(
+            self,
+            phrases={p: c for p, c in self.phrases.items() if p not in hidden},
+            plurals={p: s for p, s in self.plurals.items() if p not in hidden and s not in hidden},
+            held_out=frozenset(),
+        )
 
     def named(self) -> set[str]:
         """Every category any field names (a subset of :attr:`categories` by construction)."""

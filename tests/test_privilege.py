@@ -56,6 +56,22 @@ def test_a_privileged_planner_gets_the_whole_record(tmp_path):
     assert all(isinstance(episode, EpisodeSpec) for where, episode in seen[1:] if where != "privileged.ground_truth_ids")
 
 
+@pytest.mark.parametrize(("planner", "name"), [("peek", "peek"), ("peek_privileged", "privileged")])
+def test_only_privileged_factories_get_the_held_out_phrases(tmp_path, planner, name):
+    peek = import_module_or_file(str(TOY / "peek_plugin.py"))
+    peek.VOCABULARIES.clear()
+    _seen(tmp_path, planner)
+    whole = import_module_or_file(str(TOY / "box_world.py")).VOCABULARY
+    got = peek.VOCABULARIES[name]
+    assert whole.held_out == {"packing case"} and "packing case" in whole.phrases
+    if planner == "peek_privileged":
+        assert got == whole
+    else:
+        assert got == whole.public() and got != whole
+        assert "packing case" not in got.phrases and "packing case" not in got.plurals and not got.held_out
+        assert got.phrases["box"] == "Crate" and got.categories == whole.categories
+
+
 def test_runs_list_their_oracle_settings(tmp_path):
     _, plain = prepare(_recipe(tmp_path, "peek"))
     _, oracle = prepare(_recipe(tmp_path, "peek_privileged"))

@@ -47,3 +47,20 @@ def test_the_record_is_frozen():
         WORKSHOP.categories = ()  # type: ignore[misc]
     with pytest.raises(TypeError):
         WORKSHOP.usual_places["Crate"] = ()  # type: ignore[index]
+
+
+def test_the_public_record_drops_the_held_out_phrases_and_says_nothing_of_them():
+    secret = dataclasses.replace(
+        WORKSHOP, phrases={"crate": "Crate", "tea chest": "Crate", "oven": "Kiln"},
+        plurals={"tea chest": "tea chests", "crate": "crates"}, held_out=frozenset({"tea chest"}),
+    )
+    public = secret.public()
+    assert dict(public.phrases) == {"crate": "Crate", "oven": "Kiln"} and dict(public.plurals) == {"crate": "crates"}
+    assert public.held_out == frozenset() and public.public() == public
+    assert dataclasses.replace(public, phrases=secret.phrases, plurals=secret.plurals, held_out=secret.held_out) == secret
+    assert WORKSHOP.public() is WORKSHOP  # nothing held out: the record itself
+
+
+def test_a_held_out_phrase_must_be_one_of_the_phrases():
+    with pytest.raises(ValueError, match="tea chest"):
+        dataclasses.replace(WORKSHOP, held_out=frozenset({"tea chest"}))

@@ -48,7 +48,7 @@ class DataCollector:
         self.run = run
         self.limits = limits
         self.config = recipe.data
-        self.vocabulary = stages.environment.vocabulary()
+        self.vocabulary = stages.environment.vocabulary().public()  # samples train models: no held-out wording
         if not callable(getattr(stages.environment, "scene_objects", None)):
             raise UserError(
                 f"environment '{recipe.environment.type}' offers no scene_objects(): the data engine needs the "

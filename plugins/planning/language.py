@@ -1,14 +1,20 @@
 """Reading instructions: object mentions and the task they describe (no model, no weights).
 
-:func:`parse` turns an instruction such as "Rinse a mug and put it in the cabinet" into a
-:class:`TaskParse` (task type, object, receptacles, lamp, sliced). Object phrases come from
-the environment's vocabulary (its phrases and plurals) plus CamelCase splits of every category;
-the longest phrase wins. What the task's tools are (the microwave of heat, the sink and faucet
-of clean) is read from the vocabulary's expansions, and lamps from its ``lamps``.
+:func:`read` turns an instruction such as "Rinse a mug and put it in the cabinet" into a
+:class:`TaskParse` (task type, object, receptacles, lamp, sliced), or an :class:`Unparsed`
+that says why it could not (an :class:`Unread` code). Object phrases come from the
+environment's public vocabulary (its phrases and plurals) plus CamelCase splits of every
+category; the longest phrase wins. What the task's tools are (the microwave of heat, the sink
+and faucet of clean) is read from the vocabulary's expansions, and lamps from its ``lamps``.
+
+The word lists hold the wording of the train splits' instructions and everyday paraphrases of
+it, nothing else: the phrasings an environment keeps for its unseen splits are not for a
+parser to know (``tests/plugins/test_reserved_phrasings.py`` checks that none is named here).
 """
 
 from __future__ import annotations
 
+import enum
 import re
 from collections.abc import Iterable
 from dataclasses import dataclass
@@ -16,15 +22,38 @@ from dataclasses import dataclass
 from step_framework.types import SUBGOAL_INTERACTIONS, SUBGOAL_VERBS, Subgoal
 from step_framework.vocabulary import Vocabulary
 
-HEAT_WORDS = ("heat", "heated", "warm", "warmed", "hot", "cook", "cooked", "microwaved", "reheat")
-COOL_WORDS = ("cool", "cooled", "cold", "chill", "chilled", "refrigerate", "refrigerated", "freeze", "frozen")
+HEAT_WORDS = ("heat", "heated", "warm", "warmed", "hot", "cook", "cooked", "reheat")
+COOL_WORDS = ("cool", "cooled", "cold", "chill", "refrigerate", "refrigerated", "freeze", "frozen")
 CLEAN_WORDS = ("clean", "cleaned", "rinse", "rinsed", "wash", "washed", "scrub", "scrubbed")
-LOOK_WORDS = ("examine", "inspect", "look at", "study", "check out", "view", "read", "light of", "under the light")
+LOOK_WORDS = ("examine", "look at", "study", "check out", "view", "read", "light of", "under the light")
+#: Words that, with a lamp named, ask for its light.
+LIGHT_WORDS = ("turn on", "switching on", "light", "lamp")
 TWO_WORDS = ("two", "both", "pair of", "2", "couple of")
-SLICE_WORDS = ("sliced", "slice of", "slices of", "piece of", "pieces of", "cut up", "chopped")
-PUT_WORDS = ("put", "place", "set", "drop", "move", "bring", "carry", "deliver", "leave", "store", "deposit", "take")
+SLICE_WORDS = ("sliced", "slice of", "slices of", "piece of", "pieces of", "chopped")
+PUT_WORDS = ("put", "place", "drop", "move", "bring", "carry", "deliver", "leave", "store", "deposit", "take")
+#: Taking verbs that, with two categories named, still mean "bring the first to the second".
+TAKE_WORDS = ("pick up",)
 WITH_WORDS = ("with", "containing", "holding", "that has", "which has", "carrying")
 
+
+class Unread(str, enum.Enum):
+    """Why the rules could not read an instruction: a code to branch on, the words are for people."""
+
+    NO_CATEGORY = "no_category"  # the text names no category of the vocabulary
+    ONLY_TOOLS = "only_tools"  # it names only the tools of its state change (the microwave of "heat")
+    NO_VERB = "no_verb"  # a step sentence with no verb the rules know
+    NO_RECEPTACLE = "no_receptacle"  # a put step that names a single category
+
+
+@dataclass(frozen=True)
+class Unparsed:
+    """An instruction (or step sentence) the rules could not read, and why."""
+
+    reason: Unread
+    text: str
+
+    def __str__(self) -> str:
+        return f"{self.reason.value}: {self.text!r}"
 
 
 @dataclass(frozen=True)
@@ -77,9 +106,13 @@ def _singular_forms(phrase: str) -> list[str]:
 
 
 class Lexicon:
-    """Phrase -> category over an environment's vocabulary, matched longest phrase first."""
+    """Phrase -> category over an environment's public vocabulary, matched longest phrase first.
+
+    It reads :meth:`Vocabulary.public` whatever it is given: held-out phrases never reach it.
+    """
 
     def __init__(self, vocabulary: Vocabulary) -> None:
+        vocabulary = vocabulary.public()
         self.vocabulary = vocabulary
         self.categories = vocabulary.categories
         known = set(self.categories)
@@ -131,23 +164,23 @@ STEP_VERBS: tuple[tuple[str, tuple[str, ...]], ...] = tuple(
 )
 
 
-def parse(instruction: str, lexicon: Lexicon) -> TaskParse | None:
-    """The task an instruction describes, or None when it names no known category."""
+def read(instruction: str, lexicon: Lexicon) -> TaskParse | Unparsed:
+    """The task an instruction describes, or why it could not be read."""
     text = normalize(instruction)
     mentions = lexicon.mentions(text)
     if not mentions:
-        return None
+        return Unparsed(Unread.NO_CATEGORY, instruction)
     sliced = _has(text, SLICE_WORDS)
     vocabulary = lexicon.vocabulary
     lamps = [m for m in mentions if m.category in vocabulary.lamps]
     # Words that only name a tool ("in the microwave", "in the sink") are not task objects.
-    if lamps and (_has(text, LOOK_WORDS) or _has(text, ("turn on", "switch on", "light", "lamp"))):
+    if lamps and (_has(text, LOOK_WORDS) or _has(text, LIGHT_WORDS)):
         others = _distinct([m for m in mentions if m.category not in vocabulary.lamps])
         if others:
             return TaskParse("look_at_obj_in_light", obj=others[0].category, lamp=lamps[0].category, sliced=sliced)
 
     modifier = None
-    if _has(text, HEAT_WORDS) or text.startswith(" microwave "):
+    if _has(text, HEAT_WORDS):
         modifier = "heat"
     elif _has(text, COOL_WORDS):
         modifier = "cool"
@@ -157,10 +190,10 @@ def parse(instruction: str, lexicon: Lexicon) -> TaskParse | None:
         tool = vocabulary.station(modifier)  # where the object goes: the microwave of heat
         objects = _distinct([m for m in mentions if m.category not in vocabulary.tools(modifier)])
         if not objects:
-            return None
+            return Unparsed(Unread.ONLY_TOOLS, instruction)
         if len(objects) > 1:
             recep: str | None = objects[-1].category
-        else:  # "clean a mug and set it in the sink": the tool is also where it ends up
+        else:  # "clean a mug and put it in the sink": the tool is also where it ends up
             recep = tool if any(m.category == tool and m.start > objects[0].start for m in mentions) else None
         task = {"heat": "pick_heat_then_place_in_recep", "cool": "pick_cool_then_place_in_recep",
                 "clean": "pick_clean_then_place_in_recep"}[modifier]
@@ -175,7 +208,7 @@ def parse(instruction: str, lexicon: Lexicon) -> TaskParse | None:
                              recep=last.category, sliced=sliced)
         return TaskParse("pick_and_place_with_movable_recep", obj=first.category, mrecep=second.category,
                          recep=last.category, sliced=sliced)
-    if len(distinct) == 2 and _has(text, PUT_WORDS + ("pick up", "grab")):
+    if len(distinct) == 2 and _has(text, PUT_WORDS + TAKE_WORDS):
         task = "pick_two_obj_and_place" if _has(text, TWO_WORDS) else "pick_and_place_simple"
         return TaskParse(task, obj=distinct[0].category, recep=distinct[1].category, sliced=sliced)
     if len(distinct) == 1:  # "pick up the apple", "open the fridge": go there and do it
@@ -188,17 +221,29 @@ def parse(instruction: str, lexicon: Lexicon) -> TaskParse | None:
     return TaskParse("objectnav", obj=distinct[0].category, sliced=sliced)
 
 
-def parse_step(sentence: str, lexicon: Lexicon) -> Subgoal | None:
-    """One step-by-step sentence ("Put the apple in the fridge.") as a primitive subgoal."""
+def parse(instruction: str, lexicon: Lexicon) -> TaskParse | None:
+    """The task an instruction describes, or None when :func:`read` cannot read it."""
+    task = read(instruction, lexicon)
+    return task if isinstance(task, TaskParse) else None
+
+
+def read_step(sentence: str, lexicon: Lexicon) -> Subgoal | Unparsed:
+    """One step-by-step sentence ("Put the apple in the fridge.") as a primitive subgoal, or why not."""
     text = normalize(sentence)
     mentions = _distinct(lexicon.mentions(text))
     if not mentions:
-        return None
+        return Unparsed(Unread.NO_CATEGORY, sentence)
     for action, verbs in STEP_VERBS:
         if _has(text, verbs):
             if action == "put":
                 if len(mentions) < 2:
-                    return None
+                    return Unparsed(Unread.NO_RECEPTACLE, sentence)
                 return Subgoal("put", mentions[0].category, mentions[1].category, sentence.strip())
             return Subgoal(action, mentions[0].category, None, sentence.strip())
-    return None
+    return Unparsed(Unread.NO_VERB, sentence)
+
+
+def parse_step(sentence: str, lexicon: Lexicon) -> Subgoal | None:
+    """One step sentence as a primitive subgoal, or None when :func:`read_step` cannot read it."""
+    subgoal = read_step(sentence, lexicon)
+    return subgoal if isinstance(subgoal, Subgoal) else None

@@ -2,8 +2,9 @@
 
 Importable without SAPIEN and free of other modules of this package: the vocabulary record
 and the instruction templates both read it. ``RESERVED_PHRASES`` are the synonyms only the
-unseen splits use in their instructions (the vocabulary still lists every phrase: a parser has
-to understand them all).
+unseen splits use in their instructions. They are the environment's secret: the vocabulary
+lists them as ``held_out``, so only privileged stages read them, and no module outside this one
+and :mod:`.instructions` names them (``tests/plugins/test_reserved_phrasings.py``).
 """
 
 from __future__ import annotations

@@ -2,7 +2,9 @@
 
 Importable without SAPIEN: segmenters, mappers and instruction parsers read it cheaply.
 ``VOCABULARY`` is what :meth:`SapienEnvironment.vocabulary` returns; the tables it is built
-from are this environment's own (other stages read the record, never these tables).
+from are this environment's own (other stages read the record, never these tables). It holds
+the reserved synonyms of :mod:`.phrases` out (``held_out``): stages that are not privileged get
+``VOCABULARY.public()``, which does not list them.
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ from dataclasses import dataclass
 from step_framework.types import Subgoal
 from step_framework.vocabulary import OBJECT, Vocabulary
 
-from .phrases import IRREGULAR_PLURALS, PARAPHRASES, PHRASES
+from .phrases import IRREGULAR_PLURALS, PARAPHRASES, PHRASES, RESERVED_PHRASES
 
 #: Structural categories (traversable: Floor and Carpet).
 STRUCTURE: tuple[str, ...] = ("Floor", "Carpet", "Wall")
@@ -209,4 +211,5 @@ VOCABULARY = Vocabulary(
     expansions=EXPANSIONS,
     phrases={**PARAPHRASES, **PHRASES},
     plurals=IRREGULAR_PLURALS,
+    held_out=RESERVED_PHRASES,  # the unseen splits' synonyms: stages that are not privileged never see them
 )

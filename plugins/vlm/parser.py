@@ -32,7 +32,7 @@ _LEAD = re.compile(r"^\s*(?:thought|thoughts|reasoning|think)\s*[:：]\s*", re.I
 _MARKER = r"(?P<marker>\bmarker\s*(?:#|no\.?|number|id)?\s*(?P<marker_id>\d{1,6}))"
 _INTERACT = (
     r"(?P<verb>\b(?:pick[\s_-]*up|put|place|open|close|toggle[\s_-]*on|toggle[\s_-]*off|"
-    r"turn[\s_-]+on|turn[\s_-]+off|switch[\s_-]+on|switch[\s_-]+off|slice|cut)\b)"
+    r"turn[\s_-]+on|turn[\s_-]+off|slice)\b)"
 )
 _BASE = (
     r"(?P<base>\b(?:look[\s_-]*up|look[\s_-]*down|tilt[\s_-]+up|tilt[\s_-]+down|"
@@ -50,12 +50,9 @@ _VERBS: dict[str, str] = {
     "close": Interaction.CLOSE.value,
     "toggleon": Interaction.TOGGLE_ON.value,
     "turnon": Interaction.TOGGLE_ON.value,
-    "switchon": Interaction.TOGGLE_ON.value,
     "toggleoff": Interaction.TOGGLE_OFF.value,
     "turnoff": Interaction.TOGGLE_OFF.value,
-    "switchoff": Interaction.TOGGLE_OFF.value,
     "slice": Interaction.SLICE.value,
-    "cut": Interaction.SLICE.value,
 }
 _WORD = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
 _STOPWORDS = frozenset({"the", "a", "an", "of", "to", "up", "object"})

@@ -40,7 +40,9 @@ VOCABULARY = Vocabulary(
     usual_places={"Crate": ("Stand", "Bench")},
     expansions={"heat": (Subgoal("navigate", "Kiln"), Subgoal("open", "Kiln"), Subgoal("put", OBJECT, "Kiln"),
                          Subgoal("close", "Kiln"))},
-    phrases={"box": "Crate", "workbench": "Bench"},
+    phrases={"box": "Crate", "workbench": "Bench", "packing case": "Crate"},
+    plurals={"packing case": "packing cases"},
+    held_out=frozenset({"packing case"}),  # wording only its evaluation may use (test_privilege.py)
 )
 
 

@@ -7,6 +7,8 @@ from step_framework.stages import StageBase
 from step_framework.types import Decision, PlannerReply
 
 SEEN: list[tuple[str, object]] = []
+#: The vocabulary each planner's factory was given, by planner name.
+VOCABULARIES: dict[str, object] = {}
 
 
 class Peek(StageBase):
@@ -16,6 +18,7 @@ class Peek(StageBase):
     def __init__(self, name: str, context) -> None:
         self.name = name
         SEEN.append((f"{name}.build", sorted(context.stages)))
+        VOCABULARIES[name] = context.vocabulary()
         try:
             context.registry.get("environment", context.stage_types["environment"])
             SEEN.append((f"{name}.can_build_environment", True))

@@ -61,10 +61,10 @@ def test_missing_instance_ids_is_a_clear_error():
 def test_categories_and_traversable_come_from_the_environment_or_params():
     class Env:
         def vocabulary(self):
-            return Vocabulary(("Rug", "Wall", "Apple"), structural={"Rug", "Wall"}, traversable={"Rug"})
+            return Vocabulary(("Mat", "Wall", "Apple"), structural={"Mat", "Wall"}, traversable={"Mat"})
 
     built = build(GtParams(), BuildContext(seed=0, stages={"environment": Env()}))
-    assert built.categories == ("Rug", "Wall", "Apple") and built.traversable_names == {"Rug"}
+    assert built.categories == ("Mat", "Wall", "Apple") and built.traversable_names == {"Mat"}
     assert build(GtParams(categories=("Floor",)), BuildContext(seed=0)).categories == ("Floor",)
     with pytest.raises(UserError, match="vocabulary"):
         build(GtParams(), BuildContext(seed=0))

@@ -1,4 +1,5 @@
-"""The rules decomposer: every template of the environment's generator, and paraphrases."""
+"""The rules decomposer: every train template of the environment's generator, paraphrases, and a
+clean failure (a reason code, no crash) on the phrasings the unseen splits keep for themselves."""
 
 from __future__ import annotations
 
@@ -7,14 +8,15 @@ import random
 import pytest
 
 from step_framework.types import Episode, EpisodeSpec, Subgoal
-from step_plugins.planning.decomposers import RulesDecomposer
-from step_plugins.planning.language import Lexicon, parse, parse_step
+from step_plugins.planning.decomposers import Decomposition, RulesDecomposer
+from step_plugins.planning.language import Lexicon, Unread, parse, parse_step, read, read_step, split_camel
 from step_plugins.planning.params import RulesParams
 from step_plugins.planning.subgoals import expand
 from step_plugins.sapien_env import instructions as I
 from step_plugins.sapien_env import vocabulary as V
 
-LEX = Lexicon(V.VOCABULARY)
+PUBLIC = V.VOCABULARY.public()  # what the runner hands the rules decomposer
+LEX = Lexicon(PUBLIC)
 
 
 def decompose(text: str) -> list[tuple[str, str | None, str | None]]:
@@ -34,22 +36,93 @@ def _slots(task: str, rng: random.Random) -> dict:
     return slots
 
 
+def _drawn(task: str, index: int, slots: dict, rng: random.Random, allow_reserved: bool) -> str:
+    """A goal sentence of template ``index``, with the generator's own phrase choices."""
+    while True:
+        text, used = I.goal_instruction(task, slots, rng, allow_reserved)
+        if used == index:
+            return text
+
+
 @pytest.mark.parametrize("task", I.TASK_TYPES)
-def test_every_template_of_every_task_type_parses(task):
+def test_every_train_template_of_every_task_type_parses(task):
     rng = random.Random(task)
-    for index, template in enumerate(I.GOAL_TEMPLATES[task]):
+    for index in I.template_choices(I.GOAL_TEMPLATES[task], allow_reserved=False):
         for _ in range(60):
             slots = _slots(task, rng)
-            # render this very template with the generator's own phrase choices
-            sub = random.Random(rng.random())
-            while True:
-                text, used = I.goal_instruction(task, slots, sub)
-                if used == index:
-                    break
+            text = _drawn(task, index, slots, random.Random(rng.random()), allow_reserved=False)
             got = parse(text, LEX)
             assert got is not None, text
             expected = (task, slots["obj"], slots.get("recep"), slots.get("mrecep"), slots.get("lamp"), slots["sliced"])
-            assert (got.task_type, got.obj, got.recep, got.mrecep, got.lamp, got.sliced) == expected, (template, text)
+            assert (got.task_type, got.obj, got.recep, got.mrecep, got.lamp, got.sliced) == expected, text
+
+
+def _attempt(text: str, steps: tuple[str, ...] = ()) -> Decomposition:
+    params = RulesParams(use_step_instructions=bool(steps))
+    return RulesDecomposer(params, LEX).attempt(Episode("e", text, step_instructions=steps))
+
+
+def _clean(outcome: Decomposition, text: str) -> None:
+    """Subgoals of the vocabulary's categories, or none and a reason code that names the text."""
+    if outcome.subgoals:
+        assert outcome.failure is None, text
+        assert all(isinstance(s, Subgoal) and s.target in V.CATEGORIES for s in outcome.subgoals), text
+    else:
+        assert outcome.failure is not None and isinstance(outcome.failure.reason, Unread), text
+        assert outcome.failure.text == text and outcome.failure.reason.value in str(outcome.failure)
+
+
+@pytest.mark.parametrize("task", I.TASK_TYPES)
+def test_reserved_goal_templates_fail_cleanly(task):
+    rng = random.Random(f"reserved:{task}")
+    reserved = [i for i, t in enumerate(I.GOAL_TEMPLATES[task]) if t in I.RESERVED_TEMPLATES]
+    for index in reserved:
+        for _ in range(60):
+            text = _drawn(task, index, _slots(task, rng), random.Random(rng.random()), allow_reserved=True)
+            _clean(_attempt(text), text)
+
+
+@pytest.mark.parametrize("action", sorted(I.STEP_TEMPLATES))
+def test_reserved_step_templates_fail_cleanly(action):
+    rng = random.Random(f"reserved:{action}")
+    for template in (t for t in I.STEP_TEMPLATES[action] if t in I.RESERVED_TEMPLATES):
+        for _ in range(20):
+            target = rng.choice(V.OBJECTS)
+            receptacle = rng.choice(V.RECEPTACLES) if action == "put" else None
+            sentence = I.render_step(template, receptacle, I.phrase(target, rng),
+                                     I.phrase(receptacle, rng) if receptacle else "")
+            got = read_step(sentence, LEX)
+            assert isinstance(got, Subgoal) or isinstance(got.reason, Unread), sentence
+            _clean(_attempt("Dance a little jig.", (sentence,)), "Dance a little jig.")  # steps fail: the goal's reason
+
+
+@pytest.mark.parametrize(
+    ("text", "reason"),
+    [("Dance a little jig.", Unread.NO_CATEGORY), ("Heat it up in the microwave.", Unread.ONLY_TOOLS)],
+)
+def test_an_unreadable_goal_says_why(text, reason):
+    outcome = _attempt(text)
+    assert outcome.subgoals == () and outcome.failure.reason is reason
+    assert read(text, LEX).reason is reason and parse(text, LEX) is None
+
+
+@pytest.mark.parametrize(
+    ("sentence", "reason"),
+    [("Frobnicate the apple.", Unread.NO_VERB), ("Put the apple.", Unread.NO_RECEPTACLE),
+     ("Walk to the doorway.", Unread.NO_CATEGORY)],
+)
+def test_an_unreadable_step_says_why(sentence, reason):
+    assert read_step(sentence, LEX).reason is reason and parse_step(sentence, LEX) is None
+    steps = ("Walk to the apple.", sentence)
+    outcome = _attempt("Find the apple.", steps)  # a step it cannot read: the goal instead
+    assert [(s.action, s.target) for s in outcome.subgoals] == [("navigate", "Apple")]
+
+
+def test_the_lexicon_knows_no_held_out_phrase():
+    assert V.VOCABULARY.held_out and not PUBLIC.held_out
+    from_names = {form for c in V.CATEGORIES for form in (split_camel(c), c.lower())}
+    for lexicon in (LEX, Lexicon(V.VOCABULARY)):  # it reads the public record whatever it is given
+        assert not (set(lexicon.table) & V.VOCABULARY.held_out) - from_names
 
 
 @pytest.mark.parametrize(
@@ -67,12 +140,12 @@ def test_every_template_of_every_task_type_parses(task):
         ("Go to the fridge", [("navigate", "Fridge", None)]),
         ("Pick up the apple.", [("navigate", "Apple", None), ("pickup", "Apple", None)]),
         ("Please open the microwave", [("navigate", "Microwave", None), ("open", "Microwave", None)]),
-        ("Switch on the desk lamp while holding the watch.", [("navigate", "Watch", None), ("pickup", "Watch", None),
+        ("Turn on the desk lamp while holding the watch.", [("navigate", "Watch", None), ("pickup", "Watch", None),
                                                               ("navigate", "DeskLamp", None),
                                                               ("toggle_on", "DeskLamp", None)]),
         ("Refrigerate a tomato, then put it on the dining table.", None),
         ("Cook a potato in the microwave and leave it on the counter.", None),
-        ("Scrub the plate at the sink and store it in the cupboard.", None),
+        ("Scrub the plate at the sink and store it in the cabinet.", None),
     ],
 )
 def test_paraphrases(text, expected):
@@ -127,12 +200,12 @@ def test_unknown_instruction_gives_no_subgoals():
 
 
 @pytest.mark.parametrize("action", sorted(I.STEP_TEMPLATES))
-def test_step_sentences_parse(action):
+def test_train_step_sentences_parse(action):
     rng = random.Random(action)
     for _ in range(40):
         target = rng.choice(V.OBJECTS)
         receptacle = rng.choice(V.RECEPTACLES) if action == "put" else None
-        sentence = I.step_instruction(action, target, receptacle, rng)
+        sentence = I.step_instruction(action, target, receptacle, rng, allow_reserved=False)
         assert parse_step(sentence, LEX) == Subgoal(action, target, receptacle, sentence), sentence
 
 
@@ -143,7 +216,7 @@ def test_expand_without_object_is_empty():
 
 
 def test_step_by_step_mode_reads_the_episode_sentences():
-    steps = ["Walk to the fridge.", "Open the refrigerator.", "Take the apple.", "Shut the fridge."]
+    steps = ["Walk to the fridge.", "Open the fridge.", "Take the apple.", "Close the fridge."]
     episode = Episode("e", "Put an apple on the counter.", step_instructions=tuple(steps))
     got = RulesDecomposer(RulesParams(use_step_instructions=True), LEX).decompose(episode)
     assert [(s.action, s.target) for s in got] == [("navigate", "Fridge"), ("open", "Fridge"), ("pickup", "Apple"),
@@ -172,7 +245,7 @@ def test_agreement_with_generated_tasks():
             task = TaskGenerator(world, rng).generate(task_type)
             if task is None:
                 continue
-            goal, _, _ = instruction_texts(task, rng)
+            goal, _, _ = instruction_texts(task, rng, allow_reserved=False)  # the train wording
             got = decompose(goal)
             truth = [tuple(s) for s in task.subgoals]
             total += 1

@@ -23,7 +23,12 @@ def test_reserved_phrasings_follow_the_rule_and_leave_a_seen_choice():
         assert synonyms(category, False)[0] == options[0]  # the canonical phrase is never reserved
     for phrase in RESERVED_PHRASES:  # a reserved phrase reaches no seen split inside a longer one
         assert not [k for k in kept if f" {phrase} " in f" {k} "], phrase
-    assert RESERVED_PHRASES <= set(PHRASES) <= set(VOCABULARY.phrases)  # a parser still learns every phrase
+    assert RESERVED_PHRASES <= set(PHRASES) <= set(VOCABULARY.phrases)
+    # the environment holds them out: stages that are not privileged get the public record without them
+    assert VOCABULARY.held_out == RESERVED_PHRASES
+    public = VOCABULARY.public()
+    assert not public.held_out and set(public.phrases) == set(VOCABULARY.phrases) - RESERVED_PHRASES
+    assert not RESERVED_PHRASES & (set(public.plurals) | set(public.plurals.values()))
 
 
 def test_seen_draws_never_use_reserved_phrasings_and_all_draws_are_unchanged():
