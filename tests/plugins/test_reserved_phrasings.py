@@ -13,6 +13,8 @@ file of the repository but those two and fails, naming file and line, for
   phrasing and are left out of this list.
 
 Identifiers are not scanned: a method named after a category's synonym is not a phrasing.
+And no stage package (``plugins/`` but the environment, the core) imports the generator's two
+modules: a stage reads wording from the public vocabulary its factory is given.
 """
 
 from __future__ import annotations
@@ -106,6 +108,28 @@ def test_no_module_outside_the_generator_names_a_reserved_phrasing():
     assert len(modules) > 100 and Path(__file__) in modules  # it scans the repository, itself included
     found = [hit for path in modules for hit in scan(path, pattern, words)]
     assert not found, "reserved phrasings named outside the instruction generator:\n" + "\n".join(found)
+
+
+def _imports(source: str) -> Iterator[tuple[int, str]]:
+    """(line, dotted name) of every module a source imports, ``from x import y`` as ``x.y`` too."""
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            yield from ((node.lineno, alias.name) for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module:
+            yield node.lineno, node.module
+            yield from ((node.lineno, f"{node.module}.{alias.name}") for alias in node.names)
+
+
+def test_no_stage_outside_the_environment_imports_its_instruction_generator():
+    """Stages read the wording through the public vocabulary, never from the generator's tables."""
+    generator = {f"step_plugins.sapien_env.{Path(path).stem}" for path in ALLOWED}
+    stages = [p for p in [*(ROOT / "plugins").rglob("*.py"), *(ROOT / "step_framework").rglob("*.py")]
+              if (ROOT / "plugins" / "sapien_env") not in p.parents]
+    found = [f"{p.relative_to(ROOT)}:{line}: imports {name}" for p in stages
+             for line, name in _imports(p.read_text(encoding="utf-8")) if name in generator]
+    assert not found, "\n".join(found)
+    assert ("step_plugins.sapien_env.phrases" in generator
+            and any(name in generator for _, name in _imports("from step_plugins.sapien_env import phrases\n")))
 
 
 def test_the_secret_is_not_empty():
