@@ -38,6 +38,7 @@ from .stages import (
     Planner,
     Segmenter,
     TaskDecomposer,
+    public_info_keys,
 )
 from .types import (
     Action,
@@ -138,7 +139,8 @@ def _count_failure(r: EpisodeResult, code: FailureCode) -> None:
 
 def perceive(stages: Stages, observation: Observation, checks: StageChecks | None = None) -> _Perception:
     """Segment and map one observation; stages that are not privileged see it without its ground truth."""
-    public = observation.without_ground_truth()  # instance ids only for privileged stages (gt, expert)
+    # instance ids and undeclared info keys only for privileged stages (gt, expert)
+    public = observation.without_ground_truth(public_info_keys(stages.environment))
     call = (checks or StageChecks(stages.names)).call
 
     def seen(kind: str) -> Observation:
@@ -273,6 +275,8 @@ class EpisodeRunner:
             result.success = bool(status.success) and result.error is None
             result.conditions_met = int(status.conditions_met)
             result.conditions_total = int(status.conditions_total)
+            for key, value in status.extra.items():  # the environment's facts never replace the loop's
+                result.extra.setdefault(key, value)
         except StageContractError:
             raise
         except Exception:

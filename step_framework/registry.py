@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import difflib
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
 from typing import Any
 
 import pydantic
@@ -44,6 +45,9 @@ class StageSpec:
         oracle: the oracle setting the stage is (``"segmentation"`` for ground-truth
             perception, ``"goal"`` for ground-truth subgoals), or a function of its params;
             runs list the oracle settings they used next to their numbers.
+        reads: the other stage kinds whose params the factory reads in
+            ``context.stage_params`` (the ``vlm`` decomposer shares its planner's model); never
+            ``environment`` unless privileged (its params rebuild the split).
     """
 
     kind: str
@@ -54,6 +58,7 @@ class StageSpec:
     summary: str = ""
     privileged: bool = False
     oracle: OracleLabel = None
+    reads: tuple[str, ...] = ()
 
     def oracle_label(self, params: pydantic.BaseModel) -> str | None:
         """The oracle setting these params make of the stage (None: no ground truth)."""
@@ -93,12 +98,22 @@ class StageRegistry:
         summary: str = "",
         privileged: bool = False,
         oracle: OracleLabel = None,
+        reads: tuple[str, ...] = (),
     ) -> None:
         """Register a stage; a second stage with the same kind and name is an error.
 
         ``privileged`` stages receive the ground truth of each episode; ``oracle`` labels the
-        ground truth a stage stands in for (see :class:`StageSpec`)."""
-        self.kinds.get(kind, where=f"plugin {self.current_plugin} registers {kind} '{name}': ")
+        ground truth a stage stands in for; ``reads`` names the kinds whose params the factory
+        reads (see :class:`StageSpec`)."""
+        where = f"plugin {self.current_plugin} registers {kind} '{name}': "
+        self.kinds.get(kind, where=where)
+        for other in reads:
+            self.kinds.get(other, where=where + "reads: ")
+        if "environment" in reads and not privileged:
+            raise UserError(
+                f"{where}only privileged stages may read the environment's params (they rebuild the split)",
+                hint="read what the agent may know in context.environment_settings, or register it privileged=True",
+            )
         if not (isinstance(params, type) and issubclass(params, pydantic.BaseModel)):
             raise UserError(
                 f"plugin {self.current_plugin}: {kind} '{name}' params must be a pydantic "
@@ -112,21 +127,13 @@ class StageRegistry:
                 f"{self.current_plugin}",
                 hint="uninstall one of the two packages, or rename one stage",
             )
-        self._specs[key] = StageSpec(kind, name, factory, params, self.current_plugin, summary, privileged, oracle)
+        self._specs[key] = StageSpec(
+            kind, name, factory, params, self.current_plugin, summary, privileged, oracle, tuple(reads)
+        )
 
     def get(self, kind: str, name: str, where: str = "") -> StageSpec:
         """The stage ``name`` of ``kind``; an unknown name raises a :class:`UserError`."""
-        spec = self._specs.get((kind, name))
-        if spec is not None:
-            return spec
-        available = self.names(kind)
-        close = difflib.get_close_matches(name, available, n=1)
-        hint = f"did you mean '{close[0]}'?" if close else "install the plugin that provides it"
-        raise UserError(
-            f"{where}unknown {kind} '{name}' (stage not installed); "
-            f"available: {', '.join(available) or 'none'}",
-            hint=hint + " (`step-run plugins` lists every installed stage)",
-        )
+        return _lookup(self._specs, kind, name, where)
 
     def names(self, kind: str) -> list[str]:
         return sorted(name for (k, name) in self._specs if k == kind)
@@ -139,17 +146,39 @@ class StageRegistry:
         return len(self._specs)
 
 
+def _lookup(specs: Mapping[tuple[str, str], StageSpec], kind: str, name: str, where: str) -> StageSpec:
+    """``specs[(kind, name)]``; an unknown name raises a :class:`UserError` listing the others."""
+    spec = specs.get((kind, name))
+    if spec is not None:
+        return spec
+    available = sorted(n for (k, n) in specs if k == kind)
+    close = difflib.get_close_matches(name, available, n=1)
+    hint = f"did you mean '{close[0]}'?" if close else "install the plugin that provides it"
+    raise UserError(
+        f"{where}unknown {kind} '{name}' (stage not installed); "
+        f"available: {', '.join(available) or 'none'}",
+        hint=hint + " (`step-run plugins` lists every installed stage)",
+    )
+
+
 class PublicCatalogue:
     """The registry as a factory that is not privileged sees it: every stage but the
-    environments, which hold the ground truth (building one would hand it over)."""
+    environments, which hold the ground truth (building one would hand it over), and the
+    privileged stages. It keeps a copy of those specs and nothing that leads back to the
+    registry, so no attribute of it reaches an environment."""
+
+    __slots__ = ("_specs", "_privileged")
 
     def __init__(self, registry: StageRegistry) -> None:
-        self._registry = registry
+        public = {(s.kind, s.name): s for s in registry if s.kind != "environment" and not s.privileged}
+        self._specs: Mapping[tuple[str, str], StageSpec] = MappingProxyType(public)
+        self._privileged = frozenset((s.kind, s.name) for s in registry if s.privileged)
 
     def get(self, kind: str, name: str, where: str = "") -> StageSpec:
-        if kind == "environment":
+        if kind == "environment" or (kind, name) in self._privileged:
+            what = "an environment" if kind == "environment" else f"the privileged {kind} '{name}'"
             raise UserError(
-                f"{where}only privileged stages may build an environment",
+                f"{where}only privileged stages may build {what}",
                 hint="register the stage with privileged=True if it needs the ground truth",
             )
-        return self._registry.get(kind, name, where)
+        return _lookup(self._specs, kind, name, where)

@@ -33,9 +33,9 @@ from .run_folder import LOG_FILE, RunFolder, provenance
 from .progress import Progress
 from .run_info import RunInfo
 from .seeding import seed_everything
-from .stages import STAGE_KINDS, STAGE_PROTOCOLS, BuildContext, protocol_methods
+from .stages import STAGE_KINDS, STAGE_PROTOCOLS, BuildContext, environment_settings, protocol_methods
 from .threads import thread_budget
-from .types import EpisodeResult, EpisodeSpec
+from .types import EpisodeResult, EpisodeSpec, public_seed
 
 log = logging.getLogger("step_framework.run")
 
@@ -76,12 +76,13 @@ def build_environment(recipe: Recipe, plugins: Plugins) -> Any:
 def _build(recipe: Recipe, plugins: Plugins, kinds: Sequence[str]) -> dict[str, Any]:
     configs = {kind: recipe.stage(kind) for kind in STAGE_KINDS}
     specs = {kind: plugins.stages.get(kind, config.type) for kind, config in configs.items() if config is not None}
+    params = {kind: spec.params.model_validate(configs[kind].params) for kind, spec in specs.items()}
     context = BuildContext(
         seed=recipe.seed,
         recipe_name=recipe.name,
         registry=plugins.stages,
         stage_types={kind: config.type if config else None for kind, config in configs.items()},
-        stage_params={kind: spec.params.model_validate(configs[kind].params) for kind, spec in specs.items()},
+        stage_params=params,
         threads=thread_budget(recipe.run.threads, recipe.run.workers),
     )
     public = PublicCatalogue(plugins.stages)
@@ -89,9 +90,13 @@ def _build(recipe: Recipe, plugins: Plugins, kinds: Sequence[str]) -> dict[str, 
         if kind not in specs or kind not in kinds:
             continue
         spec = specs[kind]
-        # the environment holds the ground truth: only privileged factories get the built stages
-        seen = context if spec.privileged else dataclasses.replace(context, stages={}, registry=public)
-        stage = spec.build(context.stage_params[kind], seen)
+        # the environment holds the ground truth (and its params rebuild the split): only privileged
+        # factories get the built stages, the whole registry and every stage's params
+        readable = {k: p for k, p in params.items() if k == kind or (k in spec.reads and k != "environment")}
+        seen = context if spec.privileged else dataclasses.replace(
+            context, stages={}, registry=public, stage_params=readable,
+            environment_settings=dict(context.environment_settings))
+        stage = spec.build(params[kind], seen)
         missing = [m for m in protocol_methods(kind) if not callable(getattr(stage, m, None))]
         if missing:
             raise UserError(
@@ -104,6 +109,7 @@ def _build(recipe: Recipe, plugins: Plugins, kinds: Sequence[str]) -> dict[str, 
         context.stages[kind] = stage
         if kind == "environment":
             context.environment_vocabulary = stage.vocabulary()
+            context.environment_settings = environment_settings(stage)
     return context.stages
 
 
@@ -120,7 +126,9 @@ def _limits(recipe: Recipe) -> Limits:
 
 
 def _episode_seed(recipe: Recipe, episode: EpisodeSpec) -> int:
-    return (recipe.seed * 1_000_003 + episode.seed) % 2**31
+    """The global generators' seed of an episode: from the recipe's seed and the episode's public
+    seed (never the environment's, which may lead to the scene)."""
+    return (recipe.seed * 1_000_003 + public_seed(episode.episode_id)) % 2**31
 
 
 # --------------------------------------------------------------------------- workers

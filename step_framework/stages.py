@@ -67,21 +67,27 @@ class BuildContext:
     """What a stage factory may use besides its params.
 
     The runner fills every field before the first factory runs, except ``stages``, which
-    grows as stages are built, and ``environment_vocabulary``, set once the environment is. A factory that needs another stage's settings reads
-    ``stage_params`` (available for every kind, whatever the build order), and one that
-    builds a stage inside itself (a wrapper) looks it up in ``registry``. Only privileged
-    factories (an expert) see the built stages: the environment holds the ground truth, so
-    every other factory gets ``stages`` empty and reads the household facts through
-    :meth:`vocabulary`.
+    grows as stages are built, and ``environment_vocabulary`` and ``environment_settings``,
+    set once the environment is. A factory that builds a stage inside itself (a wrapper)
+    looks it up in ``registry``. Only privileged factories (an expert) see the built stages,
+    the environment's params and the whole registry: the environment holds the ground truth
+    (its params rebuild the split), so every other factory gets ``stages`` empty, a registry
+    without environments or privileged stages, and ``stage_params`` holding its own params
+    and those of the kinds its registration ``reads`` (a decomposer sharing its planner's
+    model); it reads the household facts through :meth:`vocabulary` and the agent's body
+    (rotation step, …) in ``environment_settings``.
 
     Attributes:
         seed: the recipe's seed.
         recipe_name: the recipe's ``name``.
-        registry: every registered stage, to build nested stages with.
+        registry: the registered stages, to build nested stages with.
         stage_types: the registered name the recipe gives each stage kind (None when off).
-        stage_params: the validated params of each stage kind the recipe turns on.
+        stage_params: validated params by stage kind: this factory's own and those it
+            ``reads`` (every kind the recipe turns on, for privileged factories).
         stages: the stages built so far, by kind (privileged factories only).
         environment_vocabulary: the built environment's :meth:`Environment.vocabulary`.
+        environment_settings: the built environment's public settings
+            (:func:`environment_settings`), e.g. ``{"rotate_step_deg": 30.0}``.
         threads: CPU threads this worker's native thread pools may use
             (:func:`step_framework.threads.thread_budget`); a factory caps the pools it owns.
     """
@@ -93,6 +99,7 @@ class BuildContext:
     stage_params: dict[str, BaseModel] = field(default_factory=dict)
     stages: dict[str, Any] = field(default_factory=dict)
     environment_vocabulary: Vocabulary | None = None
+    environment_settings: dict[str, Any] = field(default_factory=dict)
     threads: int | None = None
 
     def vocabulary(self) -> Vocabulary | None:
@@ -147,7 +154,11 @@ class Environment(Protocol):
         Optional capabilities (not part of the protocol, found with ``getattr``): an environment
         whose episodes the STEP-CoT data engine distils also offers ``scene_objects()`` (a list
         of :class:`~step_framework.types.SceneObject`, the ground truth of the current scene),
-        and a privileged ``expert`` planner drives its expert trajectories."""
+        and a privileged ``expert`` planner drives its expert trajectories. What stages that
+        are not privileged may read of it: ``public_info_keys()``, the keys of
+        ``Observation.info`` they see (none when absent; :func:`public_info_keys`), and
+        ``public_settings()``, facts about the agent any stage may know, such as
+        ``rotate_step_deg`` (:func:`environment_settings`)."""
 
 
 @runtime_checkable
@@ -205,6 +216,20 @@ class LocalPlanner(Protocol):
     def plan(
         self, semantic_map: SemanticMap, goal: NavigationGoal, observation: Observation
     ) -> LocalPlan: ...
+
+
+def public_info_keys(environment: Any) -> frozenset[str]:
+    """The keys of ``Observation.info`` that ``environment`` lets every stage read: its
+    ``public_info_keys()``, or none when it declares none."""
+    declared = getattr(environment, "public_info_keys", None)
+    return frozenset(declared()) if callable(declared) else frozenset()
+
+
+def environment_settings(environment: Any) -> dict[str, Any]:
+    """What ``environment`` lets every factory know about the agent: its ``public_settings()``,
+    or nothing when it declares none."""
+    declared = getattr(environment, "public_settings", None)
+    return dict(declared()) if callable(declared) else {}
 
 
 #: The protocol each stage kind must satisfy.

@@ -12,7 +12,9 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import hashlib
 import warnings
+from collections.abc import Collection
 from dataclasses import InitVar, dataclass, field
 from typing import Any, Literal, TypeVar
 
@@ -194,7 +196,9 @@ class Observation:
             ('' if none); never parsed by stages.
         camera_pitch_deg: downward pitch of the camera (positive looks down).
         step: number of low-level actions taken so far in the episode.
-        info: environment-specific extras (never required by other stages).
+        info: environment-specific extras (never required by other stages); a stage that is
+            not privileged sees only the keys its environment declares public
+            (:func:`~step_framework.stages.public_info_keys`).
     """
 
     rgb: np.ndarray
@@ -213,10 +217,12 @@ class Observation:
     step: int = 0
     info: dict[str, Any] = field(default_factory=dict)
 
-    def without_ground_truth(self) -> Observation:
+    def without_ground_truth(self, public_info: Collection[str] = ()) -> Observation:
         """The observation as a stage that is not privileged sees it: no simulator instance ids,
-        no instance categories, no held-object id (what is held, ``held_object``, stays)."""
-        return dataclasses.replace(self, instance_ids=None, instance_categories={}, held_object_id=None)
+        no instance categories, no held-object id (what is held, ``held_object``, stays), and of
+        ``info`` only the keys in ``public_info`` (those the environment declares public)."""
+        info = {key: value for key, value in self.info.items() if key in public_info}
+        return dataclasses.replace(self, instance_ids=None, instance_categories={}, held_object_id=None, info=info)
 
     @property
     def height(self) -> int:
@@ -417,6 +423,18 @@ SUBGOAL_VERBS: tuple[tuple[str, tuple[str, ...]], ...] = (
 )
 
 
+def opaque_id(kind: str, value: str) -> str:
+    """``kind`` + a hash of ``value``: an id that names a thing without saying how it was made."""
+    return f"{kind}-{hashlib.sha256(f'step:{kind}:{value}'.encode()).hexdigest()[:16]}"
+
+
+def public_seed(episode_id: str) -> int:
+    """The per-episode seed stages get: a hash of the (public) episode id, in [0, 2**31).
+
+    It reveals nothing the id does not, so no stage can regenerate a scene from it."""
+    return int.from_bytes(hashlib.sha256(f"step:seed:{episode_id}".encode()).digest()[:8], "big") % 2**31
+
+
 @dataclass(frozen=True)
 class Episode(Record):
     """What every stage may know about an episode: the task as a person would hand it over.
@@ -425,8 +443,10 @@ class Episode(Record):
         episode_id: unique within the split; results are keyed by it.
         instruction: the natural-language goal.
         step_instructions: the step-by-step form, where the benchmark provides one.
-        seed: deterministic per-episode seed for every stage's randomness.
-        scene_id: which scene the episode plays in (seen and unseen scenes differ).
+        seed: deterministic per-episode seed for every stage's randomness
+            (:func:`public_seed` of the id: no generator seed of the scene).
+        scene_id: which scene the episode plays in, as an opaque id (:func:`opaque_id` of the
+            environment's own): equal for episodes of one scene, seen and unseen scenes differ.
     """
 
     episode_id: str
@@ -445,7 +465,11 @@ class EpisodeSpec(Record):
     :class:`Episode` with no field that leads to the ground truth.
 
     Attributes:
-        episode_id, instruction, step_instructions, seed, scene_id: as in :class:`Episode`.
+        episode_id, instruction, step_instructions: as in :class:`Episode`.
+        seed: ground truth: the environment's seed of the episode (it may lead to the scene);
+            stages get :func:`public_seed` instead.
+        scene_id: ground truth: the environment's name of the scene (it may be a generator
+            seed); stages get its :func:`opaque_id`.
         task_type: ground truth: e.g. ``pick_and_place_simple`` or ``objectnav``.
         subgoals: ground truth: the decomposition (the paper's Oracle Goal setting).
         expert_length: ground truth: L*, the expert's action count (path-length weighting).
@@ -467,8 +491,9 @@ class EpisodeSpec(Record):
     scene_id: str = ""
 
     def public(self) -> Episode:
-        """The part every stage may read."""
-        return Episode(self.episode_id, self.instruction, self.step_instructions, self.seed, self.scene_id)
+        """The part every stage may read: the ids made opaque, the seed derived from the id."""
+        scene = opaque_id("scene", self.scene_id) if self.scene_id else ""
+        return Episode(self.episode_id, self.instruction, self.step_instructions, public_seed(self.episode_id), scene)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> EpisodeSpec:
@@ -497,11 +522,15 @@ class SceneObject(Record):
 
 @dataclass(frozen=True)
 class GoalStatus(Record):
-    """How far the episode's goal conditions are met right now."""
+    """How far the episode's goal conditions are met right now.
+
+    ``extra`` holds what the environment reports about the goal for the result (the loop copies
+    the final status's into ``EpisodeResult.extra``), e.g. ObjectNav's ``target_room``."""
 
     conditions_met: int
     conditions_total: int
     success: bool
+    extra: dict[str, Any] = field(default_factory=dict, hash=False)
 
     @property
     def fraction(self) -> float:

@@ -1,4 +1,5 @@
-"""Ground truth reaches only stages registered as privileged; runs name the oracle settings they use."""
+"""Ground truth reaches only stages registered as privileged, through no side door; runs name the oracle
+settings they use."""
 
 from __future__ import annotations
 
@@ -8,9 +9,12 @@ from pathlib import Path
 import pytest
 import yaml
 
+from step_framework.errors import UserError
 from step_framework.importing import import_module_or_file
+from step_framework.plugins import load_plugins
+from step_framework.registry import PublicCatalogue, StageRegistry
 from step_framework.runner import prepare, run_file
-from step_framework.types import Episode, EpisodeSpec
+from step_framework.types import Episode, EpisodeSpec, public_seed
 
 TOY = Path(__file__).parent / "toy"
 GROUND_TRUTH = ("task_type", "subgoals", "expert_length", "shortest_path_m", "info")
@@ -71,3 +75,66 @@ def test_the_default_recipes_name_their_oracles():
     assert prepare(root / "oracle-goal.yaml")[1].recipe.oracle == ["segmentation", "goal"]
     assert prepare(root / "noisy-seg.yaml")[1].recipe.oracle == ["segmentation (noisy)"]
     assert prepare(root / "expert.yaml")[1].recipe.oracle == ["expert"]
+
+
+# --------------------------------------------------------------------------- the side doors
+
+VAULT = TOY / "vault_plugin.py"
+
+
+def _burgle(tmp_path: Path, layout_seed: int = 17, decomposer: str | None = None) -> dict[str, object]:
+    """Run the burglar in the vault made from ``layout_seed``; what it reached."""
+    recipe = {"name": "heist", "plugins": [str(VAULT)], "planner": {"type": "burglar"},
+              "environment": {"type": "vault", "params": {"layout_seed": layout_seed}},
+              "task_decomposer": {"type": decomposer} if decomposer else None,
+              "run": {"out_dir": str(tmp_path / f"heist-{layout_seed}-{decomposer}")}}
+    path = tmp_path / "heist.yaml"
+    path.write_text(yaml.safe_dump(recipe))
+    vault = import_module_or_file(str(VAULT))
+    vault.LOOT.clear()
+    outcome = run_file(path, show_progress=False)
+    return {**vault.LOOT, "results": [json.loads(line) for line in (outcome.run_dir / "results.jsonl").read_text().splitlines()]}
+
+
+def test_a_factory_sees_its_own_params_and_those_it_declares_never_the_environments(tmp_path):
+    loot = _burgle(tmp_path, decomposer="accomplice")
+    assert loot["stage_params"] == ["planner"]
+    assert loot["accomplice_params"] == ["planner", "task_decomposer"]  # it declared reads=("planner",)
+    assert loot["settings"] == {"rotate_step_deg": 30.0}  # what the environment makes public instead
+    registry = StageRegistry()
+    with pytest.raises(UserError, match="only privileged stages may read the environment's params"):
+        registry.add("planner", "fence", lambda p, c: None, reads=("environment",))
+    registry.add("planner", "oracle_fence", lambda p, c: None, reads=("environment",), privileged=True)
+
+
+def test_the_public_catalogue_reaches_no_environment_by_any_attribute(tmp_path):
+    loot = _burgle(tmp_path)
+    assert "only privileged stages may build an environment" in loot["built_environment"]
+    assert loot["secrets"] == []  # nothing reachable from its context: no registry, spec or params of the vault
+    plugins = load_plugins([str(VAULT), str(TOY / "peek_plugin.py")])
+    catalogue = PublicCatalogue(plugins.stages)
+    assert not hasattr(catalogue, "__dict__")
+    vault = import_module_or_file(str(VAULT))
+    assert vault._secrets(vault.reachable(catalogue)) == []
+    assert vault._secrets(vault.reachable(plugins.stages)) != []  # the walk does find them in the full registry
+    with pytest.raises(UserError, match="only privileged stages may build the privileged planner 'peek_privileged'"):
+        catalogue.get("planner", "peek_privileged")
+    assert catalogue.get("planner", "burglar").name == "burglar"
+
+
+def test_the_public_episode_carries_no_generator_seed(tmp_path):
+    first, second = _burgle(tmp_path, 17), _burgle(tmp_path, 18)
+    spec = EpisodeSpec("vault-0", "objectnav", "Find the gold.", seed=17 * 1_000_003, scene_id="layout-17")
+    kind, seed, scene = first["episode"]
+    assert kind == "Episode" and first["episode_secrets"] == []
+    assert seed == public_seed("vault-0") != spec.seed  # from the public id alone
+    assert "layout" not in scene and not scene.endswith("17") and scene == spec.public().scene_id
+    assert second["episode"][2] != scene  # it still tells scenes apart
+    # nothing the stage sees, its seed and the global generators included, depends on the layout seed
+    assert (second["episode"][1], second["draws"]) == (seed, first["draws"])
+
+
+def test_observation_info_reaches_a_stage_only_as_the_keys_the_environment_declares(tmp_path):
+    loot = _burgle(tmp_path)
+    assert loot["info"] == ["light"]  # not gold_at
+    assert loot["results"][0]["extra"]["target_room"] == "Strongroom"  # the environment's goal facts are kept

@@ -384,6 +384,6 @@ class FmmLocalPlanner(StageBase):
 
 
 def build(params: FmmParams, context: BuildContext) -> FmmLocalPlanner:
-    """Factory registered as local_planner ``fmm``; the rotation step defaults to the environment's."""
-    env_params = context.stage_params.get("environment")
-    return FmmLocalPlanner(params, float(getattr(env_params, "rotate_step_deg", 90.0) or 90.0))
+    """Factory registered as local_planner ``fmm``; the rotation step defaults to the one the
+    environment makes public (``context.environment_settings``), else 90°."""
+    return FmmLocalPlanner(params, float(context.environment_settings.get("rotate_step_deg") or 90.0))

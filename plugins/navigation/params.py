@@ -32,8 +32,8 @@ class FmmParams(BaseModel):
         None,
         gt=0,
         le=180,
-        description="Angle of one RotateLeft/RotateRight in degrees; None = the environment's "
-        "rotate_step_deg when it has one, else 90.",
+        description="Angle of one RotateLeft/RotateRight in degrees; None = the rotate_step_deg "
+        "the environment makes public when it does, else 90.",
     )
     collision_width_m: float = Field(
         0.4, gt=0, description="Width of the strip blocked in front of the agent after a failed move."

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
+from typing import Any
 
 import numpy as np
 
@@ -22,12 +23,17 @@ from .topdown import occupancy, render
 from .vocabulary import VOCABULARY
 from .world import ActionResult, AgentState
 
+#: The keys of ``Observation.info`` every stage may read (all of them today: the episode's id).
+PUBLIC_INFO_KEYS: frozenset[str] = frozenset({"episode_id"})
+
 
 class SapienEnvironment:
     """Procedural SAPIEN apartments with ALFRED-style tasks and ObjectNav.
 
-    Besides the Environment protocol it offers privileged helpers: :meth:`expert_next_action`
-    (the expert planner's backend), :meth:`ground_truth_occupancy` and :meth:`top_down_image`.
+    Besides the Environment protocol it declares what every stage may know
+    (:meth:`public_info_keys`, :meth:`public_settings`) and offers privileged helpers:
+    :meth:`expert_next_action` (the expert planner's backend), :meth:`target_room`,
+    :meth:`ground_truth_occupancy` and :meth:`top_down_image`.
     """
 
     def __init__(self, params: SapienEnvParams) -> None:
@@ -83,18 +89,37 @@ class SapienEnvironment:
     def goal_status(self, stopped: bool) -> GoalStatus:
         """ObjectNav's condition needs ``stopped`` (stop within 1 m of a target visible in the
         current frame); ALFRED task types count their conditions as they stand, however the
-        episode ended."""
+        episode ended. An ObjectNav status names its target's room type in ``extra`` (Tab. 5)."""
         sim, episode = self._require(), self.episode
         assert episode is not None
         met, total = goal_conditions(sim.world, episode.task_type, episode.info["task"]["slots"], stopped=stopped)
-        return GoalStatus(met, total, met == total)
+        extra = {"target_room": self.target_room()} if episode.task_type == "objectnav" else {}
+        return GoalStatus(met, total, met == total, extra)
 
     def close(self) -> None:
         if self.sim is not None:
             self.sim.close()
             self.sim = None
 
+    # -- what every stage may know --------------------------------------------------------
+
+    def public_info_keys(self) -> frozenset[str]:
+        """The keys of ``Observation.info`` that stages which are not privileged see."""
+        return PUBLIC_INFO_KEYS
+
+    def public_settings(self) -> dict[str, Any]:
+        """What any stage may know about the agent's body: the angle of one rotation."""
+        return {"rotate_step_deg": self.config.rotate_step_deg}
+
     # -- privileged helpers -------------------------------------------------------------
+
+    def target_room(self) -> str:
+        """The room type of the instance the current episode's first subgoal acts on (ObjectNav:
+        its target; ``docs/results.md``, Tab. 5)."""
+        sim, episode = self._require(), self.episode
+        assert episode is not None
+        target = sim.layout.instances[episode.info["task"]["subgoal_ids"][0]]
+        return sim.layout.rooms[target.room].kind
 
     def expert_next_action(self) -> Action | None:
         """The expert's next action from the current state (None when it is done).

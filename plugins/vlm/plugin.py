@@ -35,6 +35,7 @@ def step_register_stages(registry: StageRegistry) -> None:
         "step_plugins.vlm.decomposer:make_vlm_decomposer",
         params=VLMDecomposerParams,
         summary="the planner's model breaks the instruction into primitive subgoals",
+        reads=("planner",),  # backend=planner shares the planner's model: it reads the planner's params
     )
     registry.add(
         "segmenter",

@@ -57,6 +57,10 @@ class GridWorld(StageBase):
     def vocabulary(self) -> Vocabulary:
         return Vocabulary(("Floor", "Wall", "Goal"), structural={"Floor", "Wall"}, traversable={"Floor"})
 
+    def public_info_keys(self) -> frozenset[str]:
+        """Every stage may read the agent's cell and the goal's (the instruction names it)."""
+        return frozenset({"cell", "goal"})
+
     def episodes(self) -> list[EpisodeSpec]:
         rng = np.random.default_rng(self.seed)
         out = []

@@ -8,8 +8,9 @@ import numpy as np
 import pydantic
 import pytest
 
+from step_framework.stages import BuildContext
 from step_framework.types import EpisodeSpec, NavigationGoal, Observation, Pose2D, SemanticMap
-from step_plugins.navigation.fmm import FmmLocalPlanner
+from step_plugins.navigation.fmm import FmmLocalPlanner, build
 from step_plugins.navigation.params import FmmParams
 
 RES = 0.05
@@ -237,3 +238,10 @@ def test_category_goal_on_furniture_is_reached_from_beside_it():
     world = GridWorld(obstacle, Pose2D(1.0, 1.0, 0.0))
     plan, _ = drive(fresh(), world, obstacle, NavigationGoal(category="Apple"), {"DiningTable": table, "Apple": apple})
     assert plan.status == "reached"
+
+
+def test_the_rotation_step_comes_from_the_environments_public_settings_unless_set():
+    assert build(FmmParams(), BuildContext(seed=0, environment_settings={"rotate_step_deg": 30.0})).rotation_step_deg == 30.0
+    assert build(FmmParams(), BuildContext(seed=0)).rotation_step_deg == 90.0
+    assert build(FmmParams(rotation_step_deg=45.0),
+                 BuildContext(seed=0, environment_settings={"rotate_step_deg": 30.0})).rotation_step_deg == 45.0

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from step_framework.stages import Environment
+from step_framework.stages import Environment, public_info_keys
 from step_framework.types import Action, FailureCode
 from step_plugins.sapien_env import layout
 from step_plugins.sapien_env.environment import SapienEnvironment
@@ -133,3 +133,13 @@ def test_foreign_episodes_are_refused_with_a_clear_message(env):
 
     with pytest.raises(ValueError, match="not made by the sapien environment"):
         env.reset(EpisodeSpec("x", "objectnav", "Find the sofa."))
+
+
+def test_stages_see_only_what_the_environment_declares_public(env, episodes):
+    obs = env.reset(episodes[0])
+    assert obs.without_ground_truth(public_info_keys(env)).info == {"episode_id": episodes[0].episode_id}
+    assert env.public_settings() == {"rotate_step_deg": 90.0}
+    for spec in episodes:  # the public episode names no generator seed
+        public, seeds = spec.public(), (spec.info["layout_seed"], spec.info["object_seed"], spec.seed)
+        assert public.seed not in seeds and not any(str(seed) in public.scene_id for seed in seeds[:2])
+        assert public.scene_id.startswith("scene-") and spec.scene_id == f"layout-{spec.info['layout_seed']}"

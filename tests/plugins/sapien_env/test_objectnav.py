@@ -8,9 +8,11 @@ from step_framework.loop import EpisodeRunner, Limits, Stages
 from step_framework.metrics import summarize
 from step_framework.plugins import load_plugins
 from step_framework.recipe import Recipe
+from step_framework.report.tables import ROOM_ORDER
 from step_framework.run_info import RunInfo
 from step_framework.stages import StageBase
 from step_framework.types import Decision, PlannerReply
+from step_plugins.sapien_env import layout
 from step_plugins.sapien_env.environment import SapienEnvironment
 from step_plugins.sapien_env.expert_planner import ExpertPlanner
 from step_plugins.sapien_env.params import SapienEnvParams
@@ -111,3 +113,16 @@ def test_no_successful_path_is_shorter_than_the_shortest_path(nav_env, nav_episo
 
 def test_spl_is_reported_for_objectnav_only(env, episodes):
     assert {e.task_type for e in episodes if e.shortest_path_m is not None} == {"objectnav"}
+
+
+def test_each_result_names_its_targets_room(nav_env, nav_episodes, hook, tmp_path, env, episodes):
+    results = _run(nav_env, ExpertPlanner(nav_env), nav_episodes, hook, tmp_path)
+    for episode, result in zip(nav_episodes, results):
+        info = episode.info
+        scene = layout.generate(info["layout_seed"], info["n_rooms"], info["object_seed"])  # rebuilt apart
+        target = scene.instances[info["task"]["subgoal_ids"][0]]
+        assert target.category == info["task"]["slots"]["obj"]
+        assert result.extra["target_room"] == scene.rooms[target.room].kind
+    assert {r.extra["target_room"] for r in results} <= set(ROOM_ORDER)  # the names step-report orders
+    env.reset(next(e for e in episodes if e.task_type != "objectnav"))
+    assert env.goal_status(stopped=True).extra == {}  # ALFRED types have no target room
