@@ -1,15 +1,19 @@
-"""ObjectNav's evaluation: success needs the planner's stop; SPL's shortest path bounds every success."""
+"""ObjectNav's evaluation: success needs the planner's stop; SPL's shortest path bounds every success;
+each result names its target's room, and step-report breaks SR down by it (Tab. 5)."""
 
 from __future__ import annotations
 
 import pytest
+import yaml
 
 from step_framework.loop import EpisodeRunner, Limits, Stages
 from step_framework.metrics import summarize
 from step_framework.plugins import load_plugins
 from step_framework.recipe import Recipe
+from step_framework.report import group_runs, load_runs, tab5
 from step_framework.report.tables import ROOM_ORDER
 from step_framework.run_info import RunInfo
+from step_framework.runner import run_file
 from step_framework.stages import StageBase
 from step_framework.types import Decision, PlannerReply
 from step_plugins.sapien_env import layout
@@ -126,3 +130,17 @@ def test_each_result_names_its_targets_room(nav_env, nav_episodes, hook, tmp_pat
     assert {r.extra["target_room"] for r in results} <= set(ROOM_ORDER)  # the names step-report orders
     env.reset(next(e for e in episodes if e.task_type != "objectnav"))
     assert env.goal_status(stopped=True).extra == {}  # ALFRED types have no target room
+
+
+def test_step_report_breaks_a_real_runs_objectnav_sr_down_by_room(tmp_path):
+    recipe = {"name": "nav", "environment": {"type": "sapien", "params": {
+        "split": "custom", "episodes": 2, "seed_start": 300, "task_types": ["objectnav"], "episodes_dir": None}},
+        "planner": {"type": "expert"}, "run": {"out_dir": str(tmp_path / "nav")}}
+    path = tmp_path / "nav.yaml"
+    path.write_text(yaml.safe_dump(recipe))
+    outcome = run_file(path, show_progress=False)
+    table = tab5(group_runs(load_runs([outcome.run_dir])))
+    row = dict(zip(table.csv_columns, table.csv_rows[0]))
+    rooms = [c[:-2] for c in table.csv_columns if c.endswith("_n") and c != "all_n"]
+    assert rooms and "unknown" not in rooms and set(rooms) <= set(ROOM_ORDER)
+    assert sum(row[f"{room}_n"] for room in rooms) == row["all_n"] == 2 and row["all_sr"] == 1.0
