@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
+from step_framework.runner import build_stages, close_stages, prepare
 from step_framework.stages import Environment, public_info_keys
 from step_framework.types import Action, FailureCode
 from step_plugins.sapien_env import layout
 from step_plugins.sapien_env.environment import SapienEnvironment
 from step_plugins.sapien_env.vocabulary import CATEGORIES, VOCABULARY
+
+ROOT = Path(__file__).resolve().parents[3]
 
 
 def test_protocol_and_vocabulary(env):
@@ -143,3 +148,12 @@ def test_stages_see_only_what_the_environment_declares_public(env, episodes):
         public, seeds = spec.public(), (spec.info["layout_seed"], spec.info["object_seed"], spec.seed)
         assert public.seed not in seeds and not any(str(seed) in public.scene_id for seed in seeds[:2])
         assert public.scene_id.startswith("scene-") and spec.scene_id == f"layout-{spec.info['layout_seed']}"
+
+
+def test_the_fmm_planner_turns_by_the_rotation_step_the_environment_makes_public():
+    plugins, loaded = prepare(ROOT / "recipes" / "full.yaml", ["environment.params.rotate_step_deg=30"])
+    stages = build_stages(loaded.recipe, plugins)
+    try:
+        assert stages.local_planner.rotation_step_deg == 30.0
+    finally:
+        close_stages(stages)
