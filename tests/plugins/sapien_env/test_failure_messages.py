@@ -13,7 +13,7 @@ from step_plugins.sapien_env import world
 
 FULL = Path(__file__).parents[3] / "recipes" / "full.yaml"
 #: valid_unseen episodes of the default method that have failed interactions (short ones).
-EPISODES = ("valid_unseen-0001", "valid_unseen-0006", "valid_unseen-0019")
+EPISODES = ("valid_unseen-0001", "valid_unseen-0018", "valid_unseen-0019", "valid_unseen-0023")
 TIMING = {"duration_s", "planner_latency_ms"}
 
 
