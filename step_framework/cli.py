@@ -1,7 +1,9 @@
 """``step-run``: run a recipe, print the resolved recipe, or list the installed plugins.
 
 Exit codes: 0 done, 1 an episode failed under ``--fail-fast`` or the run was aborted, 2 a user error (bad recipe,
-unknown stage, bad override), 130 interrupted (what was written is kept; ``--resume``).
+unknown stage, bad override) or a stop the user must clear before going on (another process writes the run
+folder: :class:`~step_framework.folder_lock.FolderBusy`; the disk is full: :class:`~step_framework.disk.DiskFull`,
+what was written is kept, ``--resume`` when there is room), 130 interrupted (what was written is kept; ``--resume``).
 """
 
 from __future__ import annotations

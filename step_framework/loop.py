@@ -27,6 +27,7 @@ from dataclasses import dataclass, field, fields
 from typing import Any
 
 from .contract import StageChecks, StageContractError
+from .disk import DiskFull
 from .observer import EpisodeObserver
 from .run_info import RunInfo
 from .stages import (
@@ -263,7 +264,7 @@ class EpisodeRunner:
             result.stop_reason = self._loop(episode, result)
         except EpisodeAborted as aborted:
             result.stop_reason = aborted.reason
-        except StageContractError:  # every episode would fail the same way: the run stops
+        except (StageContractError, DiskFull):  # every episode would fail the same way: the run stops
             raise
         except Exception:  # one broken episode must not end the run
             result.stop_reason = "error"
@@ -273,7 +274,7 @@ class EpisodeRunner:
             result.success = bool(status.success) and result.error is None
             result.conditions_met = int(status.conditions_met)
             result.conditions_total = int(status.conditions_total)
-        except StageContractError:
+        except (StageContractError, DiskFull):
             raise
         except Exception:
             if result.error is None:
@@ -283,6 +284,8 @@ class EpisodeRunner:
         result.duration_s = round(time.perf_counter() - started, 3)
         try:
             self.hook.step_episode_end(run=self.run, episode=episode, result=result)
+        except DiskFull:
+            raise
         except Exception:  # an observer's bug is this episode's error, not the run's end
             result.error = (result.error or "") + "in step_episode_end:\n" + traceback.format_exc()
             result.success = False

@@ -13,11 +13,16 @@ Layout::
         decisions.jsonl   one line per planner decision (see ``plugins/recorder``)
         view_<nnn>.png    the prompted view of decision nnn; map_<nnn>.png its rendered map
         decision_<nnn>.png, episode.mp4   the composite frame and the episode video
+      .lock             held by the command writing here (:mod:`step_framework.folder_lock`)
+
+Every write goes through :mod:`step_framework.disk`: on a full disk it raises ``DiskFull`` (one
+message, exit 2) and leaves no temporary file.
 """
 
 from __future__ import annotations
 
 import json
+import logging
 import os
 import platform
 import shutil
@@ -32,6 +37,7 @@ from typing import Any
 
 import yaml
 
+from .disk import DiskFull, NO_SPACE, append_bytes, folder_bytes, size_text, write_bytes
 from .errors import UserError
 from .types import EpisodeResult
 
@@ -70,13 +76,20 @@ TRACKED_DISTRIBUTIONS = (
 
 
 def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` so a reader never sees a half-written file."""
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "w", encoding="utf-8") as fh:
-        fh.write(text)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    """Write ``text`` to ``path`` so a reader never sees a half-written file; a full disk raises
+    :class:`~step_framework.disk.DiskFull` and leaves no temporary file."""
+    write_bytes(path, text.encode("utf-8"))
+
+
+class RunLog(logging.FileHandler):
+    """``run.log``'s handler: silent when the disk is full (the next write of a result or of the
+    metrics stops the run and says so), as noisy as any handler about other failures."""
+
+    def handleError(self, record: logging.LogRecord) -> None:  # noqa: N802 (logging's name)
+        error = sys.exc_info()[1]
+        if isinstance(error, OSError) and error.errno in NO_SPACE:
+            return
+        super().handleError(record)
 
 
 def _versions(extra: Iterable[str]) -> dict[str, str]:
@@ -217,14 +230,18 @@ class RunFolder:
         """Append one result as a single write, flushed to disk before returning."""
         line = (json.dumps(result.to_dict(), default=_jsonable) + "\n").encode("utf-8")
         self._repair_torn_tail()
-        fd = os.open(self.results_path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
-        try:
-            written = 0
-            while written < len(line):
-                written += os.write(fd, line[written:])
-            os.fsync(fd)
-        finally:
-            os.close(fd)
+        append_bytes(self.results_path, line)
+
+    def full_disk(self, stop: DiskFull, finished: int, total: int) -> DiskFull:
+        """``stop`` saying what is kept and about how much more room the rest of the run needs."""
+        kept = (f"kept: {finished} finished episode(s) in {self.results_path} (--resume rewrites {METRICS_FILE})"
+                if finished else f"no episode had finished in {self.path}")
+        left = total - finished
+        if finished and left > 0:
+            per_episode = folder_bytes(self.path) // finished
+            kept += (f"; the {left} episode(s) left need about {size_text(per_episode * left)} more "
+                     f"({size_text(per_episode)} per episode so far)")
+        return stop.keeping(kept)
 
     def _repair_torn_tail(self) -> None:
         """Drop a partial last line left by a killed process, so the next line starts clean."""

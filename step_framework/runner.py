@@ -22,14 +22,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .disk import DiskFull
 from .errors import UserError, show_stage_api_deprecations
 from .executors import EpisodeWorker, Executor, LocalExecutor, ProcessExecutor, RayExecutor, ray_session
+from .folder_lock import FolderLock
 from .loop import EpisodeRunner, Limits, Stages
 from .metrics import compute_metrics
 from .plugins import Plugins, load_plugins
 from .recipe import LoadedRecipe, Recipe, load_recipe, validate_stages, with_plugins
 from .registry import PublicCatalogue
-from .run_folder import LOG_FILE, RunFolder, provenance
+from .run_folder import LOG_FILE, RunFolder, RunLog, provenance
 from .progress import Progress
 from .run_info import RunInfo
 from .seeding import seed_everything
@@ -254,7 +256,7 @@ def _select(episodes: list[EpisodeSpec], recipe: Recipe) -> list[EpisodeSpec]:
 
 
 def _attach_log(run_dir: Path) -> logging.Handler:
-    handler = logging.FileHandler(run_dir / LOG_FILE, encoding="utf-8")
+    handler = RunLog(run_dir / LOG_FILE, encoding="utf-8")
     handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s"))
     log.addHandler(handler)
     log.setLevel(logging.INFO)
@@ -275,9 +277,11 @@ def run_recipe(
 ) -> RunOutcome:
     """Run a validated recipe to the end, to the first Ctrl-C, or to the first error with fail_fast.
 
-    ``job`` says what is done with each episode (see :data:`EpisodeJob`)."""
+    ``job`` says what is done with each episode (see :data:`EpisodeJob`). The run folder is locked
+    first: a second writer stops before anything is built (:class:`~step_framework.folder_lock.FolderBusy`)."""
     recipe = loaded.recipe
-    with executor_session([recipe]):  # Ray joined (or started) before anything is built or written
+    # Ray joined (or started) before anything is built or written
+    with FolderLock(recipe.out_dir, command=argv[0] if argv else ""), executor_session([recipe]):
         in_process = recipe.run.backend == "local" and recipe.run.workers == 1
         # Build before touching the run folder: a stage that cannot be built leaves nothing behind.
         stages = build_stages(recipe, plugins) if in_process else None
@@ -323,6 +327,7 @@ def _run_episodes(
              recipe.run.workers, recipe.run.backend)
     progress = Progress(len(episodes), list(finished.values()), enabled=show_progress)
     outcome = RunOutcome(folder.path, {})
+    full: DiskFull | None = None
     plugins.hook.step_run_start(run=run)
     try:
         with graceful_interrupt() as stop:
@@ -342,13 +347,20 @@ def _run_episodes(
             outcome.interrupted = stop.requested and len(finished) < len(episodes)
     except KeyboardInterrupt:
         outcome.interrupted = True
+    except DiskFull as stop:  # a clear stop: what was written stays, --resume finishes the run
+        full = stop
     finally:
         progress.close()
         if outcome.interrupted:
             log.warning("interrupted after %d/%d episodes", len(finished), len(episodes))
         outcome.results = sorted(finished.values(), key=lambda r: order[r.episode_id])
         outcome.metrics = _final_metrics(plugins, recipe, finished, order, complete=len(finished) == len(episodes))
-        folder.write_metrics(outcome.metrics)
+        try:
+            folder.write_metrics(outcome.metrics)
+        except DiskFull as stop:
+            full = full or stop
+    if full is not None:
+        raise folder.full_disk(full, len(finished), len(episodes))
     plugins.hook.step_run_end(run=run, metrics=outcome.metrics)
     return outcome
 

@@ -15,7 +15,7 @@ import argparse
 import sys
 import time
 from collections.abc import Sequence
-from typing import TextIO
+from typing import TYPE_CHECKING, TextIO
 
 from .cli import (
     EXIT_INTERRUPTED,
@@ -27,8 +27,13 @@ from .cli import (
     run_command,
 )
 from .errors import UserError
+from .folder_lock import FolderLock
 from .progress import clock
-from .sweep import SWEEP_FILE, is_complete, load_sweep, write_plan
+from .sweep import SWEEP_FILE, PlannedRun, Sweep, is_complete, load_sweep, write_plan
+
+if TYPE_CHECKING:
+    from .plugins import Plugins
+    from .recipe import LoadedRecipe
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -46,7 +51,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def sweep(argv: Sequence[str], out: TextIO, err: TextIO) -> int:
-    from .runner import executor_session, prepare, run_recipe
+    from .runner import prepare
 
     args = _parser().parse_intermixed_args(argv)
     spec, runs = load_sweep(args.sweep, [*args.overrides, *executor_overrides(args)])
@@ -56,6 +61,15 @@ def sweep(argv: Sequence[str], out: TextIO, err: TextIO) -> int:
         for run, _, loaded in prepared:
             out.write(f"{run.run_dir}  ({loaded.recipe.name}, oracle: {', '.join(loaded.recipe.oracle) or 'none'})\n")
         return EXIT_OK
+    with FolderLock(out_dir, setting="out_dir", command="step-sweep"):  # one sweep at a time in its folder
+        return _run_cells(args, argv, spec, runs, prepared, out, err)
+
+
+def _run_cells(args: argparse.Namespace, argv: Sequence[str], spec: Sweep, runs: list[PlannedRun],
+               prepared: list[tuple[PlannedRun, Plugins, LoadedRecipe]], out: TextIO, err: TextIO) -> int:
+    from .runner import executor_session, run_recipe
+
+    out_dir = runs[0].run_dir.parent
     if (out_dir / SWEEP_FILE).exists() and not (args.resume or args.overwrite):
         raise UserError(f"sweep folder {out_dir} already holds a sweep",
                         hint="continue it with --resume, or start again with --overwrite")

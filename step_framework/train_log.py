@@ -13,7 +13,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, TextIO
 
+from .disk import append_bytes, stop_when_full
 from .errors import UserError
+from .folder_lock import FolderLock
 from .progress import clock
 from .recipe import LoadedRecipe
 from .run_folder import METRICS_FILE, RunFolder, provenance, write_atomic
@@ -27,11 +29,15 @@ class TrainFolder(RunFolder):
 
     :param outputs: the trainer's own files and folders in it (checkpoints, weights), removed
         with the log, the curve and ``metrics.json`` when a run starts again (``--overwrite``).
+
+    :meth:`start` locks the folder (:class:`~step_framework.folder_lock.FolderLock`) until this
+    process ends: a second trainer on it stops at once, naming the first.
     """
 
     def __init__(self, path: Path, outputs: Sequence[str] = ()) -> None:
         super().__init__(path)
         self.outputs = tuple(outputs)
+        self._lock: FolderLock | None = None
 
     @property
     def results_path(self) -> Path:
@@ -51,6 +57,8 @@ class TrainFolder(RunFolder):
         """Clear (``overwrite``) or check (``resume``) the folder, then write ``recipe.yaml`` and
         ``provenance.json`` as :meth:`RunFolder.prepare` does for ``step-run``. Mistakes name the
         training recipe's ``out_dir`` key."""
+        if self._lock is None:  # held until this process ends: the trainer writes here to its last step
+            self._lock = FolderLock(self.path, setting="out_dir", command=Path(sys.argv[0]).name).acquire()
         if overwrite and self.has_results():
             self.clear()
         try:
@@ -86,13 +94,7 @@ class TrainLog:
         write_atomic(self.path, "".join(json.dumps(line) + "\n" for line in kept))
 
     def append(self, line: dict[str, Any]) -> None:
-        data = (json.dumps(line) + "\n").encode("utf-8")
-        fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
-        try:
-            os.write(fd, data)
-            os.fsync(fd)
-        finally:
-            os.close(fd)
+        append_bytes(self.path, (json.dumps(line) + "\n").encode("utf-8"))
 
 
 def plot_curve(lines: list[dict[str, Any]], path: Path, title: str) -> None:
@@ -124,9 +126,15 @@ def plot_curve(lines: list[dict[str, Any]], path: Path, title: str) -> None:
     ax.legend(loc="upper right")
     fig.tight_layout()
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.png")
-    fig.savefig(tmp)
-    plt.close(fig)
-    os.replace(tmp, path)
+    try:
+        with stop_when_full(path, 0):
+            fig.savefig(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    finally:
+        plt.close(fig)
 
 
 class StepProgress:

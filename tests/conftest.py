@@ -6,7 +6,7 @@ import os
 import subprocess
 import sys
 import textwrap
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -70,3 +70,61 @@ def toy_recipe(write_recipe: Callable[..., Path], tmp_path: Path) -> Callable[..
         )
 
     return make
+
+
+@pytest.fixture
+def fill_disk(monkeypatch: pytest.MonkeyPatch) -> Callable[..., list[str]]:
+    """``fill_disk(name, at)``: from the ``at``-th write (1-based) of a file whose name ends in
+    ``name``, every write of the framework (:func:`step_framework.disk.write_all`) fails with
+    ``ENOSPC``, as on a full disk (a later call starts afresh). Returns the list of files whose
+    writes failed."""
+    import errno
+
+    from step_framework import disk
+
+    failed: list[str] = []
+    original = disk.write_all
+
+    def fill(name: str, at: int = 1) -> list[str]:
+        seen = [0]
+
+        def write_all(fd: int, data: bytes, path: str | Path) -> None:
+            seen[0] += str(path).endswith(name)
+            if seen[0] >= at:
+                failed.append(str(path))
+                with disk.stop_when_full(path, len(data)):
+                    raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+            original(fd, data, path)
+
+        monkeypatch.setattr(disk, "write_all", write_all)
+        return failed
+
+    return fill
+
+
+_HOLD = """
+import sys, time
+from step_framework.folder_lock import FolderLock
+FolderLock(sys.argv[1], command="holder").acquire()
+print("locked", flush=True)
+time.sleep(120)
+"""
+
+
+@pytest.fixture
+def hold_folder() -> Iterator[Callable[[Path], subprocess.Popen]]:
+    """``hold_folder(path)``: another process that holds the write lock of ``path`` (command
+    ``holder``) until the test ends or kills it."""
+    started: list[subprocess.Popen] = []
+
+    def hold(path: Path) -> subprocess.Popen:
+        process = subprocess.Popen([sys.executable, "-c", _HOLD, str(path)], stdout=subprocess.PIPE, text=True)
+        started.append(process)
+        assert process.stdout is not None and process.stdout.readline().strip() == "locked"
+        return process
+
+    yield hold
+    for process in started:
+        process.kill()
+        process.wait()
+        process.stdout.close()

@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import json
 import signal
+import socket
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -247,3 +251,64 @@ def test_factories_get_the_worker_thread_budget(toy_recipe, monkeypatch, run, ex
     plugins, loaded = runner.prepare(toy_recipe(run=run))
     runner.build_stages(loaded.recipe, plugins)
     assert [c.threads for c in contexts] == [expected]
+
+
+# --------------------------------------------------------------------------- one writer per run folder
+
+
+def _step_run(path, cwd, *args: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "step_framework", str(path), "-q", *args], cwd=cwd,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def test_two_writers_started_together_one_runs_and_the_other_exits_2_naming_it(toy_recipe, tmp_path):
+    path = toy_recipe(env_params="{reset_delay_s: 0.5}", run="workers: 2")
+    first = _step_run(path, tmp_path)
+    time.sleep(0.5)  # as someone who launches a job twice does
+    second = _step_run(path, tmp_path)
+    done = {p.pid: (p, *p.communicate(timeout=120)) for p in (first, second)}
+    codes = sorted(p.returncode for p, _, _ in done.values())
+    assert codes == [0, 2], [err for _, _, err in done.values()]
+    (winner, _, _), (_, _, refused) = sorted(done.values(), key=lambda d: d[0].returncode)
+    assert f"step-run pid {winner.pid} on host {socket.gethostname()}" in refused, refused
+    assert "Traceback" not in refused
+    ids = [r["episode_id"] for r in _results(tmp_path / "runs" / "toy")]
+    assert ids == [f"grid-{i:03d}" for i in range(6)]  # each episode once
+
+
+def test_a_run_killed_while_it_holds_the_folder_does_not_block_its_resume(toy_recipe, tmp_path, run_step):
+    path = toy_recipe(env_params="{reset_delay_s: 0.3}")
+    holder = _step_run(path, tmp_path)
+    results = tmp_path / "runs" / "toy" / "results.jsonl"
+    deadline = time.monotonic() + 60
+    while not (results.exists() and results.read_text().count("\n") >= 2) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    holder.kill()  # SIGKILL: the lock file stays, the lock goes with the process
+    holder.communicate()
+    assert (tmp_path / "runs" / "toy" / ".lock").exists()
+    resumed = run_step([str(path), "-q", "--resume"], cwd=tmp_path)
+    assert resumed.returncode == 0, resumed.stderr
+    ids = [r["episode_id"] for r in _results(tmp_path / "runs" / "toy")]
+    assert ids == [f"grid-{i:03d}" for i in range(6)]
+    assert not (tmp_path / "runs" / "toy" / ".lock").exists()
+
+
+# --------------------------------------------------------------------------- a full disk
+
+
+def test_a_full_disk_is_one_clear_stop_and_resume_finishes_the_run(toy_recipe, tmp_path, capsys, fill_disk):
+    path = toy_recipe()
+    failed = fill_disk("results.jsonl", at=3)
+    assert main([str(path), "-q"]) == 2
+    err = capsys.readouterr().err
+    run_dir = tmp_path / "runs" / "toy"
+    assert failed[0] == str(run_dir / "results.jsonl")
+    assert f"error: the disk is full: writing {run_dir / 'results.jsonl'} needs" in err
+    assert "kept: 2 finished episode(s)" in err and "the 4 episode(s) left need about" in err
+    assert "--resume" in err and "Traceback" not in err and err.count("error:") == 1
+    assert sorted(p.name for p in run_dir.iterdir()) == ["metrics.json", "provenance.json", "recipe.yaml",
+                                                         "results.jsonl", "run.log"]  # no .tmp, no .lock
+    assert json.loads((run_dir / "metrics.json").read_text())["episodes"] == 2
+    fill_disk("nothing", at=10**9)  # there is room again
+    assert main([str(path), "-q", "--resume"]) == 0
+    assert [r["episode_id"] for r in _results(run_dir)] == [f"grid-{i:03d}" for i in range(6)]

@@ -5,6 +5,10 @@ from __future__ import annotations
 
 import io
 import json
+import socket
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -88,3 +92,22 @@ cells:
     assert code == 2 and "--resume" in err
     code, out, _ = _main(str(path), "-q", "--resume")
     assert code == 0 and out.count("complete, skipped") == 2
+
+
+def test_two_sweeps_started_together_on_one_folder_one_runs_and_the_other_exits_2(tmp_path):
+    toy = ROOT / "tests" / "toy" / "toy_plugin.py"
+    (tmp_path / "toy.yaml").write_text(
+        f'name: toy\nseed: 3\nplugins: ["{toy}"]\n'
+        "environment: {type: toy_grid, params: {episodes: 6, reset_delay_s: 0.5}}\nplanner: {type: toy_greedy}\n")
+    path = tmp_path / "sweep.yaml"
+    path.write_text(f"name: s\nout_dir: {tmp_path / 'out'}\ncells:\n  - {{name: toy, recipe: toy.yaml}}\n")
+    command = [str(Path(sys.executable).parent / "step-sweep"), str(path), "-q"]
+    first = subprocess.Popen(command, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(0.5)
+    second = subprocess.Popen(command, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    done = [(p, *p.communicate(timeout=120)) for p in (first, second)]
+    assert sorted(p.returncode for p, _, _ in done) == [0, 2], [err for _, _, err in done]
+    (winner, _, _), (_, _, refused) = sorted(done, key=lambda d: d[0].returncode)
+    assert f"step-sweep pid {winner.pid} on host {socket.gethostname()}" in refused, refused
+    lines = (tmp_path / "out" / "toy" / "results.jsonl").read_text().splitlines()
+    assert sorted(json.loads(line)["episode_id"] for line in lines) == [f"grid-{i:03d}" for i in range(6)]

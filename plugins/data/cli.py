@@ -28,6 +28,7 @@ from step_framework.cli import (
     run_command,
 )
 from step_framework.errors import UserError
+from step_framework.folder_lock import FolderLock
 from step_framework.recipe import LoadedRecipe, validation_error
 
 from .params import DataRecipe
@@ -89,15 +90,16 @@ def make(argv: Sequence[str], out: TextIO, err: TextIO) -> int:
     if args.print_recipe:
         out.write(loaded.to_yaml())
         return EXIT_OK
-    outcome = run_recipe(plugins, loaded, job=DataCollector, resume=args.resume, overwrite=args.overwrite,
-                         fail_fast=args.fail_fast, show_progress=not args.quiet, argv=["step-data", *argv])
     recipe = loaded.recipe
     assert isinstance(recipe, DataRecipe)
-    manifest = assemble(
-        outcome.run_dir, [r.episode_id for r in outcome.results], {r.episode_id: r for r in outcome.results},
-        heldout_fraction=recipe.data.heldout_fraction, seed=recipe.seed, shard_samples=recipe.data.shard_samples,
-        recipe=loaded.to_dict(), complete=not outcome.interrupted and outcome.failed_fast is None,
-    )
+    with FolderLock(recipe.out_dir, command="step-data"):  # held across the episodes and the assembly
+        outcome = run_recipe(plugins, loaded, job=DataCollector, resume=args.resume, overwrite=args.overwrite,
+                             fail_fast=args.fail_fast, show_progress=not args.quiet, argv=["step-data", *argv])
+        manifest = assemble(
+            outcome.run_dir, [r.episode_id for r in outcome.results], {r.episode_id: r for r in outcome.results},
+            heldout_fraction=recipe.data.heldout_fraction, seed=recipe.seed, shard_samples=recipe.data.shard_samples,
+            recipe=loaded.to_dict(), complete=not outcome.interrupted and outcome.failed_fast is None,
+        )
     out.write(format_metrics(outcome.metrics) + "\n")
     out.write(summary(manifest) + "\n")
     out.write(f"dataset folder: {outcome.run_dir}\n")

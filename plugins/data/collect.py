@@ -19,6 +19,7 @@ import time
 import traceback
 from typing import Any
 
+from step_framework.disk import DiskFull
 from step_framework.errors import UserError
 from step_framework.loop import EpisodeRunner, Limits, Stages
 from step_framework.plugins import load_plugins
@@ -96,6 +97,8 @@ class DataCollector:
                 keyframes = observer.keyframes() if kept else []
                 result.extra["data"] = write_episode(self.maker, episode, keyframes, self.teacher, self.judge,
                                                      self.skills)
+            except DiskFull:  # every episode would fail the same way: the run stops
+                raise
             except Exception:  # one broken episode is recorded, the run goes on
                 result.stop_reason = "error"
                 result.error = traceback.format_exc()

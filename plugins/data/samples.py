@@ -15,7 +15,6 @@ skill generators and reuse the keyframe's images.
 
 from __future__ import annotations
 
-import os
 from collections import Counter
 from collections.abc import Sequence
 from pathlib import Path
@@ -24,6 +23,7 @@ from typing import Any
 import cv2
 import numpy as np
 
+from step_framework.disk import write_png
 from step_framework.run_folder import write_atomic
 from step_framework.types import Decision, EpisodeSpec, record_to_dict
 from step_framework.vocabulary import Vocabulary
@@ -37,7 +37,7 @@ from .params import DataConfig
 from .teachers import thought_facts
 from .records import IMAGES_DIR, MAP, NORTH_MAP, SAMPLES_FILE, STREAM_A_TYPE, VIEW, Sample, user_content
 
-PNG_FLAGS = [cv2.IMWRITE_PNG_COMPRESSION, 1]  # lossless, fast; the same pixels give the same bytes
+PNG_FLAGS = (cv2.IMWRITE_PNG_COMPRESSION, 1)  # lossless, fast; the same pixels give the same bytes
 
 
 def same_decision(a: Decision, b: Decision) -> bool:
@@ -47,10 +47,7 @@ def same_decision(a: Decision, b: Decision) -> bool:
 
 def save_png(path: Path, image: np.ndarray) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.png")
-    if not cv2.imwrite(str(tmp), cv2.cvtColor(np.ascontiguousarray(image[..., :3]), cv2.COLOR_RGB2BGR), PNG_FLAGS):
-        raise OSError(f"cannot write image {path}")
-    os.replace(tmp, path)
+    write_png(path, cv2.cvtColor(np.ascontiguousarray(image[..., :3]), cv2.COLOR_RGB2BGR), PNG_FLAGS)
 
 
 class SampleMaker:

@@ -19,6 +19,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from step_framework.disk import stop_when_full, write_png
 from step_framework.run_folder import DECISIONS_FILE
 from step_framework.types import PlannerInput, PlannerReply
 
@@ -90,7 +91,7 @@ def _write_rgb(path: Path, image: np.ndarray) -> None:
     img = np.asarray(image)
     if img.ndim == 2:
         img = np.repeat(img[:, :, None], 3, axis=2)
-    cv2.imwrite(str(path), cv2.cvtColor(np.ascontiguousarray(img[:, :, :3].astype(np.uint8)), cv2.COLOR_RGB2BGR))
+    write_png(path, cv2.cvtColor(np.ascontiguousarray(img[:, :, :3].astype(np.uint8)), cv2.COLOR_RGB2BGR))
 
 
 @dataclass
@@ -117,14 +118,15 @@ class EpisodeRecording:
         if planner_input.rendered_map is not None:
             files["map"] = f"map_{index:03d}.png"
             _write_rgb(self.folder / files["map"], planner_input.rendered_map.image)
-        line = decision_line(planner_input, reply, index, files)
-        self.log.write(json.dumps(line) + "\n")
-        self.log.flush()
+        text = json.dumps(decision_line(planner_input, reply, index, files)) + "\n"
+        with stop_when_full(self.folder / DECISIONS_FILE, len(text.encode("utf-8"))):
+            self.log.write(text)
+            self.log.flush()
         self.add(compose(planner_input, reply, index))
 
     def add(self, frame_rgb: np.ndarray) -> None:
         bgr = cv2.cvtColor(frame_rgb, cv2.COLOR_RGB2BGR)
-        cv2.imwrite(str(self.folder / f"decision_{self.frames:03d}.png"), bgr)
+        write_png(self.folder / f"decision_{self.frames:03d}.png", bgr)
         self.frames += 1
         if self.size is None:
             h, w = bgr.shape[:2]
@@ -139,12 +141,18 @@ class EpisodeRecording:
 
     def close(self) -> Path | None:
         """Finish the log and the video; returns the video's path (None when there were no frames)."""
-        self.log.close()
+        with stop_when_full(self.folder / DECISIONS_FILE, 0):
+            self.log.close()
         if self.writer is not None:
             self.writer.release()
-            return self.folder / "episode.mp4"
+            video = self.folder / "episode.mp4"
+            if not video.is_file() or video.stat().st_size == 0:  # the encoder reports nothing itself
+                raise OSError(f"cannot write the episode video {video}")
+            return video
         if self.gif_frames:
             path = self.folder / "episode.gif"
-            cv2.imwriteanimation(str(path), cv2.Animation(frames=self.gif_frames, durations=[int(1000 / FPS)] * len(self.gif_frames)))
+            animation = cv2.Animation(frames=self.gif_frames, durations=[int(1000 / FPS)] * len(self.gif_frames))
+            if not cv2.imwriteanimation(str(path), animation):
+                raise OSError(f"cannot write the episode video {path}")
             return path
         return None

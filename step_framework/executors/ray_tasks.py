@@ -153,8 +153,10 @@ class RayExecutor:
                         episode = running.pop(ref)
                         try:
                             data = ray.get(ref)
-                        except ray.exceptions.RayTaskError:
-                            raise  # the job itself raised: as with local processes, the run stops
+                        except ray.exceptions.RayTaskError as exc:  # the job raised: as with local processes, the run stops
+                            if isinstance(exc.cause, UserError):  # a full disk, a stage's wrong type: its one message
+                                raise exc.cause from None
+                            raise
                         except ray.exceptions.RayError:  # its process died on every try
                             lost.append(episode.episode_id)
                             continue

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import signal
+import time
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
@@ -44,6 +45,7 @@ class GridParams(BaseModel):
     interrupts: int = Field(1, ge=1, description="how many SIGINTs interrupt_at sends")
     die_once_on: str | None = Field(None, description="episode id whose first reset ends this process at once")
     die_marker: str | None = Field(None, description="file that remembers die_once_on happened (across processes)")
+    reset_delay_s: float = Field(0.0, ge=0, description="seconds each reset sleeps (a slow simulator)")
 
 
 class GridWorld(StageBase):
@@ -93,6 +95,7 @@ class GridWorld(StageBase):
 
     def reset(self, episode: EpisodeSpec) -> Observation:  # type: ignore[override]
         self.resets += 1
+        time.sleep(self.params.reset_delay_s)
         if self.params.kill_at is not None and self.resets == self.params.kill_at:
             os.kill(os.getpid(), signal.SIGKILL)
         if self.params.interrupt_at is not None and self.resets == self.params.interrupt_at:

@@ -244,3 +244,12 @@ def test_step_lite_encodes_a_saved_sample_exactly_as_the_planner_encodes_the_liv
             markers = sample.meta["points"]["view_markers"]
             assert sorted(int(k) for k in markers) == sorted(keyframe.planner_input.markers)
     assert checked >= 10
+
+
+def test_a_dataset_folder_another_process_writes_is_refused_before_anything_is_built(tmp_path, hold_folder):
+    holder = hold_folder(tmp_path / "d")
+    started = time.monotonic()
+    code, _, err = _step_data(f"run.out_dir={tmp_path / 'd'}")
+    assert code == 2 and f"holder pid {holder.pid}" in err and "Traceback" not in err, err
+    assert time.monotonic() - started < 30  # no simulator was started
+    assert sorted(p.name for p in (tmp_path / "d").iterdir()) == [".lock"]  # the holder's, nothing of ours

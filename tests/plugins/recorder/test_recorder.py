@@ -97,3 +97,26 @@ def test_decision_line_puts_the_pose_on_the_map():
     assert line["subgoal"] == "navigate Mug" and line["failure"] == "blocked" and line["feedback"] == "blocked ahead"
     assert line["decision"] == "stop" and line["reasoning"] == "I see it." and line["step"] == 7
     json.dumps(line)
+
+
+def test_a_frame_that_cannot_be_written_stops_the_run_naming_it(toy_recipe, tmp_path, capsys, fill_disk):
+    from step_framework.cli import main
+
+    path = toy_recipe(env_params="{episodes: 3}", run="record: true")
+    failed = fill_disk("view_002.png")  # the third decision of the first episode long enough
+    assert main([str(path), "-q"]) == 2
+    err = capsys.readouterr().err
+    run_dir = tmp_path / "runs" / "toy"
+    assert failed and failed[0].endswith("view_002.png")
+    assert f"error: the disk is full: writing {failed[0]} needs" in err and "Traceback" not in err
+    assert "libpng" not in err and "--resume" in err
+    assert not [p for p in run_dir.rglob("*") if p.name.endswith(".tmp")]  # no temporary file left
+    assert not (run_dir / "results.jsonl").exists()  # the first episode stopped, nothing else was written
+    assert "no episode had finished" in err
+    fill_disk("nothing", at=10**9)
+    assert main([str(path), "-q", "--resume"]) == 0
+    results = _results(run_dir)
+    assert [r["episode_id"] for r in results] == ["grid-000", "grid-001", "grid-002"]
+    for result in results:  # the rerun episode was recorded afresh, every frame
+        frames = list((run_dir / "episodes" / result["episode_id"]).glob("view_*.png"))
+        assert len(frames) == result["planner_calls"]
