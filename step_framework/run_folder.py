@@ -30,7 +30,7 @@ import socket
 import subprocess
 import sys
 import time
-from collections.abc import Iterable
+from collections.abc import Collection, Iterable
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -232,15 +232,19 @@ class RunFolder:
         self._repair_torn_tail()
         append_bytes(self.results_path, line)
 
-    def full_disk(self, stop: DiskFull, finished: int, total: int) -> DiskFull:
-        """``stop`` saying what is kept and about how much more room the rest of the run needs."""
-        kept = (f"kept: {finished} finished episode(s) in {self.results_path} (--resume rewrites {METRICS_FILE})"
+    def full_disk(self, stop: DiskFull, finished: Collection[str], total: int) -> DiskFull:
+        """``stop`` saying what is kept (``finished``: the ids written) and about how much more room
+        the rest of the run needs, at the bytes per finished episode so far."""
+        kept = (f"kept: {len(finished)} finished episode(s) in {self.results_path} (--resume rewrites {METRICS_FILE})"
                 if finished else f"no episode had finished in {self.path}")
-        left = total - finished
+        left = total - len(finished)
         if finished and left > 0:
-            per_episode = folder_bytes(self.path) // finished
+            episodes = self.path / EPISODES_DIR
+            partial = [d for d in episodes.iterdir() if d.name not in finished] if episodes.is_dir() else []
+            used = folder_bytes(self.path) - sum(folder_bytes(d) for d in partial)
+            per_episode = used // len(finished)
             kept += (f"; the {left} episode(s) left need about {size_text(per_episode * left)} more "
-                     f"({size_text(per_episode)} per episode so far)")
+                     f"({size_text(per_episode)} per finished episode)")
         return stop.keeping(kept)
 
     def _repair_torn_tail(self) -> None:

@@ -360,7 +360,7 @@ def _run_episodes(
         except DiskFull as stop:
             full = full or stop
     if full is not None:
-        raise folder.full_disk(full, len(finished), len(episodes))
+        raise folder.full_disk(full, set(finished), len(episodes))
     plugins.hook.step_run_end(run=run, metrics=outcome.metrics)
     return outcome
 

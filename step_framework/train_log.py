@@ -58,7 +58,8 @@ class TrainFolder(RunFolder):
         ``provenance.json`` as :meth:`RunFolder.prepare` does for ``step-run``. Mistakes name the
         training recipe's ``out_dir`` key."""
         if self._lock is None:  # held until this process ends: the trainer writes here to its last step
-            self._lock = FolderLock(self.path, setting="out_dir", command=Path(sys.argv[0]).name).acquire()
+            command = argv[0] if argv else Path(sys.argv[0]).name
+            self._lock = FolderLock(self.path, setting="out_dir", command=command).acquire()
         if overwrite and self.has_results():
             self.clear()
         try:

@@ -9,6 +9,7 @@ import pytest
 import yaml
 
 from step_framework.errors import UserError
+from step_framework.folder_lock import FolderBusy
 from step_framework.recipe import LoadedRecipe, Recipe
 from step_framework.train_log import StepProgress, TrainFolder, TrainLog
 
@@ -38,6 +39,14 @@ def test_a_folder_with_a_log_is_refused_naming_out_dir_and_cleared_by_overwrite(
     folder.start(_loaded(tmp_path), [], overwrite=True)
     assert not folder.has_results() and not (folder.path / "checkpoints").exists()
     assert not (folder.path / "model.bin").exists() and (folder.path / "recipe.yaml").exists()
+
+
+def test_a_folder_another_trainer_writes_is_refused_naming_it(tmp_path, hold_folder):
+    holder = hold_folder(tmp_path / "run")
+    with pytest.raises(FolderBusy) as refused:
+        TrainFolder(tmp_path / "run").start(_loaded(tmp_path), ["step-train"])
+    assert f"holder pid {holder.pid}" in refused.value.message and "out_dir=" in refused.value.hint
+    assert not (tmp_path / "run" / "recipe.yaml").exists()
 
 
 def test_keep_until_drops_what_a_killed_run_logged_past_its_checkpoint(tmp_path):
