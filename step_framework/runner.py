@@ -280,7 +280,7 @@ def run_recipe(
     ``job`` says what is done with each episode (see :data:`EpisodeJob`). The run folder is locked
     first: a second writer stops before anything is built (:class:`~step_framework.folder_lock.FolderBusy`)."""
     recipe = loaded.recipe
-    # Ray joined (or started) before anything is built or written
+    # the folder locked first, then Ray joined (or started), before anything is built or written
     with FolderLock(recipe.out_dir, command=argv[0] if argv else ""), executor_session([recipe]):
         in_process = recipe.run.backend == "local" and recipe.run.workers == 1
         # Build before touching the run folder: a stage that cannot be built leaves nothing behind.
@@ -347,8 +347,8 @@ def _run_episodes(
             outcome.interrupted = stop.requested and len(finished) < len(episodes)
     except KeyboardInterrupt:
         outcome.interrupted = True
-    except DiskFull as stop:  # a clear stop: what was written stays, --resume finishes the run
-        full = stop
+    except DiskFull as exc:  # a clear stop: what was written stays, --resume finishes the run
+        full = exc
     finally:
         progress.close()
         if outcome.interrupted:
@@ -357,8 +357,8 @@ def _run_episodes(
         outcome.metrics = _final_metrics(plugins, recipe, finished, order, complete=len(finished) == len(episodes))
         try:
             folder.write_metrics(outcome.metrics)
-        except DiskFull as stop:
-            full = full or stop
+        except DiskFull as exc:
+            full = full or exc
     if full is not None:
         raise folder.full_disk(full, set(finished), len(episodes))
     plugins.hook.step_run_end(run=run, metrics=outcome.metrics)

@@ -312,3 +312,13 @@ def test_a_full_disk_is_one_clear_stop_and_resume_finishes_the_run(toy_recipe, t
     fill_disk("nothing", at=10**9)  # there is room again
     assert main([str(path), "-q", "--resume"]) == 0
     assert [r["episode_id"] for r in _results(run_dir)] == [f"grid-{i:03d}" for i in range(6)]
+
+
+def test_a_full_disk_in_a_worker_process_stops_the_run_with_its_message(toy_recipe, tmp_path, capsys):
+    path = toy_recipe(env_params="{disk_full_on: grid-003}", run="workers: 2")
+    assert main([str(path), "-q"]) == 2
+    err = capsys.readouterr().err
+    assert "error: the disk is full: writing grid-003.bin needs 4.1 kB, and 0 B free there" in err, err
+    assert "finished episode(s)" in err and "--resume" in err and "Traceback" not in err
+    ids = [r["episode_id"] for r in _results(tmp_path / "runs" / "toy")]
+    assert "grid-003" not in ids and len(ids) == len(set(ids))

@@ -14,6 +14,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from step_framework import hookimpl
+from step_framework.disk import DiskFull
 from step_framework.stages import BuildContext, StageBase
 from step_framework.types import (
     Action,
@@ -46,6 +47,7 @@ class GridParams(BaseModel):
     die_once_on: str | None = Field(None, description="episode id whose first reset ends this process at once")
     die_marker: str | None = Field(None, description="file that remembers die_once_on happened (across processes)")
     reset_delay_s: float = Field(0.0, ge=0, description="seconds each reset sleeps (a slow simulator)")
+    disk_full_on: str | None = Field(None, description="episode id whose reset finds the disk full")
 
 
 class GridWorld(StageBase):
@@ -105,6 +107,8 @@ class GridWorld(StageBase):
             if not os.path.exists(self.params.die_marker):
                 open(self.params.die_marker, "w").close()
                 os._exit(1)
+        if episode.episode_id == self.params.disk_full_on:
+            raise DiskFull(f"{episode.episode_id}.bin", 4096, 0)
         if episode.episode_id in self.params.crash_on:
             raise RuntimeError(f"scene of {episode.episode_id} failed to load")
         self.cell = (1, 1)
