@@ -27,6 +27,7 @@ from dataclasses import dataclass, field, fields
 from typing import Any
 
 from .contract import StageChecks, StageContractError
+from .disk import DiskFull
 from .observer import EpisodeObserver
 from .run_info import RunInfo
 from .stages import (
@@ -265,7 +266,7 @@ class EpisodeRunner:
             result.stop_reason = self._loop(episode, result)
         except EpisodeAborted as aborted:
             result.stop_reason = aborted.reason
-        except StageContractError:  # every episode would fail the same way: the run stops
+        except (StageContractError, DiskFull):  # every episode would fail the same way: the run stops
             raise
         except Exception:  # one broken episode must not end the run
             result.stop_reason = "error"
@@ -277,7 +278,7 @@ class EpisodeRunner:
             result.conditions_total = int(status.conditions_total)
             for key, value in status.extra.items():  # the environment's facts never replace the loop's
                 result.extra.setdefault(key, value)
-        except StageContractError:
+        except (StageContractError, DiskFull):
             raise
         except Exception:
             if result.error is None:
@@ -287,6 +288,8 @@ class EpisodeRunner:
         result.duration_s = round(time.perf_counter() - started, 3)
         try:
             self.hook.step_episode_end(run=self.run, episode=episode, result=result)
+        except DiskFull:
+            raise
         except Exception:  # an observer's bug is this episode's error, not the run's end
             result.error = (result.error or "") + "in step_episode_end:\n" + traceback.format_exc()
             result.success = False

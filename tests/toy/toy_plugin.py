@@ -8,11 +8,13 @@ from __future__ import annotations
 
 import os
 import signal
+import time
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from step_framework import hookimpl
+from step_framework.disk import DiskFull
 from step_framework.stages import BuildContext, StageBase
 from step_framework.types import (
     Action,
@@ -44,6 +46,8 @@ class GridParams(BaseModel):
     interrupts: int = Field(1, ge=1, description="how many SIGINTs interrupt_at sends")
     die_once_on: str | None = Field(None, description="episode id whose first reset ends this process at once")
     die_marker: str | None = Field(None, description="file that remembers die_once_on happened (across processes)")
+    reset_delay_s: float = Field(0.0, ge=0, description="seconds each reset sleeps (a slow simulator)")
+    disk_full_on: str | None = Field(None, description="episode id whose reset finds the disk full")
 
 
 class GridWorld(StageBase):
@@ -97,6 +101,7 @@ class GridWorld(StageBase):
 
     def reset(self, episode: EpisodeSpec) -> Observation:  # type: ignore[override]
         self.resets += 1
+        time.sleep(self.params.reset_delay_s)
         if self.params.kill_at is not None and self.resets == self.params.kill_at:
             os.kill(os.getpid(), signal.SIGKILL)
         if self.params.interrupt_at is not None and self.resets == self.params.interrupt_at:
@@ -106,6 +111,8 @@ class GridWorld(StageBase):
             if not os.path.exists(self.params.die_marker):
                 open(self.params.die_marker, "w").close()
                 os._exit(1)
+        if episode.episode_id == self.params.disk_full_on:
+            raise DiskFull(f"{episode.episode_id}.bin", 4096, 0)
         if episode.episode_id in self.params.crash_on:
             raise RuntimeError(f"scene of {episode.episode_id} failed to load")
         self.cell = (1, 1)
