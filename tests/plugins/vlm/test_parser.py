@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from step_framework.types import SUBGOAL_INTERACTIONS, PlannerReply, Subgoal, ends_subgoal
+from step_framework.types import SUBGOAL_INTERACTIONS, BaseAction, PlannerReply, Subgoal, ends_subgoal
 from step_plugins.vlm.parser import parse_decision
 
 CATEGORIES = ["Apple", "CounterTop", "Fridge", "DiningTable", "DeskLamp", "Sink"]
@@ -118,7 +118,7 @@ def _well_formed(reply) -> None:
     if decision.kind == "marker":
         assert isinstance(decision.marker_id, int) and decision.marker_id >= 0
     if decision.kind == "base_action":
-        assert decision.action in {"MoveAhead", "RotateLeft", "RotateRight"}
+        assert decision.action in {a.value for a in BaseAction}  # look up/down included
     if decision.kind == "interaction":
         assert decision.action.endswith("Object") or decision.action.startswith("ToggleObject")
         assert decision.target
