@@ -2,7 +2,8 @@
 # Idempotent setup for a fresh Debian 12/13 machine (run as root, or with sudo available).
 # 1. software Vulkan (Mesa lavapipe >= 24.3) unless a GPU Vulkan driver is present;
 # 2. Debian's chromium and chromium-driver (the viewer's browser tests drive them through selenium);
-# 3. a virtual environment in .venv with torch==2.13.0 (CPU wheel) and the project.
+# 3. Debian's wordnet-base and wordnet-sense-index (WordNet 3.0 for the `wordnet` task decomposer);
+# 4. a virtual environment in .venv with torch==2.13.0 (CPU wheel) and the project.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -41,6 +42,12 @@ if [ ! -x /usr/bin/chromium ] || [ ! -x /usr/bin/chromedriver ]; then
   DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq chromium chromium-driver >/dev/null
 fi
 
+if [ ! -f /usr/share/wordnet/data.noun ] || [ ! -f /usr/share/wordnet/index.sense ]; then
+  echo "setup: installing wordnet-base and wordnet-sense-index (the wordnet task decomposer)"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq wordnet-base wordnet-sense-index >/dev/null
+fi
+
 if [ ! -x .venv/bin/python ]; then
   echo "setup: creating .venv"
   "$PYTHON" -m venv .venv
@@ -55,4 +62,6 @@ if .venv/bin/python -m pip show opencv-python >/dev/null 2>&1; then
   $PIP uninstall -q -y opencv-python
   $PIP install -q --force-reinstall --no-deps "opencv-python-headless>=4.9"
 fi
+# WordNet where nltk finds it (.venv/share/nltk_data), with the lexnames table Debian lacks.
+.venv/bin/python -m step_plugins.planning.wordnet_data
 echo "setup: done ($(.venv/bin/python -c 'import step_framework; print("step-framework", step_framework.__version__)'))"

@@ -176,3 +176,15 @@ class HeuristicParams(BaseModel):
         description="Near-tries count set when the camera cannot tilt down to a container next to the agent: "
         "above max_container_view_tries, so it is skipped next time (the count is shared with mapped targets).",
     )
+
+
+class WordNetParams(BaseModel):
+    """Parameters of the WordNet task decomposer."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    data_dir: str | None = Field(
+        None,
+        description="nltk data folder to read WordNet from (prepared there from Debian's /usr/share/wordnet "
+        "on first use); None: <python prefix>/share/nltk_data.",
+    )

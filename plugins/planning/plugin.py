@@ -5,12 +5,12 @@ from __future__ import annotations
 from step_framework import hookimpl
 from step_framework.registry import NoParams, StageRegistry
 
-from .params import HeuristicParams, RulesParams
+from .params import HeuristicParams, RulesParams, WordNetParams
 
 
 @hookimpl
 def step_register_stages(registry: StageRegistry) -> None:
-    """Stages of step_plugins.planning: two task decomposers and the heuristic planner."""
+    """Stages of step_plugins.planning: three task decomposers and the heuristic planner."""
     registry.add(
         "task_decomposer",
         "oracle",
@@ -26,6 +26,13 @@ def step_register_stages(registry: StageRegistry) -> None:
         "step_plugins.planning.decomposers:build_rules",
         params=RulesParams,
         summary="parses templated and paraphrased instructions into primitive subgoals (no model)",
+    )
+    registry.add(
+        "task_decomposer",
+        "wordnet",
+        "step_plugins.planning.wordnet_decomposer:build_wordnet",
+        params=WordNetParams,
+        summary="the rules parser after words it does not know are mapped onto known ones through WordNet",
     )
     registry.add(
         "planner",

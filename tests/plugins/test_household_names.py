@@ -31,7 +31,7 @@ NOT_CATEGORIES = {
     "Answer", "Feedback", "History", "Markers", "Map", "View", "Steps", "Known", "Category", "None",
     "GroundingDINO", "GroundingDino", "SemanticMap", "PlannerInput", "RenderedMap", "CamelCase", "TVStand",
     "BaseAction", "StageBase", "MarkerSet", "BuildContext", "GenerationParams", "QwenVL", "OpenAI",
-    "Qwen", "ObjectNav", "SemExp", "Accept", "Authorization",
+    "Qwen", "ObjectNav", "SemExp", "Accept", "Authorization", "WordNet",
 }
 _SINGLE = re.compile(r"^[A-Z][a-z]+(?:[A-Z][a-z]*)*$")
 _MULTI = re.compile(r"\b[A-Z][a-z]+(?:[A-Z][a-z]+)+\b")

@@ -1,0 +1,147 @@
+"""Words the vocabulary does not list, mapped through WordNet onto what it does.
+
+:class:`WordNetWords` answers two questions, each cached:
+
+- :meth:`~WordNetWords.category`: which category an unknown noun (or compound, with ``_``)
+  names: a synonym in the same synset ("couch" -> sofa), a more general word above it
+  ("wristwatch" -> watch), or the one category among the kinds of it ("sculpture" -> statue);
+- :meth:`~WordNetWords.keyword`: which known instruction word an unknown verb or participle
+  means ("set" -> put, "chilled" -> chill, "microwave" -> cook).
+
+Known phrases and keywords are given by the caller (the vocabulary's phrases, the parser's
+word lists): nothing here names a household fact of its own.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Collection, Mapping
+from functools import lru_cache
+from typing import Any
+
+#: Noun senses of a word that are tried (WordNet orders them most frequent first).
+NOUN_SENSES = 3
+#: Verb senses of a word that are tried.
+VERB_SENSES = 3
+#: WordNet's lexicographer files of things one can see and handle: other senses are skipped
+#: ("cushion", the layer of air under a hovercraft).
+THING_FILES = frozenset({"noun.artifact", "noun.food", "noun.plant", "noun.object"})
+#: Wu-Palmer similarity two modifiers (or heads) need to count as alike ("end" ~ "side": 0.77;
+#: "glass" ~ "table" is 0.71, "basket" ~ "can" 0.88).
+MODIFIER_SIMILARITY = 0.75
+#: Steps up the hypernym tree, and down the hyponym tree, that still count.
+HYPERNYM_DEPTH = 2
+HYPONYM_DEPTH = 2
+
+
+def _lemma_phrases(synset: Any) -> list[str]:
+    return [name.replace("_", " ").lower() for name in synset.lemma_names()]
+
+
+class WordNetWords:
+    """Unknown words -> known categories and keywords, through one WordNet reader."""
+
+    def __init__(self, wordnet: Any, phrases: Mapping[str, str], keywords: Collection[str]) -> None:
+        """``phrases``: known phrase -> category; ``keywords``: known one-word instruction words."""
+        self.wordnet = wordnet
+        self.phrases = dict(phrases)
+        self.keywords = frozenset(keywords)
+        self.category = lru_cache(maxsize=None)(self._category)
+        self.keyword = lru_cache(maxsize=None)(self._keyword)
+
+    def _known(self, synset: Any) -> list[str]:
+        return [self.phrases[p] for p in _lemma_phrases(synset) if p in self.phrases]
+
+    def senses(self, word: str) -> list[Any]:
+        """The first noun senses of ``word`` that are things (see :data:`THING_FILES`)."""
+        return [s for s in list(self.wordnet.synsets(word, "n"))[:NOUN_SENSES] if s.lexname() in THING_FILES]
+
+    def _category(self, word: str) -> str | None:
+        """The category ``word`` (lower case, ``_`` between the words of a compound) names, or None:
+        a synonym, else the one category that is a kind of it, else a more general word, else the
+        one category its definition names ("cupboard: a small room or cabinet...")."""
+        senses = self.senses(word)
+        for synset in senses:
+            found = self._known(synset)
+            if found:
+                return found[0]
+        for synset in senses:
+            below = self._below(synset)
+            if len(below) == 1:
+                return next(iter(below))
+        for synset in senses:
+            above = self._above(synset)
+            if above:
+                return above
+        for synset in senses[:1]:
+            named = self._defined(synset)
+            if len(named) == 1:
+                return next(iter(named))
+        return None
+
+    def _defined(self, synset: Any) -> set[str]:
+        """Categories named in the definition's first part (before any ';')."""
+        tokens = "".join(c if c.isalnum() else " " for c in synset.definition().split(";")[0].lower()).split()
+        return {self.phrases[" ".join(tokens[i : i + n])] for n in (3, 2, 1) for i in range(len(tokens) - n + 1)
+                if " ".join(tokens[i : i + n]) in self.phrases}
+
+    def similarity(self, first: str, second: str) -> float:
+        """The highest Wu-Palmer similarity of the two words' first noun senses (0 when unknown)."""
+        return self._similarity(*sorted((first, second)))
+
+    @lru_cache(maxsize=None)  # noqa: B019 (one instance per decomposer, kept for its life)
+    def _similarity(self, first: str, second: str) -> float:
+        pairs = [(a, b) for a in list(self.wordnet.synsets(first, "n"))[:NOUN_SENSES]
+                 for b in list(self.wordnet.synsets(second, "n"))[:NOUN_SENSES]]
+        return max((a.wup_similarity(b) or 0.0 for a, b in pairs), default=0.0)
+
+    def is_material(self, word: str) -> bool:
+        """Whether the first noun sense of ``word`` is a substance ("cardboard"): as a modifier it
+        says what a thing is made of, not which kind it is."""
+        first = list(self.wordnet.synsets(word, "n"))[:1]
+        return bool(first) and first[0].lexname() == "noun.substance"
+
+    def compounds(self, word: str) -> list[tuple[str, str]]:
+        """(modifier, head) of the two-word names of ``word``'s senses ("wastebasket": waste, basket)."""
+        out = []
+        for synset in self.senses(word):
+            for name in synset.lemma_names():
+                parts = name.lower().split("_")
+                if len(parts) == 2 and (parts[0], parts[1]) not in out:
+                    out.append((parts[0], parts[1]))
+        return out
+
+    def _above(self, synset: Any) -> str | None:
+        level = [synset]
+        for _ in range(HYPERNYM_DEPTH):
+            level = [h for s in level for h in s.hypernyms() + s.instance_hypernyms()]
+            for hypernym in level:
+                found = self._known(hypernym)
+                if found:
+                    return found[0]
+        return None
+
+    def _below(self, synset: Any) -> set[str]:
+        found: set[str] = set()
+        level = [synset]
+        for _ in range(HYPONYM_DEPTH):
+            level = [h for s in level for h in s.hyponyms()]
+            for hyponym in level:
+                found.update(self._known(hyponym))
+        return found
+
+    def _keyword(self, word: str) -> str | None:
+        """The known keyword the verb or participle ``word`` means, or None."""
+        lemmas = [word]
+        base = self.wordnet.morphy(word, "v")
+        if base and base not in lemmas:
+            lemmas.insert(0, base)
+        for lemma in lemmas:
+            if lemma in self.keywords:
+                return lemma
+        for lemma in lemmas:
+            for synset in list(self.wordnet.synsets(lemma, "v"))[:VERB_SENSES]:
+                for related in [synset, *synset.hypernyms()]:
+                    for phrase in _lemma_phrases(related):
+                        if phrase in self.keywords:
+                            return phrase
+        return None

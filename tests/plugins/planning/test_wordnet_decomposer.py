@@ -1,0 +1,147 @@
+"""The wordnet decomposer: words the vocabulary never lists, read through WordNet, honestly.
+
+Every test runs against an honest vocabulary (the environment's without its reserved phrases),
+the vocabulary a non-privileged stage receives.
+"""
+
+from __future__ import annotations
+
+import ast
+import dataclasses
+import random
+from pathlib import Path
+
+import pytest
+
+from step_framework.plugins import load_plugins
+from step_framework.stages import BuildContext
+from step_framework.types import EpisodeSpec
+from step_plugins.planning.decomposers import RulesDecomposer
+from step_plugins.planning.language import Lexicon
+from step_plugins.planning.params import RulesParams
+from step_plugins.sapien_env import instructions as I
+from step_plugins.sapien_env import vocabulary as V
+from step_plugins.sapien_env.phrases import RESERVED_PHRASES
+
+from .test_rules import _slots
+
+pytest.importorskip("nltk")
+if not Path("/usr/share/wordnet/index.sense").is_file():
+    pytest.skip("WordNet data missing: apt-get install wordnet-base wordnet-sense-index", allow_module_level=True)
+
+HONEST = dataclasses.replace(V.VOCABULARY, phrases={p: c for p, c in V.VOCABULARY.phrases.items()
+                                                     if p not in RESERVED_PHRASES})
+STAGE_MODULES = ("wordnet_decomposer.py", "wordnet_words.py", "wordnet_data.py")
+PLANNING = Path(__file__).parents[3] / "plugins" / "planning"
+
+
+@pytest.fixture(scope="module")
+def decomposer():
+    spec = load_plugins().stages.get("task_decomposer", "wordnet")
+    return spec.build(spec.params(), BuildContext(seed=0, environment_vocabulary=HONEST))
+
+
+def keys(decomposer, text: str) -> list[tuple[str, str | None, str | None]]:
+    return [(s.action, s.target, s.receptacle) for s in decomposer.decompose(EpisodeSpec("e", "unknown", text))
+            if s.action in ("pickup", "put", "toggle_on", "slice")]
+
+
+@pytest.mark.parametrize(("words", "category"), [
+    ("refrigerator", "Fridge"), ("couch", "Sofa"), ("skillet", "Pan"), ("cupboard", "Cabinet"),
+    ("chest of drawers", "Dresser"), ("rug", "Carpet"), ("end table", "SideTable"),
+    ("television stand", "TVStand"), ("wastebasket", "GarbageCan"), ("writing desk", "Desk"),
+])
+def test_receptacles_the_vocabulary_never_lists(decomposer, words, category):
+    assert words not in HONEST.phrases  # the test is about words the stage has never seen
+    assert keys(decomposer, f"Put the apple on the {words}.") == [("pickup", "Apple", None),
+                                                                  ("put", "Apple", category)]
+
+
+@pytest.mark.parametrize(("words", "category"), [
+    ("cushion", "Pillow"), ("sculpture", "Statue"), ("wristwatch", "Watch"), ("smartphone", "CellPhone"),
+    ("novel", "Book"), ("rag", "Cloth"), ("bottle of wine", "WineBottle"), ("salt cellar", "SaltShaker"),
+    ("pepper mill", "PepperShaker"), ("table knife", "ButterKnife"), ("tv remote", "RemoteControl"),
+    ("bath towel", "Towel"), ("coffee mug", "Mug"), ("box of tissues", "TissueBox"),
+])
+def test_objects_the_vocabulary_never_lists(decomposer, words, category):
+    assert words not in HONEST.phrases
+    assert keys(decomposer, f"Put a {words} in the drawer.") == [("pickup", category, None),
+                                                                ("put", category, "Drawer")]
+
+
+def test_plurals_of_unseen_words(decomposer):
+    got = keys(decomposer, "Put two skillets on the couch.")
+    assert got == [("pickup", "Pan", None), ("put", "Pan", "Sofa")] * 2
+
+
+def test_the_head_noun_names_the_object(decomposer):
+    assert keys(decomposer, "Put a big blue mug in the cardboard box.") == [("pickup", "Mug", None),
+                                                                             ("put", "Mug", "Box")]
+    assert keys(decomposer, "Put a cardboard box on the table.") == [("pickup", "Box", None),
+                                                                      ("put", "Box", "DiningTable")]
+
+
+def test_unseen_verbs_become_known_ones(decomposer):
+    # A leading "microwave" is a category the lexicon knows; as the verb it is, it means cook.
+    heat = decomposer.read("Microwave a potato and set it on the counter.")
+    assert heat.text.startswith("cook a potato and ")
+    assert heat.task is not None and (heat.task.task_type, heat.task.obj, heat.task.recep) == (
+        "pick_heat_then_place_in_recep", "Potato", "CounterTop")
+    cool = decomposer.read("Put a chilled tomato on the couch.")  # "chill" or a word list's "chilled"
+    assert cool.task is not None and (cool.task.task_type, cool.task.obj, cool.task.recep) == (
+        "pick_cool_then_place_in_recep", "Tomato", "Sofa")
+
+
+def test_nouns_are_not_read_as_verbs(decomposer):
+    # "couch" is a verb in WordNet (to couch one's words: put); "cooking" names the pot.
+    assert decomposer.read("Put the pillow on the couch.").text == "put the pillow on the sofa"
+    assert "heat" not in decomposer.read("Wash a cooking pot, then place it in the cabinet.").text
+    assert keys(decomposer, "Wash a cooking pot, then place it in the cabinet.")[0] == ("pickup", "Pot", None)
+
+
+@pytest.mark.parametrize("text", ["", "Sing me a song.", "zxqv blorp wug.", "!!!"])
+def test_text_it_cannot_read_fails_cleanly(decomposer, text):
+    reading = decomposer.read(text)
+    assert reading.task is None and reading.reason
+    assert decomposer.decompose(EpisodeSpec("e", "unknown", text)) == []
+
+
+@pytest.mark.parametrize("task", I.TASK_TYPES)
+def test_train_phrasings_read_as_the_rules_parser_reads_them(decomposer, task):
+    rules = RulesDecomposer(RulesParams(), Lexicon(HONEST))
+    rng = random.Random(task)
+    for _ in range(40):
+        text, _ = I.goal_instruction(task, _slots(task, rng), rng, allow_reserved=False)
+        episode = EpisodeSpec("e", "unknown", text)
+        assert decomposer.decompose(episode) == rules.decompose(episode), text
+
+
+def test_lookups_are_cached_and_deterministic(decomposer):
+    words = decomposer.canonicaliser.words
+    first = [decomposer.read("Put the skillet on the couch.").text for _ in range(3)]
+    assert len(set(first)) == 1
+    assert words.category.cache_info().hits > 0
+
+
+def test_stage_code_never_reads_the_environments_secrets():
+    for name in STAGE_MODULES:
+        source = (PLANNING / name).read_text()
+        tree = ast.parse(source)
+        imported = {node.module or "" for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)}
+        imported |= {alias.name for node in ast.walk(tree) if isinstance(node, ast.Import) for alias in node.names}
+        assert not any("sapien_env" in module or "splits" in module for module in imported), (name, imported)
+        for secret in ("RESERVED", "reserved_phrases", "RESERVED_TEMPLATES", ".jsonl", "splits", "sapien_env"):
+            assert secret not in source, (name, secret)
+
+
+def test_a_world_it_was_not_written_for(tmp_path):
+    import importlib.util
+
+    path = Path(__file__).parents[3] / "tests" / "toy" / "box_world.py"
+    module_spec = importlib.util.spec_from_file_location("box_world_for_wordnet", path)
+    box_world = importlib.util.module_from_spec(module_spec)
+    module_spec.loader.exec_module(box_world)
+    spec = load_plugins().stages.get("task_decomposer", "wordnet")
+    stage = spec.build(spec.params(), BuildContext(seed=0, environment_vocabulary=box_world.VOCABULARY))
+    # "carton" is a kind of box, and "box" is this world's phrase for Crate
+    assert keys(stage, "Put the carton on the bench.") == [("pickup", "Crate", None), ("put", "Crate", "Bench")]
