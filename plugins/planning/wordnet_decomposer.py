@@ -129,7 +129,8 @@ class Canonicaliser:
         if token in table:
             return 1, self._named(table[token])
         if token not in self.known_tokens and not token.isdigit():
-            category = self.words.category(token) or self._suffix(token) or self._named_compound(token)
+            category = (self.words.category(token) or self._suffix(token) or self._named_compound(token)
+                        or self.words.sibling(token))
             if category is not None:
                 return 1, self._named(category)
         return 1, (token, None)

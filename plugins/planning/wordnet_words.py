@@ -28,9 +28,17 @@ THING_FILES = frozenset({"noun.artifact", "noun.food", "noun.plant", "noun.objec
 #: Wu-Palmer similarity two modifiers (or heads) need to count as alike ("end" ~ "side": 0.77;
 #: "glass" ~ "table" is 0.71, "basket" ~ "can" 0.88).
 MODIFIER_SIMILARITY = 0.75
+#: Shortest word of a definition that counts when two definitions are compared ("drinking", not "open").
+TELLING_LENGTH = 5
 #: Steps up the hypernym tree, and down the hyponym tree, that still count.
 HYPERNYM_DEPTH = 2
 HYPONYM_DEPTH = 2
+
+
+def _telling(definition: str) -> set[str]:
+    """A definition's words of :data:`TELLING_LENGTH` letters or more."""
+    words = "".join(c if c.isalpha() else " " for c in definition.lower()).split()
+    return {w for w in words if len(w) >= TELLING_LENGTH}
 
 
 def _lemma_phrases(synset: Any) -> list[str]:
@@ -47,6 +55,7 @@ class WordNetWords:
         self.keywords = frozenset(keywords)
         self.category = lru_cache(maxsize=None)(self._category)
         self.keyword = lru_cache(maxsize=None)(self._keyword)
+        self.sibling = lru_cache(maxsize=None)(self._sibling)
 
     def _known(self, synset: Any) -> list[str]:
         return [self.phrases[p] for p in _lemma_phrases(synset) if p in self.phrases]
@@ -77,6 +86,30 @@ class WordNetWords:
             if len(named) == 1:
                 return next(iter(named))
         return None
+
+    def _sibling(self, word: str) -> str | None:
+        """The one category among the other kinds of what ``word`` is a kind of whose definition
+        shares the most telling words with its own ("glass: a container for holding liquids while
+        drinking" ~ "cup: a small open container usually used for drinking"), or None. A shared
+        word counts 1/n when n of the kinds' definitions use it ("holding" is common, "drinking" not)."""
+        senses = self.senses(word)
+        if not senses:
+            return None
+        synset = senses[0]
+        scored: dict[str, float] = {}
+        for hypernym in synset.hypernyms():
+            genus = set(_lemma_phrases(hypernym))
+            kinds = [_telling(k.definition()) - genus for k in hypernym.hyponyms() if k != synset]
+            own = _telling(synset.definition()) - genus
+            uses = {w: sum(w in kind for kind in kinds) for w in own}
+            for sibling, telling in zip([k for k in hypernym.hyponyms() if k != synset], kinds):
+                score = sum(1 / uses[w] for w in own & telling)
+                for category in self._known(sibling):
+                    scored[category] = max(scored.get(category, 0.0), score)
+        ranked = sorted(scored.items(), key=lambda item: -item[1])
+        if not ranked or ranked[0][1] == 0 or (len(ranked) > 1 and ranked[1][1] == ranked[0][1]):
+            return None
+        return ranked[0][0]
 
     def _defined(self, synset: Any) -> set[str]:
         """Categories named in the definition's first part (before any ';')."""
