@@ -12,8 +12,9 @@ subgoals, and prints how many of the split's episodes agree, for
 - ``wordnet``: the `wordnet` decomposer under the same honest conditions;
 - ``oracle``: the ground truth itself (always all).
 
-Episodes are the split's candidates drawn without the expert's check in the simulator (fast,
-no SAPIEN; ``--verify`` builds the verified split, minutes per split on this machine).
+Episodes are the environment's own episode file when it is cached (the verified split), else
+the split's candidates drawn without the expert's check in the simulator (fast, no SAPIEN;
+``--verify`` builds the verified split instead, minutes per split on this machine).
 Tune on train and valid splits; quote test numbers once.
 
     .venv/bin/python benchmarks/decomposer.py [--splits valid_unseen test_unseen] [--episodes 200] [--show 20]
@@ -37,7 +38,7 @@ from step_plugins.planning.wordnet_decomposer import build_wordnet
 from step_plugins.sapien_env import instructions
 from step_plugins.sapien_env.params import SapienEnvParams
 from step_plugins.sapien_env.phrases import RESERVED_PHRASES
-from step_plugins.sapien_env.splits import SplitConfig, build_split
+from step_plugins.sapien_env.splits import SplitConfig, build_split, load_or_build
 from step_plugins.sapien_env.vocabulary import VOCABULARY
 
 #: Subgoal actions compared (navigation, open and close are how, not what).
@@ -89,9 +90,15 @@ def honest_word_lists() -> Iterator[frozenset[str]]:
             setattr(language, name, value)
 
 
-def episodes(split: str, n: int, verify: bool) -> list[EpisodeSpec]:
-    """The split's first ``n`` episodes (candidates only, unless ``verify``)."""
-    return build_split(SplitConfig.from_params(SapienEnvParams(split=split, episodes=n)), verify=verify)
+def episodes(split: str, n: int, verify: bool, candidates: bool = False) -> tuple[list[EpisodeSpec], bool]:
+    """The split's ``n`` episodes and whether they are the verified ones: the environment's episode
+    file when it is cached (unless ``candidates``), else built (verified only with ``verify``)."""
+    params = SapienEnvParams(split=split, episodes=n)
+    config, directory = SplitConfig.from_params(params), params.cache_dir()
+    cached = directory is not None and (directory / f"{split}-{config.key()}.jsonl").exists()
+    if verify or (cached and not candidates):
+        return load_or_build(config, directory, verify=True), True
+    return build_split(config, verify=False), False
 
 
 class _Context:
@@ -144,15 +151,16 @@ def main() -> None:
     parser.add_argument("--splits", nargs="+", default=["valid_unseen"])
     parser.add_argument("--episodes", type=int, default=200)
     parser.add_argument("--verify", action="store_true", help="the verified split (runs the expert in SAPIEN)")
+    parser.add_argument("--candidates", action="store_true", help="unverified candidates even when the split is cached")
     parser.add_argument("--show", type=int, default=0, help="wordnet misses to print per split")
     args = parser.parse_args()
     print(f"reserved-only template words: {', '.join(sorted(reserved_only_words()))}")
     for split in args.splits:
-        specs = episodes(split, args.episodes, args.verify)
+        specs, verified = episodes(split, args.episodes, args.verify, args.candidates)
         agree = measure(specs, args.show)
         gap = agree["oracle"] - agree["rules-honest"]
         closed = (agree["wordnet"] - agree["rules-honest"]) / gap if gap else 1.0
-        print(f"{split} ({len(specs)} episodes{'' if args.verify else ', unverified'}): "
+        print(f"{split} ({len(specs)} episodes{'' if verified else ', unverified candidates'}): "
               + " ".join(f"{name}={n}" for name, n in agree.items()) + f" gap_closed={closed:.0%}")
 
 

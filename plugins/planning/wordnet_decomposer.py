@@ -60,6 +60,17 @@ def keyword_phrases() -> tuple[str, ...]:
     return tuple(dict.fromkeys(word for words in lists for word in words))
 
 
+def _singulars(token: str) -> list[str]:
+    """``token`` and the singulars English endings allow ("glasses": glasses, glass, glasse);
+    WordNet lists some plurals as words of their own (glasses, the spectacles)."""
+    forms = [token]
+    if token.endswith("es") and len(token) > 4:
+        forms.append(token[:-2])
+    if token.endswith("s") and len(token) > 3:
+        forms.append(token[:-1])
+    return forms
+
+
 @dataclass(frozen=True)
 class Reading:
     """What the decomposer made of one instruction.
@@ -129,10 +140,11 @@ class Canonicaliser:
         if token in table:
             return 1, self._named(table[token])
         if token not in self.known_tokens and not token.isdigit():
-            category = (self.words.category(token) or self._suffix(token) or self._named_compound(token)
-                        or self.words.sibling(token))
-            if category is not None:
-                return 1, self._named(category)
+            for form in _singulars(token):
+                category = (self.words.category(form) or self._suffix(form) or self._named_compound(form)
+                            or self.words.sibling(form))
+                if category is not None:
+                    return 1, self._named(category)
         return 1, (token, None)
 
     def _verb(self, token: str, leading: bool, participle: bool) -> str | None:

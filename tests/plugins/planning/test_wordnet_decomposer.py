@@ -72,6 +72,9 @@ def test_objects_the_vocabulary_never_lists(decomposer, words, category):
 def test_plurals_of_unseen_words(decomposer):
     got = keys(decomposer, "Put two skillets on the couch.")
     assert got == [("pickup", "Pan", None), ("put", "Pan", "Sofa")] * 2
+    # WordNet's "glasses" are spectacles: the singular is tried too
+    got = keys(decomposer, "Put two glasses on the couch.")
+    assert got == [("pickup", "Cup", None), ("put", "Cup", "Sofa")] * 2
 
 
 def test_the_head_noun_names_the_object(decomposer):
