@@ -28,8 +28,6 @@ import re
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 
-from step_framework.types import EpisodeSpec, Subgoal
-from step_framework.vocabulary import Vocabulary
 from step_plugins.planning import language
 from step_plugins.planning.decomposers import RulesDecomposer
 from step_plugins.planning.language import Lexicon
@@ -40,6 +38,9 @@ from step_plugins.sapien_env.params import SapienEnvParams
 from step_plugins.sapien_env.phrases import RESERVED_PHRASES
 from step_plugins.sapien_env.splits import SplitConfig, build_split, load_or_build
 from step_plugins.sapien_env.vocabulary import VOCABULARY
+
+from step_framework.types import EpisodeSpec, Subgoal
+from step_framework.vocabulary import Vocabulary
 
 #: Subgoal actions compared (navigation, open and close are how, not what).
 KEY_ACTIONS = frozenset({"pickup", "put", "toggle_on", "toggle_off", "slice"})

@@ -4,15 +4,17 @@ An instruction is read left to right and rewritten in the words the parser knows
 (:class:`Canonicaliser`), then parsed and expanded as the `rules` decomposer does:
 
 - a known phrase of the vocabulary stays, longest first;
-- an unknown compound WordNet knows ("chest of drawers") names the category it maps to;
-- "A of B" reads as "B A" when that is a known phrase ("bottle of wine" -> wine bottle);
-- "M H" reads as a known "M' H" when M and M' name the same category ("television stand" ->
-  tv stand), or as the one category whose phrases use the word M ("salt cellar" -> salt shaker);
+- an unknown compound WordNet knows ("easy chair") names the category it maps to;
+- "A of B" reads as "B A" when that is a known phrase (a bottle of X -> X bottle);
+- "M H" reads as a known "M' H" when M and M' name the same category, as the one category
+  whose phrases use the word M ("salt grinder" -> salt shaker), or as the known "X H" whose X
+  is most like M in WordNet;
 - an unknown word maps through WordNet (:class:`~.wordnet_words.WordNetWords`): a verb where a
-  clause starts, or a participle after an article, to a known keyword ("set" -> put, "chilled"
-  -> chill; a leading "microwave" -> cook), any other word to a category ("couch" -> sofa); a
-  word ending in a known phrase names it ("smartphone" -> phone);
-- of two categories named back to back, the second is the head noun ("tv remote" -> remote).
+  clause starts, or a past participle after an article, to a known keyword ("lay" -> put,
+  "iced" -> freeze, "nuke" -> cook; a leading category noun that is also a verb is read as the
+  verb), any other word to a category ("lounge" -> sofa); a word ending in a known phrase
+  names it ("teaspoon" -> spoon);
+- of two categories named back to back, the second is the head noun ("bread knife" -> knife).
 
 What is known is the vocabulary's phrases and the parser's own word lists, nothing else: the
 stage never reads an environment's split files or its lists of reserved phrasings.
@@ -37,18 +39,19 @@ from .wordnet_words import MODIFIER_SIMILARITY, WordNetWords
 log = logging.getLogger(__name__)
 
 #: English function words: never looked up (they name no object and no action).
-FUNCTION_WORDS = frozenset(
-    "a an the it them its this that these those some any one in on into onto to of for with by from at near "
-    "under over up down off out and or then while after before so please could would you can will me us i "
-    "is are be there here when where all".split()
-)
+FUNCTION_WORDS = frozenset((
+    "a", "an", "the", "it", "its", "this", "that", "these", "those", "some", "any", "one", "in", "on", "onto",
+    "to", "of", "with", "from", "at", "near", "under", "over", "up", "off", "out", "and", "or", "then", "while",
+    "after", "before", "so", "please", "could", "would", "you", "can", "will", "me", "us", "i", "is", "are", "be",
+    "there", "here", "when", "where", "all",
+))
 #: Words after which a clause's verb comes.
 CLAUSE_STARTS = frozenset({"and", "then", "while", "please", "to", "you"})
-#: Articles, after which a participle describes the object ("a chilled mug").
+#: Articles, after which a past participle describes the object ("an iced mug").
 ARTICLES = frozenset({"a", "an", "the"})
 #: Longest phrase, in words, looked up.
 MAX_WORDS = 4
-#: Shortest known phrase a word may end in ("smartphone" -> phone) and shortest rest before it.
+#: Shortest known phrase a word may end in ("teaspoon" -> spoon) and shortest rest before it.
 MIN_SUFFIX, MIN_PREFIX = 3, 3
 
 
@@ -61,8 +64,8 @@ def keyword_phrases() -> tuple[str, ...]:
 
 
 def _singulars(token: str) -> list[str]:
-    """``token`` and the singulars English endings allow ("glasses": glasses, glass, glasse);
-    WordNet lists some plurals as words of their own (glasses, the spectacles)."""
+    """``token`` and the singulars English endings allow ("boxes": boxes, box, boxe); WordNet lists
+    some plurals as words of their own, with senses their singular lacks."""
     forms = [token]
     if token.endswith("es") and len(token) > 4:
         forms.append(token[:-2])
@@ -148,14 +151,15 @@ class Canonicaliser:
         return 1, (token, None)
 
     def _verb(self, token: str, leading: bool, participle: bool) -> str | None:
-        """The keyword an unknown verb means; a leading known noun may be a verb too ("microwave a mug").
-        After an article only a past participle counts ("a chilled mug", never "the couch")."""
+        """The keyword an unknown verb means; a leading known noun may be a verb too ("nuke" is
+        cook; so is a leading appliance that is also a verb). After an article only a past
+        participle counts ("an iced mug"): a noun there is never read as a verb."""
         if token in self.known_tokens or token.isdigit():
             return None
         if token in self.lexicon.table and not leading:
             return None
         if participle and (token.endswith("ing") or self.words.wordnet.morphy(token, "v") in (None, token)):
-            return None  # "a cooking pot" names a pot; "a chilled mug" says what to do with it
+            return None  # "a serving bowl" names a bowl; "an iced mug" says what to do with it
         return self.words.keyword(token)
 
     def _compound(self, span: list[str]) -> str | None:
@@ -164,7 +168,7 @@ class Canonicaliser:
         if span[0] == "of" or span[-1] == "of":
             return None
         table = self.lexicon.table
-        if len(span) == 3 and span[1] == "of":  # "bottle of wine" -> "wine bottle"
+        if len(span) == 3 and span[1] == "of":  # a bottle of X -> X bottle
             for head in (span[2], self.words.wordnet.morphy(span[2], "n")):
                 if head and f"{head} {span[0]}" in table:
                     return table[f"{head} {span[0]}"]
@@ -174,24 +178,24 @@ class Canonicaliser:
         if len(span) == 2:
             modifier, head = span
             for other, category in self._heads.get(head, ()):
-                if modifier in table and table.get(other) == table[modifier]:  # "television stand"
+                if modifier in table and table.get(other) == table[modifier]:  # M, M' one category
                     return category
-            if head not in table and modifier in self._modifier_of:  # "salt cellar"
+            if head not in table and modifier in self._modifier_of:  # "salt grinder"
                 return self._modifier_of[modifier]
             return self._similar_modifier(modifier, head)
         return None
 
     def _similar_modifier(self, modifier: str, head: str) -> str | None:
-        """The category of the known "X H" whose X is most like the modifier ("end table" -> side
-        table); when H is unknown, of the known "X Y" with X like the modifier and Y like the head
-        ("waste basket" -> garbage can). None unless like enough and one category is best."""
+        """The category of the known "X H" whose X is most like the modifier; when H is unknown, of
+        the known "X Y" with X like the modifier and Y like the head. None unless like enough
+        (:data:`MODIFIER_SIMILARITY`) and one category is best."""
         return self._best(self._scored(modifier, head))
 
     def _scored(self, modifier: str, head: str) -> list[tuple[float, str]]:
         if modifier in self.known_tokens or modifier in self.lexicon.table:
             return []
         similarity = self.words.similarity
-        if head in self.lexicon.table:  # a cardboard box is a box: what it is made of is no kind
+        if head in self.lexicon.table:  # a plastic box is a box: what it is made of is no kind
             if self.words.is_material(modifier):
                 return []
             return [(similarity(modifier, other), category) for other, category in self._heads.get(head, ())]
@@ -208,16 +212,16 @@ class Canonicaliser:
         return scored[0][1]
 
     def _named_compound(self, token: str) -> str | None:
-        """A one-word name read through WordNet's two-word names for it ("wastebasket": waste basket)."""
+        """A one-word name read through the two-word names WordNet also has for it."""
         return self._best([pair for modifier, head in self.words.compounds(token)
                            for pair in self._scored(modifier, head)])
 
     def _suffix(self, token: str) -> str | None:
-        """The known phrase a one-word name ends in ("smartphone" -> phone)."""
+        """The known phrase a one-word name ends in ("teaspoon" -> spoon)."""
         table = self.lexicon.table
-        for cut in range(MIN_PREFIX, len(token) - MIN_SUFFIX + 1):
-            if token[cut:] in table:
-                return table[token[cut:]]
+        for start in range(MIN_PREFIX, len(token) - MIN_SUFFIX + 1):
+            if token[start:] in table:
+                return table[token[start:]]
         return None
 
     @staticmethod

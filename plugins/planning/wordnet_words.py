@@ -3,10 +3,10 @@
 :class:`WordNetWords` answers two questions, each cached:
 
 - :meth:`~WordNetWords.category`: which category an unknown noun (or compound, with ``_``)
-  names: a synonym in the same synset ("couch" -> sofa), a more general word above it
-  ("wristwatch" -> watch), or the one category among the kinds of it ("sculpture" -> statue);
+  names: a synonym in the same synset ("lounge" -> sofa), the one category among the kinds of
+  it, a more general word above it ("teacup" -> cup), or what its definition names;
 - :meth:`~WordNetWords.keyword`: which known instruction word an unknown verb or participle
-  means ("set" -> put, "chilled" -> chill, "microwave" -> cook).
+  means ("lay" -> put, "iced" -> freeze, "nuke" -> cook).
 
 Known phrases and keywords are given by the caller (the vocabulary's phrases, the parser's
 word lists): nothing here names a household fact of its own.
@@ -22,11 +22,11 @@ from typing import Any
 NOUN_SENSES = 3
 #: Verb senses of a word that are tried.
 VERB_SENSES = 3
-#: WordNet's lexicographer files of things one can see and handle: other senses are skipped
-#: ("cushion", the layer of air under a hovercraft).
+#: WordNet's lexicographer files of things one can see and handle: other senses (a feeling, a
+#: time, a person, a layer of air) are skipped.
 THING_FILES = frozenset({"noun.artifact", "noun.food", "noun.plant", "noun.object"})
-#: Wu-Palmer similarity two modifiers (or heads) need to count as alike ("end" ~ "side": 0.77;
-#: "glass" ~ "table" is 0.71, "basket" ~ "can" 0.88).
+#: Wu-Palmer similarity two modifiers (or heads) need to count as alike (two unrelated artifacts
+#: score about 0.7, two kinds of container nearly 0.9).
 MODIFIER_SIMILARITY = 0.75
 #: Shortest word of a definition that counts when two definitions are compared ("drinking", not "open").
 TELLING_LENGTH = 5
@@ -56,6 +56,7 @@ class WordNetWords:
         self.category = lru_cache(maxsize=None)(self._category)
         self.keyword = lru_cache(maxsize=None)(self._keyword)
         self.sibling = lru_cache(maxsize=None)(self._sibling)
+        self._similarity = lru_cache(maxsize=None)(self._pair_similarity)
 
     def _known(self, synset: Any) -> list[str]:
         return [self.phrases[p] for p in _lemma_phrases(synset) if p in self.phrases]
@@ -67,7 +68,7 @@ class WordNetWords:
     def _category(self, word: str) -> str | None:
         """The category ``word`` (lower case, ``_`` between the words of a compound) names, or None:
         a synonym, else the one category that is a kind of it, else a more general word, else the
-        one category its definition names ("cupboard: a small room or cabinet...")."""
+        one category its definition names (before any ';')."""
         senses = self.senses(word)
         for synset in senses:
             found = self._known(synset)
@@ -89,9 +90,8 @@ class WordNetWords:
 
     def _sibling(self, word: str) -> str | None:
         """The one category among the other kinds of what ``word`` is a kind of whose definition
-        shares the most telling words with its own ("glass: a container for holding liquids while
-        drinking" ~ "cup: a small open container usually used for drinking"), or None. A shared
-        word counts 1/n when n of the kinds' definitions use it ("holding" is common, "drinking" not)."""
+        shares the most telling words with its own (two drinking vessels both say "drinking"), or
+        None. A shared word counts 1/n when n of the kinds' definitions use it."""
         senses = self.senses(word)
         if not senses:
             return None
@@ -121,20 +121,19 @@ class WordNetWords:
         """The highest Wu-Palmer similarity of the two words' first noun senses (0 when unknown)."""
         return self._similarity(*sorted((first, second)))
 
-    @lru_cache(maxsize=None)  # noqa: B019 (one instance per decomposer, kept for its life)
-    def _similarity(self, first: str, second: str) -> float:
+    def _pair_similarity(self, first: str, second: str) -> float:
         pairs = [(a, b) for a in list(self.wordnet.synsets(first, "n"))[:NOUN_SENSES]
                  for b in list(self.wordnet.synsets(second, "n"))[:NOUN_SENSES]]
         return max((a.wup_similarity(b) or 0.0 for a, b in pairs), default=0.0)
 
     def is_material(self, word: str) -> bool:
-        """Whether the first noun sense of ``word`` is a substance ("cardboard"): as a modifier it
+        """Whether the first noun sense of ``word`` is a substance ("plastic"): as a modifier it
         says what a thing is made of, not which kind it is."""
         first = list(self.wordnet.synsets(word, "n"))[:1]
         return bool(first) and first[0].lexname() == "noun.substance"
 
     def compounds(self, word: str) -> list[tuple[str, str]]:
-        """(modifier, head) of the two-word names of ``word``'s senses ("wastebasket": waste, basket)."""
+        """(modifier, head) of the two-word names of ``word``'s senses ("dustbin": trash can, garbage can, ...)."""
         out = []
         for synset in self.senses(word):
             for name in synset.lemma_names():

@@ -5,9 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from step_plugins.planning import wordnet_data
 
 from step_framework.errors import UserError
-from step_plugins.planning import wordnet_data
 
 
 def test_missing_debian_files_name_the_apt_packages(tmp_path):

@@ -9,19 +9,21 @@ from __future__ import annotations
 import ast
 import dataclasses
 import random
+import re
+import tokenize
 from pathlib import Path
 
 import pytest
-
-from step_framework.plugins import load_plugins
-from step_framework.stages import BuildContext
-from step_framework.types import EpisodeSpec
 from step_plugins.planning.decomposers import RulesDecomposer
 from step_plugins.planning.language import Lexicon
 from step_plugins.planning.params import RulesParams
 from step_plugins.sapien_env import instructions as I
 from step_plugins.sapien_env import vocabulary as V
 from step_plugins.sapien_env.phrases import RESERVED_PHRASES
+
+from step_framework.plugins import load_plugins
+from step_framework.stages import BuildContext
+from step_framework.types import EpisodeSpec
 
 from .test_rules import _slots
 
@@ -124,6 +126,31 @@ def test_lookups_are_cached_and_deterministic(decomposer):
     first = [decomposer.read("Put the skillet on the couch.").text for _ in range(3)]
     assert len(set(first)) == 1
     assert words.category.cache_info().hits > 0
+
+
+def _template_words(templates) -> set[str]:
+    return {w for t in templates for w in re.findall(r"[a-z]+", re.sub(r"\{[a-z_]+\}", " ", t.lower()))}
+
+
+def _prose(path: Path) -> str:
+    """A module's strings and comments (its docstrings, tables and examples; not its code)."""
+    with path.open("rb") as f:
+        return " ".join(t.string for t in tokenize.tokenize(f.readline) if t.type in (tokenize.STRING, tokenize.COMMENT))
+
+
+def test_stage_code_and_its_docs_name_no_reserved_phrasing():
+    every = [t for group in (*I.GOAL_TEMPLATES.values(), *I.STEP_TEMPLATES.values()) for t in group]
+    reserved_only = (_template_words([t for t in every if t in I.RESERVED_TEMPLATES])
+                     - _template_words([t for t in every if t not in I.RESERVED_TEMPLATES]))
+    grammar = {"by", "for", "into", "down", "them"}  # English every text needs
+    assert {"inspect", "chilled"} <= reserved_only - grammar
+    docs = Path(__file__).parents[3] / "docs" / "planning.md"
+    section = docs.read_text().split("* `wordnet`")[1].split("## ")[0]
+    for name, text in [*((n, _prose(PLANNING / n)) for n in STAGE_MODULES), ("docs/planning.md", section)]:
+        words = " " + " ".join(re.findall(r"[a-z]+", text.lower())) + " "
+        named = sorted(p for p in RESERVED_PHRASES if f" {p} " in words)
+        named += sorted(w for w in reserved_only - grammar if f" {w} " in words)
+        assert not named, (name, named)
 
 
 def test_stage_code_never_reads_the_environments_secrets():

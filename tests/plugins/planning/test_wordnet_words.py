@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import pytest
-
 from step_plugins.planning import wordnet_data
 
 pytest.importorskip("nltk")
 if not (wordnet_data.DEBIAN_WORDNET / "index.sense").is_file():
     pytest.skip("WordNet data missing: apt-get install wordnet-base wordnet-sense-index", allow_module_level=True)
 
-from step_plugins.planning.wordnet_words import WordNetWords  # noqa: E402
+from step_plugins.planning.wordnet_words import WordNetWords
 
 PHRASES = {"fridge": "Fridge", "sofa": "Sofa", "pan": "Pan", "frying pan": "Pan", "watch": "Watch",
            "pillow": "Pillow", "statue": "Statue", "cabinet": "Cabinet", "bed": "Bed", "book": "Book"}
