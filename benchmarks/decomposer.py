@@ -112,33 +112,43 @@ class _Context:
         return self._vocabulary
 
 
-def decomposers() -> dict[str, tuple[Callable[[], Callable[[str], list[Subgoal]]], bool]]:
-    """name -> (a builder of instruction -> subgoals, whether the honest setting applies)."""
-    def rules(vocabulary: Vocabulary) -> Callable[[str], list[Subgoal]]:
-        stage = RulesDecomposer(RulesParams(), Lexicon(vocabulary))
-        return lambda text: stage.decompose(EpisodeSpec("e", "unknown", text))
+Decompose = Callable[[EpisodeSpec, str], list[Subgoal]]
 
-    def wordnet() -> Callable[[str], list[Subgoal]]:
-        stage = build_wordnet(WordNetParams(), _Context(honest_vocabulary()))  # type: ignore[arg-type]
-        return lambda text: stage.decompose(EpisodeSpec("e", "unknown", text))
+
+def _public(spec: EpisodeSpec, instruction: str) -> EpisodeSpec:
+    """What a stage is shown of an episode: its instructions (the goal one as given)."""
+    return EpisodeSpec("e", "unknown", instruction, step_instructions=spec.step_instructions)
+
+
+def decomposers(steps: bool = False) -> dict[str, tuple[Callable[[], Decompose], bool]]:
+    """name -> (a builder of (episode, goal text) -> subgoals, whether the honest setting applies);
+    with ``steps`` the decomposers parse the step-by-step sentences."""
+    def rules(vocabulary: Vocabulary) -> Decompose:
+        stage = RulesDecomposer(RulesParams(use_step_instructions=steps), Lexicon(vocabulary))
+        return lambda spec, text: stage.decompose(_public(spec, text))
+
+    def wordnet() -> Decompose:
+        params = WordNetParams(use_step_instructions=steps)
+        stage = build_wordnet(params, _Context(honest_vocabulary()))  # type: ignore[arg-type]
+        return lambda spec, text: stage.decompose(_public(spec, text))
 
     return {"rules-leaky": (lambda: rules(VOCABULARY), False),
             "rules-honest": (lambda: rules(honest_vocabulary()), True),
             "wordnet": (wordnet, True)}
 
 
-def measure(specs: Sequence[EpisodeSpec], show: int) -> dict[str, int]:
+def measure(specs: Sequence[EpisodeSpec], show: int, steps: bool = False) -> dict[str, int]:
     """Episodes whose key interactions agree with the ground truth, per decomposer."""
     truth = [key_interactions(s.subgoals) for s in specs]
     agree = {}
-    for name, (builder, honest) in decomposers().items():
+    for name, (builder, honest) in decomposers(steps).items():
         if honest:
             with honest_word_lists():
                 decompose = builder()
-                got = [key_interactions(decompose("please " + s.instruction)) for s in specs]
+                got = [key_interactions(decompose(s, "please " + s.instruction)) for s in specs]
         else:
             decompose = builder()
-            got = [key_interactions(decompose(s.instruction)) for s in specs]
+            got = [key_interactions(decompose(s, s.instruction)) for s in specs]
         agree[name] = sum(g == t for g, t in zip(got, truth))
         misses = [(s.instruction, g, t) for s, g, t in zip(specs, got, truth) if g != t]
         for text, g, t in misses[:show] if name == "wordnet" else ():
@@ -153,15 +163,16 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=200)
     parser.add_argument("--verify", action="store_true", help="the verified split (runs the expert in SAPIEN)")
     parser.add_argument("--candidates", action="store_true", help="unverified candidates even when the split is cached")
+    parser.add_argument("--steps", action="store_true", help="parse the step-by-step sentences (use_step_instructions)")
     parser.add_argument("--show", type=int, default=0, help="wordnet misses to print per split")
     args = parser.parse_args()
     print(f"reserved-only template words: {', '.join(sorted(reserved_only_words()))}")
     for split in args.splits:
         specs, verified = episodes(split, args.episodes, args.verify, args.candidates)
-        agree = measure(specs, args.show)
+        agree = measure(specs, args.show, args.steps)
         gap = agree["oracle"] - agree["rules-honest"]
         closed = (agree["wordnet"] - agree["rules-honest"]) / gap if gap else 1.0
-        print(f"{split} ({len(specs)} episodes{'' if verified else ', unverified candidates'}): "
+        print(f"{split}{' steps' if args.steps else ''} ({len(specs)} episodes{'' if verified else ', unverified candidates'}): "
               + " ".join(f"{name}={n}" for name, n in agree.items()) + f" gap_closed={closed:.0%}")
 
 

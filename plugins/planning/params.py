@@ -183,6 +183,11 @@ class WordNetParams(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
+    use_step_instructions: bool = Field(
+        False,
+        description="Parse the episode's step-by-step sentences (Episode.step_instructions), each rewritten "
+        "into known words, when present, instead of the goal instruction.",
+    )
     data_dir: str | None = Field(
         None,
         description="nltk data folder to read WordNet from (prepared there from Debian's /usr/share/wordnet "

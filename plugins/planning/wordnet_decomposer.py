@@ -31,7 +31,7 @@ from step_framework.stages import BuildContext, StageBase
 from step_framework.types import Episode, Subgoal
 
 from . import language
-from .language import Lexicon, TaskParse, normalize, parse, split_camel
+from .language import Lexicon, TaskParse, normalize, parse, parse_step, split_camel
 from .params import WordNetParams
 from .subgoals import expand
 from .wordnet_words import MODIFIER_SIMILARITY, WordNetWords
@@ -40,10 +40,10 @@ log = logging.getLogger(__name__)
 
 #: English function words: never looked up (they name no object and no action).
 FUNCTION_WORDS = frozenset((
-    "a", "an", "the", "it", "its", "this", "that", "these", "those", "some", "any", "one", "in", "on", "onto",
-    "to", "of", "with", "from", "at", "near", "under", "over", "up", "off", "out", "and", "or", "then", "while",
-    "after", "before", "so", "please", "could", "would", "you", "can", "will", "me", "us", "i", "is", "are", "be",
-    "there", "here", "when", "where", "all",
+    "a", "an", "the", "it", "its", "them", "this", "that", "these", "those", "some", "any", "one", "in", "on",
+    "into", "onto", "to", "of", "for", "by", "with", "from", "at", "near", "under", "over", "up", "down", "off",
+    "out", "and", "or", "then", "while", "after", "before", "so", "please", "could", "would", "you", "can",
+    "will", "me", "us", "i", "is", "are", "be", "there", "here", "when", "where", "all",
 ))
 #: Words after which a clause's verb comes.
 CLAUSE_STARTS = frozenset({"and", "then", "while", "please", "to", "you"})
@@ -180,7 +180,7 @@ class Canonicaliser:
             for other, category in self._heads.get(head, ()):
                 if modifier in table and table.get(other) == table[modifier]:  # M, M' one category
                     return category
-            if head not in table and modifier in self._modifier_of:  # "salt grinder"
+            if head not in table and modifier not in table and modifier in self._modifier_of:  # "salt grinder"
                 return self._modifier_of[modifier]
             return self._similar_modifier(modifier, head)
         return None
@@ -248,11 +248,26 @@ class WordNetDecomposer(StageBase):
         return Reading(text, task)
 
     def decompose(self, episode: Episode) -> list[Subgoal]:
+        steps = episode.step_instructions if self.params.use_step_instructions else ()
+        if steps:
+            subgoals = self._from_steps(list(steps))
+            if subgoals:
+                return subgoals
         reading = self.read(episode.instruction)
         if reading.task is None:
             log.info("wordnet decomposer: no subgoals for %r: %s", episode.instruction, reading.reason)
             return []
         return expand(reading.task, self.lexicon.vocabulary)
+
+    def _from_steps(self, sentences: list[str]) -> list[Subgoal]:
+        """One primitive per step sentence, each rewritten first; empty if any fails to parse."""
+        out: list[Subgoal] = []
+        for sentence in sentences:
+            subgoal = parse_step(self.canonicaliser.rewrite(sentence), self.lexicon)
+            if subgoal is None:
+                return []
+            out.append(Subgoal(subgoal.action, subgoal.target, subgoal.receptacle, sentence.strip()))
+        return out
 
 
 def build_wordnet(params: WordNetParams, context: BuildContext) -> WordNetDecomposer:

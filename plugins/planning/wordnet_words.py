@@ -162,7 +162,8 @@ class WordNetWords:
         return found
 
     def _keyword(self, word: str) -> str | None:
-        """The known keyword the verb or participle ``word`` means, or None."""
+        """The known keyword the verb or participle ``word`` means, or None: sense by sense, one of
+        its synonyms, a more general verb, or (for its main sense only) a more particular one."""
         lemmas = [word]
         base = self.wordnet.morphy(word, "v")
         if base and base not in lemmas:
@@ -171,8 +172,9 @@ class WordNetWords:
             if lemma in self.keywords:
                 return lemma
         for lemma in lemmas:
-            for synset in list(self.wordnet.synsets(lemma, "v"))[:VERB_SENSES]:
-                for related in [synset, *synset.hypernyms()]:
+            for sense, synset in enumerate(list(self.wordnet.synsets(lemma, "v"))[:VERB_SENSES]):
+                below = synset.hyponyms() if sense == 0 else []  # only the word's main sense
+                for related in [synset, *synset.hypernyms(), *below]:
                     for phrase in _lemma_phrases(related):
                         if phrase in self.keywords:
                             return phrase

@@ -104,6 +104,19 @@ def test_nouns_are_not_read_as_verbs(decomposer):
     assert keys(decomposer, "Wash a cooking pot, then place it in the cabinet.")[0] == ("pickup", "Pot", None)
 
 
+def test_step_sentences_are_rewritten_too():
+    spec = load_plugins().stages.get("task_decomposer", "wordnet")
+    stage = spec.build(spec.params().model_copy(update={"use_step_instructions": True}),
+                       BuildContext(seed=0, environment_vocabulary=HONEST))
+    steps = ("Walk to the couch.", "Pick up the cushion.", "Go to the cupboard.", "Put the cushion in the cupboard.")
+    episode = EpisodeSpec("e", "unknown", "Whatever the goal says.", step_instructions=steps)
+    got = [(s.action, s.target, s.receptacle, s.text) for s in stage.decompose(episode)]
+    assert got == [("navigate", "Sofa", None, steps[0]), ("pickup", "Pillow", None, steps[1]),
+                   ("navigate", "Cabinet", None, steps[2]), ("put", "Pillow", "Cabinet", steps[3])]
+    unreadable = EpisodeSpec("e", "unknown", "Put the cushion on the couch.", step_instructions=("Hum a tune.",))
+    assert [(s.action, s.target) for s in stage.decompose(unreadable)][-1] == ("put", "Pillow")  # the goal, then
+
+
 @pytest.mark.parametrize("text", ["", "Sing me a song.", "zxqv blorp wug.", "!!!"])
 def test_text_it_cannot_read_fails_cleanly(decomposer, text):
     reading = decomposer.read(text)

@@ -13,7 +13,7 @@ from step_plugins.planning.wordnet_words import WordNetWords
 
 PHRASES = {"fridge": "Fridge", "sofa": "Sofa", "pan": "Pan", "frying pan": "Pan", "watch": "Watch",
            "pillow": "Pillow", "statue": "Statue", "cabinet": "Cabinet", "bed": "Bed", "book": "Book"}
-KEYWORDS = ("put", "place", "chill", "cook", "examine", "take")
+KEYWORDS = ("put", "place", "chill", "cook", "examine", "take", "slice", "close")
 
 
 @pytest.fixture(scope="module")
@@ -39,6 +39,7 @@ def test_category(words, word, category):
 
 @pytest.mark.parametrize(("word", "keyword"), [
     ("set", "put"), ("chilled", "chill"), ("microwave", "cook"), ("inspect", "examine"), ("put", "put"),
+    ("shut", "close"), ("cut", "slice"),  # a more particular verb: to slice is to cut
     ("sing", None),
 ])
 def test_keyword(words, word, keyword):
