@@ -35,6 +35,16 @@ HYPERNYM_DEPTH = 2
 HYPONYM_DEPTH = 2
 
 
+def _commonest(kinds: dict[str, int]) -> str | None:
+    """The one kind, or the kind WordNet's tagged texts use most when several are (None on a tie)."""
+    if len(kinds) == 1:
+        return next(iter(kinds))
+    ranked = sorted(kinds.values(), reverse=True)
+    if len(ranked) > 1 and ranked[0] > ranked[1]:
+        return max(kinds, key=kinds.__getitem__)
+    return None
+
+
 def _telling(definition: str) -> set[str]:
     """A definition's words of :data:`TELLING_LENGTH` letters or more."""
     words = "".join(c if c.isalpha() else " " for c in definition.lower()).split()
@@ -56,6 +66,7 @@ class WordNetWords:
         self.category = lru_cache(maxsize=None)(self._category)
         self.keyword = lru_cache(maxsize=None)(self._keyword)
         self.sibling = lru_cache(maxsize=None)(self._sibling)
+        self._genus: dict[str, dict[str, int]] | None = None
         self._similarity = lru_cache(maxsize=None)(self._pair_similarity)
 
     def _known(self, synset: Any) -> list[str]:
@@ -67,17 +78,22 @@ class WordNetWords:
 
     def _category(self, word: str) -> str | None:
         """The category ``word`` (lower case, ``_`` between the words of a compound) names, or None:
-        a synonym, else the one category that is a kind of it, else a more general word, else the
-        one category its definition names (before any ';')."""
+        a synonym, else the category that is a kind of it (a hyponym, or defined as one: the
+        commonest when several are), else a more general word, else the one category its
+        definition names (before any ';')."""
         senses = self.senses(word)
         for synset in senses:
             found = self._known(synset)
             if found:
                 return found[0]
-        for synset in senses:
-            below = self._below(synset)
-            if len(below) == 1:
-                return next(iter(below))
+        for index, synset in enumerate(senses):
+            kinds = self._below(synset)
+            if index == 0:
+                for category, count in self._defined_as(word).items():
+                    kinds[category] = max(kinds.get(category, 0), count)
+            kind = _commonest(kinds)
+            if kind is not None:
+                return kind
         for synset in senses:
             above = self._above(synset)
             if above:
@@ -152,14 +168,41 @@ class WordNetWords:
                     return found[0]
         return None
 
-    def _below(self, synset: Any) -> set[str]:
-        found: set[str] = set()
+    def _counted(self, synset: Any) -> dict[str, int]:
+        """The categories a synset's lemmas name, each with how often WordNet's tagged texts use it."""
+        found: dict[str, int] = {}
+        for lemma in synset.lemmas():
+            phrase = lemma.name().replace("_", " ").lower()
+            if phrase in self.phrases:
+                category = self.phrases[phrase]
+                found[category] = max(found.get(category, 0), lemma.count())
+        return found
+
+    def _below(self, synset: Any) -> dict[str, int]:
+        """The categories among the kinds of ``synset`` (down :data:`HYPONYM_DEPTH` steps), counted."""
+        found: dict[str, int] = {}
         level = [synset]
         for _ in range(HYPONYM_DEPTH):
             level = [h for s in level for h in s.hyponyms()]
             for hyponym in level:
-                found.update(self._known(hyponym))
+                for category, count in self._counted(hyponym).items():
+                    found[category] = max(found.get(category, 0), count)
         return found
+
+    def _defined_as(self, word: str) -> dict[str, int]:
+        """The categories whose definition begins with ``word`` ("a <word> that ..."), counted."""
+        if self._genus is None:
+            self._genus = {}
+            for phrase in self.phrases:
+                for synset in self.wordnet.synsets(phrase.replace(" ", "_"), "n"):  # every sense
+                    if synset.lexname() not in THING_FILES:
+                        continue
+                    tokens = [t for t in synset.definition().lower().split() if t.isalpha()][:2]
+                    genus = tokens[1] if tokens[:1] in (["a"], ["an"], ["the"]) and len(tokens) > 1 else tokens[0]
+                    for category, count in self._counted(synset).items():
+                        entry = self._genus.setdefault(genus, {})
+                        entry[category] = max(entry.get(category, 0), count)
+        return dict(self._genus.get(word, {}))
 
     def _keyword(self, word: str) -> str | None:
         """The known keyword the verb or participle ``word`` means, or None: sense by sense, one of

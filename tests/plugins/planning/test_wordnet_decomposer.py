@@ -63,7 +63,7 @@ def test_receptacles_the_vocabulary_never_lists(decomposer, words, category):
     ("cushion", "Pillow"), ("sculpture", "Statue"), ("wristwatch", "Watch"), ("smartphone", "CellPhone"),
     ("novel", "Book"), ("rag", "Cloth"), ("bottle of wine", "WineBottle"), ("salt cellar", "SaltShaker"),
     ("pepper mill", "PepperShaker"), ("table knife", "ButterKnife"), ("tv remote", "RemoteControl"),
-    ("bath towel", "Towel"), ("coffee mug", "Mug"), ("box of tissues", "TissueBox"), ("glass", "Cup"),
+    ("bath towel", "Towel"), ("coffee mug", "Mug"), ("box of tissues", "TissueBox"), ("glass", "Cup"), ("dish", "Plate"),
 ])
 def test_objects_the_vocabulary_never_lists(decomposer, words, category):
     assert words not in HONEST.phrases

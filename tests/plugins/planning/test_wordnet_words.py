@@ -12,7 +12,8 @@ if not (wordnet_data.DEBIAN_WORDNET / "index.sense").is_file():
 from step_plugins.planning.wordnet_words import WordNetWords
 
 PHRASES = {"fridge": "Fridge", "sofa": "Sofa", "pan": "Pan", "frying pan": "Pan", "watch": "Watch",
-           "pillow": "Pillow", "statue": "Statue", "cabinet": "Cabinet", "bed": "Bed", "book": "Book"}
+           "pillow": "Pillow", "statue": "Statue", "cabinet": "Cabinet", "bed": "Bed", "book": "Book",
+           "plate": "Plate", "bowl": "Bowl"}
 KEYWORDS = ("put", "place", "chill", "cook", "examine", "take", "slice", "close")
 
 
@@ -29,7 +30,9 @@ def words(tmp_path_factory):
     ("novel", "Book"),
     ("cushion", "Pillow"),  # the one category that is a kind of cushion (not the hovercraft's air layer)
     ("sculpture", "Statue"),
-    ("cupboard", "Cabinet"),  # its definition: "a small room (or recess) or cabinet used for storage space"
+    ("cupboard", "Cabinet"),
+    # a bowl is a kind of dish, a plate is defined as one; WordNet's texts use the plate sense more
+    ("dish", "Plate"),  # its definition: "a small room (or recess) or cabinet used for storage space"
     ("chest_of_drawers", None),  # no phrase of this table is a dresser
     ("happiness", None),  # no thing at all
 ])
