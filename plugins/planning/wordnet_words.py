@@ -202,7 +202,7 @@ class WordNetWords:
                     for category, count in self._counted(synset).items():
                         entry = self._genus.setdefault(genus, {})
                         entry[category] = max(entry.get(category, 0), count)
-        return dict(self._genus.get(word, {}))
+        return dict(self._genus.get(self.wordnet.morphy(word, "n") or word, {}))  # a plural: its singular
 
     def _keyword(self, word: str) -> str | None:
         """The known keyword the verb or participle ``word`` means, or None: sense by sense, one of

@@ -77,6 +77,8 @@ def test_plurals_of_unseen_words(decomposer):
     # WordNet's "glasses" are spectacles: the singular is tried too
     got = keys(decomposer, "Put two glasses on the couch.")
     assert got == [("pickup", "Cup", None), ("put", "Cup", "Sofa")] * 2
+    got = keys(decomposer, "Put two dishes on the couch.")
+    assert got == [("pickup", "Plate", None), ("put", "Plate", "Sofa")] * 2
 
 
 def test_the_head_noun_names_the_object(decomposer):
