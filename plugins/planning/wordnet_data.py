@@ -53,7 +53,8 @@ def prepare(data_dir: Path, source: Path = DEBIAN_WORDNET) -> Path:
     """Copy WordNet from ``source`` into ``data_dir/corpora/wordnet`` (idempotent); the corpus folder.
 
     Raises:
-        UserError: ``source`` lacks a file nltk needs (the apt packages are not installed).
+        UserError: ``source`` lacks a file nltk needs (the apt packages are not installed), or
+            ``data_dir`` cannot be written.
     """
     target = data_dir / "corpora" / "wordnet"
     missing = [name for name in FILES if not (source / name).is_file()]
@@ -62,15 +63,19 @@ def prepare(data_dir: Path, source: Path = DEBIAN_WORDNET) -> Path:
             return target
         raise UserError(f"WordNet is not installed: {source} lacks {', '.join(missing)}",
                         hint=f"apt-get install {' '.join(APT_PACKAGES)} (scripts/setup.sh does it)")
-    target.mkdir(parents=True, exist_ok=True)
-    for name in FILES:
-        if not (target / name).is_file() or (target / name).stat().st_size != (source / name).stat().st_size:
-            tmp = target / f".{name}.{os.getpid()}.tmp"
-            shutil.copyfile(source / name, tmp)
-            tmp.replace(target / name)
-    lexnames = "".join(f"{i:02d}\t{name}\t{pos}\n" for i, (name, pos) in enumerate(LEXNAMES))
-    if not (target / "lexnames").is_file() or (target / "lexnames").read_text() != lexnames:
-        (target / "lexnames").write_text(lexnames)
+    try:
+        target.mkdir(parents=True, exist_ok=True)
+        for name in FILES:
+            if not (target / name).is_file() or (target / name).stat().st_size != (source / name).stat().st_size:
+                tmp = target / f".{name}.{os.getpid()}.tmp"
+                shutil.copyfile(source / name, tmp)
+                tmp.replace(target / name)
+        lexnames = "".join(f"{i:02d}\t{name}\t{pos}\n" for i, (name, pos) in enumerate(LEXNAMES))
+        if not (target / "lexnames").is_file() or (target / "lexnames").read_text() != lexnames:
+            (target / "lexnames").write_text(lexnames)
+    except OSError as error:
+        raise UserError(f"cannot prepare WordNet for nltk in {target}: {error}",
+                        hint="point the stage's data_dir at a folder you can write, or run scripts/setup.sh") from error
     return target
 
 

@@ -33,6 +33,15 @@ def test_prepare_copies_the_files_and_writes_lexnames(tmp_path):
     assert wordnet_data.load(tmp_path) is reader
 
 
+@pytest.mark.skipif(not (wordnet_data.DEBIAN_WORDNET / "index.sense").is_file(),
+                    reason="apt-get install wordnet-base wordnet-sense-index")
+def test_a_folder_it_cannot_write_is_a_user_error(tmp_path):
+    (tmp_path / "a-file").write_text("")
+    with pytest.raises(UserError) as error:
+        wordnet_data.prepare(tmp_path / "a-file" / "nltk")
+    assert "data_dir" in str(error.value.hint)
+
+
 def test_a_prepared_folder_serves_without_the_debian_files(tmp_path):
     corpus = tmp_path / "corpora" / "wordnet"
     corpus.mkdir(parents=True)
