@@ -7,7 +7,6 @@ the vocabulary a non-privileged stage receives.
 from __future__ import annotations
 
 import ast
-import dataclasses
 import random
 import re
 import tokenize
@@ -31,8 +30,7 @@ pytest.importorskip("nltk")
 if not Path("/usr/share/wordnet/index.sense").is_file():
     pytest.skip("WordNet data missing: apt-get install wordnet-base wordnet-sense-index", allow_module_level=True)
 
-HONEST = dataclasses.replace(V.VOCABULARY, phrases={p: c for p, c in V.VOCABULARY.phrases.items()
-                                                     if p not in RESERVED_PHRASES})
+HONEST = V.VOCABULARY.public()  # what the runner hands a stage that is not privileged
 STAGE_MODULES = ("wordnet_decomposer.py", "wordnet_words.py", "wordnet_data.py")
 PLANNING = Path(__file__).parents[3] / "plugins" / "planning"
 
