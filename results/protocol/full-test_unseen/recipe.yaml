@@ -1,8 +1,8 @@
 name: full
 seed: 0
-description: 'SAPIEN valid_unseen with oracle segmentation, Set-of-Mark markers, voxel
-  semantic map, Annotated Semantic Map, rule-based task breakdown, the heuristic point-level
-  planner and FMM.
+description: 'SAPIEN (valid_unseen by default) with oracle segmentation, Set-of-Mark
+  markers, voxel semantic map, Annotated Semantic Map, rule-based task breakdown,
+  the heuristic point-level planner and FMM.
 
   '
 plugins: []
@@ -167,8 +167,11 @@ run:
   max_steps: 1000
   max_failed_actions: 10
   max_local_steps: 40
-  out_dir: runs/protocol/full-test_unseen
+  out_dir: results/protocol/full-test_unseen
   workers: 2
+  backend: local
+  address: null
   record: false
+  threads: null
 oracle:
 - segmentation

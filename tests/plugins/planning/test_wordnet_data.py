@@ -28,8 +28,8 @@ def test_prepare_copies_the_files_and_writes_lexnames(tmp_path):
     assert wordnet_data.prepare(tmp_path) == corpus  # a second call copies nothing
     assert {p.name: p.stat().st_mtime_ns for p in corpus.iterdir()} == before
     reader = wordnet_data.load(tmp_path)
-    assert "sofa" in reader.synsets("couch", "n")[0].lemma_names()
-    assert reader.synsets("couch", "n")[0].lexname() == "noun.artifact"  # read through the lexnames table
+    assert "lounge" in reader.synsets("sofa", "n")[0].lemma_names()
+    assert reader.synsets("sofa", "n")[0].lexname() == "noun.artifact"  # read through the lexnames table
     assert wordnet_data.load(tmp_path) is reader
 
 

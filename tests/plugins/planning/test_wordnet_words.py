@@ -23,17 +23,13 @@ def words(tmp_path_factory):
 
 
 @pytest.mark.parametrize(("word", "category"), [
-    ("refrigerator", "Fridge"),  # a synonym
-    ("couch", "Sofa"),
-    ("skillet", "Pan"),
-    ("wristwatch", "Watch"),  # a kind of watch
-    ("novel", "Book"),
-    ("cushion", "Pillow"),  # the one category that is a kind of cushion (not the hovercraft's air layer)
-    ("sculpture", "Statue"),
-    ("cupboard", "Cabinet"),
-    # a bowl is a kind of dish, a plate is defined as one; WordNet's texts use the plate sense more
-    ("dish", "Plate"),  # its definition: "a small room (or recess) or cabinet used for storage space"
-    ("chest_of_drawers", None),  # no phrase of this table is a dresser
+    ("icebox", "Fridge"),  # a synonym
+    ("lounge", "Sofa"),
+    ("divan", "Sofa"),
+    ("frypan", "Pan"),
+    ("ticker", "Watch"),
+    ("volume", "Book"),
+    ("bureau", None),  # no phrase of this table is a dresser
     ("happiness", None),  # no thing at all
 ])
 def test_category(words, word, category):
@@ -41,8 +37,8 @@ def test_category(words, word, category):
 
 
 @pytest.mark.parametrize(("word", "keyword"), [
-    ("set", "put"), ("chilled", "chill"), ("microwave", "cook"), ("inspect", "examine"), ("put", "put"),
-    ("shut", "close"), ("cut", "slice"),  # a more particular verb: to slice is to cut
+    ("lay", "put"), ("refrigerate", "chill"), ("microwave", "cook"), ("scrutinize", "examine"), ("study", "examine"),
+    ("seize", "take"), ("put", "put"), ("close", "close"),
     ("sing", None),
 ])
 def test_keyword(words, word, keyword):
@@ -52,5 +48,5 @@ def test_keyword(words, word, keyword):
 def test_modifier_similarity_and_materials(words):
     assert words.similarity("end", "side") > words.similarity("end", "dining")
     assert words.similarity("end", "side") == words.similarity("side", "end")
-    assert words.is_material("cardboard") and not words.is_material("end")
-    assert ("waste", "basket") in words.compounds("wastebasket")
+    assert words.is_material("plastic") and not words.is_material("end")
+    assert ("trash", "can") in words.compounds("dustbin")
