@@ -17,7 +17,9 @@ from step_framework.report.tables import failure_table
 from step_framework.types import EpisodeResult
 
 ROOT = Path(__file__).resolve().parents[1]
-PROTOCOL = ROOT / "results" / "protocol"
+#: Frozen copies of three protocol run folders as committed in 1df77bf (before the honest parser),
+#: so that rerunning the protocol in results/protocol/ does not move this test's numbers.
+PROTOCOL = Path(__file__).parent / "data" / "report_runs"
 REAL = ("full-test_seen", "full-test_unseen", "no-map-test_seen")
 
 
