@@ -6,6 +6,10 @@ markers, mapper, map_renderer, planner, local_planner and ``decision_step`` (fro
 call to the next: the decision, its execution, the perception after each action, and the
 markers and map rendering for the next call) — and
 ``episode median_s=<x>``. A part's time in a decision step is the sum of its calls in that step.
+The last line is ``loop_overhead ratio=<r>``: everything but the environment (the stages and the
+loop itself) over the environment's own time (reset and steps with their pictures), on the same
+episodes, with each part's share of the overhead. Compare ratios, not milliseconds: absolute
+times move between days on shared machines.
 
     .venv/bin/python benchmarks/episode.py [--recipe recipes/full.yaml] [--episodes 5] [key=value ...]
 """
@@ -112,6 +116,7 @@ def main(argv: list[str] | None = None) -> int:
     runner = EpisodeRunner(stages, plugins.hook, run, limits)
     episodes = built.environment.episodes()[: args.episodes]
     durations: list[float] = []
+    actions = 0
     summaries: list[str] = []
     try:
         for episode in episodes:
@@ -121,6 +126,7 @@ def main(argv: list[str] | None = None) -> int:
             clock.close_step(time.perf_counter())
             clock.step_started = None
             durations.append(result.duration_s)
+            actions += result.steps
             summaries.append(
                 f"# {episode.episode_id} {episode.task_type}: {'success' if result.success else 'fail'} "
                 f"steps={result.steps} calls={result.planner_calls} {result.duration_s:.2f}s"
@@ -141,7 +147,22 @@ def main(argv: list[str] | None = None) -> int:
         median, p90 = _stats(values)
         print(f"{part} median_ms={median:.2f} p90_ms={p90:.2f}")
     print(f"episode median_s={statistics.median(durations) if durations else 0.0:.2f}")
+    print(overhead_line(clock.steps, actions))
     return 0
+
+
+def overhead_line(steps: list[dict[str, float]], actions: int) -> str:
+    """``loop_overhead ratio=<everything but the environment / the environment>``, per low-level
+    action, with each part's share of that overhead (the loop itself is what no stage accounts for)."""
+    total = {part: sum(step.get(part, 0.0) for step in steps) for part, _ in PARTS.values()}
+    whole = sum(step.get("decision_step", 0.0) for step in steps)
+    env = total.pop("env")
+    overhead = whole - env
+    total["loop"] = overhead - sum(total.values())
+    per_action = max(actions, 1)
+    shares = " ".join(f"{part}={100 * ms / overhead:.0f}%" for part, ms in total.items()) if overhead > 0 else ""
+    return (f"loop_overhead ratio={overhead / env if env else float('nan'):.3f} env_ms_per_action={env / per_action:.2f} "
+            f"stages_ms_per_action={overhead / per_action:.2f} {shares}")
 
 
 if __name__ == "__main__":
