@@ -93,6 +93,9 @@ class Keyframe:
         north_map: the map rendered north-up (None unless a skill asked for it).
         label: the answer a planner should give (eq. 9), set once the trajectory is known.
         lookahead: δ* of eq. 9 when ``label`` is a marker, else None.
+        history_outcomes: one entry per ``planner_input.history`` decision, how it went: None
+            (it worked) or a :class:`~step_framework.types.FailureCode` value; None when not
+            recorded (the expert's own trajectories). Stored as ``meta.history_outcomes``.
     """
 
     episode: EpisodeSpec
@@ -105,6 +108,7 @@ class Keyframe:
     north_map: RenderedMap | None = None
     label: Decision | None = None
     lookahead: int | None = None
+    history_outcomes: tuple[str | None, ...] | None = None
 
     @property
     def subgoal(self) -> Subgoal | None:

@@ -28,13 +28,14 @@ from step_framework.run_folder import write_atomic
 from step_framework.types import Decision, EpisodeSpec, record_to_dict
 from step_framework.vocabulary import Vocabulary
 from step_plugins.vlm.planner import read_answer
-from step_plugins.vlm.pointing import prompt_points
+from step_plugins.vlm.pointing import image_size, prompt_points
 from step_plugins.vlm.prompts import Prompt, build_prompt, describe_subgoal, downscale
 
 from .components import SkillGenerator
 from .keyframe import ImageRefs, Keyframe
 from .params import DataConfig
 from .teachers import thought_facts
+from .where import where_target
 from .records import IMAGES_DIR, MAP, NORTH_MAP, SAMPLES_FILE, STREAM_A_TYPE, VIEW, Sample, user_content
 
 PNG_FLAGS = (cv2.IMWRITE_PNG_COMPRESSION, 1)  # lossless, fast; the same pixels give the same bytes
@@ -110,7 +111,11 @@ class SampleMaker:
             "holding": keyframe.planner_input.observation.held_object,
             "facts": thought_facts(keyframe)[0].to_dict(),
             "points": prompt_points(keyframe.planner_input, prompt.view_image, prompt.map_image).to_dict(),
+            "where": where_target(keyframe, image_size(prompt.map_image)),
+            "failure": None if keyframe.planner_input.failure is None else keyframe.planner_input.failure.value,
         }
+        if keyframe.history_outcomes is not None:
+            meta["history_outcomes"] = list(keyframe.history_outcomes)
         messages = [
             {"role": "system", "content": system["content"][0]["text"]},
             {"role": "user", "content": user_content(user_text, len(shown))},

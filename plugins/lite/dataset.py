@@ -6,6 +6,10 @@ category, answered from their keyframe's map. :func:`build` encodes a part of a 
 and caches the arrays in ``<dataset>/cache/`` (keyed by the shards' sizes and this encoding's
 version), so ablation runs share the work.
 
+The where-to-look targets come from ``meta.where`` (the true instance positions the data engine
+stores; :mod:`.where`), the failure inputs from ``meta.failure`` and ``meta.history_outcomes``
+(absent: nothing failed). A dataset made before those fields trains everything else.
+
 With ``labels="base"`` (the no-marker ablation) a marker label is replaced by the base action
 the expert took at that step, read from the pose of the keyframe that follows.
 """
@@ -29,12 +33,29 @@ from step_plugins.data.keyframe import SECTORS
 from step_plugins.data.records import MAP, STREAM_A_TYPE, VIEW, Sample, read_samples, shard_paths
 from step_plugins.vlm.pointing import PromptPoints
 
-from .features import CHOICES, INTERACT, MARKER, STOP, Categories, LiteInput, encode, heat, label_points
+from .features import (
+    CHOICES,
+    INTERACT,
+    MARKER,
+    STOP,
+    Categories,
+    LiteInput,
+    encode,
+    heat,
+    label_points,
+    map_centre,
+    model_map_scale,
+    subgoal_categories,
+)
+from .where import GRID, target_distribution, true_cells
 
 log = logging.getLogger(__name__)
 
-ENCODING_VERSION = 2
-ARRAY_FIELDS = ("view", "map_rgb", "heat", "markers", "marker_ids", "geometry", "tokens", "history")
+ENCODING_VERSION = 3
+ARRAY_FIELDS = ("view", "map_rgb", "heat", "markers", "marker_ids", "geometry", "tokens", "history", "label_cats",
+                "label_uv", "failure", "outcomes")
+LABEL_FIELDS = ("kind", "marker", "known", "sector", "episode", "where", "where_have", "where_cells", "direction_row",
+                "direction_heat", "direction_sector")
 
 
 @dataclass
@@ -47,6 +68,9 @@ class LiteArrays:
     known: np.ndarray  # int64 [N, 2]: target known, target in view
     sector: np.ndarray  # int64 [N] sector of the target when known, else -1
     episode: np.ndarray  # str [N]
+    where: np.ndarray  # float16 [N, 2, GRID * GRID]: where the target / receptacle really are (target_distribution)
+    where_have: np.ndarray  # bool [N, 2]: whether that channel has a target (a category with instances)
+    where_cells: np.ndarray  # bool [N, 2, GRID * GRID]: the cells holding an instance (true_cells)
     direction_row: np.ndarray  # int64 [K] Stream A row whose map the question is about
     direction_heat: np.ndarray  # float16 [K, S, S] the asked category's labels
     direction_sector: np.ndarray  # int64 [K]
@@ -79,7 +103,30 @@ def encode_sample(dataset: Path, sample: Sample, categories: Categories) -> Lite
     world = None if map_path is None else _rgb(dataset, map_path)
     spec = sample.meta.get("subgoal_spec")
     return encode(view, world, points, categories, Subgoal.from_dict(spec) if spec else None,
-                  sample.meta.get("holding"), sample.history())
+                  sample.meta.get("holding"), sample.history(), sample.meta.get("failure"),
+                  sample.meta.get("history_outcomes"))
+
+
+def where_of(sample: Sample) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The where-to-look targets of a Stream A sample, for the subgoal's two categories
+    (:func:`~.features.subgoal_categories`): distributions [2, GRID * GRID], whether each channel
+    has one [2], and the cells holding an instance [2, GRID * GRID]."""
+    out = np.zeros((2, GRID * GRID), dtype=np.float32)
+    have = np.zeros(2, dtype=bool)
+    cells = np.zeros((2, GRID * GRID), dtype=bool)
+    where = sample.meta.get("where") or {}
+    points = PromptPoints.from_dict(sample.meta["points"])
+    spec = sample.meta.get("subgoal_spec")
+    if not where or points.map_size is None or not spec:
+        return out, have, cells
+    s, centre = model_map_scale(points), map_centre(points)
+    for channel, name in enumerate(subgoal_categories(Subgoal.from_dict(spec))):
+        found = np.asarray(where.get(name or "", []), dtype=np.float64).reshape(-1, 2) * s
+        if len(found):
+            out[channel] = target_distribution(found, centre)
+            cells[channel] = true_cells(found, centre)
+            have[channel] = True
+    return out, have, cells
 
 
 def _label_choice(sample: Sample, ids: list[int]) -> tuple[int, int] | str:
@@ -137,7 +184,7 @@ def build(dataset: str | Path, part: str, categories: list[str], labels: Literal
                         hint="make the dataset again with this version of step-data")
     stream_a.sort(key=lambda s: (s.episode_id, s.step, s.subgoal_index))
     rows: list[LiteInput] = []
-    kind, marker, known, sector, episode = [], [], [], [], []
+    kind, marker, known, sector, episode, where, where_have, where_cells = [], [], [], [], [], [], [], []
     dropped: Counter[str] = Counter()
     row_of: dict[tuple[str, int, int], int] = {}
     for i, sample in enumerate(stream_a):
@@ -162,6 +209,10 @@ def build(dataset: str | Path, part: str, categories: list[str], labels: Literal
         known.append([int(bool(facts.get("known"))), int(bool(facts.get("in_view")))])
         sector.append(SECTORS.index(facts["sector"]) if facts.get("sector") else -1)
         episode.append(sample.episode_id)
+        target, have, cells = where_of(sample)
+        where.append(target.astype(np.float16))
+        where_have.append(have)
+        where_cells.append(cells)
     d_row, d_heat, d_sector = [], [], []
     points_of = {s.keyframe(): s.meta["points"] for s in stream_a}
     for sample in samples:
@@ -185,7 +236,8 @@ def build(dataset: str | Path, part: str, categories: list[str], labels: Literal
         inputs={f: _stack(rows, f) for f in ARRAY_FIELDS},
         kind=np.asarray(kind, dtype=np.int64), marker=np.asarray(marker, dtype=np.int64),
         known=np.asarray(known, dtype=np.int64), sector=np.asarray(sector, dtype=np.int64),
-        episode=np.asarray(episode),
+        episode=np.asarray(episode), where=np.stack(where), where_have=np.stack(where_have),
+        where_cells=np.stack(where_cells),
         direction_row=np.asarray(d_row, dtype=np.int64),
         direction_heat=np.stack(d_heat) if d_heat else np.zeros((0, *rows[0].heat.shape[1:]), np.float16),
         direction_sector=np.asarray(d_sector, dtype=np.int64), dropped=dict(dropped))
@@ -203,7 +255,7 @@ def _stack(rows: list[LiteInput], name: str) -> np.ndarray:
 def _save(path: Path, arrays: LiteArrays) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fields: dict[str, Any] = {f"input_{k}": v for k, v in arrays.inputs.items()}
-    for name in ("kind", "marker", "known", "sector", "episode", "direction_row", "direction_heat", "direction_sector"):
+    for name in LABEL_FIELDS:
         fields[name] = getattr(arrays, name)
     fields["dropped"] = np.asarray(json.dumps(arrays.dropped))
     partial = path.with_suffix(".partial.npz")
@@ -214,7 +266,6 @@ def _save(path: Path, arrays: LiteArrays) -> None:
 def _load(path: Path) -> LiteArrays:
     with np.load(path) as data:
         inputs = {k[len("input_"):]: data[k] for k in data.files if k.startswith("input_")}
-        rest = {k: data[k] for k in ("kind", "marker", "known", "sector", "episode", "direction_row", "direction_heat",
-                                     "direction_sector")}
+        rest = {k: data[k] for k in LABEL_FIELDS}
         dropped = json.loads(str(data["dropped"]))
     return LiteArrays(inputs=inputs, dropped=dropped, **rest)

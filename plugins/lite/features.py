@@ -5,7 +5,9 @@ and inference (from a :class:`~step_framework.types.PlannerInput` through the sa
 ``qwen_vl`` planner would send). The ASM's text labels are read as what they are, positions of
 named categories: the subgoal's target and receptacle become heat channels on the map and a
 few geometric features (where the nearest label of each lies from the agent and from each
-marker). Everything else the model sees is pixels.
+marker). Every label is also kept as (category, pixel), so that a where-to-look head can read
+which categories the map shows where. Everything else the model sees is pixels, plus the failure
+code of the last decision and how each recent decision went.
 """
 
 from __future__ import annotations
@@ -17,13 +19,14 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from step_framework.types import BaseAction, Decision, Subgoal
+from step_framework.types import BaseAction, Decision, FailureCode, Subgoal
 from step_plugins.vlm.pointing import PromptPoints
 
 VIEW_HW: tuple[int, int] = (60, 80)  # the view as the model sees it (rows, cols)
 MAP_SIDE: int = 64  # the map square (agent at the centre) as the model sees it
 MAX_MARKERS: int = 48
 HISTORY: int = 8
+MAX_LABELS: int = 32  # map labels kept as (category, pixel), in the renderer's order
 HEAT_SIGMA: float = 3.0  # label blob radius, in model map pixels
 
 #: Subgoal actions (see :class:`~step_framework.types.Subgoal`); index 0 is "unknown".
@@ -40,6 +43,11 @@ MARKER, INTERACT, STOP = 0, 6, 7
 HISTORY_TOKENS: tuple[str, ...] = ("<pad>", "marker", "MoveAhead", "RotateLeft", "RotateRight", "LookUp", "LookDown",
                                    "interaction", "stop", "other")
 _BASE_ACTIONS = frozenset(a.value for a in BaseAction)
+
+#: The failure input: index 0 is "the last decision went fine (or there was none)".
+FAILURES: tuple[str, ...] = ("<none>", *(code.value for code in FailureCode))
+#: How each earlier decision went, aligned with the history tokens: 0 pads, 1 is "it worked".
+OUTCOMES: tuple[str, ...] = ("<pad>", "ok", *(code.value for code in FailureCode))
 
 #: Geometry per marker: view (u, v), map (u, v) about the agent, then target and receptacle
 #: offsets (dx, dy, distance, found) from the marker on the map.
@@ -63,6 +71,10 @@ class LiteInput:
     geometry: np.ndarray  # float32 [GLOBAL_FEATURES]
     tokens: np.ndarray  # int64 [4]: subgoal action, target, receptacle, holding (0/1)
     history: np.ndarray  # int64 [HISTORY]
+    label_cats: np.ndarray  # int64 [MAX_LABELS]: category index of each map label, -1 where none
+    label_uv: np.ndarray  # float32 [MAX_LABELS, 2]: its model-map pixel (x, y)
+    failure: np.ndarray  # int64 [1]: FAILURES index of the last decision's failure
+    outcomes: np.ndarray  # int64 [HISTORY]: OUTCOMES index of each history decision
 
 
 class Categories:
@@ -99,22 +111,57 @@ def history_tokens(history: Sequence[Decision]) -> np.ndarray:
     return out
 
 
+def failure_index(code: FailureCode | str | None) -> int:
+    """The :data:`FAILURES` index of a failure code (0: none; an unknown code counts as ``other``)."""
+    if code is None:
+        return 0
+    value = code.value if isinstance(code, FailureCode) else str(code)
+    return FAILURES.index(value) if value in FAILURES else FAILURES.index(FailureCode.OTHER.value)
+
+
+def outcome_tokens(history_length: int, outcomes: Sequence[FailureCode | str | None] | None) -> np.ndarray:
+    """:data:`OUTCOMES` indices aligned with :func:`history_tokens` (left-padded): ``outcomes[i]``
+    is how ``history[i]`` went (None: it worked); without ``outcomes`` every decision worked."""
+    out = np.zeros(HISTORY, dtype=np.int64)
+    n = min(history_length, HISTORY)
+    known = list(outcomes)[-n:] if outcomes is not None else []
+    known = [None] * (n - len(known)) + known
+    for i, code in enumerate(known):
+        out[HISTORY - n + i] = 1 if code is None else 1 + failure_index(code)
+    return out
+
+
+def subgoal_categories(subgoal: Subgoal | None) -> tuple[str | None, str | None]:
+    """The two categories the model is told about: the one the subgoal's interaction aims at,
+    and the receptacle when that is another one (a put aims at its receptacle)."""
+    if subgoal is None:
+        return None, None
+    return subgoal.aimed_at, None if subgoal.action == "put" else subgoal.receptacle
+
+
+def model_map_scale(points: PromptPoints) -> float:
+    """Model-map pixels per shown-map pixel."""
+    assert points.map_size is not None
+    return MAP_SIDE / min(points.map_size)
+
+
+def map_centre(points: PromptPoints) -> tuple[float, float]:
+    """The agent's model-map pixel (the square's middle when the points do not say)."""
+    s = model_map_scale(points)
+    return (points.map_agent[0] * s, points.map_agent[1] * s) if points.map_agent else (MAP_SIDE / 2.0,) * 2
+
+
 def map_square(map_image: np.ndarray) -> np.ndarray:
     """The map part of the shown ASM image (a square, the agent at its centre), legend cut off."""
     side = min(map_image.shape[:2])
     return map_image[:side, :side, :3]
 
 
-def _map_scale(points: PromptPoints) -> float:
-    assert points.map_size is not None
-    return MAP_SIDE / min(points.map_size)
-
-
 def label_points(points: PromptPoints, category: str | None) -> np.ndarray:
     """Model-map pixels (x, y) of ``category``'s labels, [N, 2]."""
     if category is None or points.map_size is None:
         return np.zeros((0, 2), dtype=np.float32)
-    s = _map_scale(points)
+    s = model_map_scale(points)
     found = [(u * s, v * s) for c, u, v in points.map_labels if c == category]
     return np.asarray(found, dtype=np.float32).reshape(-1, 2)
 
@@ -147,17 +194,19 @@ def encode(
     subgoal: Subgoal | None,
     holding: str | None,
     history: Sequence[Decision],
+    failure: FailureCode | str | None = None,
+    outcomes: Sequence[FailureCode | str | None] | None = None,
 ) -> LiteInput:
     """Encode one decision step. ``view_image``/``map_image`` are the images the prompt shows
-    (None when the prompt shows none); ``history`` holds the earlier decisions, oldest first."""
+    (None when the prompt shows none); ``history`` holds the earlier decisions, oldest first;
+    ``failure`` is why the last one failed and ``outcomes`` how each went (see :func:`outcome_tokens`)."""
     h, w = VIEW_HW
     if view_image is None:
         view = np.zeros((3, h, w), dtype=np.uint8)
     else:
         view = cv2.resize(np.ascontiguousarray(view_image[..., :3]), (w, h), interpolation=cv2.INTER_AREA).transpose(2, 0, 1)
     action = None if subgoal is None else subgoal.action
-    target = None if subgoal is None else subgoal.aimed_at
-    receptacle = None if subgoal is None or action == "put" else subgoal.receptacle
+    target, receptacle = subgoal_categories(subgoal)
     markers = np.zeros((MAX_MARKERS, MARKER_FEATURES), dtype=np.float32)
     marker_ids = np.full(MAX_MARKERS, -1, dtype=np.int64)
     geometry = np.zeros(GLOBAL_FEATURES, dtype=np.float32)
@@ -167,12 +216,18 @@ def encode(
     target_pts = label_points(points, target) if have_map else np.zeros((0, 2), np.float32)
     recep_pts = label_points(points, receptacle) if have_map else np.zeros((0, 2), np.float32)
     if have_map:
-        s = _map_scale(points)
-        centre = (points.map_agent[0] * s, points.map_agent[1] * s) if points.map_agent else (MAP_SIDE / 2.0,) * 2
+        centre = map_centre(points)
         square = map_square(map_image)
         map_rgb = cv2.resize(np.ascontiguousarray(square), (MAP_SIDE, MAP_SIDE), interpolation=cv2.INTER_AREA).transpose(2, 0, 1)
         heats = np.stack([heat(target_pts), heat(recep_pts)])
         geometry[:] = _offset(centre, target_pts) + _offset(centre, recep_pts)
+    label_cats = np.full(MAX_LABELS, -1, dtype=np.int64)
+    label_uv = np.zeros((MAX_LABELS, 2), dtype=np.float32)
+    if have_map:
+        s = model_map_scale(points)
+        for row, (category, u, v) in enumerate(points.map_labels[:MAX_LABELS]):
+            label_cats[row] = categories.index(category)
+            label_uv[row] = (u * s, v * s)
     ids = sorted(points.view_markers)[:MAX_MARKERS]
     for row, marker_id in enumerate(ids):
         u, v = points.view_markers[marker_id]
@@ -180,7 +235,7 @@ def encode(
         feats = [2 * u / vw - 1, 2 * v / vh - 1, 0.0, 0.0]
         offsets = [0.0] * 8
         if have_map and marker_id in points.map_markers:
-            s = _map_scale(points)
+            s = model_map_scale(points)
             mu, mv = points.map_markers[marker_id]
             here = (mu * s, mv * s)
             feats[2:] = [2 * here[0] / MAP_SIDE - 1, 2 * here[1] / MAP_SIDE - 1]
@@ -192,4 +247,5 @@ def encode(
         categories.index(target), categories.index(receptacle), int(bool(holding)),
     ], dtype=np.int64)
     return LiteInput(view.astype(np.uint8), map_rgb.astype(np.uint8), heats, markers, marker_ids, geometry, tokens,
-                     history_tokens(history))
+                     history_tokens(history), label_cats, label_uv, np.array([failure_index(failure)], dtype=np.int64),
+                     outcome_tokens(len(history), outcomes))

@@ -7,6 +7,18 @@ what is held and the recent decisions are embedded as tokens. A kind head picks 
 features at its pixel, the map features where it lies on the map, and its geometry. Its
 auxiliary heads state what a chain of thought states (is the target known, in the view, in
 which sector), and a direction head answers Stream B's direction questions from the map alone.
+
+Three optional parts (off in a config that does not name them, so older weights load and run
+exactly as before):
+
+* ``where``: a where-to-look head. It reads the map features and the map's labels (each one's
+  category embedded at its cell) and gives, for the subgoal's target and receptacle, a
+  distribution over :data:`~step_plugins.lite.where.GRID` x GRID map cells. Each marker is
+  scored with the where-to-look value at its place on the map.
+* ``failure_inputs``: the last decision's failure code and how each recent decision went.
+* ``cot_condition``: the chain-of-thought facts (target known, in view, its sector, where to
+  look) are predicted first and fed into the decision heads. Training feeds the true facts
+  (teacher forcing, ``facts=`` of :meth:`StepLite.forward`); inference feeds the model's own.
 """
 
 from __future__ import annotations
@@ -19,13 +31,22 @@ from torch import nn
 
 from .features import (
     CHOICES,
+    FAILURES,
     GLOBAL_FEATURES,
     HISTORY,
     HISTORY_TOKENS,
     MARKER,
     MARKER_FEATURES,
+    OUTCOMES,
     SUBGOAL_ACTIONS,
 )
+from .where import CELL, GRID
+
+#: Length of the fact vector the decision reads with ``cot_condition``: known, in view, the
+#: sector (8), and per where-to-look channel its expected (x, y) and its peak.
+FACTS: int = 2 + 8 + 2 * 3
+#: Config fields added after the first shipped weights, with the values that give the old model.
+OPTIONAL_PARTS: dict[str, bool] = {"where": False, "failure_inputs": False, "cot_condition": False}
 
 
 @dataclass
@@ -40,9 +61,19 @@ class LiteConfig:
     hidden: int = 128
     use_map: bool = True
     use_markers: bool = True
+    where: bool = False
+    failure_inputs: bool = False
+    cot_condition: bool = False
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        """The saved form; the optional parts are left out while off, so a model without them
+        writes the same header as before they existed."""
+        return {k: v for k, v in asdict(self).items() if not (k in OPTIONAL_PARTS and v == OPTIONAL_PARTS[k])}
+
+    @property
+    def extended(self) -> bool:
+        """Whether any optional part is on."""
+        return any(getattr(self, k) != v for k, v in OPTIONAL_PARTS.items())
 
 
 def _conv(cin: int, cout: int, stride: int) -> nn.Sequential:
@@ -69,9 +100,57 @@ class _Encoder(nn.Module):
         return f, torch.cat([f.mean(dim=(2, 3)), f.amax(dim=(2, 3))], dim=1)
 
 
-def _sample(features: torch.Tensor, uv: torch.Tensor) -> torch.Tensor:
-    """Features at normalised points uv [B, M, 2] (bilinear): [B, M, C]."""
-    out = F.grid_sample(features, uv.unsqueeze(2), mode="bilinear", padding_mode="border", align_corners=True)
+class _WhereHead(nn.Module):
+    """Where to look: map features plus the labels' category embeddings at their cells, queried
+    by a category embedding -> logits over GRID x GRID cells."""
+
+    def __init__(self, width: int, n_categories: int, query: int) -> None:
+        super().__init__()
+        e = 16
+        self.label = nn.Embedding(n_categories + 1, e)
+        self.body = nn.Sequential(nn.Conv2d(width + e, width, 3, 1, 1), nn.ReLU(inplace=True))
+        self.film = nn.Linear(query, width)
+        self.out = nn.Conv2d(width, 1, 1)
+        self.affinity = nn.Linear(query, e, bias=False)  # how much the query's objects sit at each label
+
+    def label_grid(self, cats: torch.Tensor, uv: torch.Tensor) -> torch.Tensor:
+        """[B, E, GRID, GRID]: the embeddings of the labels in each cell, summed."""
+        b, n = cats.shape
+        valid = cats >= 0
+        xy = torch.clamp(torch.floor(uv / CELL), 0, GRID - 1).long()
+        cell = (xy[..., 1] * GRID + xy[..., 0]).masked_fill(~valid, 0)
+        emb = self.label(cats.clamp(min=0)) * valid.unsqueeze(-1).float()
+        grid = torch.zeros(b, GRID * GRID, emb.shape[-1], device=emb.device, dtype=emb.dtype)
+        grid = grid.scatter_add(1, cell.unsqueeze(-1).expand(-1, -1, emb.shape[-1]), emb)
+        return grid.transpose(1, 2).reshape(b, -1, GRID, GRID)
+
+    def forward(self, fm: torch.Tensor, labels: torch.Tensor, queries: list[torch.Tensor]) -> torch.Tensor:
+        """Logits [B, len(queries), GRID * GRID]."""
+        h = self.body(torch.cat([fm, labels], dim=1))
+        out = []
+        for q in queries:
+            z = F.relu(h + self.film(q)[..., None, None])
+            affinity = (labels * self.affinity(q)[..., None, None]).sum(dim=1)
+            out.append((self.out(z).squeeze(1) + affinity).flatten(1))
+        return torch.stack(out, dim=1)
+
+
+def where_summary(probs: torch.Tensor, present: torch.Tensor) -> torch.Tensor:
+    """Per channel of where-to-look distributions [B, 2, GRID * GRID]: the expected (x, y) in
+    [-1, 1] and the peak probability times the number of cells (1: flat), zeros where the channel
+    has no category (``present`` [B, 2]). [B, 6]."""
+    axis = (torch.arange(GRID, device=probs.device, dtype=probs.dtype) + 0.5) / GRID * 2 - 1
+    grid = probs.view(*probs.shape[:2], GRID, GRID)
+    ex = (grid.sum(dim=2) * axis).sum(dim=-1)
+    ey = (grid.sum(dim=3) * axis).sum(dim=-1)
+    peak = torch.log1p(probs.amax(dim=-1) * GRID * GRID)
+    return (torch.stack([ex, ey, peak], dim=-1) * present.unsqueeze(-1).float()).flatten(1)
+
+
+def _sample(features: torch.Tensor, uv: torch.Tensor, align_corners: bool = True) -> torch.Tensor:
+    """Features at normalised points uv [B, M, 2] (bilinear): [B, M, C]. ``align_corners=False``
+    reads -1 and 1 as the outer edges of the outer cells (the where-to-look grid's geometry)."""
+    out = F.grid_sample(features, uv.unsqueeze(2), mode="bilinear", padding_mode="border", align_corners=align_corners)
     return out.squeeze(3).transpose(1, 2)
 
 
@@ -89,10 +168,20 @@ class StepLite(nn.Module):
         self.holding = nn.Embedding(2, 8)
         self.history = nn.Embedding(len(HISTORY_TOKENS), 8)
         tokens = 16 + 16 + 16 + 8 + 8 * HISTORY
+        if config.failure_inputs:
+            self.failure = nn.Embedding(len(FAILURES), 16)
+            self.outcome = nn.Embedding(len(OUTCOMES), 4)
+            tokens += 16 + 4 * HISTORY
         self.trunk = nn.Sequential(nn.Linear(4 * w + tokens + GLOBAL_FEATURES, h), nn.ReLU(inplace=True),
                                    nn.Linear(h, h), nn.ReLU(inplace=True))
         self.kind = nn.Linear(h, len(CHOICES))
-        self.marker_in = nn.Linear(2 * w + MARKER_FEATURES, h)
+        marker_features = 2 * w + MARKER_FEATURES
+        if config.where:
+            self.where = _WhereHead(w, len(config.categories), 16)
+            marker_features += 2
+        if config.cot_condition:
+            self.facts_in = nn.Linear(FACTS, h)
+        self.marker_in = nn.Linear(marker_features, h)
         self.marker_context = nn.Linear(h, h)  # the decision context, added to every marker's features
         self.pointer = nn.Sequential(nn.ReLU(inplace=True), nn.Linear(h, h), nn.ReLU(inplace=True), nn.Linear(h, 1))
         self.known = nn.Linear(h, 2)  # chain-of-thought heads: target known, target in view
@@ -107,31 +196,79 @@ class StepLite(nn.Module):
             world = torch.zeros_like(world)
         return view, world
 
-    def forward(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    def forward(self, batch: dict[str, torch.Tensor], facts: dict[str, torch.Tensor] | None = None) -> dict[str, torch.Tensor]:
         """Logits: ``kind`` [B, 8], ``markers`` [B, M] (-inf where none), ``known`` [B, 2],
-        ``sector`` [B, 8]."""
+        ``sector`` [B, 8]; with ``where`` also ``where`` [B, 2, GRID * GRID].
+
+        ``facts`` (training with ``cot_condition``): the true facts the decision reads instead of
+        the model's own, per row where ``facts["forced"]`` is true: ``known`` [B, 2] (0/1),
+        ``sector`` [B] (-1 when unknown), ``where`` [B, 2, GRID * GRID] (distributions) and
+        ``where_have`` [B, 2]."""
         cfg = self.config
         view, world = self._images(batch, cfg.use_map)
         fv, pv = self.view(view)
         fm, pm = self.map(world)
         t = batch["tokens"]
-        text = torch.cat([self.action(t[:, 0]), self.category(t[:, 1]), self.category(t[:, 2]), self.holding(t[:, 3]),
-                          self.history(batch["history"]).flatten(1)], dim=1)
+        parts = [self.action(t[:, 0]), self.category(t[:, 1]), self.category(t[:, 2]), self.holding(t[:, 3]),
+                 self.history(batch["history"]).flatten(1)]
+        if cfg.failure_inputs:
+            parts += [self.failure(batch["failure"][:, 0]), self.outcome(batch["outcomes"]).flatten(1)]
+        text = torch.cat(parts, dim=1)
         geometry = batch["geometry"].float() * (1.0 if cfg.use_map else 0.0)
         g = self.trunk(torch.cat([pv, pm, text, geometry], dim=1))
+        result = {"known": self.known(g), "sector": self.sector(g)}
+        where_probs = None
+        if cfg.where:
+            labels = self.where.label_grid(batch["label_cats"], batch["label_uv"].float())
+            if not cfg.use_map:
+                labels = torch.zeros_like(labels)
+            result["where"] = self.where(fm, labels, [self.category(t[:, 1]), self.category(t[:, 2])])
+            present = t[:, 1:3] > 0
+            where_probs = torch.softmax(result["where"], dim=-1) * present.unsqueeze(-1).float()
+        if cfg.cot_condition:
+            known = torch.sigmoid(result["known"])
+            sector = torch.softmax(result["sector"], dim=-1) * known[:, :1]
+            own = [known, sector]
+            if where_probs is not None:
+                own.append(where_summary(where_probs, t[:, 1:3] > 0))
+            own_facts = torch.cat(own, dim=1)
+            if facts is not None:
+                forced, true_probs = self._true_facts(facts, where_probs)
+                pick = facts["forced"].unsqueeze(-1)
+                own_facts = torch.where(pick, forced, own_facts)
+                if where_probs is not None:
+                    where_probs = torch.where(pick.unsqueeze(-1), true_probs, where_probs)
+            g = g + self.facts_in(F.pad(own_facts, (0, FACTS - own_facts.shape[1])))
         kind = self.kind(g)
         markers = batch["markers"].float()
         valid = batch["marker_ids"] >= 0
         if not cfg.use_map:
             markers = torch.cat([markers[..., :2], torch.zeros_like(markers[..., 2:])], dim=-1)
-        feats = torch.cat([_sample(fv, markers[..., 0:2]), _sample(fm, markers[..., 2:4]), markers], dim=-1)
+        sampled = [_sample(fv, markers[..., 0:2]), _sample(fm, markers[..., 2:4]), markers]
+        if where_probs is not None:
+            lift = torch.log1p(where_probs * GRID * GRID).view(-1, 2, GRID, GRID)
+            sampled.append(_sample(lift, markers[..., 2:4], align_corners=False))
+        feats = torch.cat(sampled, dim=-1)
         hidden = self.marker_in(feats) + self.marker_context(g).unsqueeze(1)
         scores = self.pointer(hidden).squeeze(-1).masked_fill(~valid, float("-inf"))
         no_marker = ~valid.any(dim=1)
         if not cfg.use_markers:
             no_marker = torch.ones_like(no_marker)
         kind = kind.masked_fill(no_marker.unsqueeze(1) & (torch.arange(len(CHOICES), device=kind.device) == MARKER), float("-inf"))
-        return {"kind": kind, "markers": scores, "known": self.known(g), "sector": self.sector(g)}
+        return {"kind": kind, "markers": scores, **result}
+
+    @staticmethod
+    def _true_facts(facts: dict[str, torch.Tensor], where_probs: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """The fact vector (and where-to-look distributions) the decision reads when forced."""
+        known = facts["known"].float()
+        sector = F.one_hot(facts["sector"].clamp(min=0), 8).float() * (facts["sector"] >= 0).unsqueeze(-1).float()
+        parts = [known, sector]
+        true_probs = None
+        if where_probs is not None:
+            have = facts["where_have"]
+            true_probs = facts["where"].float() * have.unsqueeze(-1).float()
+            parts.append(where_summary(true_probs, have))
+        return torch.cat(parts, dim=1), true_probs
 
     def direction_logits(self, batch: dict[str, torch.Tensor]) -> torch.Tensor:
         """Stream B: the sector [B, 8] of the category drawn in ``heat``'s first channel."""

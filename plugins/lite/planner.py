@@ -2,13 +2,24 @@
 
 from __future__ import annotations
 
+import math
 import time
+from collections.abc import Sequence
+
 import numpy as np
 import torch
 
 from step_framework.stages import BuildContext, StageBase
-from step_framework.types import SUBGOAL_INTERACTIONS, BaseAction, Decision, Episode, PlannerInput, PlannerReply
-from step_plugins.data.keyframe import SECTORS
+from step_framework.types import (
+    SUBGOAL_INTERACTIONS,
+    BaseAction,
+    Decision,
+    Episode,
+    FailureCode,
+    PlannerInput,
+    PlannerReply,
+)
+from step_plugins.data.keyframe import SECTORS, sector
 from step_plugins.vlm.params import PromptParams
 from step_plugins.vlm.pointing import prompt_points
 from step_plugins.vlm.prompts import build_prompt
@@ -17,15 +28,44 @@ from .features import CHOICES, INTERACT, MARKER, STOP, Categories, LiteInput, en
 from .model import StepLite
 from .params import StepLiteParams
 from .weights import load
+from .where import GRID
 
 
-def encode_input(planner_input: PlannerInput, categories: Categories, prompt_params: PromptParams) -> LiteInput:
+def encode_input(planner_input: PlannerInput, categories: Categories, prompt_params: PromptParams,
+                 outcomes: Sequence[FailureCode | None] | None = None) -> LiteInput:
     """The network's input for one decision, computed live from the prompt a VLM planner would
-    get: exactly what the data engine's sample of the same moment encodes to."""
+    get: exactly what the data engine's sample of the same moment encodes to. ``outcomes``: how
+    each decision of ``planner_input.history`` went (:class:`DecisionOutcomes`)."""
     prompt = build_prompt(planner_input, prompt_params)
     points = prompt_points(planner_input, prompt.view_image, prompt.map_image)
     return encode(prompt.view_image, prompt.map_image, points, categories, planner_input.subgoal,
-                  planner_input.observation.held_object, planner_input.history)
+                  planner_input.observation.held_object, planner_input.history, planner_input.failure, outcomes)
+
+
+class DecisionOutcomes:
+    """How each decision of an episode went, as the planner learns it: a call's
+    ``PlannerInput.failure`` is the outcome of the history's last decision (None: it worked)."""
+
+    def __init__(self) -> None:
+        self._codes: dict[int, FailureCode | None] = {}
+
+    def clear(self) -> None:
+        self._codes.clear()
+
+    def update(self, planner_input: PlannerInput) -> list[FailureCode | None]:
+        """Record this call's news; the outcomes aligned with ``planner_input.history``
+        (a decision whose outcome never came counts as one that worked)."""
+        n = len(planner_input.history)
+        if n:
+            self._codes[n - 1] = planner_input.failure
+        return [self._codes.get(i) for i in range(n)]
+
+
+def where_sector(logits: torch.Tensor) -> str:
+    """The sector (heading up: up is ahead) of the likeliest where-to-look cell."""
+    cy, cx = divmod(int(logits.argmax()), GRID)
+    dx, dy = cx + 0.5 - GRID / 2, cy + 0.5 - GRID / 2
+    return sector(math.degrees(math.atan2(dx, -dy)))
 
 
 def batch_of(encoded: LiteInput, device: torch.device | str = "cpu") -> dict[str, torch.Tensor]:
@@ -42,20 +82,22 @@ class StepLitePlanner(StageBase):
         self.categories = Categories(model.config.categories)
         self._rng = torch.Generator().manual_seed(params.seed)
         self._failed: set[Decision] = set()
+        self._outcomes = DecisionOutcomes()
         if params.threads and params.device == "cpu":
             torch.set_num_threads(params.threads)
 
     def reset(self, episode: Episode) -> None:
         self._rng = torch.Generator().manual_seed(self.params.seed + episode.seed)
         self._failed.clear()
+        self._outcomes.clear()
 
-    def encode(self, planner_input: PlannerInput) -> LiteInput:
-        return encode_input(planner_input, self.categories, self.params.prompt)
+    def encode(self, planner_input: PlannerInput, outcomes: Sequence[FailureCode | None] | None = None) -> LiteInput:
+        return encode_input(planner_input, self.categories, self.params.prompt, outcomes)
 
     @torch.no_grad()
     def decide(self, planner_input: PlannerInput) -> PlannerReply:
         started = time.perf_counter()
-        encoded = self.encode(planner_input)
+        encoded = self.encode(planner_input, self._outcomes.update(planner_input))
         out = self.model(batch_of(encoded, self.params.device))
         kind, scores = out["kind"][0].clone(), out["markers"][0].clone()
         interaction = SUBGOAL_INTERACTIONS.get(planner_input.subgoal.action) if planner_input.subgoal else None
@@ -67,8 +109,9 @@ class StepLitePlanner(StageBase):
         decision = self._decision(choice, row, encoded, planner_input, interaction)
         known = torch.sigmoid(out["known"][0])
         p = torch.softmax(kind, dim=0)[choice]
+        look = f", look {where_sector(out['where'][0, 0])}" if "where" in out else ""
         reasoning = (f"target known {known[0]:.2f}, in view {known[1]:.2f}, sector "
-                     f"{SECTORS[int(out['sector'][0].argmax())]}; {CHOICES[choice]} p={p:.2f}{masked}")
+                     f"{SECTORS[int(out['sector'][0].argmax())]}{look}; {CHOICES[choice]} p={p:.2f}{masked}")
         return PlannerReply(decision=decision, reasoning=reasoning,
                             latency_ms=round((time.perf_counter() - started) * 1000.0, 3))
 

@@ -3,7 +3,10 @@
 
 The loss is the decision's cross-entropy (the kind, then the marker when the label is one),
 plus ``loss.cot`` times the chain-of-thought heads' losses (target known / in view, its
-sector) and ``loss.stream_b`` times Stream B's direction loss. Setting either weight to 0,
+sector), ``loss.stream_b`` times Stream B's direction loss and, with ``model.where``,
+``loss.where`` times the where-to-look head's cross-entropy against the true instance cells.
+With ``model.cot_condition`` the decision reads the true facts in training (``cot_forcing`` of
+the rows) and its own predictions at evaluation, as at inference. Setting either weight to 0,
 ``model.use_map``/``model.use_markers`` to false, or ``data.labels: base`` gives the paper's
 ablations. The run folder holds recipe.yaml, provenance.json, train.jsonl (a line per epoch),
 loss.png, metrics.json and model.safetensors (the epoch with the best held-out accuracy).
@@ -35,8 +38,10 @@ from step_framework.training import TrainOutcome, TrainRequest
 from .dataset import LiteArrays, build, categories_of
 from .features import CHOICES, MARKER
 from .model import LiteConfig, StepLite
+from .provenance import fingerprints, run_provenance
 from .train_params import LiteTrainRecipe
 from .weights import save
+from .where import GRID, quality
 
 log = logging.getLogger(__name__)
 
@@ -74,10 +79,30 @@ def _cot_loss(out: dict[str, torch.Tensor], known: torch.Tensor, sector: torch.T
     return loss
 
 
+def _where_loss(out: dict[str, torch.Tensor], where: torch.Tensor, have: torch.Tensor) -> torch.Tensor:
+    """Cross-entropy of the where-to-look logits against the target distributions, over the
+    channels that have a target."""
+    if not have.any():
+        return out["where"].sum() * 0.0
+    ce = -(where.float() * F.log_softmax(out["where"], dim=-1)).sum(dim=-1)
+    return ce[have].mean()
+
+
+def true_facts(arrays: LiteArrays, rows: np.ndarray, device: torch.device, forced: np.ndarray | None = None) -> dict[str, torch.Tensor]:
+    """The true chain-of-thought facts of ``rows`` as :meth:`StepLite.forward`'s ``facts``
+    (forced on every row unless ``forced`` says otherwise)."""
+    forced = np.ones(len(rows), dtype=bool) if forced is None else forced
+    return {"known": torch.from_numpy(arrays.known[rows]).to(device), "sector": torch.from_numpy(arrays.sector[rows]).to(device),
+            "where": torch.from_numpy(arrays.where[rows]).to(device), "where_have": torch.from_numpy(arrays.where_have[rows]).to(device),
+            "forced": torch.from_numpy(forced).to(device)}
+
+
 @torch.no_grad()
-def correct_rows(model: StepLite, arrays: LiteArrays, device: torch.device, batch_size: int = 256) -> tuple[np.ndarray, float]:
+def correct_rows(model: StepLite, arrays: LiteArrays, device: torch.device, batch_size: int = 256,
+                 forced: bool = False) -> tuple[np.ndarray, float]:
     """Per row: is the argmax decision the label (the choice and, for markers, the marker)?
-    Also the mean decision loss."""
+    Also the mean decision loss. ``forced``: the decision reads the true facts (with
+    ``cot_condition``; a diagnostic), else the model's own, as at inference."""
     model.eval()
     right = np.zeros(len(arrays), dtype=bool)
     loss_sum = 0.0
@@ -85,7 +110,7 @@ def correct_rows(model: StepLite, arrays: LiteArrays, device: torch.device, batc
         rows = np.arange(start, min(start + batch_size, len(arrays)))
         batch = _tensors(arrays, rows, device)
         kind, marker = torch.from_numpy(arrays.kind[rows]).to(device), torch.from_numpy(arrays.marker[rows]).to(device)
-        out = model(batch)
+        out = model(batch, true_facts(arrays, rows, device) if forced else None)
         loss_sum += float(_decision_loss(out, kind, marker)) * len(rows)
         choice = out["kind"].argmax(dim=1)
         chosen = out["markers"].masked_fill(torch.isinf(out["markers"]), -1e9).argmax(dim=1)
@@ -94,10 +119,37 @@ def correct_rows(model: StepLite, arrays: LiteArrays, device: torch.device, batc
 
 
 def evaluate(model: StepLite, arrays: LiteArrays, device: torch.device) -> dict[str, Any]:
-    """Held-out decision accuracy (choice and, for markers, the marker), overall and per label kind."""
+    """Held-out decision accuracy (choice and, for markers, the marker), overall and per label kind;
+    with the optional parts also the decision given the true facts and the where-to-look quality."""
     right, loss = correct_rows(model, arrays, device)
     per_kind = {CHOICES[k]: round(float(right[arrays.kind == k].mean()), 4) for k in np.unique(arrays.kind)}
-    return {"loss": loss, "accuracy": float(right.mean()), "n": int(len(arrays)), "per_choice": per_kind}
+    result = {"loss": loss, "accuracy": float(right.mean()), "n": int(len(arrays)), "per_choice": per_kind}
+    if model.config.cot_condition:
+        result["accuracy_true_facts"] = float(correct_rows(model, arrays, device, forced=True)[0].mean())
+    if model.config.where:
+        result["where"] = where_quality(model, arrays, device)
+    return result
+
+
+@torch.no_grad()
+def where_probabilities(model: StepLite, arrays: LiteArrays, device: torch.device, batch_size: int = 256) -> np.ndarray:
+    """The where-to-look distributions [N, 2, GRID * GRID] the model predicts."""
+    model.eval()
+    out = np.zeros((len(arrays), 2, GRID * GRID), dtype=np.float32)
+    for start in range(0, len(arrays), batch_size):
+        rows = np.arange(start, min(start + batch_size, len(arrays)))
+        out[rows] = torch.softmax(model(_tensors(arrays, rows, device))["where"], dim=-1).cpu().numpy()
+    return out
+
+
+def where_quality(model: StepLite, arrays: LiteArrays, device: torch.device) -> dict[str, Any]:
+    """:func:`~.where.quality` of the target channel, on all rows and split by whether the target
+    is known (in view or on the map) at that moment."""
+    probs = where_probabilities(model, arrays, device)[:, 0]
+    cells = arrays.where_cells[:, 0]
+    known = arrays.known[:, 0] == 1
+    return {"all": quality(probs, cells), "known": quality(probs[known], cells[known]),
+            "unknown": quality(probs[~known], cells[~known])}
 
 
 def _device(name: str) -> torch.device:
@@ -140,6 +192,7 @@ class _Fit:
     schedule: torch.optim.lr_scheduler.LambdaLR
     steps_per_epoch: int
     has_direction: bool
+    forcing: np.random.Generator  # which rows read the true facts (its own stream: the data order is unchanged)
     step: int = 0
 
 
@@ -162,7 +215,8 @@ def _fit(recipe: LiteTrainRecipe, train: LiteArrays, config: LiteConfig, device:
     total = steps_per_epoch * recipe.epochs
     schedule = torch.optim.lr_scheduler.LambdaLR(optimiser, lambda s: 0.5 * (1 + math.cos(math.pi * min(s, total) / total)))
     has_direction = len(train.direction_row) > 0 and recipe.loss.stream_b > 0 and config.use_map
-    return _Fit(recipe, model, train, device, rng, optimiser, schedule, steps_per_epoch, has_direction)
+    forcing = np.random.default_rng([recipe.seed, 1])
+    return _Fit(recipe, model, train, device, rng, optimiser, schedule, steps_per_epoch, has_direction, forcing)
 
 
 def _epoch(fit: _Fit) -> float:
@@ -176,11 +230,17 @@ def _epoch(fit: _Fit) -> float:
         rows = order[b * recipe.batch_size:(b + 1) * recipe.batch_size]
         batch = _tensors(train, rows, device)
         kind = torch.from_numpy(train.kind[rows]).to(device)
-        out = model(batch)
+        facts = None
+        if model.config.cot_condition:
+            facts = true_facts(train, rows, device, fit.forcing.random(len(rows)) < recipe.cot_forcing)
+        out = model(batch, facts)
         loss = _decision_loss(out, kind, torch.from_numpy(train.marker[rows]).to(device))
         if recipe.loss.cot > 0:
             loss = loss + recipe.loss.cot * _cot_loss(out, torch.from_numpy(train.known[rows]).to(device),
                                                       torch.from_numpy(train.sector[rows]).to(device))
+        if model.config.where and recipe.loss.where > 0:
+            loss = loss + recipe.loss.where * _where_loss(out, torch.from_numpy(train.where[rows]).to(device),
+                                                          torch.from_numpy(train.where_have[rows]).to(device))
         if d_order is not None:
             loss = loss + recipe.loss.stream_b * _direction_loss(fit, d_order, len(rows), b)
         fit.optimiser.zero_grad(set_to_none=True)
@@ -224,6 +284,7 @@ def train_lite(loaded: LoadedRecipe, argv: Sequence[str], show_progress: bool = 
     held = build(dataset, recipe.data.eval_part, categories, recipe.data.labels)
     encode_s = time.perf_counter() - started
     config = LiteConfig(categories=categories, **recipe.model.model_dump())
+    pinned = fingerprints(train, held)
     fit = _fit(recipe, train, config, device, rng)
     train_log = TrainLog(folder.path / LOG_FILE)
     write_atomic(train_log.path, "")
@@ -237,24 +298,37 @@ def train_lite(loaded: LoadedRecipe, argv: Sequence[str], show_progress: bool = 
         train_log.append({"kind": "train", "step": fit.step, "epoch": epoch, "loss": round(losses[-1], 5),
                           "elapsed_s": round(elapsed, 1)})
         train_log.append({"kind": "eval", "step": fit.step, "epoch": epoch, "loss": round(result["loss"], 5),
-                          "accuracy": round(result["accuracy"], 4)})
+                          "accuracy": round(result["accuracy"], 4), **_extra_eval(result)})
         if show_progress:
             log.info("epoch %d/%d: train loss %.4f, held-out loss %.4f, accuracy %.3f (%.0f s)", epoch, recipe.epochs,
                      losses[-1], result["loss"], result["accuracy"], elapsed)
         if result["accuracy"] > best:
             best, best_epoch, best_result = result["accuracy"], epoch, result
             digest = save(fit.model, weights, extra={"recipe": recipe.name, "epoch": epoch, "seed": recipe.seed,
-                                                     "dataset": str(dataset), "heldout_accuracy": round(best, 4)})
+                                                     "dataset": str(dataset), "heldout_accuracy": round(best, 4),
+                                                     "fingerprints": pinned})
     plot_curve(train_log.lines(), folder.path / CURVE_FILE, f"STEP-lite {recipe.name}")
     metrics = {"best_epoch": best_epoch, "heldout": best_result, "train_samples": len(train),
                "heldout_samples": len(held), "direction_samples": int(len(train.direction_row)),
                "dropped": {"train": train.dropped, "heldout": held.dropped},
                "parameters": sum(p.numel() for p in fit.model.parameters()), "encode_s": round(encode_s, 1),
                "train_s": round(time.perf_counter() - train_started, 1), "device": str(device),
-               "threads": torch.get_num_threads(), "sha256": digest, "losses": [round(x, 5) for x in losses]}
+               "threads": torch.get_num_threads(), "sha256": digest, "losses": [round(x, 5) for x in losses],
+               "eval_accuracy": [line["accuracy"] for line in train_log.lines() if line["kind"] == "eval"],
+               "provenance": run_provenance(pinned, device)}
     folder.write_metrics(metrics)
     _export(recipe, weights)
     return LiteOutcome(folder.path, weights, digest, metrics, losses)
+
+
+def _extra_eval(result: dict[str, Any]) -> dict[str, float]:
+    """The optional parts' figures for an eval line of train.jsonl."""
+    out = {}
+    if "accuracy_true_facts" in result:
+        out["accuracy_true_facts"] = round(result["accuracy_true_facts"], 4)
+    if "where" in result and result["where"]["unknown"].get("n"):
+        out["where_mass_unknown"] = round(result["where"]["unknown"]["mass"], 4)
+    return out
 
 
 def _export(recipe: LiteTrainRecipe, weights: Path) -> None:

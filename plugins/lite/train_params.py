@@ -29,6 +29,13 @@ class LiteModelParams(_Section):
     hidden: int = Field(128, ge=16, le=2048, description="width of the trunk and heads")
     use_map: bool = Field(True, description="read the Annotated Semantic Map (false: the no-map ablation)")
     use_markers: bool = Field(True, description="choose markers (false: base actions only)")
+    where: bool = Field(False, description="a where-to-look head over map cells, trained on the true instance "
+                                           "positions (meta.where); each marker is scored with it")
+    failure_inputs: bool = Field(False, description="read the last decision's failure code and how each recent "
+                                                    "decision went")
+    cot_condition: bool = Field(False, description="feed the chain-of-thought facts (known, in view, sector, where "
+                                                   "to look) into the decision: the true ones in training "
+                                                   "(teacher forcing), the model's own at inference")
 
 
 class LiteLoss(_Section):
@@ -36,6 +43,7 @@ class LiteLoss(_Section):
 
     cot: float = Field(0.5, ge=0.0, description="weight of the chain-of-thought heads (0: the no-CoT ablation)")
     stream_b: float = Field(0.5, ge=0.0, description="weight of Stream B's direction loss (0: the no-Stream-B ablation)")
+    where: float = Field(0.5, ge=0.0, description="weight of the where-to-look loss (with model.where)")
 
 
 class LiteTrainRecipe(_Section):
@@ -53,6 +61,9 @@ class LiteTrainRecipe(_Section):
     weight_decay: float = Field(1e-4, ge=0, description="AdamW's decoupled weight decay (every parameter)")
     batch_size: int = Field(64, ge=1, description="samples per optimiser step")
     epochs: int = Field(8, ge=1, description="passes over the training samples")
+    cot_forcing: float = Field(1.0, ge=0.0, le=1.0, description="with model.cot_condition: the share of training "
+                                                                "rows whose decision reads the true facts (the "
+                                                                "rest read the model's own)")
     device: Literal["auto", "cpu", "cuda"] = Field("auto", description="auto: cuda when available")
     threads: int | None = Field(None, ge=1, description="CPU threads for torch (default: torch's choice)")
     out_dir: str | None = Field(None, description="run folder (default runs/train/<name>)")

@@ -19,6 +19,9 @@ from step_framework.errors import UserError
 from .model import LiteConfig, StepLite
 
 FORMAT = "step-lite/1"
+#: The format of a file whose model has an optional part on (:attr:`LiteConfig.extended`);
+#: one without them is written as FORMAT, byte for byte as before those parts existed.
+FORMAT_EXTENDED = "step-lite/2"
 METADATA_KEY = "step_lite"
 SHIPPED = Path(__file__).with_name("weights") / "step-lite.safetensors"
 #: SHA-256 of the shipped weights (docs/step-lite.md says how they were trained).
@@ -40,7 +43,8 @@ def save(model: StepLite, path: str | Path, extra: dict | None = None) -> str:
     state = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
     # One metadata key: safetensors writes a header's keys in no fixed order, and the file's
     # hash must not depend on it.
-    header = {"format": FORMAT, "config": model.config.to_dict(), "extra": extra or {}}
+    header = {"format": FORMAT_EXTENDED if model.config.extended else FORMAT, "config": model.config.to_dict(),
+              "extra": extra or {}}
     metadata = {METADATA_KEY: json.dumps(header, sort_keys=True)}
     partial = path.with_name(f".{path.name}.partial")
     save_file(state, str(partial), metadata=metadata)
@@ -63,7 +67,7 @@ def load(path: str | Path | None = None, expected_sha256: str | None = None, whe
         raise UserError(f"{where}: {path} has SHA-256 {actual}, expected {expected_sha256}",
                         hint="the file changed since its hash was recorded; restore it or give its new hash")
     header = _header(path)
-    if header.get("format") != FORMAT:
+    if header.get("format") not in (FORMAT, FORMAT_EXTENDED):
         raise UserError(f"{where}: {path} is not a STEP-lite weights file (format {header.get('format')!r})",
                         hint="name a file step-train wrote for a trainer: step_lite recipe")
     config = LiteConfig(**header["config"])
@@ -81,7 +85,12 @@ def _header(path: Path) -> dict:
         return {}
 
 
+def header(path: str | Path) -> dict:
+    """The saved header: ``format``, ``config`` and ``extra`` ({} for a file that is not one)."""
+    return _header(Path(path))
+
+
 def metadata(path: str | Path) -> dict:
     """The ``extra`` metadata saved with the weights (training provenance)."""
-    return _header(Path(path)).get("extra", {})
+    return header(path).get("extra", {})
 

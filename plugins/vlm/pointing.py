@@ -11,12 +11,13 @@ one definition.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from step_framework.types import PlannerInput
+from step_framework.types import PlannerInput, RenderedMap
 
 
 @dataclass(frozen=True)
@@ -68,8 +69,27 @@ def _px(u: float, v: float) -> tuple[float, float]:
     return round(float(u), 2), round(float(v), 2)
 
 
-def _size(image: np.ndarray | None) -> tuple[int, int] | None:
+def image_size(image: np.ndarray | None) -> tuple[int, int] | None:
+    """(width, height) of an image, or None."""
     return None if image is None else (int(image.shape[1]), int(image.shape[0]))
+
+
+def _shown_scale(rendered: RenderedMap, map_size: tuple[int, int]) -> np.ndarray:
+    full_h, full_w = rendered.image.shape[:2]
+    return np.array([map_size[0] / full_w, map_size[1] / full_h])
+
+
+def shown_map_pixel(rendered: RenderedMap, map_size: tuple[int, int]) -> Callable[[float, float], tuple[float, float]]:
+    """World (x, y) -> pixel (u, v) on the map image as shown at ``map_size`` (width, height),
+    rounded as every stored pixel is; points outside the image map outside it."""
+    scale = _shown_scale(rendered, map_size)
+    affine = np.asarray(rendered.world_to_pixel, dtype=float)
+
+    def to_map(x: float, y: float) -> tuple[float, float]:
+        u, v = (affine[:2, :2] @ np.array([x, y]) + affine[:2, 2]) * scale
+        return _px(u, v)
+
+    return to_map
 
 
 def prompt_points(
@@ -79,7 +99,7 @@ def prompt_points(
 
     ``view_image`` / ``map_image`` are the images the prompt shows (after downscaling), or None
     when the prompt shows none; markers are only placed on a view that is the prompted one."""
-    view_size, map_size = _size(view_image), _size(map_image)
+    view_size, map_size = image_size(view_image), image_size(map_image)
     view_markers: dict[int, tuple[float, float]] = {}
     if view_size and planner_input.prompted_view is not None and planner_input.markers:
         full_h, full_w = planner_input.prompted_view.shape[:2]
@@ -90,14 +110,8 @@ def prompt_points(
     agent = None
     rendered = planner_input.rendered_map
     if map_size and rendered is not None:
-        full_h, full_w = rendered.image.shape[:2]
-        scale = np.array([map_size[0] / full_w, map_size[1] / full_h])
-        affine = np.asarray(rendered.world_to_pixel, dtype=float)
-
-        def to_map(x: float, y: float) -> tuple[float, float]:
-            u, v = (affine[:2, :2] @ np.array([x, y]) + affine[:2, 2]) * scale
-            return _px(u, v)
-
+        scale = _shown_scale(rendered, map_size)
+        to_map = shown_map_pixel(rendered, map_size)
         map_markers = {i: to_map(m.world[0], m.world[1]) for i, m in planner_input.markers.items()}
         labels = tuple((lab.category, *_px(*(np.asarray(lab.anchor_pixel, dtype=float) * scale))) for lab in rendered.labels)
         pose = planner_input.observation.pose

@@ -30,7 +30,8 @@ def _sample(rng: np.random.Generator, root: Path, episode: str, step: int) -> li
     meta = {"pose": [0.0, 0.0, 0.0], "subgoal_spec": {"action": "navigate", "target": "Bowl", "receptacle": None},
             "history": [{"kind": "base_action", "marker_id": None, "action": "RotateRight", "target": None,
                          "target_id": None, "target_pixel": None}] * (step % 3),
-            "holding": None, "points": points,
+            "holding": None, "points": points, "where": {"Bowl": [target]},
+            "failure": None if step % 4 else "blocked",
             "facts": {"target": "Bowl", "in_view": False, "on_map": True, "known": True, "sector": "front",
                       "distance_m": 1.0, "map_direction": "up"}}
     base = {"episode_id": episode, "scene_id": "layout-0", "task_type": "objectnav", "step": step, "subgoal_index": 0}

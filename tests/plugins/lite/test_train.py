@@ -88,3 +88,27 @@ def test_the_run_folder_holds_the_printed_recipe_and_a_finished_run_is_kept(lite
     assert code == 2 and "--resume and --stop-after are for the VLM trainer" in err
     code, _, err = _step_train(*args, "--overwrite")
     assert code == 0, err
+
+
+def test_the_search_parts_learn_labels_above_the_majority_rate_and_where_the_target_is(lite_dataset, tmp_path):
+    """With the where head, the failure inputs and the CoT conditioning on, a few epochs lower the
+    loss, the held-out decisions beat always answering the commonest label, and the where head
+    puts more mass on the target's cell than a flat guess (the labels are learnable: the answer is
+    the marker nearest the target's label, which the map shows)."""
+    from collections import Counter
+
+    from step_plugins.lite.dataset import build
+    from step_plugins.lite.where import GRID
+
+    search = ROOT / "recipes" / "train" / "step-lite-search.yaml"
+    out, err = io.StringIO(), io.StringIO()
+    code = train_cli.main([str(search), *SMALL, "-q", f"data.dataset={lite_dataset}", f"out_dir={tmp_path / 'run'}",
+                           "epochs=8"], out=out, err=err)
+    assert code == 0, err.getvalue()
+    metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    held = build(lite_dataset, "heldout", ["Bowl"])
+    majority = Counter(zip(held.kind.tolist(), held.marker.tolist())).most_common(1)[0][1] / len(held)
+    assert metrics["losses"][-1] < 0.8 * metrics["losses"][0], metrics["losses"]
+    assert metrics["heldout"]["accuracy"] > majority + 0.1, (metrics["heldout"]["accuracy"], majority)
+    assert metrics["heldout"]["where"]["all"]["mass"] > 3.0 / (GRID * GRID), metrics["heldout"]["where"]
+    assert "accuracy_true_facts" in metrics["heldout"] and metrics["provenance"]["arrays"]["train"]

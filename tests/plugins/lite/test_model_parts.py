@@ -1,0 +1,143 @@
+"""STEP-lite's optional parts: the chain-of-thought facts the decision reads (true ones when
+forced, its own otherwise), the where-to-look input of each marker, the failure inputs, and
+weights without the parts still saving and loading as before."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from step_framework.types import Decision, EpisodeSpec, FailureCode, Observation, PlannerInput, Pose2D, Subgoal
+from step_plugins.lite.features import FAILURES, HISTORY, OUTCOMES, Categories, encode, outcome_tokens
+from step_plugins.lite.model import LiteConfig, StepLite
+from step_plugins.lite.planner import DecisionOutcomes, batch_of
+from step_plugins.lite.weights import FORMAT, FORMAT_EXTENDED, header, load, save
+from step_plugins.lite.where import GRID
+from step_plugins.vlm.pointing import PromptPoints
+
+CATEGORIES = ["Bowl", "Fridge", "Sink"]
+
+
+def _batch(b: int = 4, failure: FailureCode | None = None, outcomes=None) -> dict[str, torch.Tensor]:
+    rng = np.random.default_rng(1)
+    rows = []
+    for i in range(b):
+        points = PromptPoints(view_size=(320, 240), map_size=(480, 480),
+                              view_markers={m: (30.0 * m, 200.0) for m in range(1, 7)},
+                              map_markers={m: (float(rng.uniform(0, 480)), float(rng.uniform(0, 480))) for m in range(1, 7)},
+                              map_labels=(("Sink", 100.0, 400.0), ("Fridge", 300.0, 60.0)), map_agent=(239.5, 239.5))
+        view = rng.integers(0, 256, (240, 320, 3), dtype=np.uint8)
+        world = rng.integers(0, 256, (480, 480, 3), dtype=np.uint8)
+        history = [Decision(kind="marker", marker_id=2), Decision(kind="base_action", action="MoveAhead")]
+        rows.append(encode(view, world, points, Categories(CATEGORIES), Subgoal("pickup", "Bowl"), None, history,
+                           failure, outcomes))
+    batches = [batch_of(r) for r in rows]
+    return {k: torch.cat([x[k] for x in batches]) for k in batches[0]}
+
+
+def _model(**parts: bool) -> StepLite:
+    torch.manual_seed(0)
+    return StepLite(LiteConfig(categories=CATEGORIES, width=8, hidden=16, **parts)).eval()
+
+
+def _facts(b: int, forced: list[bool], cell: int) -> dict[str, torch.Tensor]:
+    where = torch.zeros(b, 2, GRID * GRID)
+    where[:, 0, cell] = 1.0
+    return {"known": torch.ones(b, 2, dtype=torch.long), "sector": torch.full((b,), 3), "where": where,
+            "where_have": torch.tensor([[True, False]] * b), "forced": torch.tensor(forced)}
+
+
+def test_forced_rows_read_the_true_facts_and_the_others_their_own():
+    model, batch = _model(where=True, cot_condition=True), _batch()
+    with torch.no_grad():
+        own = model(batch)
+        mixed = model(batch, _facts(4, [True, False, True, False], cell=5))
+        none_forced = model(batch, _facts(4, [False] * 4, cell=5))
+        other_cell = model(batch, _facts(4, [True, False, True, False], cell=200))
+    for key in ("kind", "markers"):
+        assert torch.equal(none_forced[key], own[key])  # nothing forced: the model's own facts
+        assert torch.equal(mixed[key][[1, 3]], own[key][[1, 3]])  # rows not forced are untouched
+        assert not torch.allclose(mixed[key][[0, 2]], own[key][[0, 2]])  # forced rows read the truth
+    # where the truth says the target is moves how the forced rows score their markers
+    assert not torch.allclose(mixed["markers"][[0, 2]], other_cell["markers"][[0, 2]])
+    assert torch.equal(mixed["where"], own["where"])  # the prediction itself is not forced
+
+
+def test_without_cot_conditioning_the_facts_change_nothing():
+    model, batch = _model(where=True), _batch()
+    with torch.no_grad():
+        assert torch.equal(model(batch)["kind"], model(batch, _facts(4, [True] * 4, cell=5))["kind"])
+
+
+def test_the_own_where_prediction_reaches_each_marker():
+    model, batch = _model(where=True), _batch()
+    with torch.no_grad():
+        before = model(batch)
+        model.where.affinity.weight.copy_(torch.randn_like(model.where.affinity.weight) * 3)
+        after = model(batch)
+    assert not torch.allclose(before["where"], after["where"])  # another where-to-look map ...
+    valid = torch.isfinite(before["markers"])
+    assert not torch.allclose(before["markers"][valid], after["markers"][valid])  # ... scores the markers otherwise
+    assert torch.equal(before["kind"], after["kind"])  # and, without cot_condition, only them
+
+
+def test_failure_inputs_are_encoded_and_reach_the_model():
+    plain = _batch()
+    failed = _batch(failure=FailureCode.BLOCKED, outcomes=[None, FailureCode.BLOCKED])
+    assert plain["failure"][0].item() == 0 and FAILURES[failed["failure"][0].item()] == "blocked"
+    assert [OUTCOMES[i] for i in failed["outcomes"][0, -3:].tolist()] == ["<pad>", "ok", "blocked"]
+    assert [OUTCOMES[i] for i in plain["outcomes"][0, -3:].tolist()] == ["<pad>", "ok", "ok"]
+    with torch.no_grad():
+        aware = _model(failure_inputs=True)
+        assert not torch.allclose(aware(plain)["kind"], aware(failed)["kind"])
+        blind = _model()
+        assert torch.equal(blind(plain)["kind"], blind(failed)["kind"])
+
+
+def test_outcome_tokens_align_with_the_history_and_an_unknown_code_is_other():
+    tokens = outcome_tokens(HISTORY + 2, [None] * (HISTORY + 1) + ["no_room"])
+    assert tokens[-1] == OUTCOMES.index("no_room") and (tokens[:-1] == OUTCOMES.index("ok")).all()
+    assert outcome_tokens(1, ["melted"])[-1] == OUTCOMES.index("other")
+
+
+def test_the_planner_learns_each_outcome_from_the_next_call():
+    episode = EpisodeSpec("e", "objectnav", "Find a bowl.", (Subgoal("navigate", "Bowl"),))
+    observation = Observation(np.zeros((4, 4, 3), np.uint8), np.zeros((4, 4), np.float32), np.eye(3), np.eye(4),
+                              Pose2D(0, 0, 0))
+    first = PlannerInput("Find a bowl.", observation, episode.public())
+    walk, stop = Decision(kind="marker", marker_id=1), Decision(kind="stop")
+    outcomes = DecisionOutcomes()
+    seen = [outcomes.update(first),
+            outcomes.update(dataclasses.replace(first, history=[walk], failure=FailureCode.UNREACHABLE)),
+            outcomes.update(dataclasses.replace(first, history=[walk, stop]))]
+    assert seen == [[], [FailureCode.UNREACHABLE], [FailureCode.UNREACHABLE, None]]
+    outcomes.clear()
+    assert outcomes.update(dataclasses.replace(first, history=[walk])) == [None]
+
+
+def test_weights_without_the_parts_are_written_as_before_and_with_them_load_back(tmp_path):
+    old = _model()
+    save(old, tmp_path / "old.safetensors")
+    saved = header(tmp_path / "old.safetensors")
+    assert saved["format"] == FORMAT and set(saved["config"]) == {"categories", "width", "hidden", "use_map", "use_markers"}
+    new = _model(where=True, failure_inputs=True, cot_condition=True)
+    save(new, tmp_path / "new.safetensors")
+    assert header(tmp_path / "new.safetensors")["format"] == FORMAT_EXTENDED
+    back = load(tmp_path / "new.safetensors")
+    batch = _batch(2)
+    with torch.no_grad():
+        assert torch.equal(back(batch)["kind"], new(batch)["kind"]) and back.config == new.config
+        assert torch.equal(load(tmp_path / "old.safetensors")(batch)["kind"], old(batch)["kind"])
+
+
+@pytest.mark.parametrize("parts", [{}, {"where": True, "failure_inputs": True, "cot_condition": True}])
+def test_the_shipped_size_stays_within_the_weights_budget(parts):
+    from step_plugins.lite.weights import SHIPPED_SHA256  # noqa: F401  (the budget is the model card's)
+
+    model = StepLite(LiteConfig(categories=[f"C{i}" for i in range(80)], **parts))
+    assert sum(p.numel() for p in model.parameters()) * 4 <= 20 * 1024 * 1024
+    assert json.dumps(model.config.to_dict())  # the header stays JSON
