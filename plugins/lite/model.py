@@ -216,7 +216,9 @@ class StepLite(nn.Module):
         text = torch.cat(parts, dim=1)
         geometry = batch["geometry"].float() * (1.0 if cfg.use_map else 0.0)
         g = self.trunk(torch.cat([pv, pm, text, geometry], dim=1))
-        result = {"known": self.known(g), "sector": self.sector(g)}
+        result: dict[str, torch.Tensor] = {}
+        if cfg.cot_condition:  # the facts come first; without it the heads run last, as they always did
+            result.update(known=self.known(g), sector=self.sector(g))
         where_probs = None
         if cfg.where:
             labels = self.where.label_grid(batch["label_cats"], batch["label_uv"].float())
@@ -255,7 +257,12 @@ class StepLite(nn.Module):
         if not cfg.use_markers:
             no_marker = torch.ones_like(no_marker)
         kind = kind.masked_fill(no_marker.unsqueeze(1) & (torch.arange(len(CHOICES), device=kind.device) == MARKER), float("-inf"))
-        return {"kind": kind, "markers": scores, **result}
+        if not cfg.cot_condition:
+            # the order in which the graph is built sets the order in which gradients add up:
+            # kept as it was, so weights without the new parts train bit for bit as before
+            result.update(known=self.known(g), sector=self.sector(g))
+        return {"kind": kind, "markers": scores, "known": result["known"], "sector": result["sector"],
+                **{k: v for k, v in result.items() if k not in ("known", "sector")}}
 
     @staticmethod
     def _true_facts(facts: dict[str, torch.Tensor], where_probs: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor | None]:

@@ -13,8 +13,8 @@ now records:
   provenance.json has the git state);
 * ``threads``, ``torch``, ``numpy``, ``device`` and the CPU's name: floating-point sums depend on them.
 
-The weights file keeps the first two (:func:`fingerprints`: functions of the inputs only, so two
-machines that train the same tensors write the same file); metrics.json keeps all of them.
+metrics.json keeps them (``provenance``); the weights file does not, so that weights trained as
+before these fingerprints existed are still written byte for byte as before.
 """
 
 from __future__ import annotations
@@ -70,7 +70,8 @@ def _cpu() -> str:
 
 
 def fingerprints(train: LiteArrays, held: LiteArrays) -> dict[str, Any]:
-    """What the data and the code were: the part of :func:`run_provenance` the weights keep."""
+    """What the data (as encoded) and the code were: the part of :func:`run_provenance` that
+    depends on the inputs only."""
     return {"arrays": {"train": arrays_sha256(train), "heldout": arrays_sha256(held)}, "code": code_sha256()}
 
 

@@ -10,8 +10,8 @@ A retrain is compared with the reference's recorded metrics and weights:
   difference in the last bit of one sum into weights that differ by more than 1 (the issue saw
   1.47) and an accuracy that moves by about a point (47.9 against 47.1).
 * **reported**: the largest tensor difference, and, where the reference recorded them
-  (:mod:`.provenance`: weights trained since it existed do), whether the encoded arrays, the
-  code and the threads are the reference's, which says *what* differs.
+  (:mod:`.provenance`, in metrics.json: runs trained since it existed do), whether the encoded
+  arrays and the code are the reference's, which says *what* differs.
 """
 
 from __future__ import annotations
@@ -104,8 +104,7 @@ def compare(metrics_path: Path, weights: Path, reference_metrics_path: Path, ref
         out.note("tensors are bit-identical to the reference's")
     else:
         out.note(f"{differ} tensors differ; largest difference {worst:.4g} (in {where})")
-    ref_prints = theirs.get("extra", {}).get("fingerprints")
-    prints = mine.get("extra", {}).get("fingerprints")
+    ref_prints, prints = reference.get("provenance"), metrics.get("provenance")
     if ref_prints is None:
         out.note("the reference recorded no fingerprints of its data or code (trained before they existed): "
                  "what differs cannot be told apart")

@@ -305,8 +305,7 @@ def train_lite(loaded: LoadedRecipe, argv: Sequence[str], show_progress: bool = 
         if result["accuracy"] > best:
             best, best_epoch, best_result = result["accuracy"], epoch, result
             digest = save(fit.model, weights, extra={"recipe": recipe.name, "epoch": epoch, "seed": recipe.seed,
-                                                     "dataset": str(dataset), "heldout_accuracy": round(best, 4),
-                                                     "fingerprints": pinned})
+                                                     "dataset": str(dataset), "heldout_accuracy": round(best, 4)})
     plot_curve(train_log.lines(), folder.path / CURVE_FILE, f"STEP-lite {recipe.name}")
     metrics = {"best_epoch": best_epoch, "heldout": best_result, "train_samples": len(train),
                "heldout_samples": len(held), "direction_samples": int(len(train.direction_row)),

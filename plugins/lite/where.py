@@ -73,20 +73,35 @@ def true_cells(points: np.ndarray, centre: tuple[float, float]) -> np.ndarray:
     return out
 
 
+def top_k_hit(probs: np.ndarray, cells: np.ndarray, k: int) -> float:
+    """The chance that one of the true ``cells`` is among the ``k`` likeliest of ``probs`` (one
+    row), cells of equal probability taken in random order (so a flat guess scores k / cells)."""
+    best = probs[cells].max()
+    above = int((probs > best).sum())
+    if above >= k:
+        return 0.0
+    tied = probs == best
+    t, m, r = int(tied.sum()), int((tied & cells).sum()), k - above
+    if r >= t - m + 1:
+        return 1.0
+    miss = 1.0
+    for i in range(r):  # C(t - m, r) / C(t, r)
+        miss *= (t - m - i) / (t - i)
+    return 1.0 - miss
+
+
 def quality(probs: np.ndarray, cells: np.ndarray, k: Sequence[int] = TOP_K) -> dict[str, float]:
     """How well distributions [N, GRID * GRID] find the true cells [N, GRID * GRID] (rows without
     a true cell are left out): the mean probability mass on the true cells, the top-k recall (an
-    instance's cell among the k likeliest) and the mean negative log of that mass."""
+    instance's cell among the k likeliest, :func:`top_k_hit`) and the mean negative log of that mass."""
     keep = cells.any(axis=1)
     probs, cells = np.asarray(probs, dtype=np.float64)[keep], cells[keep]
     if len(probs) == 0:
         return {"n": 0}
     mass = (probs * cells).sum(axis=1)
-    order = np.argsort(-probs, axis=1, kind="stable")
     out = {"n": int(len(probs)), "mass": float(mass.mean()), "nll": float(-np.log(np.maximum(mass, 1e-12)).mean())}
     for top in k:
-        hit = np.take_along_axis(cells, order[:, :top], axis=1).any(axis=1)
-        out[f"top{top}"] = float(hit.mean())
+        out[f"top{top}"] = float(np.mean([top_k_hit(p, c, top) for p, c in zip(probs, cells)]))
     return out
 
 

@@ -8,7 +8,15 @@ import numpy as np
 from step_plugins.data.records import Sample
 from step_plugins.lite.dataset import where_of
 from step_plugins.lite.features import MAP_SIDE
-from step_plugins.lite.where import GRID, FrequencyPrior, cell_index, clip_to_window, quality, target_distribution, true_cells
+from step_plugins.lite.where import (
+    GRID,
+    FrequencyPrior,
+    cell_index,
+    clip_to_window,
+    quality,
+    target_distribution,
+    true_cells,
+)
 
 CENTRE = (MAP_SIDE / 2, MAP_SIDE / 2)
 
@@ -63,6 +71,8 @@ def test_quality_counts_mass_and_top_k_on_the_true_cells():
     q = quality(probs, cells)
     assert q["n"] == 2 and q["top1"] == 0.5 and np.isclose(q["mass"], (0.5 + 0.5 / 255) / 2)
     assert quality(probs, np.zeros_like(cells))["n"] == 0
+    flat = quality(np.full((1, GRID * GRID), 1.0 / (GRID * GRID)), cells[:1])
+    assert np.isclose(flat["top1"], 1 / (GRID * GRID)) and np.isclose(flat["top10"], 10 / (GRID * GRID))  # ties: no luck
 
 
 def test_the_frequency_prior_learns_where_a_category_usually_is_and_which_labels_it_sits_at():
