@@ -14,7 +14,8 @@ exactly as before):
 * ``where``: a where-to-look head. It reads the map features and the map's labels (each one's
   category embedded at its cell) and gives, for the subgoal's target and receptacle, a
   distribution over :data:`~step_plugins.lite.where.GRID` x GRID map cells. Each marker is
-  scored with the where-to-look value at its place on the map.
+  scored with the where-to-look value at its place on the map and the share of it that lies in
+  the marker's direction (:func:`where_at_markers`).
 * ``failure_inputs``: the last decision's failure code and how each recent decision went.
 * ``cot_condition``: the chain-of-thought facts (target known, in view, its sector, where to
   look) are predicted first and fed into the decision heads. Training feeds the true facts
@@ -147,6 +148,30 @@ def where_summary(probs: torch.Tensor, present: torch.Tensor) -> torch.Tensor:
     return (torch.stack([ex, ey, peak], dim=-1) * present.unsqueeze(-1).float()).flatten(1)
 
 
+#: Where-to-look features per marker and channel: the lift at the marker's cell and the share of
+#: the mass that lies in the marker's direction from the agent.
+WHERE_MARKER_FEATURES: int = 2
+
+
+def _cell_directions(device: torch.device) -> torch.Tensor:
+    """Unit vectors [GRID * GRID, 2] from the map's centre to each cell's centre (x right, y down)."""
+    axis = (torch.arange(GRID, device=device, dtype=torch.float32) + 0.5) / GRID * 2 - 1
+    xy = torch.stack(torch.meshgrid(axis, axis, indexing="xy"), dim=-1).reshape(-1, 2)
+    return xy / xy.norm(dim=-1, keepdim=True)
+
+
+def where_at_markers(probs: torch.Tensor, marker_uv: torch.Tensor) -> torch.Tensor:
+    """[B, M, 2 * WHERE_MARKER_FEATURES] from where-to-look distributions [B, 2, GRID * GRID] and
+    the markers' normalised map positions [B, M, 2]: per channel, log(1 + p * cells) at the marker
+    and the mass within the marker's direction (weighted by the squared positive cosine)."""
+    lift = torch.log1p(probs * GRID * GRID).view(-1, 2, GRID, GRID)
+    at = _sample(lift, marker_uv, align_corners=False)  # [B, M, 2]
+    heading = marker_uv / marker_uv.norm(dim=-1, keepdim=True).clamp(min=1e-6)
+    cone = torch.relu(heading @ _cell_directions(probs.device).T) ** 2  # [B, M, cells]
+    toward = torch.einsum("bmc,bkc->bmk", cone, probs)  # [B, M, 2]
+    return torch.cat([at, toward], dim=-1)
+
+
 def _sample(features: torch.Tensor, uv: torch.Tensor, align_corners: bool = True) -> torch.Tensor:
     """Features at normalised points uv [B, M, 2] (bilinear): [B, M, C]. ``align_corners=False``
     reads -1 and 1 as the outer edges of the outer cells (the where-to-look grid's geometry)."""
@@ -178,7 +203,7 @@ class StepLite(nn.Module):
         marker_features = 2 * w + MARKER_FEATURES
         if config.where:
             self.where = _WhereHead(w, len(config.categories), 16)
-            marker_features += 2
+            marker_features += 2 * WHERE_MARKER_FEATURES
         if config.cot_condition:
             self.facts_in = nn.Linear(FACTS, h)
         self.marker_in = nn.Linear(marker_features, h)
@@ -248,8 +273,7 @@ class StepLite(nn.Module):
             markers = torch.cat([markers[..., :2], torch.zeros_like(markers[..., 2:])], dim=-1)
         sampled = [_sample(fv, markers[..., 0:2]), _sample(fm, markers[..., 2:4]), markers]
         if where_probs is not None:
-            lift = torch.log1p(where_probs * GRID * GRID).view(-1, 2, GRID, GRID)
-            sampled.append(_sample(lift, markers[..., 2:4], align_corners=False))
+            sampled.append(where_at_markers(where_probs, markers[..., 2:4]))
         feats = torch.cat(sampled, dim=-1)
         hidden = self.marker_in(feats) + self.marker_context(g).unsqueeze(1)
         scores = self.pointer(hidden).squeeze(-1).masked_fill(~valid, float("-inf"))

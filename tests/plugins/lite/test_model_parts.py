@@ -141,3 +141,15 @@ def test_the_shipped_size_stays_within_the_weights_budget(parts):
     model = StepLite(LiteConfig(categories=[f"C{i}" for i in range(80)], **parts))
     assert sum(p.numel() for p in model.parameters()) * 4 <= 20 * 1024 * 1024
     assert json.dumps(model.config.to_dict())  # the header stays JSON
+
+
+def test_a_marker_in_the_direction_of_the_likely_place_reads_more_of_it():
+    from step_plugins.lite.model import where_at_markers
+
+    probs = torch.zeros(1, 2, GRID * GRID)
+    probs[0, 0, 0 * GRID + GRID // 2] = 1.0  # the target channel: straight ahead, at the window's edge
+    ahead, behind, at_it = [0.0, -0.5], [0.0, 0.5], [2 * (GRID // 2 + 0.5) / GRID - 1, 1 / GRID - 1]
+    feats = where_at_markers(probs, torch.tensor([[ahead, behind, at_it]]))[0]
+    at, toward = feats[:, 0], feats[:, 2]
+    assert toward[0] > 0.9 and toward[1] == 0.0 and feats[:, 1].abs().max() == 0  # the receptacle channel is empty
+    assert at[2] > at[0] and at[2] > 5.0  # the marker on the likely cell reads its lift

@@ -34,14 +34,32 @@ SMALL = ["environment.params.split=custom", "environment.params.seed_start=4242"
          "run.episodes=1", "run.max_steps=40"]
 
 
-def test_full_learned_runs_a_sapien_episode_with_trained_weights(lite_weights, tmp_path):
+@pytest.mark.parametrize("weights", ["lite_weights", "lite_search_weights"])
+def test_full_learned_runs_a_sapien_episode_with_trained_weights(weights, request, tmp_path):
+    """The shipped kind of weights, and weights with the where head, failure inputs and CoT conditioning."""
+    path = request.getfixturevalue(weights)
     outcome = run_file(ROOT / "recipes" / "full-learned.yaml", [
         *SMALL, f"environment.params.episodes_dir={tmp_path / 'episodes'}", f"run.out_dir={tmp_path / 'run'}",
-        f"planner.params.weights={lite_weights}", f"planner.params.sha256={sha256(lite_weights)}"],
+        f"planner.params.weights={path}", f"planner.params.sha256={sha256(path)}"],
         show_progress=False)
     [result] = outcome.results
     assert result.error is None, result.error
     assert result.planner_calls > 0 and result.planner_latency_ms > 0
+
+
+def test_a_failure_and_the_outcomes_so_far_reach_the_network_in_the_planner(lite_search_weights):
+    planner = StepLitePlanner(load(lite_search_weights), StepLiteParams(weights=str(lite_search_weights)))
+    walk = Decision(kind="marker", marker_id=3)
+    pi = dataclasses.replace(_input(Subgoal("navigate", "Bowl")), history=[walk])
+    planner.decide(pi)
+    failed = dataclasses.replace(pi, history=[walk, walk], failure=FailureCode.UNREACHABLE)
+    reply = planner.decide(failed)
+    encoded = planner.encode(failed, planner._outcomes.update(failed))
+    from step_plugins.lite.features import FAILURES, OUTCOMES
+
+    assert FAILURES[int(encoded.failure[0])] == "unreachable"
+    assert [OUTCOMES[i] for i in encoded.outcomes[-2:]] == ["ok", "unreachable"]
+    assert ", look " in reply.reasoning  # the where head's answer is in the reasoning
 
 
 def test_weights_whose_hash_differs_are_refused_naming_the_field(lite_weights):
