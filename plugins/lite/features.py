@@ -199,7 +199,9 @@ def encode(
 ) -> LiteInput:
     """Encode one decision step. ``view_image``/``map_image`` are the images the prompt shows
     (None when the prompt shows none); ``history`` holds the earlier decisions, oldest first;
-    ``failure`` is why the last one failed and ``outcomes`` how each went (see :func:`outcome_tokens`)."""
+    ``failure`` is why the last one failed and ``outcomes`` how each went (see :func:`outcome_tokens`;
+    without them, the last decision's outcome is ``failure`` and every earlier one worked, which
+    is what a planner knows from its inputs alone)."""
     h, w = VIEW_HW
     if view_image is None:
         view = np.zeros((3, h, w), dtype=np.uint8)
@@ -246,6 +248,8 @@ def encode(
         SUBGOAL_ACTIONS.index(action) if action in SUBGOAL_ACTIONS else 0,
         categories.index(target), categories.index(receptacle), int(bool(holding)),
     ], dtype=np.int64)
+    if outcomes is None and failure is not None and history:
+        outcomes = [None] * (len(history) - 1) + [failure]
     return LiteInput(view.astype(np.uint8), map_rgb.astype(np.uint8), heats, markers, marker_ids, geometry, tokens,
                      history_tokens(history), label_cats, label_uv, np.array([failure_index(failure)], dtype=np.int64),
                      outcome_tokens(len(history), outcomes))

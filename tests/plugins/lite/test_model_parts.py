@@ -98,6 +98,13 @@ def test_failure_inputs_are_encoded_and_reach_the_model():
         assert torch.equal(blind(plain)["kind"], blind(failed)["kind"])
 
 
+def test_without_recorded_outcomes_the_last_decision_failed_with_the_failure_code():
+    """An on-policy sample that stores meta.failure but no meta.history_outcomes encodes as the
+    planner, which learns each outcome from the next call's failure, sees the same moment."""
+    batch = _batch(1, failure=FailureCode.NO_ROOM)
+    assert [OUTCOMES[i] for i in batch["outcomes"][0, -3:].tolist()] == ["<pad>", "ok", "no_room"]
+
+
 def test_outcome_tokens_align_with_the_history_and_an_unknown_code_is_other():
     tokens = outcome_tokens(HISTORY + 2, [None] * (HISTORY + 1) + ["no_room"])
     assert tokens[-1] == OUTCOMES.index("no_room") and (tokens[:-1] == OUTCOMES.index("ok")).all()
