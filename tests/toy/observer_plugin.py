@@ -8,7 +8,11 @@ import os
 from step_framework import hookimpl
 
 def _write(event: str, **fields) -> None:
-    with open(os.environ.get("STEP_TEST_OBSERVER_LOG", "observer.jsonl"), "a", encoding="utf-8") as fh:
+    """Append one event to ``$STEP_TEST_OBSERVER_LOG``; nothing when a test did not name a log."""
+    log = os.environ.get("STEP_TEST_OBSERVER_LOG")
+    if not log:
+        return
+    with open(log, "a", encoding="utf-8") as fh:
         fh.write(json.dumps({"event": event, "pid": os.getpid(), **fields}) + "\n")
 
 
