@@ -166,9 +166,12 @@ run:
   max_steps: 1000
   max_failed_actions: 10
   max_local_steps: 40
-  out_dir: runs/protocol/oracle-goal-test_unseen
+  out_dir: results/protocol/oracle-goal-test_unseen
   workers: 2
+  backend: local
+  address: null
   record: false
+  threads: null
 oracle:
 - segmentation
 - goal
