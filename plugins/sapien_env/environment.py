@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Collection, Iterator
 from typing import Any
 
 import numpy as np
@@ -12,12 +12,14 @@ from step_framework.vocabulary import Vocabulary
 from step_framework.types import Action, EpisodeSpec, GoalStatus, Observation, Pose2D, SceneObject
 
 from . import layout as layout_mod
+from .advice import Advice, Advisor
 from .camera import camera_to_world, intrinsics
 from .expert import CameraSpec, Expert
 from .params import SapienEnvParams
 from .scene import cap_render_threads
 from .sim import Simulator
 from .splits import SplitConfig, load_or_build
+from .takeover import Progress
 from .tasks import goal_conditions
 from .topdown import occupancy, render
 from .vocabulary import VOCABULARY
@@ -32,7 +34,8 @@ class SapienEnvironment:
 
     Besides the Environment protocol it declares what every stage may know
     (:meth:`public_info_keys`, :meth:`public_settings`) and offers privileged helpers:
-    :meth:`expert_next_action` (the expert planner's backend), :meth:`target_room`,
+    :meth:`expert_next_action` (the expert planner's backend), :meth:`expert_advice` (the
+    expert's next step from any state, for the data engine's on-policy teacher), :meth:`target_room`,
     :meth:`ground_truth_occupancy` and :meth:`top_down_image`.
     """
 
@@ -43,6 +46,7 @@ class SapienEnvironment:
         self.sim: Simulator | None = None
         self.episode: EpisodeSpec | None = None
         self._expert: Expert | None = None
+        self._advisor: Advisor | None = None
         self._categories: dict[int, str] = {}
         self._last_frame: object | None = None
         self.steps = 0
@@ -75,6 +79,7 @@ class SapienEnvironment:
         self.episode = episode
         self.steps = 0
         self._expert = None
+        self._advisor = None
         self._categories = {iid: inst.category for iid, inst in layout.instances.items()}
         return self._observation(ActionResult(True))
 
@@ -126,17 +131,30 @@ class SapienEnvironment:
 
         It may take over an episode another policy started: subgoals whose effect already holds
         are skipped and navigation is planned from wherever the agent stands."""
+        if self._expert is None:
+            self._expert = self._new_expert()
+        return self._expert.next_action()
+
+    def expert_advice(self, subgoal_index: int, prefer: Collection[int] = ()) -> Advice:
+        """What the expert would do now for subgoal ``subgoal_index`` of the episode, from the
+        state whatever policy drove so far (:class:`~.advice.Advisor`): redo an earlier subgoal
+        whose effect is missing, put a stray object down, then plan from where the agent stands.
+        ``prefer``: instance ids the asking policy could know about (seen or mapped). Asking
+        changes nothing in the episode."""
+        if self._advisor is None:
+            expert = self._new_expert()
+            self._advisor = Advisor(expert, Progress(expert.world, expert.subgoals, expert.subgoal_ids))
+        return self._advisor.advise(subgoal_index, prefer)
+
+    def _new_expert(self) -> Expert:
         sim, episode = self._require(), self.episode
         assert episode is not None
-        if self._expert is None:
-            task = episode.info["task"]
-            self._expert = Expert(
-                sim.world, episode.task_type, [(s.action, s.target, s.receptacle) for s in episode.subgoals],
-                list(task["subgoal_ids"]),
-                CameraSpec(self.config.width, self.config.height, self.config.hfov_deg, self.config.eye_height),
-                self.config.rotate_step_deg,
-            )
-        return self._expert.next_action()
+        return Expert(
+            sim.world, episode.task_type, [(s.action, s.target, s.receptacle) for s in episode.subgoals],
+            list(episode.info["task"]["subgoal_ids"]),
+            CameraSpec(self.config.width, self.config.height, self.config.hfov_deg, self.config.eye_height),
+            self.config.rotate_step_deg,
+        )
 
     def replay_expert(self, episode: EpisodeSpec) -> Iterator[tuple[Action, Observation]]:
         """Reset to ``episode`` and replay its stored expert actions, yielding each action with
