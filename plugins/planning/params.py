@@ -96,6 +96,10 @@ class HeuristicParams(BaseModel):
     max_navigate_failures: int = Field(
         2, ge=1, description="Failed navigates to a category (per subgoal) before it is approached by markers/turns."
     )
+    navigate: bool = Field(
+        True, description="Decide `navigate <category>` (the local planner walks to a mapped category); false: head "
+        "for places with markers and turns only, the point-level action space of STEP's VLM planner.",
+    )
     max_near_tries: int = Field(
         8, ge=0, description="Decisions next to a mapped target out of view that may still try a marker near it."
     )

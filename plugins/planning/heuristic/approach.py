@@ -70,8 +70,9 @@ def _towards_mapped(ctx: Context, target: str, seen: Sighting | None, mapped: Ma
     # Close on the map and brought here by the local planner (not through a wall).
     near = mapped.distance_m <= max(p.navigate_done_m, p.reach_m) + p.near_margin_m and ctx.episode.arrived == target
     if not near and not may_navigate(ctx, target):
-        ctx.think(f"The local planner finds no path to the {target} on the map; I head towards it.")
-        s.unreachable[target] = 0 if s.near_tries > p.unreachable_retry_after else s.unreachable[target]
+        ctx.think(f"The local planner finds no path to the {target} on the map; I head towards it." if p.navigate
+                  else f"The {target} is on the map; I head towards it.")
+        s.unreachable[target] = 0 if s.near_tries > p.unreachable_retry_after else s.unreachable.get(target, 0)
         s.near_tries += 1
         return go_to(ctx, target, mapped.world, mapped.distance_m)
     if near:

@@ -60,8 +60,9 @@ def nearest_is(ctx: Context, category: str, where: Point) -> bool:
 
 
 def may_navigate(ctx: Context, category: str) -> bool:
-    """Whether navigate to ``category`` has not failed too often for this subgoal."""
-    return ctx.subgoal.unreachable.get(category, 0) < ctx.params.max_navigate_failures
+    """Whether navigate to ``category`` is on (``params.navigate``) and has not failed too often
+    for this subgoal."""
+    return ctx.params.navigate and ctx.subgoal.unreachable.get(category, 0) < ctx.params.max_navigate_failures
 
 
 def go_to(ctx: Context, category: str, where: Point, distance: float) -> Decision:

@@ -110,3 +110,16 @@ def test_the_reply_carries_the_reasoning_and_its_cost(make_input):
 def test_the_target_of_a_put_is_its_receptacle():
     assert target_of(Subgoal("put", "Apple", "Fridge")) == "Fridge"
     assert target_of(Subgoal("pickup", "Apple")) == "Apple"
+
+
+@pytest.mark.parametrize("navigate", [True, False])
+def test_navigate_off_keeps_every_decision_point_level(kitchen_world, kitchen_stages, recording_hook, navigate):
+    """With ``navigate: false`` (the data engine's search teacher) the planner heads for places
+    with markers and turns only; the same episode with it on walks to the fridge by category."""
+    episode = EpisodeSpec("nav", "objectnav", "Find the fridge.", subgoals=(Subgoal("navigate", "Fridge"),))
+    runner = EpisodeRunner(kitchen_stages(kitchen_world, navigate=navigate), recording_hook, None, Limits(max_steps=200))
+    result = runner.run_episode(episode)
+    assert result.error is None, result.error
+    kinds = {reply.decision.kind for _, reply in recording_hook.replies}
+    assert ("navigate" in kinds) == navigate
+    assert result.success
