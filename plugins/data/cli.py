@@ -3,6 +3,7 @@
     step-data recipes/data/stepcot.yaml [KEY.PATH=VALUE ...] [--resume | --overwrite] [--backend ray]
     step-data export DATASET --format qwen|llamafactory|parquet [--out DIR] [--part train|heldout]
     step-data report DATASET [--tokenizer FOLDER_OR_HUB_ID]
+    step-data aggregate ROUNDS      (re-write the aggregate of a folder of on-policy rounds)
 
 Exit codes as ``step-run``: 0 done, 1 aborted, 2 a user error (bad recipe or arguments), 130
 interrupted (what was written is kept; ``--resume`` continues).
@@ -33,13 +34,13 @@ from step_framework.recipe import LoadedRecipe, validation_error
 
 from .params import DataRecipe
 
-COMMANDS = ("export", "report")
+COMMANDS = ("export", "report", "aggregate")
 
 
 def _run_parser() -> argparse.ArgumentParser:
     parser = CommandParser(prog="step-data", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter,
                      allow_abbrev=False)
-    add_recipe_arguments(parser, recipe_help="data recipe YAML file (or: export, report)",
+    add_recipe_arguments(parser, recipe_help="data recipe YAML file (or: export, report, aggregate)",
                          resume_help="continue a dataset folder, skipping finished episodes",
                          overwrite_help="start an existing dataset folder again")
     return parser
@@ -49,20 +50,23 @@ def validate_data(loaded: LoadedRecipe, registry: Any) -> None:
     """Check the ``data:`` components and the planner before any episode runs."""
     recipe = loaded.recipe
     assert isinstance(recipe, DataRecipe)
-    planner = registry.get("planner", recipe.planner.type)
-    if not planner.privileged:
-        raise UserError(
-            f"{loaded.origin_of(('planner', 'type'))}: planner.type: step-data distils expert trajectories, but "
-            f"planner '{recipe.planner.type}' is not a privileged expert",
-            hint="use `planner: {type: expert}`",
-        )
-    if recipe.task_decomposer is not None:
-        raise UserError(
-            f"{loaded.origin_of(('task_decomposer', 'type'))}: task_decomposer.type: step-data follows the episode's "
-            f"ground-truth subgoals, but decomposer '{recipe.task_decomposer.type}' would set the subgoals the "
-            "episode loop ends on",
-            hint="set `task_decomposer: null`",
-        )
+    if recipe.data.onpolicy is not None:
+        _validate_onpolicy(loaded, registry)
+    else:
+        planner = registry.get("planner", recipe.planner.type)
+        if not planner.privileged:
+            raise UserError(
+                f"{loaded.origin_of(('planner', 'type'))}: planner.type: step-data distils expert trajectories, but "
+                f"planner '{recipe.planner.type}' is not a privileged expert",
+                hint="use `planner: {type: expert}`, or name the learner of an on-policy round in data.onpolicy",
+            )
+        if recipe.task_decomposer is not None:
+            raise UserError(
+                f"{loaded.origin_of(('task_decomposer', 'type'))}: task_decomposer.type: step-data follows the "
+                f"episode's ground-truth subgoals, but decomposer '{recipe.task_decomposer.type}' would set the "
+                "subgoals the episode loop ends on",
+                hint="set `task_decomposer: null`",
+            )
     d = recipe.data
     named = [("teacher", ("data", "teacher"), d.teacher)]
     if d.judge is not None:
@@ -77,12 +81,53 @@ def validate_data(loaded: LoadedRecipe, registry: Any) -> None:
             raise validation_error(exc, loaded.origins, str(loaded.source.resolve()), path + ("params",)) from None
 
 
+def _validate_onpolicy(loaded: LoadedRecipe, registry: Any) -> None:
+    """An on-policy round: the planner is the learner, the loop follows the episode's own
+    subgoals, and the search teacher is not privileged."""
+    recipe = loaded.recipe
+    assert isinstance(recipe, DataRecipe) and recipe.data.onpolicy is not None
+    if registry.get("planner", recipe.planner.type).privileged:
+        raise UserError(
+            f"{loaded.origin_of(('planner', 'type'))}: planner.type: in an on-policy round (data.onpolicy) the "
+            f"planner is the learner that drives, but '{recipe.planner.type}' is a privileged expert (the teacher "
+            "is built in)",
+            hint="name the learner, e.g. `planner: {type: step_lite, params: {weights: ...}}`",
+        )
+    decomposer = recipe.task_decomposer
+    if decomposer is None or decomposer.type != "oracle":
+        where = loaded.origin_of(("task_decomposer", "type")) if decomposer else str(loaded.source)
+        raise UserError(
+            f"{where}: task_decomposer: an on-policy round labels each state for the episode's own subgoals, so "
+            f"the loop must follow them, not {'no decomposer' if decomposer is None else repr(decomposer.type)}",
+            hint="set `task_decomposer: {type: oracle}`",
+        )
+    if recipe.marker_prompter is not None and recipe.local_planner is None:
+        raise UserError(
+            f"{loaded.source}: local_planner: the view shows markers but no local planner walks to them",
+            hint="set `local_planner: {type: fmm}`",
+        )
+    search = recipe.data.onpolicy.search
+    path = ("data", "onpolicy", "search")
+    where = f"{loaded.origin_of(path + ('type',))}: data.onpolicy.search.type: "
+    spec = registry.get("planner", search.type, where=where)
+    if spec.privileged:
+        raise UserError(
+            f"{where}'{search.type}' is privileged, but the search teacher labels the states where the target is "
+            "unknown: its labels must not depend on where the target really is",
+            hint="use a planner that is not privileged, e.g. `{type: heuristic, params: {navigate: false}}`",
+        )
+    try:
+        spec.params.model_validate(search.params)
+    except pydantic.ValidationError as exc:
+        raise validation_error(exc, loaded.origins, str(loaded.source.resolve()), path + ("params",)) from None
+
+
 def make(argv: Sequence[str], out: TextIO, err: TextIO) -> int:
     from step_framework.cli import format_metrics
     from step_framework.runner import prepare, run_recipe
 
     from .collect import DataCollector
-    from .dataset import assemble
+    from .dataset import aggregate_rounds, assemble
 
     args = _run_parser().parse_intermixed_args(argv)
     plugins, loaded = prepare(args.recipe, [*args.overrides, *executor_overrides(args)], args.plugins, model=DataRecipe)
@@ -103,6 +148,11 @@ def make(argv: Sequence[str], out: TextIO, err: TextIO) -> int:
     out.write(format_metrics(outcome.metrics) + "\n")
     out.write(summary(manifest) + "\n")
     out.write(f"dataset folder: {outcome.run_dir}\n")
+    if recipe.rounds_dir is not None:
+        with FolderLock(recipe.rounds_dir, command="step-data"):
+            aggregate = aggregate_rounds(recipe.rounds_dir)
+        out.write(rounds_summary(aggregate) + "\n")
+        out.write(f"aggregate of the rounds: {recipe.rounds_dir}\n")
     if outcome.failed_fast is not None:
         err.write(f"episode {outcome.failed_fast.episode_id} raised (--fail-fast):\n{outcome.failed_fast.error}")
         return EXIT_EPISODE_FAILED
@@ -125,6 +175,30 @@ def summary(manifest: dict[str, Any]) -> str:
         lines.append(f"Stream A validation: {made - rejected}/{made} passed ({100 * (made - rejected) / made:.1f} %); "
                      f"rejected by reason: {manifest['rejections'] or 'none'}")
     return "\n".join(lines)
+
+
+def rounds_summary(manifest: dict[str, Any]) -> str:
+    """The rounds an aggregate holds, and its on-policy counts."""
+    lines = ["rounds: " + ", ".join(f"{r['folder']} ({r['episodes']} episodes, {r['samples']} samples"
+                                    f"{'' if r['complete'] else ', incomplete'})" for r in manifest["rounds"])]
+    counts = manifest.get("onpolicy", {})
+    if counts:
+        lines.append("on-policy decisions: " + ", ".join(f"{k} {v}" for k, v in counts.items()))
+    lines.append(f"aggregate: train {manifest['samples']['train']}, heldout {manifest['samples']['heldout']} samples")
+    return "\n".join(lines)
+
+
+def aggregate(argv: Sequence[str], out: TextIO) -> int:
+    from .dataset import aggregate_rounds
+
+    parser = CommandParser(prog="step-data aggregate", allow_abbrev=False,
+                           description="Write the aggregate of the round-NN folders of a folder of on-policy rounds.")
+    parser.add_argument("rounds", type=Path, help="the folder of the rounds (an on-policy recipe's run.out_dir)")
+    args = parser.parse_args(argv)
+    with FolderLock(args.rounds, command="step-data aggregate"):
+        manifest = aggregate_rounds(args.rounds)
+    out.write(rounds_summary(manifest) + f"\naggregate of the rounds: {args.rounds}\n")
+    return EXIT_OK
 
 
 def export(argv: Sequence[str], out: TextIO) -> int:
@@ -179,6 +253,8 @@ def main(argv: Sequence[str] | None = None, out: TextIO | None = None, err: Text
             return export(argv[1:], out)
         if argv[0] == "report":
             return report(argv[1:], out)
+        if argv[0] == "aggregate":
+            return aggregate(argv[1:], out)
         return make(argv, out, err)
 
     return run_command(body, err)

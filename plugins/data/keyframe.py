@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 from step_framework.types import Decision, EpisodeSpec, PlannerInput, Pose2D, RenderedMap, SceneObject, Subgoal
 from step_framework.vocabulary import Vocabulary
@@ -93,6 +94,9 @@ class Keyframe:
         north_map: the map rendered north-up (None unless a skill asked for it).
         label: the answer a planner should give (eq. 9), set once the trajectory is known.
         lookahead: δ* of eq. 9 when ``label`` is a marker, else None.
+        trajectory: the samples' ``episode_id`` when it is not the episode's own: an on-policy
+            round's run of the episode (``<episode id>@r<round>``), so rounds never share keyframes.
+        meta: more ``meta`` fields for its Stream A sample (an on-policy round's driver, failure, ...).
     """
 
     episode: EpisodeSpec
@@ -105,6 +109,13 @@ class Keyframe:
     north_map: RenderedMap | None = None
     label: Decision | None = None
     lookahead: int | None = None
+    trajectory: str | None = None
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def trajectory_id(self) -> str:
+        """The samples' ``episode_id``: the trajectory this keyframe belongs to."""
+        return self.trajectory or self.episode.episode_id
 
     @property
     def subgoal(self) -> Subgoal | None:
@@ -121,4 +132,4 @@ class Keyframe:
     def key(self) -> str:
         """Unique within the dataset: episode, step and subgoal (a stop and the next subgoal's
         first decision can share a step)."""
-        return f"{self.episode.episode_id}/t{self.step:04d}/g{self.subgoal_index:02d}"
+        return f"{self.trajectory_id}/t{self.step:04d}/g{self.subgoal_index:02d}"

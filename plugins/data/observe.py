@@ -19,7 +19,17 @@ import numpy as np
 
 from step_framework.loop import Stages
 from step_framework.observer import EpisodeObserver
-from step_framework.types import Action, Decision, EpisodeSpec, Observation, PlannerInput, PlannerReply, Pose2D
+from step_framework.types import (
+    Action,
+    Decision,
+    EpisodeSpec,
+    Observation,
+    PlannerInput,
+    PlannerReply,
+    Pose2D,
+    RenderedMap,
+    Subgoal,
+)
 from step_framework.vocabulary import Vocabulary
 
 from .keyframe import Keyframe, Truth
@@ -99,29 +109,11 @@ class KeyframeObserver(EpisodeObserver):
 
     def _keyframe(self, episode: EpisodeSpec, seen: PlannerInput, subgoal_index: int) -> Keyframe:
         """The planner input a planner would receive at ``seen``, for subgoal ``subgoal_index``."""
-        observation, semantic_map, s = seen.observation, seen.semantic_map, self.stages
         subgoal = episode.subgoals[subgoal_index] if episode.subgoals else None
-        focus = [name for name in (subgoal.target, subgoal.receptacle) if name] if subgoal else []
-        rendered = s.map_renderer.render(semantic_map, focus=focus) if s.map_renderer and semantic_map else None
-        north = self.north_renderer.render(semantic_map, focus=focus) if self.north_renderer and semantic_map else None
-        # the prompt shows the view and the map, never depth or masks: keep a keyframe light
-        light = dataclasses.replace(observation.without_ground_truth(), depth=np.zeros((0, 0), np.float32))
-        planner_input = PlannerInput(
-            instruction=episode.instruction,
-            observation=light,
-            episode=episode.public(),
-            subgoal=subgoal,
-            subgoals=episode.subgoals,
-            subgoal_index=subgoal_index,
-            prompted_view=seen.prompted_view,
-            markers=dict(seen.markers),
-            semantic_map=None,  # the live map keeps changing; the rendered map is what the prompt shows
-            rendered_map=rendered,
-            step=seen.step,
-        )
-        truth = Truth(observation.pose, tuple(s.environment.scene_objects()), dict(observation.instance_categories),
-                      observation.held_object)
-        return Keyframe(episode, seen.step, subgoal_index, planner_input, truth, self.vocabulary, north_map=north)
+        renderer = self.stages.map_renderer
+        rendered = renderer.render(seen.semantic_map, focus=focus_of(subgoal)) if renderer and seen.semantic_map else None
+        return make_keyframe(self.stages, episode, seen, subgoal_index, self.vocabulary, self.north_renderer,
+                             observation=seen.observation, rendered=rendered)
 
     # -- labels ------------------------------------------------------------------------
 
@@ -162,3 +154,49 @@ class KeyframeObserver(EpisodeObserver):
             k.planner_input = dataclasses.replace(k.planner_input, history=history)
             keyframes.append(k)
         return keyframes
+
+
+def focus_of(subgoal: Subgoal | None) -> list[str]:
+    """The categories a map rendered for ``subgoal`` focuses on (its target and receptacle)."""
+    return [name for name in (subgoal.target, subgoal.receptacle) if name] if subgoal else []
+
+
+def make_keyframe(
+    stages: Stages,
+    episode: EpisodeSpec,
+    seen: PlannerInput,
+    subgoal_index: int,
+    vocabulary: Vocabulary,
+    north_renderer: Any,
+    *,
+    observation: Observation,
+    rendered: RenderedMap | None,
+    as_visited: bool = False,
+) -> Keyframe:
+    """The keyframe at ``seen`` for subgoal ``subgoal_index``: the planner input with ``rendered``
+    as its map, kept light (with ``as_visited`` it keeps the history and the last outcome the loop
+    gave it), and the ground truth from ``observation`` (the environment's, ids included)."""
+    subgoal = episode.subgoals[subgoal_index] if episode.subgoals else None
+    semantic_map = seen.semantic_map
+    north = north_renderer.render(semantic_map, focus=focus_of(subgoal)) if north_renderer and semantic_map else None
+    # the prompt shows the view and the map, never depth or masks: keep a keyframe light
+    light = dataclasses.replace(seen.observation.without_ground_truth(), depth=np.zeros((0, 0), np.float32))
+    planner_input = PlannerInput(
+        instruction=episode.instruction,
+        observation=light,
+        episode=episode.public(),
+        subgoal=subgoal,
+        subgoals=episode.subgoals,
+        subgoal_index=subgoal_index,
+        prompted_view=seen.prompted_view,
+        markers=dict(seen.markers),
+        semantic_map=None,  # the live map keeps changing; the rendered map is what the prompt shows
+        rendered_map=rendered,
+        history=list(seen.history) if as_visited else [],
+        failure=seen.failure if as_visited else None,
+        feedback=seen.feedback if as_visited else "",
+        step=seen.step,
+    )
+    truth = Truth(observation.pose, tuple(stages.environment.scene_objects()), dict(observation.instance_categories),
+                  observation.held_object)
+    return Keyframe(episode, seen.step, subgoal_index, planner_input, truth, vocabulary, north_map=north)

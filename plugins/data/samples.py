@@ -76,7 +76,7 @@ class SampleMaker:
 
     def _base(self, keyframe: Keyframe, stream: str, kind: str, sample_id: str) -> dict[str, Any]:
         e = keyframe.episode
-        return dict(id=sample_id, stream=stream, type=kind, episode_id=e.episode_id, scene_id=e.scene_id,
+        return dict(id=sample_id, stream=stream, type=kind, episode_id=keyframe.trajectory_id, scene_id=e.scene_id,
                     task_type=e.task_type, step=keyframe.step, subgoal_index=keyframe.subgoal_index)
 
     def stream_a(
@@ -110,6 +110,7 @@ class SampleMaker:
             "holding": keyframe.planner_input.observation.held_object,
             "facts": thought_facts(keyframe)[0].to_dict(),
             "points": prompt_points(keyframe.planner_input, prompt.view_image, prompt.map_image).to_dict(),
+            **keyframe.meta,
         }
         messages = [
             {"role": "system", "content": system["content"][0]["text"]},
