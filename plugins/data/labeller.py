@@ -102,8 +102,8 @@ class Labeller:
         decision = self.search.decide(seen).decision
         if decision.kind not in LABEL_KINDS:
             return Label(None, decision, "search", decision.kind)
-        label = Decision(kind=decision.kind, marker_id=decision.marker_id, action=decision.action, target=decision.target)
-        return Label(label, decision, "search", decision.kind)
+        d = decision
+        return Label(Decision(kind=d.kind, marker_id=d.marker_id, action=d.action, target=d.target), d, "search", d.kind)
 
     def _expert(self, keyframe: Keyframe, advice: Any) -> Label:
         first = advice.action.name if advice.action is not None else None

@@ -111,7 +111,8 @@ class KeyframeObserver(EpisodeObserver):
         """The planner input a planner would receive at ``seen``, for subgoal ``subgoal_index``."""
         subgoal = episode.subgoals[subgoal_index] if episode.subgoals else None
         renderer = self.stages.map_renderer
-        rendered = renderer.render(seen.semantic_map, focus=focus_of(subgoal)) if renderer and seen.semantic_map else None
+        shown = seen.semantic_map
+        rendered = renderer.render(shown, focus=focus_of(subgoal)) if renderer and shown is not None else None
         return make_keyframe(self.stages, episode, seen, subgoal_index, self.vocabulary, self.north_renderer,
                              observation=seen.observation, rendered=rendered)
 

@@ -62,7 +62,7 @@ class OnPolicyConfig(BaseModel):
         default_factory=lambda: ComponentConfig(type="heuristic", params={"navigate": False}),
         description="the search teacher while the target is unknown: a planner that is not privileged")
     known_radius_m: float = Field(
-        1.0, gt=0.0, description="an instance counts as on the map when a map label of its category lies this close (m)")
+        1.0, gt=0.0, description="an instance counts as on the map when a label of its category lies this close (m)")
 
     @model_validator(mode="after")
     def _round_in_schedule(self) -> OnPolicyConfig:
@@ -125,7 +125,7 @@ class DataConfig(BaseModel):
     shard_samples: int = Field(5000, ge=1, description="samples per canonical JSONL shard")
     keep_failed_episodes: bool = Field(False, description="keep samples of episodes the expert did not finish")
     onpolicy: OnPolicyConfig | None = Field(
-        None, description="an on-policy round: the recipe's planner drives, the teacher labels (null: the expert drives)")
+        None, description="an on-policy round: the recipe's planner drives, the teacher labels (null: the expert)")
 
 
 class DataRecipe(Recipe):

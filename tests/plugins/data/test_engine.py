@@ -9,10 +9,6 @@ from __future__ import annotations
 
 import io
 import json
-import os
-import signal
-import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -45,11 +41,6 @@ def _step_data(*args: str) -> tuple[int, str, str]:
     out, err = io.StringIO(), io.StringIO()
     code = cli.main([str(RECIPE), *SMALL, "-q", *args], out=out, err=err)
     return code, out.getvalue(), err.getvalue()
-
-
-@pytest.fixture(scope="module")
-def cache(tmp_path_factory) -> Path:
-    return tmp_path_factory.mktemp("episodes")
 
 
 @pytest.fixture(scope="module")
@@ -165,21 +156,12 @@ def test_a_stream_a_user_turn_is_exactly_what_the_qwen_vl_planner_sends(made):
     assert checked >= 4
 
 
-def test_killed_then_resumed_with_two_workers_gives_byte_identical_shards(made, cache, tmp_path):
+def test_killed_then_resumed_with_two_workers_gives_byte_identical_shards(made, cache, tmp_path,
+                                                                         kill_after_first_result):
     folder, _, _ = made
     other = tmp_path / "d2"
-    command = [sys.executable, "-m", "step_plugins.data.cli", str(RECIPE), *SMALL, "-q",
-               f"environment.params.episodes_dir={cache}", f"run.out_dir={other}", "run.workers=2"]
-    process = subprocess.Popen(command, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    results = other / "results.jsonl"
-    deadline = time.monotonic() + 600
-    while time.monotonic() < deadline and process.poll() is None:
-        if results.exists() and results.read_text().strip():
-            break
-        time.sleep(0.2)
-    os.killpg(process.pid, signal.SIGKILL)
-    process.wait()
-    done_before = len(results.read_text().splitlines()) if results.exists() else 0
+    args = [*SMALL, "-q", f"environment.params.episodes_dir={cache}", f"run.out_dir={other}", "run.workers=2"]
+    done_before = kill_after_first_result(RECIPE, args, other / "results.jsonl")
     assert done_before < 3, "the run ended before it could be killed"
     code, _, err = _step_data(f"environment.params.episodes_dir={cache}", f"run.out_dir={other}", "run.workers=2",
                               "--resume")
@@ -201,23 +183,6 @@ def test_a_teacher_that_names_the_wrong_marker_is_always_rejected(cache, tmp_pat
     assert markers > 0
     assert manifest["samples"] == {"train": 0, "heldout": 0}
     assert manifest["rejections"] == {"consistency": markers}
-
-
-@pytest.mark.parametrize(
-    ("override", "words"),
-    [
-        ("planner.type=heuristic", "not a privileged expert"),
-        ("task_decomposer={type: rules}", "task_decomposer.type: step-data follows the episode's ground-truth"),
-        ("data.teacher.type=tempalte", "data.teacher.type"),
-        ("data.lookahead=0", "data.lookahead"),
-        ("data.skills=[{type: pose, params: {every: 0}}]", "data.skills.0.params.every"),
-    ],
-)
-def test_recipe_mistakes_exit_2_naming_the_field(override, words):
-    out, err = io.StringIO(), io.StringIO()
-    code = cli.main([str(RECIPE), override, "--print-recipe"], out=out, err=err)
-    assert code == 2 and words in err.getvalue(), err.getvalue()
-    assert "Traceback" not in err.getvalue()
 
 
 def test_step_lite_encodes_a_saved_sample_exactly_as_the_planner_encodes_the_live_input(made):

@@ -76,8 +76,9 @@ def test_a_stray_object_in_hand_is_put_down_first(env, episodes):
     env.reset(episode)
     world = env.sim.world
     task_object = episode.info["task"]["subgoal_ids"][1]
-    stray = next(o for o in sorted(world.objects) if o != task_object and world.inst(o).category != world.inst(task_object).category
-                 and not world.enclosed(o) and OBJECT_RECEPTACLES.get(world.inst(o).category))
+    category = world.inst(task_object).category
+    stray = next(o for o in sorted(world.objects) if world.inst(o).category != category and not world.enclosed(o)
+                 and OBJECT_RECEPTACLES.get(world.inst(o).category))
     assert world.pickup(stray).success
     _moved(env)
     solved, taken = drive(env, episode)

@@ -1,0 +1,166 @@
+"""On-policy rounds (DAgger) end to end on the real simulator: who drives, every visited state
+labelled by the teacher, failed decisions as keyframes, the round folders and their aggregate,
+a killed round resumed with nothing lost or repeated, and the recipe's mistakes.
+
+The learner is a toy that fumbles (tests/toy/fumbling_learner.py: it tries the next interaction
+from afar), so failures happen; one test seats STEP-lite itself. Three short episodes of a small
+custom split; SAPIEN renders on the CPU, nothing is mocked.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from step_framework.types import FailureCode
+from step_plugins.data import collect
+from step_plugins.data.records import read_manifest, read_samples, shard_paths
+from step_plugins.vlm.params import PromptParams
+from step_plugins.vlm.prompts import build_prompt
+
+ROOT = Path(__file__).resolve().parents[3]
+RECIPE = ROOT / "recipes" / "data" / "dagger.yaml"
+FUMBLER = ROOT / "tests" / "toy" / "fumbling_learner.py"
+SMALL = [  # three short episodes of other task types than test_engine's
+    "environment.params.split=custom",
+    "environment.params.episodes=3",
+    "environment.params.seed_start=5151",
+    "environment.params.task_types=[pick_cool_then_place_in_recep, objectnav, pick_and_place_with_movable_recep]",
+    "environment.params.rooms_max=2",
+    "run.max_steps=100",
+    "data.onpolicy.beta={values: [1.0, 0.5]}",  # round 1: the teacher acts at half the decisions
+    "data.onpolicy.mix=step",
+]
+FUMBLING = ["planner.type=fumbler", f"-p{FUMBLER}"]
+
+
+@pytest.fixture(scope="module")
+def round_data(step_data):
+    """``round_data(*args)``: step-data on the small split with the round's settings and ``args``."""
+    return lambda *args: step_data(RECIPE, [*SMALL, "-q", *args])
+
+
+@pytest.fixture(scope="module")
+def made(tmp_path_factory, cache, round_data):
+    """One round in this process: its folder of rounds, and (live planner input, keyframe) per decision."""
+    rounds = tmp_path_factory.mktemp("dagger") / "d"
+    seen = []
+    original = collect.DataCollector._visited_keyframe
+
+    def keep(self, planner_input, episode, observation):
+        keyframe = original(self, planner_input, episode, observation)
+        seen.append((planner_input, keyframe))
+        return keyframe
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(collect.DataCollector, "_visited_keyframe", keep)
+    try:
+        code, out, err = round_data(f"environment.params.episodes_dir={cache}", f"run.out_dir={rounds}",
+                                    "run.workers=1", *FUMBLING)
+    finally:
+        mp.undo()
+    assert code == 0, err
+    return rounds, seen, out
+
+
+def _stream_a(folder: Path):
+    return [s for s in read_samples(folder) if s.stream == "A"]
+
+
+def test_every_decision_is_a_labelled_keyframe_and_both_drivers_act(made):
+    rounds, seen, out = made
+    round_dir = rounds / "round-01"
+    results = [json.loads(line) for line in (round_dir / "results.jsonl").read_text().splitlines()]
+    counts = read_manifest(round_dir)["onpolicy"]
+    assert counts["decisions"] == sum(r["planner_calls"] for r in results) == len(seen)
+    no_label = sum(v for k, v in counts.items() if k.startswith("no_label/"))
+    samples = _stream_a(round_dir)
+    assert len(samples) + no_label + counts.get("same_state_repeats", 0) == counts["decisions"]
+    assert counts["driver/learner"] > 0 and counts["driver/teacher"] > 0 and counts["reached_by_learner"] > 0
+    assert {s.meta["driver"] for s in samples} == {"learner", "teacher"}
+    assert {s.meta["label_source"] for s in samples} == {"expert", "search"}
+    assert all(s.meta["round"] == 1 and s.episode_id == f"{s.meta['split_episode_id']}@r1" for s in samples)
+    assert "on-policy decisions" in out
+
+
+def test_a_target_the_planner_cannot_know_is_never_labelled_by_the_expert(made):
+    rounds, _, _ = made
+    unknown = [s for s in _stream_a(rounds / "round-01") if s.meta["facts"]["target"] and not s.meta["facts"]["known"]]
+    assert unknown and all(s.meta["label_source"] == "search" for s in unknown)
+
+
+def test_a_failed_decision_is_a_keyframe_with_its_code_labelled_by_the_teacher(made):
+    rounds, _, _ = made
+    failed = [s for s in _stream_a(rounds / "round-01") if s.meta["failure"] is not None]
+    assert len(failed) >= 3
+    codes = {code.value for code in FailureCode}
+    for sample in failed:
+        assert sample.meta["failure"] in codes
+        assert "Feedback on the last action:" in sample.turn("user")
+    # the fumbler's failures are interactions out of reach: the label walks closer instead
+    assert any(s.history()[-1].kind == "interaction" and s.label["kind"] in ("marker", "base_action") for s in failed)
+
+
+def test_a_sample_is_exactly_the_prompt_the_learner_was_given(made):
+    """A visited state's user turn and images are those of the planner input the loop gave the
+    learner there: the same Stream A sample as an expert round's, at the learner's states."""
+    rounds, seen, _ = made
+    round_dir = rounds / "round-01"
+    by_id = {s.id: s for s in _stream_a(round_dir)}
+    checked = 0
+    for planner_input, keyframe in seen[::5]:
+        sample = by_id.get(f"{keyframe.key()}/action")
+        if sample is None:
+            continue
+        live = build_prompt(planner_input, PromptParams())
+        text = next(p["text"] for p in live.messages[1]["content"] if p["type"] == "text")
+        assert sample.turn("user").endswith(text) and sample.turn("system") == live.messages[0]["content"][0]["text"]
+        with Image.open(round_dir / sample.image("view")) as image:
+            assert np.array_equal(np.asarray(image.convert("RGB")), live.view_image[..., :3])
+        checked += 1
+    assert checked >= 5
+
+
+def test_the_folder_of_rounds_holds_their_aggregate(made):
+    rounds, _, _ = made
+    manifest = read_manifest(rounds)
+    assert [r["folder"] for r in manifest["rounds"]] == ["round-01"] and manifest["rounds"][0]["onpolicy"]
+    aggregated = list(read_samples(rounds))
+    own = list(read_samples(rounds / "round-01"))
+    assert sorted(s.id for s in aggregated) == sorted(s.id for s in own)
+    assert len({s.id for s in aggregated}) == len(aggregated)
+    assert all((rounds / image).is_file() and image.startswith("round-01/") for s in aggregated for image in s.images)
+    assert manifest["onpolicy"] == read_manifest(rounds / "round-01")["onpolicy"]
+
+
+def test_a_killed_round_resumed_loses_and_repeats_nothing(made, cache, tmp_path, round_data, kill_after_first_result):
+    rounds, _, _ = made
+    other = tmp_path / "again"
+    results = other / "round-01" / "results.jsonl"
+    args = [*SMALL, *FUMBLING, "-q", f"environment.params.episodes_dir={cache}", f"run.out_dir={other}", "run.workers=2"]
+    done_before = kill_after_first_result(RECIPE, args, results)
+    assert done_before < 3, "the round ended before it could be killed"
+    code, _, err = round_data(f"environment.params.episodes_dir={cache}", f"run.out_dir={other}", "run.workers=2",
+                              *FUMBLING, "--resume")
+    assert code == 0, err
+    assert len(results.read_text().splitlines()) == 3
+    for folder in ("round-01", "."):
+        mine, theirs = shard_paths(rounds / folder), shard_paths(other / folder)
+        assert [p.name for p in mine] == [p.name for p in theirs]
+        for a, b in zip(mine, theirs):
+            assert a.read_bytes() == b.read_bytes(), (folder, a.name)
+    ids = [s.id for s in read_samples(other)]
+    assert len(ids) == len(set(ids)) == sum(read_manifest(other)["samples"].values())
+
+
+def test_step_lite_drives_a_round_as_the_learner(cache, tmp_path, round_data):
+    code, out, err = round_data(f"environment.params.episodes_dir={cache}", f"run.out_dir={tmp_path / 'lite'}",
+                                "run.workers=1", "run.episodes=1", "run.max_steps=60", "data.skills=[]",
+                                "data.onpolicy.beta={values: [1.0, 0.0]}")
+    assert code == 0, err
+    samples = _stream_a(tmp_path / "lite" / "round-01")
+    assert samples and {s.meta["driver"] for s in samples} == {"learner"}
