@@ -106,18 +106,18 @@ def _validate_onpolicy(loaded: LoadedRecipe, registry: Any) -> None:
             f"{loaded.source}: local_planner: the view shows markers but no local planner walks to them",
             hint="set `local_planner: {type: fmm}`",
         )
-    search = recipe.data.onpolicy.search
-    path = ("data", "onpolicy", "search")
-    where = f"{loaded.origin_of(path + ('type',))}: data.onpolicy.search.type: "
-    spec = registry.get("planner", search.type, where=where)
+    explorer = recipe.data.onpolicy.explorer
+    path = ("data", "onpolicy", "explorer")
+    where = f"{loaded.origin_of(path + ('type',))}: data.onpolicy.explorer.type: "
+    spec = registry.get("planner", explorer.type, where=where)
     if spec.privileged:
         raise UserError(
-            f"{where}'{search.type}' is privileged, but the search teacher labels the states where the target is "
+            f"{where}'{explorer.type}' is privileged, but the search teacher labels the states where the target is "
             "unknown: its labels must not depend on where the target really is",
             hint="use a planner that is not privileged, e.g. `{type: heuristic, params: {navigate: false}}`",
         )
     try:
-        spec.params.model_validate(search.params)
+        spec.params.model_validate(explorer.params)
     except pydantic.ValidationError as exc:
         raise validation_error(exc, loaded.origins, str(loaded.source.resolve()), path + ("params",)) from None
 

@@ -89,8 +89,8 @@ class DataCollector:
                     "the expert's next step from any state to label the states the learner visits",
                     hint="use the sapien environment, or drop data.onpolicy",
                 )
-            search = self._search_planner(plugins, recipe, stages)
-            self.labeller = Labeller(stages.environment, search, self.config)
+            explorer = self._explorer(plugins, recipe, stages)
+            self.labeller = Labeller(stages.environment, explorer, self.config)
             share = self.onpolicy.expert_share
             self.mixing_seed = f"{recipe.seed}:round-{self.onpolicy.round}"
             self.driver = OnPolicyDriver(stages.planner, self.labeller,
@@ -111,12 +111,12 @@ class DataCollector:
         return spec.build(params, BuildContext(seed=recipe.seed, recipe_name=recipe.name))
 
     @staticmethod
-    def _search_planner(plugins: Any, recipe: DataRecipe, stages: Stages) -> Any:
+    def _explorer(plugins: Any, recipe: DataRecipe, stages: Stages) -> Any:
         """The search teacher, built as the runner builds a planner that is not privileged: no
         stages, no environment in its registry, the environment's public vocabulary."""
         assert recipe.data.onpolicy is not None
-        config = recipe.data.onpolicy.search
-        spec = plugins.stages.get("planner", config.type, where="data.onpolicy.search.type: ")
+        config = recipe.data.onpolicy.explorer
+        spec = plugins.stages.get("planner", config.type, where="data.onpolicy.explorer.type: ")
         params = spec.params.model_validate(config.params)
         environment = stages.environment
         context = BuildContext(

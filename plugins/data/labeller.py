@@ -39,11 +39,11 @@ class Label:
     Attributes:
         decision: what the sample teaches (None: no label here, see ``reason``).
         act: the same decision as the teacher would execute it (an interaction names its instance).
-        source: ``expert`` or ``search``.
-        reason: the expert's reason (``approach``, ``redo``, ``put_down``, ...), or for ``search``
+        source: ``expert`` or ``explorer`` (the search teacher).
+        reason: the expert's reason (``approach``, ``redo``, ``put_down``, ...), or for ``explorer``
             the decision's kind; without a label, why (``navigate``, ``no_path``).
         lookahead: δ* when ``decision`` is a marker.
-        expert_action: the low-level action the expert would take here (None under search).
+        expert_action: the low-level action the expert would take here (None under the explorer).
     """
 
     decision: Decision | None
@@ -74,19 +74,19 @@ class Labeller:
     """Labels the keyframes of one worker's on-policy episodes.
 
     ``environment`` offers ``expert_advice`` and ``category_of`` (privileged, the data engine's
-    own); ``search`` is a built planner stage that is not privileged."""
+    own); ``explorer`` (the search teacher) is a built planner stage that is not privileged."""
 
-    def __init__(self, environment: Any, search: Any, config: DataConfig) -> None:
+    def __init__(self, environment: Any, explorer: Any, config: DataConfig) -> None:
         if config.onpolicy is None:
             raise ValueError("the on-policy labeller needs data.onpolicy")
         self.environment = environment
-        self.search = search
+        self.explorer = explorer
         self.config = config
         self.onpolicy: OnPolicyConfig = config.onpolicy
 
     def reset(self, public_episode: Any) -> None:
-        if hasattr(self.search, "reset"):
-            self.search.reset(public_episode)
+        if hasattr(self.explorer, "reset"):
+            self.explorer.reset(public_episode)
 
     def label(self, keyframe: Keyframe, seen: PlannerInput) -> Label:
         """The label at ``keyframe``; ``seen`` is the live planner input the search teacher reads."""
@@ -95,15 +95,15 @@ class Labeller:
         advice = self.environment.expert_advice(keyframe.subgoal_index, known)
         hidden = advice.kind in ("move", "interaction") and advice.target not in known
         if (facts.target is not None and not facts.known) or hidden:
-            return self._search(seen)
+            return self._explore(seen)
         return self._expert(keyframe, advice)
 
-    def _search(self, seen: PlannerInput) -> Label:
-        decision = self.search.decide(seen).decision
+    def _explore(self, seen: PlannerInput) -> Label:
+        decision = self.explorer.decide(seen).decision
         if decision.kind not in LABEL_KINDS:
-            return Label(None, decision, "search", decision.kind)
+            return Label(None, decision, "explorer", decision.kind)
         d = decision
-        return Label(Decision(kind=d.kind, marker_id=d.marker_id, action=d.action, target=d.target), d, "search", d.kind)
+        return Label(Decision(kind=d.kind, marker_id=d.marker_id, action=d.action, target=d.target), d, "explorer", d.kind)
 
     def _expert(self, keyframe: Keyframe, advice: Any) -> Label:
         first = advice.action.name if advice.action is not None else None

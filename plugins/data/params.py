@@ -49,7 +49,7 @@ class OnPolicyConfig(BaseModel):
     and the teacher labels every decision visited (docs/data.md, "On-policy rounds").
 
     The teacher is the privileged expert's advice from the current state once the target is
-    known (in view or on the map), and ``search`` (a planner that is not privileged) while it is
+    known (in view or on the map), and ``explorer`` (a planner that is not privileged) while it is
     not, so no label depends on where an unseen object is."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -58,7 +58,7 @@ class OnPolicyConfig(BaseModel):
     beta: BetaSchedule = Field(default_factory=BetaSchedule, description="the expert's share of the acting per round")
     mix: Literal["episode", "step"] = Field(
         "episode", description="who acts is drawn once per episode (β of the episodes) or at every decision")
-    search: ComponentConfig = Field(
+    explorer: ComponentConfig = Field(
         default_factory=lambda: ComponentConfig(type="heuristic", params={"navigate": False}),
         description="the search teacher while the target is unknown: a planner that is not privileged")
     known_radius_m: float = Field(

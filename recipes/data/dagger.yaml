@@ -24,4 +24,4 @@ data:
     round: 1
     beta: {base: 0.75}
     mix: episode
-    search: {type: heuristic, params: {navigate: false}}
+    explorer: {type: heuristic, params: {navigate: false}}  # the search teacher

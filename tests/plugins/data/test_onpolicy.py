@@ -82,7 +82,7 @@ def test_every_decision_is_a_labelled_keyframe_and_both_drivers_act(made):
     assert len(samples) + no_label + counts.get("same_state_repeats", 0) == counts["decisions"]
     assert counts["driver/learner"] > 0 and counts["driver/teacher"] > 0 and counts["reached_by_learner"] > 0
     assert {s.meta["driver"] for s in samples} == {"learner", "teacher"}
-    assert {s.meta["label_source"] for s in samples} == {"expert", "search"}
+    assert {s.meta["label_source"] for s in samples} == {"expert", "explorer"}
     assert all(s.meta["round"] == 1 and s.episode_id == f"{s.meta['split_episode_id']}@r1" for s in samples)
     assert "on-policy decisions" in out
 
@@ -90,7 +90,7 @@ def test_every_decision_is_a_labelled_keyframe_and_both_drivers_act(made):
 def test_a_target_the_planner_cannot_know_is_never_labelled_by_the_expert(made):
     rounds, _, _ = made
     unknown = [s for s in _stream_a(rounds / "round-01") if s.meta["facts"]["target"] and not s.meta["facts"]["known"]]
-    assert unknown and all(s.meta["label_source"] == "search" for s in unknown)
+    assert unknown and all(s.meta["label_source"] == "explorer" for s in unknown)
 
 
 def test_a_failed_decision_is_a_keyframe_with_its_code_labelled_by_the_teacher(made):
