@@ -10,7 +10,7 @@ before i), a put whose object is not in the receptacle (no later pickup of it), 
 not in force (no later opposite), a toggle not in force, a slice not made; a toggle-on undone by
 its toggle-off (a close of a Fridge undone by its open) leaves the state it caused (clean, hot,
 cold) as its effect. Navigation leaves no effect. j < i means an earlier subgoal must be redone
-first; j == i the asked one is next.
+first, and what it needs in turn (read as of j) before it; j == i the asked one is next.
 
 Effects count by category, as the goal conditions do. When the state holds through another
 instance of the same category (the learner picked up the second Apple), that instance takes
@@ -147,10 +147,12 @@ class Progress:
         return True
 
     def work_on(self, i: int) -> int:
-        """The first subgoal ≤ i to work on now (see the module docstring)."""
+        """The first subgoal ≤ i to work on now (see the module docstring): the first one whose
+        effect is missing by i, or what that one needs first (a pickup from a fridge closed again
+        since needs the open before it)."""
         for j in range(min(i, len(self.subgoals))):
             if not self.holds(j, i):
-                return j
+                return self.work_on(j)
         return i
 
     def in_hand(self, j: int) -> str | None:

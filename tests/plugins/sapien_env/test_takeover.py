@@ -103,3 +103,29 @@ def test_an_object_put_in_the_wrong_place_is_fetched_again(env, episodes):
     solved, taken = drive(env, episode, index=put)  # the learner believes it is at the put
     assert solved and world.receptacle_of(obj) != wrong
     assert [a.name for a in taken if a.is_interaction][:2] == ["PickupObject", "PutObject"]
+
+
+def test_a_pickup_skipped_inside_a_fridge_closed_again_opens_the_fridge_first(env, episodes):
+    episode = _first(episodes, "pick_cool_then_place_in_recep")
+    ids = episode.info["task"]["subgoal_ids"]
+    actions = [s.action for s in episode.subgoals]
+    env.reset(episode)  # the object was cooled, then the learner left it in the fridge and closed it
+    world = env.sim.world
+    fridge = next(i for i in ids if world.inst(i).category == "Fridge")
+    obj = ids[actions.index("pickup")]
+    holder = world.receptacle_of(obj)
+    was_open = world.is_open.get(holder)
+    if was_open is not None:
+        world.is_open[holder] = True
+    assert world.pickup(obj).success
+    if was_open is not None:
+        world.is_open[holder] = was_open
+    world.is_open[fridge] = True
+    assert world.put(fridge).success
+    world.is_open[fridge] = False
+    world.apply_rules()
+    _moved(env)
+    last_navigate = len(actions) - 1 - actions[::-1].index("navigate")
+    solved, taken = drive(env, episode, index=last_navigate)
+    assert solved
+    assert [a.name for a in taken if a.is_interaction][:2] == ["OpenObject", "PickupObject"]
