@@ -11,8 +11,10 @@ At a keyframe of an on-policy round (:mod:`.driver`) the label is
   its interaction, its stop, or its plan projected onto the view's markers as in eq. 9 (the
   farthest pose of the plan within Δ that lies on a marker), else the plan's first move.
 
-A decision outside the planner's action space (a ``navigate``) or an expert that finds no pose
-gives no label: the keyframe makes no sample, and the reason is counted.
+A stop the expert gives (the subgoal is done, or its object in reach) is the label whatever is
+known: it does not say where anything is. The explorer's stop (it gives an unfinished subgoal
+up), a decision outside the planner's action space (a ``navigate``) and an expert that finds no
+pose give no label: the keyframe makes no sample, and the reason is counted.
 """
 
 from __future__ import annotations
@@ -93,14 +95,16 @@ class Labeller:
         facts, _ = thought_facts(keyframe)
         known = known_instances(keyframe, self.onpolicy.known_radius_m)
         advice = self.environment.expert_advice(keyframe.subgoal_index, known)
-        hidden = advice.kind in ("move", "interaction") and advice.target not in known
+        if advice.kind == "stop":  # the subgoal is done: true wherever its object is
+            return self._expert(keyframe, advice)
+        hidden = advice.target not in known
         if (facts.target is not None and not facts.known) or hidden:
             return self._explore(seen)
         return self._expert(keyframe, advice)
 
     def _explore(self, seen: PlannerInput) -> Label:
         decision = self.explorer.decide(seen).decision
-        if decision.kind not in LABEL_KINDS:
+        if decision.kind not in LABEL_KINDS or decision.kind == "stop":  # a stop here gives up an unfinished subgoal
             return Label(None, decision, "explorer", decision.kind)
         d = decision
         return Label(Decision(kind=d.kind, marker_id=d.marker_id, action=d.action, target=d.target), d, "explorer", d.kind)
