@@ -4,6 +4,10 @@ Run after the episodes (and again after a resume): it reads every finished episo
 ``episodes/<id>/samples.jsonl`` in split order and rewrites the shards and the manifest, each
 file atomically. The shards hold the episodes' lines byte for byte, so the same recipe and
 seed give byte-identical shards whatever the number of workers.
+
+A folder of on-policy rounds (``round-NN`` dataset folders) gets the same shards and manifest
+for all its rounds together (:func:`aggregate_rounds`): the lines of every round, their image
+paths led by the round's folder, the parts drawn by episode over all rounds.
 """
 
 from __future__ import annotations

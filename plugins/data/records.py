@@ -17,7 +17,9 @@ One sample is one JSON line::
   turn holds a tag. ``image_roles`` says what each image is (:data:`IMAGE_ROLES`); readers ask
   :meth:`Sample.roles` or :meth:`Sample.image`, never the file name.
 * The keyframe a sample comes from is its ``episode_id``, ``step`` and ``subgoal_index``
-  (:meth:`Sample.keyframe`); the ``id`` is an opaque unique name, never parsed.
+  (:meth:`Sample.keyframe`); the ``id`` is an opaque unique name, never parsed. In an on-policy
+  round ``episode_id`` names the trajectory, one run of the episode (``<episode id>@r<round>``;
+  ``meta.split_episode_id`` is the episode), so rounds never share a keyframe.
 * Stream A's ``meta.history`` holds the earlier decisions as records (``Decision.to_dict()``,
   oldest first); :meth:`Sample.history` gives them back as :class:`~step_framework.types.Decision`.
 * Stream A (``type: action``) samples carry the planner's system prompt and ``label`` (the
