@@ -137,5 +137,6 @@ run:
   backend: local
   address: null
   record: false
+  threads: null
 oracle:
 - segmentation
