@@ -97,6 +97,9 @@ class Keyframe:
         trajectory: the samples' ``episode_id`` when it is not the episode's own: an on-policy
             round's run of the episode (``<episode id>@r<round>``), so rounds never share keyframes.
         meta: more ``meta`` fields for its Stream A sample (an on-policy round's driver, failure, ...).
+        history_outcomes: one entry per ``planner_input.history`` decision, how it went: None
+            (it worked) or a :class:`~step_framework.types.FailureCode` value; None when not
+            recorded (the expert's own trajectories). Stored as ``meta.history_outcomes``.
     """
 
     episode: EpisodeSpec
@@ -116,6 +119,7 @@ class Keyframe:
     def trajectory_id(self) -> str:
         """The samples' ``episode_id``: the trajectory this keyframe belongs to."""
         return self.trajectory or self.episode.episode_id
+    history_outcomes: tuple[str | None, ...] | None = None
 
     @property
     def subgoal(self) -> Subgoal | None:
