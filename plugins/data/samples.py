@@ -77,7 +77,7 @@ class SampleMaker:
 
     def _base(self, keyframe: Keyframe, stream: str, kind: str, sample_id: str) -> dict[str, Any]:
         e = keyframe.episode
-        return dict(id=sample_id, stream=stream, type=kind, episode_id=e.episode_id, scene_id=e.scene_id,
+        return dict(id=sample_id, stream=stream, type=kind, episode_id=keyframe.trajectory_id, scene_id=e.scene_id,
                     task_type=e.task_type, step=keyframe.step, subgoal_index=keyframe.subgoal_index)
 
     def stream_a(
@@ -113,6 +113,7 @@ class SampleMaker:
             "points": prompt_points(keyframe.planner_input, prompt.view_image, prompt.map_image).to_dict(),
             "where": where_target(keyframe, image_size(prompt.map_image)),
             "failure": None if keyframe.planner_input.failure is None else keyframe.planner_input.failure.value,
+            **keyframe.meta,
         }
         if keyframe.history_outcomes is not None:
             meta["history_outcomes"] = list(keyframe.history_outcomes)
