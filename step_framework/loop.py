@@ -12,7 +12,9 @@ Besides the counters of :class:`EpisodeResult`, the loop leaves in ``result.extr
   decision the local planner could not carry out counts its own code), e.g.
   ``{"not_visible": 3, "unreachable": 1}``;
 * ``subgoal_index``: how many subgoals were finished when the episode ended, and ``subgoals``
-  how many the decomposer gave (both 0 without a decomposer).
+  how many the decomposer gave (both 0 without a decomposer);
+* ``trajectory``: the fingerprint of every decision and low-level action
+  (:mod:`step_framework.fingerprint`): equal fingerprints, equal trajectories.
 
 ``step-report`` derives each failed episode's failure mode from these (see
 :mod:`step_framework.report.failures`).
@@ -28,6 +30,8 @@ from typing import Any
 
 from .contract import StageChecks, StageContractError
 from .disk import DiskFull
+from .fingerprint import EXTRA_KEY as TRAJECTORY_KEY
+from .fingerprint import TrajectoryFingerprint
 from .observer import EpisodeObserver
 from .run_info import RunInfo
 from .stages import (
@@ -168,6 +172,7 @@ class EpisodeRunner:
         self.limits = limits
         self.observer = observer or EpisodeObserver()
         self.checks = StageChecks(stages.names)
+        self._trace = TrajectoryFingerprint()
 
     # -- perception --------------------------------------------------------------------
 
@@ -182,6 +187,7 @@ class EpisodeRunner:
         before = now.observation.pose
         observation = self.checks.call("environment", self.stages.environment, "step", action)
         r.steps += 1
+        self._trace.action(action, observation)
         after = observation.pose
         r.path_length_m += math.hypot(after.x - before.x, after.y - before.y)
         if not observation.last_action_success:
@@ -262,6 +268,7 @@ class EpisodeRunner:
         result = EpisodeResult(episode.episode_id, episode.task_type, expert_length=episode.expert_length,
                                shortest_path_m=episode.shortest_path_m)
         started = time.perf_counter()
+        self._trace = TrajectoryFingerprint()
         try:
             result.stop_reason = self._loop(episode, result)
         except EpisodeAborted as aborted:
@@ -283,6 +290,7 @@ class EpisodeRunner:
         except Exception:
             if result.error is None:
                 result.error = traceback.format_exc()
+        result.extra[TRAJECTORY_KEY] = self._trace.hexdigest()
         result.path_length_m = round(result.path_length_m, 4)
         result.planner_latency_ms = round(result.planner_latency_ms, 3)
         result.duration_s = round(time.perf_counter() - started, 3)
@@ -357,6 +365,7 @@ class EpisodeRunner:
             r.tokens_out += reply.tokens_out
             r.parse_failures += int(reply.parse_failed)
             history.append(decision)
+            self._trace.decision(decision)
             self.hook.step_after_decision(run=self.run, episode=episode, planner_input=planner_input, reply=reply)
             self.observer.after_decision(episode, planner_input, reply)
             if decision.kind == "stop":

@@ -171,7 +171,7 @@ def test_failure_codes_and_the_subgoal_reached_are_counted_in_extra(tmp_path):
 def test_a_run_without_failures_records_an_empty_count(tmp_path):
     runner, episode = _runner(Scripted([Decision(kind="stop")]), tmp_path)
     result = runner.run_episode(episode)
-    assert result.extra == {"failures": {}, "subgoal_index": 0, "subgoals": 0}
+    assert result.extra == {"failures": {}, "subgoal_index": 0, "subgoals": 0, "trajectory": result.extra["trajectory"]}
 
 
 def test_the_local_planner_s_failures_are_counted(tmp_path):
