@@ -8,11 +8,18 @@ the move that descends the distance field the most: for every heading the agent 
 rotation steps, the landing cell one move ahead (its straight segment must be free). The chosen
 heading is the current one -> ``MoveAhead``; another -> the rotation towards it. A goal not
 connected to the agent, or no progress for several calls, is reported as ``unreachable``.
+
+The FMM is the costly part. When a call's FMM inputs (the free cells, the targets and the slow
+band of the window) are bit for bit those of one of the last few calls, as after a turn that
+showed nothing new inside the window, the distance field is taken from that call
+(``reuse_field``): the same inputs give the same field, so the moves do not change.
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
+from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import cv2
@@ -30,6 +37,9 @@ from step_framework.types import (
 )
 
 from .params import FmmParams
+
+#: How many distance fields of recent calls are kept for reuse.
+FIELD_CACHE_SIZE = 4
 
 
 @dataclass
@@ -54,6 +64,7 @@ class _EpisodeState:
     goal_key: tuple | None = None
     best_distance: float = math.inf  # field value at the agent on the previous call
     no_progress: int = 0
+    fields: OrderedDict[bytes, np.ndarray] = field(default_factory=OrderedDict)  # FMM inputs' digest -> field
 
 
 def _disk(radius: int) -> np.ndarray:
@@ -158,12 +169,12 @@ class FmmLocalPlanner(StageBase):
         h, w = goal_cells.shape
         if not math.isfinite(scale):
             return slice(0, h), slice(0, w)
-        rows, cols = np.nonzero(goal_cells)
+        rows, cols = np.flatnonzero(goal_cells.any(axis=1)), np.flatnonzero(goal_cells.any(axis=0))
         margin = int(math.ceil(scale * self.params.crop_margin_m / semantic_map.resolution))
-        r0 = max(min(rows.min(), agent[0]) - margin, 0)
-        r1 = min(max(rows.max(), agent[0]) + margin + 1, h)
-        c0 = max(min(cols.min(), agent[1]) - margin, 0)
-        c1 = min(max(cols.max(), agent[1]) + margin + 1, w)
+        r0 = max(min(int(rows[0]), agent[0]) - margin, 0)
+        r1 = min(max(int(rows[-1]), agent[0]) + margin + 1, h)
+        c0 = max(min(int(cols[0]), agent[1]) - margin, 0)
+        c1 = min(max(int(cols[-1]), agent[1]) + margin + 1, w)
         return slice(r0, r1), slice(c0, c1)
 
     def _rasterize(self, semantic_map: SemanticMap, points: list[tuple[float, float]], window: tuple[slice, slice]) -> np.ndarray:
@@ -227,19 +238,42 @@ class FmmLocalPlanner(StageBase):
             # The goal lies inside dilated obstacles: aim at its own cells instead.
             targets = goal_local.copy()
             free |= targets
+        # Cells just outside the dilation are slow: paths keep clear of furniture when they can.
+        slow = _dilate(obstacle | bumped, p.dilation_cells + p.slow_band_cells) if p.slow_band_cells > 0 else None
+        dist = self._distance(free, targets, slow)
+        blocked = (obstacle | bumped).astype(np.uint8)
+        clearance = cv2.distanceTransform((1 - blocked).astype(np.uint8), cv2.DIST_L2, 5) * semantic_map.resolution
+        return _Field(dist, free, goal_region, clearance, (rs.start, cs.start))
+
+    def _distance(self, free: np.ndarray, targets: np.ndarray, slow: np.ndarray | None) -> np.ndarray:
+        """Travel time (cells) from ``targets`` over the ``free`` cells, slower on ``slow`` ones; inf
+        elsewhere. Taken from a recent call with the same inputs when ``reuse_field`` is on."""
+        key = None
+        if self.params.reuse_field:
+            digest = hashlib.blake2b(repr(free.shape).encode(), digest_size=16)
+            for mask in (free, targets, slow):
+                digest.update(b"-" if mask is None else np.packbits(mask).tobytes())
+            key = digest.digest()
+            cached = self._state.fields.get(key)
+            if cached is not None:
+                self._state.fields.move_to_end(key)
+                return cached
         phi = np.ones(free.shape, dtype=np.float64)
         phi[targets] = 0.0
-        # Cells just outside the dilation are slow: paths keep clear of furniture when they can.
         speed = np.ones(free.shape, dtype=np.float64)
-        if p.slow_band_cells > 0:
-            speed[_dilate(obstacle | bumped, p.dilation_cells + p.slow_band_cells)] = p.slow_speed
+        if slow is not None:
+            speed[slow] = self.params.slow_speed
         dist = skfmm.travel_time(np.ma.MaskedArray(phi, ~free), speed, dx=1.0)
         dist = np.ma.filled(dist.astype(np.float64), np.inf)
         dist[targets] = 0.0
         dist[~free] = np.inf
-        blocked = (obstacle | bumped).astype(np.uint8)
-        clearance = cv2.distanceTransform((1 - blocked).astype(np.uint8), cv2.DIST_L2, 5) * semantic_map.resolution
-        return _Field(dist, free, goal_region, clearance, (rs.start, cs.start))
+        if key is not None:
+            dist.setflags(write=False)  # shared with later calls
+            fields = self._state.fields
+            fields[key] = dist
+            while len(fields) > FIELD_CACHE_SIZE:
+                fields.popitem(last=False)
+        return dist
 
     # -- choosing the move -------------------------------------------------------------------
 

@@ -54,6 +54,12 @@ class FmmParams(BaseModel):
         description="Ignore mapped obstacles this close to where the agent stood while holding an object "
         "(the object in front of the camera is mapped as an obstacle); 0 disables. Bumps still count.",
     )
+    reuse_field: bool = Field(
+        True,
+        description="Reuse the distance field of an earlier call whose FMM inputs (window, free cells, "
+        "targets, slow band) were the same, bit for bit; the moves are the same either way, off only "
+        "recomputes it every call.",
+    )
     max_no_progress: int = Field(
         8, ge=2, description="Calls without getting closer to the same goal before it is reported unreachable."
     )
