@@ -9,9 +9,11 @@ markers and map rendering for the next call) — and
 The last line is ``loop_overhead ratio=<r>``: everything but the environment (the stages and the
 loop itself) over the environment's own time (reset and steps with their pictures), on the same
 episodes, with each part's share of the overhead. Compare ratios, not milliseconds: absolute
-times move between days on shared machines.
+times move between days on shared machines. ``--clock cpu`` times with this process's CPU time
+(all its threads: the software renderer's too) instead of the wall clock, which on a machine
+shared with other jobs also counts the time a part waited for a core.
 
-    .venv/bin/python benchmarks/episode.py [--recipe recipes/full.yaml] [--episodes 5] [key=value ...]
+    .venv/bin/python benchmarks/episode.py [--recipe recipes/full.yaml] [--episodes 5] [--clock wall|cpu] [key=value ...]
 """
 
 from __future__ import annotations
@@ -43,8 +45,14 @@ PARTS: dict[str, tuple[str, tuple[str, ...]]] = {
 }
 
 
+#: The clocks ``--clock`` chooses from.
+CLOCKS = {"wall": time.perf_counter, "cpu": time.process_time}
+
+
 class Clock:
     """Accumulates time per part inside the current decision step."""
+
+    now = staticmethod(time.perf_counter)
 
     def __init__(self) -> None:
         self.current: dict[str, float] = defaultdict(float)
@@ -71,11 +79,11 @@ class Timed:
             return value
 
         def timed(*args: Any, **kwargs: Any) -> Any:
-            started = time.perf_counter()
+            started = self._clock.now()
             try:
                 return value(*args, **kwargs)
             finally:
-                self._clock.current[self._part] += (time.perf_counter() - started) * 1000.0
+                self._clock.current[self._part] += (self._clock.now() - started) * 1000.0
 
         return timed
 
@@ -88,12 +96,14 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--recipe", default="recipes/full.yaml")
     parser.add_argument("--episodes", type=int, default=5)
+    parser.add_argument("--clock", choices=sorted(CLOCKS), default="wall", help="wall clock or this process's CPU time")
     parser.add_argument("overrides", nargs="*", help="recipe overrides, e.g. planner.type=expert")
     args = parser.parse_args(argv)
 
     plugins, loaded = prepare(args.recipe, args.overrides)
     recipe = loaded.recipe
     clock = Clock()
+    clock.now = CLOCKS[args.clock]  # type: ignore[method-assign]
     built = build_stages(recipe, plugins)
     wrapped = {
         kind: (Timed(stage, *PARTS[kind], clock) if stage is not None and kind in PARTS else stage)
@@ -109,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
     original_decide = planner.decide
 
     def decide(planner_input: Any) -> Any:
-        clock.close_step(time.perf_counter())
+        clock.close_step(clock.now())
         return original_decide(planner_input)
 
     planner.decide = decide  # type: ignore[method-assign]
@@ -123,7 +133,7 @@ def main(argv: list[str] | None = None) -> int:
             seed_everything(episode.seed)
             clock.step_started = None
             result = runner.run_episode(episode)
-            clock.close_step(time.perf_counter())
+            clock.close_step(clock.now())
             clock.step_started = None
             durations.append(result.duration_s)
             actions += result.steps
@@ -147,7 +157,7 @@ def main(argv: list[str] | None = None) -> int:
         median, p90 = _stats(values)
         print(f"{part} median_ms={median:.2f} p90_ms={p90:.2f}")
     print(f"episode median_s={statistics.median(durations) if durations else 0.0:.2f}")
-    print(overhead_line(clock.steps, actions))
+    print(overhead_line(clock.steps, actions) + f" clock={args.clock}")
     return 0
 
 

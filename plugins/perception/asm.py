@@ -105,22 +105,16 @@ class AsmRenderer(StageBase):
             obstacle = cv2.dilate(np.ascontiguousarray(obstacle), kernel)
         code[obstacle > 0] = OBSTACLE
         ranks = self._ranks(m.categories, focus)
-        if ranks.any():
-            best = np.zeros(code.shape, dtype=np.int64 if ranks.max() > 65535 else np.uint16)
-            scratch = np.empty_like(best)
-            for channel in np.argsort(ranks):
-                if ranks[channel] == 0:
-                    continue
-                layer = m.grid[2 + channel, rows, cols]
-                if not layer.any():
-                    continue
-                np.multiply(layer, ranks[channel], out=scratch, casting="unsafe")
-                np.maximum(best, scratch, out=best)
-            winner = best > 0
-            if winner.any():
-                n = len(m.categories)
-                channel_of = (best[winner].astype(np.int64) - 1) % n
-                code[winner] = CATEGORY + channel_of
+        # the highest rank among a cell's categories wins it: paint the channels in rising rank
+        # order, each over the ones before (ranks are unique); empty channels are skipped
+        for channel in np.argsort(ranks, kind="stable"):
+            if ranks[channel] == 0:
+                continue
+            layer = m.grid[2 + channel, rows, cols]
+            if not cv2.hasNonZero(layer):
+                continue
+            points = cv2.findNonZero(layer).reshape(-1, 2)  # (x, y) of the channel's cells
+            code[points[:, 1], points[:, 0]] = CATEGORY + channel
         return code
 
     def render(self, semantic_map: SemanticMap, focus: Sequence[str] = ()) -> RenderedMap:
