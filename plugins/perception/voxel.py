@@ -29,6 +29,9 @@ from step_framework.types import Episode, Observation, Pose2D, Segmentation, Sem
 from .geometry import pixel_rays
 from .params import VoxelParams
 
+#: Camera rotations whose pixel rays are kept (headings × pitches seen in an episode).
+DIRECTIONS_KEPT = 32
+
 
 class VoxelMapper(StageBase):
     """Back-projects RGB-D + segmentation into a (C+2)×H×W uint8 map, in place."""
@@ -49,6 +52,7 @@ class VoxelMapper(StageBase):
         self.map: SemanticMap | None = None
         self._rays_key: tuple | None = None
         self._rx = self._ry = np.zeros(0, dtype=np.float32)
+        self._directions_cache: dict[tuple, tuple[np.ndarray, ...]] = {}
         self._lut_key: tuple[str, ...] | None = None
         self._lut = np.zeros(1, dtype=np.int64)
         self._solid = np.zeros(1, dtype=bool)
@@ -96,6 +100,19 @@ class VoxelMapper(StageBase):
             self._rays_key = key
         return self._rx, self._ry
 
+    def _directions(self, rx: np.ndarray, ry: np.ndarray, r: np.ndarray, inv: float) -> tuple[np.ndarray, ...]:
+        """Each pixel's ray R · (rx, ry, 1) in cells (float32), per world axis. The camera turns
+        and tilts in fixed steps, so a few rotations recur all episode: they are kept."""
+        key = (self._rays_key, r.tobytes(), inv)
+        found = self._directions_cache.get(key)
+        if found is None:
+            found = tuple(rx * np.float32(r[i, 0] * inv) + ry * np.float32(r[i, 1] * inv) + np.float32(r[i, 2] * inv)
+                          for i in range(3))
+            if len(self._directions_cache) >= DIRECTIONS_KEPT:
+                self._directions_cache.pop(next(iter(self._directions_cache)))
+            self._directions_cache[key] = found
+        return found
+
     def _luts(self, seg_categories: tuple[str, ...], map_categories: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
         """Segmentation class index → map channel (−1: none) and → solid (not traversable);
         index −1 (unlabelled) maps to the last entry: no channel, not solid."""
@@ -120,17 +137,19 @@ class VoxelMapper(StageBase):
         ``max_gap`` cells apart, the cells between them are sampled too (each new point takes
         the lower pixel's class).
         """
-        # pixel i and the one below it, i + width, as shifted views (no gathers on the full image)
+        # pixel i and the one below it, i + width, as shifted views (no gathers on the full image);
+        # the other tests run on the few pairs the gap leaves (the same pairs, in the same order)
         gap = np.maximum(np.abs(fx[:-width] - fx[width:]), np.abs(fy[:-width] - fy[width:]))
-        ok = (gap > 1.0) & (gap <= max_gap) & valid[:-width] & valid[width:]
-        ok &= np.abs(fz[:-width] - fz[width:]) <= 1.0
+        a = np.flatnonzero((gap > 1.0) & (gap <= max_gap))
+        b = a + width
+        ok = valid[a] & valid[b] & (np.abs(fz[a] - fz[b]) <= 1.0)
         if segmentation is not None and segmentation.instance_ids is not None:
             ids = segmentation.instance_ids
             ids = (ids[::stride, ::stride] if stride > 1 else ids).ravel()
-            ok &= (ids[:-width] == ids[width:]) & (ids[:-width] > 0)
+            ok &= (ids[a] == ids[b]) & (ids[a] > 0)
         elif cls is not None:
-            ok &= cls[:-width] == cls[width:]
-        a = np.flatnonzero(ok)
+            ok &= cls[a] == cls[b]
+        a = a[ok]
         b, gap = a + width, gap[a]
         if a.size == 0:
             return fx, fy, fz, cls, valid
@@ -188,13 +207,11 @@ class VoxelMapper(StageBase):
             valid &= ~(held[::stride, ::stride].ravel() if stride > 1 else held.ravel())
         # world = t + d · R · (rx, ry, 1), as cell coordinates directly (float32); invalid
         # pixels get meaningless coordinates and are masked out by ``valid`` below
+        dx, dy, dz = self._directions(rx, ry, r, inv)
         d = depth
-        fx = (d * (rx * np.float32(r[0, 0] * inv) + ry * np.float32(r[0, 1] * inv) + np.float32(r[0, 2] * inv))
-              + np.float32((t[0] - m.origin[0]) * inv))
-        fy = (d * (rx * np.float32(r[1, 0] * inv) + ry * np.float32(r[1, 1] * inv) + np.float32(r[1, 2] * inv))
-              + np.float32((t[1] - m.origin[1]) * inv))
-        fz = (d * (rx * np.float32(r[2, 0] * inv) + ry * np.float32(r[2, 1] * inv) + np.float32(r[2, 2] * inv))
-              + np.float32((t[2] - p.floor_z) * inv))
+        fx = d * dx + np.float32((t[0] - m.origin[0]) * inv)
+        fy = d * dy + np.float32((t[1] - m.origin[1]) * inv)
+        fz = d * dz + np.float32((t[2] - p.floor_z) * inv)
         cls = None
         if segmentation is not None:
             cls = segmentation.class_ids[::stride, ::stride].ravel() if stride > 1 else segmentation.class_ids.ravel()
@@ -203,7 +220,8 @@ class VoxelMapper(StageBase):
                 fx, fy, fz, cls, valid, width, segmentation, p.fill_gaps_m * inv, stride)
         inside = valid & (fx >= 0) & (fx < cols) & (fy >= 0) & (fy < rows)
         keep = np.flatnonzero(inside)
-        flat = fy[keep].astype(np.int64) * cols + fx[keep].astype(np.int64)
+        # truncation is the floor here (0 <= fx < cols); int32 arithmetic, then the index type
+        flat = (fy[keep].astype(np.int32) * np.int32(cols) + fx[keep].astype(np.int32)).astype(np.intp)
         height = fz[keep]  # in cells: point k lies in height bin floor(height[k])
 
         plane = rows * cols
@@ -218,8 +236,8 @@ class VoxelMapper(StageBase):
         if cls is not None:
             lut, solid = self._luts(tuple(segmentation.categories), m.categories)
             cls = cls[keep]
-            if p.segmented_obstacles:
-                band |= solid[cls] & below_top
+            if p.segmented_obstacles:  # take(mode="wrap"): index -1 is the last entry, as with [] but faster
+                band |= np.take(solid, cls, mode="wrap") & below_top
         obstacle_cells = flat[band]
         if p.min_points > 1 and obstacle_cells.size:
             counts = np.bincount(obstacle_cells, minlength=plane)
@@ -227,7 +245,7 @@ class VoxelMapper(StageBase):
         cells[obstacle_cells] = 1  # channel 0 starts at offset 0
 
         if cls is not None and m.categories:
-            channel = lut[cls]
+            channel = np.take(lut, cls, mode="wrap")
             labelled = (channel >= 0) & below_top
             cells[channel[labelled] * plane + flat[labelled]] = 1
 
