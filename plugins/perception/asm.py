@@ -51,6 +51,15 @@ def world_to_pixel_affine(
     return a
 
 
+def _nonzero(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``np.nonzero`` of a 2-D mask (rows, then columns, in row-major order), through OpenCV."""
+    points = cv2.findNonZero(mask.view(np.uint8) if mask.dtype == bool else mask)
+    if points is None:
+        return np.zeros(0, np.intp), np.zeros(0, np.intp)
+    points = points.reshape(-1, 2).astype(np.intp)
+    return points[:, 1], points[:, 0]
+
+
 class AsmRenderer(StageBase):
     """Renders a :class:`SemanticMap` into the image the planner sees."""
 
@@ -63,6 +72,7 @@ class AsmRenderer(StageBase):
         self._lut = np.zeros((CATEGORY, 3), dtype=np.uint8)
         self._font_scale = 0.36 * params.image_px / 480.0
         self._thickness = 1
+        self._text_sizes: dict[str, tuple[tuple[int, int], int]] = {}
 
     # -- colours -----------------------------------------------------------------------
 
@@ -181,6 +191,13 @@ class AsmRenderer(StageBase):
         cv2.fillConvexPoly(image, np.rint(tri).astype(np.int32), palette.AGENT, cv2.LINE_AA)
         return (centre[0] - r - 1, centre[1] - r - 1, centre[0] + r + 1, centre[1] + r + 1)
 
+    def _text_size(self, name: str) -> tuple[tuple[int, int], int]:
+        """``cv2.getTextSize`` of a label, kept per name (a run draws the same few names)."""
+        size = self._text_sizes.get(name)
+        if size is None:
+            size = self._text_sizes[name] = cv2.getTextSize(name, _FONT, self._font_scale, self._thickness)
+        return size
+
     def _regions(self, codes: np.ndarray, m: SemanticMap, a: np.ndarray, focus: Sequence[str]):
         """(priority key, category, anchor pixel, world point or None) per label, best first.
 
@@ -211,11 +228,11 @@ class AsmRenderer(StageBase):
     def _focus_anchor(self, codes: np.ndarray, m: SemanticMap, a: np.ndarray, name: str):
         """Anchor pixel (and world point) of a focus category the sampled pass missed."""
         code = CATEGORY + m.categories.index(name)
-        vs, us = np.nonzero(codes == code)
+        vs, us = _nonzero(codes == code)
         if vs.size:
             k = int(np.argmin((us - us.mean()) ** 2 + (vs - vs.mean()) ** 2))
             return (float(us[k]), float(vs[k])), None
-        rows, cols = np.nonzero(m.grid[2 + m.categories.index(name)])
+        rows, cols = _nonzero(m.grid[2 + m.categories.index(name)])
         if not rows.size:
             return None
         pose = m.agent_pose
@@ -279,7 +296,7 @@ class AsmRenderer(StageBase):
             return []
         sizes = []
         for _, name, _, _ in regions:
-            (w, h), base = cv2.getTextSize(name, _FONT, self._font_scale, self._thickness)
+            (w, h), base = self._text_size(name)
             sizes.append((w + 6, h + base + 4))
         anchors = np.array([r[2] for r in regions], dtype=np.float64)
         boxes = place_labels(anchors, np.array(sizes, dtype=np.float64), (image.shape[1], image.shape[0]),
@@ -300,7 +317,7 @@ class AsmRenderer(StageBase):
             cv2.circle(image, (au, av), 2, (30, 30, 30), -1)
             cv2.rectangle(image, (u0, v0), (u1 - 1, v1 - 1), (255, 255, 255), -1)
             cv2.rectangle(image, (u0, v0), (u1 - 1, v1 - 1), colour, 1)
-            (_, h), base = cv2.getTextSize(name, _FONT, self._font_scale, self._thickness)
+            (_, h), base = self._text_size(name)
             cv2.putText(image, name, (u0 + 3, v0 + 2 + h), _FONT, self._font_scale, palette.TEXT,
                         self._thickness, cv2.LINE_AA)
             if world_point is None:

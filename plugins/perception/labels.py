@@ -12,6 +12,7 @@ for a lower-priority one).
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Iterator, Sequence
 
@@ -140,14 +141,27 @@ def _final_pass(
 
 def _rings(anchor: np.ndarray, r_from: float, r_to: float) -> np.ndarray:
     """Points on rings around ``anchor`` with radii r_from, …, < r_to, about 6 px apart."""
-    points = []
+    dx, dy = _ring_offsets(r_from, r_to)
+    if not dx.size:
+        return np.zeros((0, 2))
+    return np.stack([anchor[0] + dx, anchor[1] + dy], axis=1)
+
+
+@functools.lru_cache(maxsize=64)
+def _ring_offsets(r_from: float, r_to: float) -> tuple[np.ndarray, np.ndarray]:
+    """The offsets of :func:`_rings`' points from the anchor (the same for every anchor)."""
+    dx, dy = [], []
     radius = r_from
     while radius < r_to:
         steps = max(8, int(2 * math.pi * radius / 6.0))
         a = 2 * math.pi * np.arange(steps) / steps - math.pi / 2
-        points.append(np.stack([anchor[0] + radius * np.cos(a), anchor[1] + radius * np.sin(a)], axis=1))
+        dx.append(radius * np.cos(a))
+        dy.append(radius * np.sin(a))
         radius = radius * 1.25 + 6.0
-    return np.vstack(points) if points else np.zeros((0, 2))
+    out = (np.concatenate(dx), np.concatenate(dy)) if dx else (np.zeros(0), np.zeros(0))
+    for offsets in out:
+        offsets.setflags(write=False)  # shared by every call
+    return out
 
 
 def _rings_by_batch(anchor: np.ndarray, reach: float) -> Iterator[np.ndarray]:
