@@ -214,10 +214,12 @@ def instances_on_map(semantic_map: SemanticMap, category: str, x: float, y: floa
     channel = semantic_map.category_channel(category)
     if channel is None or not channel.any():
         return []
-    count, labels = cv2.connectedComponents(np.asarray(channel).astype(np.uint8), connectivity=8)
+    count, labels, boxes, _ = cv2.connectedComponentsWithStats(np.asarray(channel).astype(np.uint8), connectivity=8)
     out = []
     for label in range(1, count):
-        rows, cols = np.nonzero(labels == label)
+        c0, r0, w, h = (int(v) for v in boxes[label, :4])  # a region lies inside its bounding box
+        rows, cols = np.nonzero(labels[r0:r0 + h, c0:c0 + w] == label)
+        rows, cols = rows + r0, cols + c0
         xs = semantic_map.origin[0] + (cols + 0.5) * semantic_map.resolution
         ys = semantic_map.origin[1] + (rows + 0.5) * semantic_map.resolution
         d = np.hypot(xs - x, ys - y)
