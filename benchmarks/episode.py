@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from timing import CLOCKS
 
 from step_framework.loop import EpisodeRunner, Limits, Stages
 from step_framework.run_info import RunInfo
@@ -43,10 +44,6 @@ PARTS: dict[str, tuple[str, tuple[str, ...]]] = {
     "planner": ("planner", ("decide",)),
     "local_planner": ("local_planner", ("plan",)),
 }
-
-
-#: The clocks ``--clock`` chooses from.
-CLOCKS = {"wall": time.perf_counter, "cpu": time.process_time}
 
 
 class Clock:
