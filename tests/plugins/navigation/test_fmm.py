@@ -245,3 +245,23 @@ def test_the_rotation_step_comes_from_the_environments_public_settings_unless_se
     assert build(FmmParams(), BuildContext(seed=0)).rotation_step_deg == 90.0
     assert build(FmmParams(rotation_step_deg=45.0),
                  BuildContext(seed=0, environment_settings={"rotate_step_deg": 30.0})).rotation_step_deg == 45.0
+
+
+def test_a_reused_distance_field_gives_the_same_moves_and_skips_the_fmm(monkeypatch):
+    from step_plugins.navigation import fmm
+
+    calls = []
+    travel_time = fmm.skfmm.travel_time
+    monkeypatch.setattr(fmm.skfmm, "travel_time", lambda *a, **k: calls.append(1) or travel_time(*a, **k))
+    obstacle = wall_map()
+    goal = NavigationGoal(point=(6.0, 2.0))
+    runs = {}
+    for reuse in (True, False):
+        calls.clear()
+        world = GridWorld(obstacle, Pose2D(2.0, 2.0, 0.0))
+        plan, actions = drive(fresh(reuse_field=reuse), world, obstacle, goal)
+        runs[reuse] = (plan.status, actions, len(calls))
+    (status, actions, reused_calls), (plain_status, plain_actions, plain_calls) = runs[True], runs[False]
+    assert (status, actions) == (plain_status, plain_actions) and status == "reached"
+    # the map never changes here: a turn on the spot repeats the field of the call before
+    assert 0 < reused_calls <= plain_calls - (len(actions) - actions.count("MoveAhead"))
