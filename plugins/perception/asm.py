@@ -51,6 +51,15 @@ def world_to_pixel_affine(
     return a
 
 
+def _nonzero(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``np.nonzero`` of a 2-D mask (rows, then columns, in row-major order), through OpenCV."""
+    points = cv2.findNonZero(mask.view(np.uint8) if mask.dtype == bool else mask)
+    if points is None:
+        return np.zeros(0, np.intp), np.zeros(0, np.intp)
+    points = points.reshape(-1, 2).astype(np.intp)
+    return points[:, 1], points[:, 0]
+
+
 class AsmRenderer(StageBase):
     """Renders a :class:`SemanticMap` into the image the planner sees."""
 
@@ -63,6 +72,7 @@ class AsmRenderer(StageBase):
         self._lut = np.zeros((CATEGORY, 3), dtype=np.uint8)
         self._font_scale = 0.36 * params.image_px / 480.0
         self._thickness = 1
+        self._text_sizes: dict[str, tuple[tuple[int, int], int]] = {}
 
     # -- colours -----------------------------------------------------------------------
 
@@ -105,22 +115,16 @@ class AsmRenderer(StageBase):
             obstacle = cv2.dilate(np.ascontiguousarray(obstacle), kernel)
         code[obstacle > 0] = OBSTACLE
         ranks = self._ranks(m.categories, focus)
-        if ranks.any():
-            best = np.zeros(code.shape, dtype=np.int64 if ranks.max() > 65535 else np.uint16)
-            scratch = np.empty_like(best)
-            for channel in np.argsort(ranks):
-                if ranks[channel] == 0:
-                    continue
-                layer = m.grid[2 + channel, rows, cols]
-                if not layer.any():
-                    continue
-                np.multiply(layer, ranks[channel], out=scratch, casting="unsafe")
-                np.maximum(best, scratch, out=best)
-            winner = best > 0
-            if winner.any():
-                n = len(m.categories)
-                channel_of = (best[winner].astype(np.int64) - 1) % n
-                code[winner] = CATEGORY + channel_of
+        # the highest rank among a cell's categories wins it: paint the channels in rising rank
+        # order, each over the ones before (ranks are unique); empty channels are skipped
+        for channel in np.argsort(ranks, kind="stable"):
+            if ranks[channel] == 0:
+                continue
+            layer = m.grid[2 + channel, rows, cols]
+            if not cv2.hasNonZero(layer):
+                continue
+            points = cv2.findNonZero(layer).reshape(-1, 2)  # (x, y) of the channel's cells
+            code[points[:, 1], points[:, 0]] = CATEGORY + channel
         return code
 
     def render(self, semantic_map: SemanticMap, focus: Sequence[str] = ()) -> RenderedMap:
@@ -187,6 +191,13 @@ class AsmRenderer(StageBase):
         cv2.fillConvexPoly(image, np.rint(tri).astype(np.int32), palette.AGENT, cv2.LINE_AA)
         return (centre[0] - r - 1, centre[1] - r - 1, centre[0] + r + 1, centre[1] + r + 1)
 
+    def _text_size(self, name: str) -> tuple[tuple[int, int], int]:
+        """``cv2.getTextSize`` of a label, kept per name (a run draws the same few names)."""
+        size = self._text_sizes.get(name)
+        if size is None:
+            size = self._text_sizes[name] = cv2.getTextSize(name, _FONT, self._font_scale, self._thickness)
+        return size
+
     def _regions(self, codes: np.ndarray, m: SemanticMap, a: np.ndarray, focus: Sequence[str]):
         """(priority key, category, anchor pixel, world point or None) per label, best first.
 
@@ -217,11 +228,11 @@ class AsmRenderer(StageBase):
     def _focus_anchor(self, codes: np.ndarray, m: SemanticMap, a: np.ndarray, name: str):
         """Anchor pixel (and world point) of a focus category the sampled pass missed."""
         code = CATEGORY + m.categories.index(name)
-        vs, us = np.nonzero(codes == code)
+        vs, us = _nonzero(codes == code)
         if vs.size:
             k = int(np.argmin((us - us.mean()) ** 2 + (vs - vs.mean()) ** 2))
             return (float(us[k]), float(vs[k])), None
-        rows, cols = np.nonzero(m.grid[2 + m.categories.index(name)])
+        rows, cols = _nonzero(m.grid[2 + m.categories.index(name)])
         if not rows.size:
             return None
         pose = m.agent_pose
@@ -285,7 +296,7 @@ class AsmRenderer(StageBase):
             return []
         sizes = []
         for _, name, _, _ in regions:
-            (w, h), base = cv2.getTextSize(name, _FONT, self._font_scale, self._thickness)
+            (w, h), base = self._text_size(name)
             sizes.append((w + 6, h + base + 4))
         anchors = np.array([r[2] for r in regions], dtype=np.float64)
         boxes = place_labels(anchors, np.array(sizes, dtype=np.float64), (image.shape[1], image.shape[0]),
@@ -306,7 +317,7 @@ class AsmRenderer(StageBase):
             cv2.circle(image, (au, av), 2, (30, 30, 30), -1)
             cv2.rectangle(image, (u0, v0), (u1 - 1, v1 - 1), (255, 255, 255), -1)
             cv2.rectangle(image, (u0, v0), (u1 - 1, v1 - 1), colour, 1)
-            (_, h), base = cv2.getTextSize(name, _FONT, self._font_scale, self._thickness)
+            (_, h), base = self._text_size(name)
             cv2.putText(image, name, (u0 + 3, v0 + 2 + h), _FONT, self._font_scale, palette.TEXT,
                         self._thickness, cv2.LINE_AA)
             if world_point is None:
