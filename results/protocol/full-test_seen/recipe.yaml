@@ -137,6 +137,7 @@ planner:
     max_inside_looks: 3
     near_margin_m: 0.3
     max_navigate_failures: 2
+    navigate: true
     max_near_tries: 8
     unreachable_retry_after: 6
     near_marker_slack_m: 0.6
@@ -169,6 +170,9 @@ run:
   max_local_steps: 40
   out_dir: results/protocol/full-test_seen
   workers: 2
+  backend: local
+  address: null
   record: false
+  threads: null
 oracle:
 - segmentation
