@@ -214,12 +214,16 @@ def instances_on_map(semantic_map: SemanticMap, category: str, x: float, y: floa
     channel = semantic_map.category_channel(category)
     if channel is None or not channel.any():
         return []
-    count, labels, boxes, _ = cv2.connectedComponentsWithStats(np.asarray(channel).astype(np.uint8), connectivity=8)
+    mask = np.asarray(channel).astype(np.uint8)
+    count, labels = cv2.connectedComponents(mask, connectivity=8)
+    # the category's cells once, row by row (as np.nonzero orders them), and the region of each
+    points = cv2.findNonZero(mask).reshape(-1, 2).astype(np.intp)
+    all_rows, all_cols = points[:, 1], points[:, 0]
+    region = labels[all_rows, all_cols]
     out = []
     for label in range(1, count):
-        c0, r0, w, h = (int(v) for v in boxes[label, :4])  # a region lies inside its bounding box
-        rows, cols = np.nonzero(labels[r0:r0 + h, c0:c0 + w] == label)
-        rows, cols = rows + r0, cols + c0
+        mine = region == label
+        rows, cols = all_rows[mine], all_cols[mine]
         xs = semantic_map.origin[0] + (cols + 0.5) * semantic_map.resolution
         ys = semantic_map.origin[1] + (rows + 0.5) * semantic_map.resolution
         d = np.hypot(xs - x, ys - y)
