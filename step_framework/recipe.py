@@ -358,6 +358,13 @@ def validation_error(
     return UserError("invalid recipe:\n  " + "\n  ".join(lines), hint=hint)
 
 
+def merged_data(path: str | Path, overrides: Sequence[str] = ()) -> dict[str, Any]:
+    """A recipe's data as :func:`load_recipe` validates it: its ``extends:`` parents merged and
+    ``overrides`` applied, not yet validated (for a command that picks the schema from a field)."""
+    data, origins = _resolve_extends(Path(path))
+    return apply_overrides(data, overrides, origins)
+
+
 def load_recipe(path: str | Path, overrides: Sequence[str] = (), model: type[Recipe] = Recipe) -> LoadedRecipe:
     """Read, merge and validate a recipe's own fields (stage params are checked by
     :func:`validate_stages` once plugins are loaded). ``model`` is the recipe's schema: a

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 from step_framework.observer import EpisodeObserver
+from step_framework.outcomes import DecisionOutcomes
 from step_framework.stages import StageBase
 from step_framework.types import Action, Episode, EpisodeSpec, Observation, PlannerInput, PlannerReply, record_to_dict
 
@@ -82,6 +83,7 @@ class OnPolicyDriver(StageBase):
         self.mixing = mixing
         self.make_keyframe = make_keyframe
         self.observer = VisitObserver()
+        self.outcomes = DecisionOutcomes()
         self.visits: list[Visit] = []
 
     def reset(self, episode: Episode) -> None:
@@ -90,12 +92,15 @@ class OnPolicyDriver(StageBase):
             self.learner.reset(episode)
         self.labeller.reset(episode)
         self.mixing.start(episode.episode_id)
+        self.outcomes.clear()
         self.visits = []
 
     def decide(self, planner_input: PlannerInput) -> PlannerReply:
         episode, observation = self.observer.episode, self.observer.observation
         assert episode is not None and observation is not None, "the loop tells its observer first"
         keyframe = self.make_keyframe(planner_input, episode, observation)
+        keyframe.history_outcomes = tuple(None if code is None else code.value
+                                          for code in self.outcomes.update(planner_input))
         label = self.labeller.label(keyframe, planner_input)
         teacher = self.mixing.teacher_acts()  # drawn at every decision, label or not: the draws stay in step
         if teacher and label.act is not None:

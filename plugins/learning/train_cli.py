@@ -42,14 +42,13 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def trainer_of(recipe: str) -> str:
-    """The recipe's ``trainer`` (``vlm`` when it names none); an unreadable file is left to the loader."""
-    from pathlib import Path
-
-    from step_framework.recipe import read_yaml
+def trainer_of(recipe: str, overrides: Sequence[str] = ()) -> str:
+    """The recipe's ``trainer`` after its ``extends:`` parents and ``overrides`` (``vlm`` when it
+    names none); an unreadable file is left to the loader."""
+    from step_framework.recipe import merged_data
 
     try:
-        return str(read_yaml(Path(recipe), "").get("trainer", "vlm"))
+        return str(merged_data(recipe, overrides).get("trainer", "vlm"))
     except UserError:
         return "vlm"
 
@@ -61,7 +60,7 @@ def load(recipe: str, overrides: Sequence[str]) -> tuple[StageSpec, LoadedRecipe
     from step_framework.recipe import load_recipe
 
     plugins = load_plugins()
-    spec = plugins.stages.get("trainer", trainer_of(recipe), where=f"{recipe}: trainer: ")
+    spec = plugins.stages.get("trainer", trainer_of(recipe, overrides), where=f"{recipe}: trainer: ")
     loaded = load_recipe(recipe, overrides, model=spec.params)  # type: ignore[arg-type]
     if loaded.plugin_modules:
         load_plugins(loaded.plugin_modules)

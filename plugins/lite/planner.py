@@ -9,6 +9,7 @@ from collections.abc import Sequence
 import numpy as np
 import torch
 
+from step_framework.outcomes import DecisionOutcomes
 from step_framework.stages import BuildContext, StageBase
 from step_framework.types import (
     SUBGOAL_INTERACTIONS,
@@ -35,30 +36,12 @@ def encode_input(planner_input: PlannerInput, categories: Categories, prompt_par
                  outcomes: Sequence[FailureCode | None] | None = None) -> LiteInput:
     """The network's input for one decision, computed live from the prompt a VLM planner would
     get: exactly what the data engine's sample of the same moment encodes to. ``outcomes``: how
-    each decision of ``planner_input.history`` went (:class:`DecisionOutcomes`)."""
+    each decision of ``planner_input.history`` went
+    (:class:`~step_framework.outcomes.DecisionOutcomes`)."""
     prompt = build_prompt(planner_input, prompt_params)
     points = prompt_points(planner_input, prompt.view_image, prompt.map_image)
     return encode(prompt.view_image, prompt.map_image, points, categories, planner_input.subgoal,
                   planner_input.observation.held_object, planner_input.history, planner_input.failure, outcomes)
-
-
-class DecisionOutcomes:
-    """How each decision of an episode went, as the planner learns it: a call's
-    ``PlannerInput.failure`` is the outcome of the history's last decision (None: it worked)."""
-
-    def __init__(self) -> None:
-        self._codes: dict[int, FailureCode | None] = {}
-
-    def clear(self) -> None:
-        self._codes.clear()
-
-    def update(self, planner_input: PlannerInput) -> list[FailureCode | None]:
-        """Record this call's news; the outcomes aligned with ``planner_input.history``
-        (a decision whose outcome never came counts as one that worked)."""
-        n = len(planner_input.history)
-        if n:
-            self._codes[n - 1] = planner_input.failure
-        return [self._codes.get(i) for i in range(n)]
 
 
 def where_sector(logits: torch.Tensor) -> str:

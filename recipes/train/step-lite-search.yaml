@@ -9,7 +9,6 @@
 # The data needs meta.where: a dataset made by step-data before it trains everything but the
 # where-to-look head (its loss is then 0).
 extends: step-lite.yaml
-trainer: step_lite  # step-train reads the trainer from this file itself, not from its parent
 name: step-lite-search
 model: {where: true, failure_inputs: true, cot_condition: true}
 loss: {where: 0.5}

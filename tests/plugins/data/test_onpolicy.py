@@ -105,6 +105,20 @@ def test_a_failed_decision_is_a_keyframe_with_its_code_labelled_by_the_teacher(m
     assert any(s.history()[-1].kind == "interaction" and s.label["kind"] in ("marker", "base_action") for s in failed)
 
 
+def test_each_sample_records_how_every_decision_of_its_history_went(made):
+    """The outcomes a planner learns call by call (``DecisionOutcomes``), stored with the sample:
+    the last one is the sample's own failure, and a failure stays in the record while its
+    decision is in the history, as the learner saw it at inference."""
+    rounds, _, _ = made
+    samples = _stream_a(rounds / "round-01")
+    for sample in samples:
+        outcomes = sample.meta["history_outcomes"]
+        assert len(outcomes) == len(sample.history())
+        if outcomes:
+            assert outcomes[-1] == sample.meta["failure"]
+    assert any(code is not None for s in samples for code in s.meta["history_outcomes"][:-1])
+
+
 def test_a_sample_is_exactly_the_prompt_the_learner_was_given(made):
     """A visited state's user turn and images are those of the planner input the loop gave the
     learner there: the same Stream A sample as an expert round's, at the learner's states."""

@@ -82,3 +82,12 @@ def test_an_unknown_trainer_exits_2_naming_the_installed_ones(tmp_path):
     code, _, err = _step_train(str(recipe))
     assert code == 2 and "Traceback" not in err
     assert "unknown trainer 'step_lyte'" in err and "step_lite" in err and "vlm" in err
+
+
+def test_the_trainer_may_come_from_a_parent_recipe_or_an_override(monkeypatch, tmp_path):
+    _with_echo(monkeypatch)
+    (tmp_path / "parent.yaml").write_text("trainer: echo\nname: parent\n")
+    (tmp_path / "child.yaml").write_text("extends: parent.yaml\nname: child\n")
+    (tmp_path / "plain.yaml").write_text("name: plain\n")
+    assert _step_train(str(tmp_path / "child.yaml"), "--overwrite", "-q")[:2] == (0, "echo child\n")
+    assert _step_train(str(tmp_path / "plain.yaml"), "trainer=echo", "--overwrite", "-q")[:2] == (0, "echo plain\n")

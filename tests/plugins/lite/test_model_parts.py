@@ -14,7 +14,7 @@ import torch
 from step_framework.types import Decision, EpisodeSpec, FailureCode, Observation, PlannerInput, Pose2D, Subgoal
 from step_plugins.lite.features import FAILURES, HISTORY, OUTCOMES, Categories, encode, outcome_tokens
 from step_plugins.lite.model import LiteConfig, StepLite
-from step_plugins.lite.planner import DecisionOutcomes, batch_of
+from step_plugins.lite.planner import batch_of
 from step_plugins.lite.weights import FORMAT, FORMAT_EXTENDED, header, load, save
 from step_plugins.lite.where import GRID
 from step_plugins.vlm.pointing import PromptPoints
@@ -109,21 +109,6 @@ def test_outcome_tokens_align_with_the_history_and_an_unknown_code_is_other():
     tokens = outcome_tokens(HISTORY + 2, [None] * (HISTORY + 1) + ["no_room"])
     assert tokens[-1] == OUTCOMES.index("no_room") and (tokens[:-1] == OUTCOMES.index("ok")).all()
     assert outcome_tokens(1, ["melted"])[-1] == OUTCOMES.index("other")
-
-
-def test_the_planner_learns_each_outcome_from_the_next_call():
-    episode = EpisodeSpec("e", "objectnav", "Find a bowl.", (Subgoal("navigate", "Bowl"),))
-    observation = Observation(np.zeros((4, 4, 3), np.uint8), np.zeros((4, 4), np.float32), np.eye(3), np.eye(4),
-                              Pose2D(0, 0, 0))
-    first = PlannerInput("Find a bowl.", observation, episode.public())
-    walk, stop = Decision(kind="marker", marker_id=1), Decision(kind="stop")
-    outcomes = DecisionOutcomes()
-    seen = [outcomes.update(first),
-            outcomes.update(dataclasses.replace(first, history=[walk], failure=FailureCode.UNREACHABLE)),
-            outcomes.update(dataclasses.replace(first, history=[walk, stop]))]
-    assert seen == [[], [FailureCode.UNREACHABLE], [FailureCode.UNREACHABLE, None]]
-    outcomes.clear()
-    assert outcomes.update(dataclasses.replace(first, history=[walk])) == [None]
 
 
 def test_weights_without_the_parts_are_written_as_before_and_with_them_load_back(tmp_path):
