@@ -11,7 +11,8 @@ stores; :mod:`.where`), the failure inputs from ``meta.failure`` and ``meta.hist
 (absent: nothing failed). A dataset made before those fields trains everything else.
 
 With ``labels="base"`` (the no-marker ablation) a marker label is replaced by the base action
-the expert took at that step, read from the pose of the keyframe that follows.
+the expert takes at that step: ``meta.expert_action`` in an on-policy round's samples, else
+read from the pose of the keyframe that follows.
 """
 
 from __future__ import annotations
@@ -148,7 +149,13 @@ def _label_choice(sample: Sample, ids: list[int]) -> tuple[int, int] | str:
 
 
 def _expert_base_action(sample: Sample, following: Sample | None) -> int | None:
-    """The base action the expert took from ``sample``'s keyframe, from the next keyframe's pose."""
+    """The base action the expert takes from ``sample``'s keyframe. An on-policy sample names it
+    (``meta.expert_action``; None where the explorer gave the label): whoever acted there, the
+    next keyframe's pose need not be the expert's move. An expert dataset's is read from the next
+    keyframe's pose."""
+    if "expert_action" in sample.meta:
+        action = sample.meta["expert_action"]
+        return CHOICES.index(action) if action in CHOICES[1:6] else None
     if following is None or following.step != sample.step + 1:
         return None
     (x0, y0, h0), (x1, y1, h1) = sample.meta["pose"], following.meta["pose"]

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from step_plugins.lite.dataset import LiteArrays, build
+from step_plugins.lite.features import CHOICES
 
 from .conftest import as_step_cot_1
 
@@ -55,3 +56,34 @@ def _opaque_and_map_first(sample: dict) -> dict:
 def test_ids_are_never_parsed_and_images_are_found_by_their_role(lite_dataset, tmp_path):
     moved = _rewritten(lite_dataset, tmp_path / "opaque", _opaque_and_map_first)
     _assert_same(build(moved, "train", CATEGORIES), build(lite_dataset, "train", CATEGORIES))
+
+
+def test_base_labels_of_on_policy_samples_are_the_experts_named_action_not_the_next_pose(lite_dataset, tmp_path):
+    """Where the learner acted, the next keyframe's pose is its move: an on-policy sample's
+    ``meta.expert_action`` is the base label instead, and an explorer's marker (no expert action)
+    is dropped."""
+    def named(action):
+        def change(sample: dict) -> dict:
+            if sample["stream"] == "A" and (sample.get("label") or {}).get("kind") == "marker":
+                sample["meta"]["expert_action"] = action
+            return sample
+        return change
+
+    everything = build(lite_dataset, "train", CATEGORIES, "all")
+    was_marker = everything.kind == CHOICES.index("marker")
+    markers = int(was_marker.sum())
+    left = build(_rewritten(lite_dataset, tmp_path / "left", named("RotateLeft")), "train", CATEGORIES, "base")
+    assert markers > 0 and len(left) == len(everything)
+    assert (left.kind[was_marker] == CHOICES.index("RotateLeft")).all()
+    assert np.array_equal(left.kind[~was_marker], everything.kind[~was_marker])
+
+    def explorer_at_even_steps(sample: dict) -> dict:
+        if sample["stream"] == "A" and (sample.get("label") or {}).get("kind") == "marker":
+            even = sample["step"] % 2 == 0
+            sample["meta"]["expert_action"] = None if even else "MoveAhead"
+        return sample
+
+    mixed = build(_rewritten(lite_dataset, tmp_path / "mixed", explorer_at_even_steps), "train", CATEGORIES, "base")
+    dropped = mixed.dropped.get("no_expert_base_action", 0)
+    assert 0 < dropped < markers and len(mixed) == len(everything) - dropped
+    assert (mixed.kind == CHOICES.index("MoveAhead")).sum() >= markers - dropped
