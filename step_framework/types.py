@@ -581,6 +581,13 @@ class PlannerInput:
     feedback: str = ""
     step: int = 0
 
+    @property
+    def subgoals_left(self) -> int | None:
+        """How many subgoals of ``subgoals`` follow the current one (None without a subgoal)."""
+        if self.subgoal is None or not self.subgoals:
+            return None
+        return max(len(self.subgoals) - 1 - self.subgoal_index, 0)
+
 
 @dataclass(frozen=True)
 class Decision(Record):

@@ -14,6 +14,8 @@ from step_framework.types import (
     EpisodeResult,
     EpisodeSpec,
     FailureCode,
+    Observation,
+    PlannerInput,
     PlannerReply,
     Pose2D,
     Subgoal,
@@ -73,3 +75,14 @@ def test_a_put_aims_at_its_receptacle_and_every_other_subgoal_at_its_target():
     assert Subgoal("open", "Fridge", "Apple").aimed_at == "Fridge"
     assert Subgoal("follow_instruction").aimed_at is None
     assert "aimed_at" not in Subgoal("put", "Apple", "Fridge").to_dict()
+
+
+def test_the_planner_input_counts_the_subgoals_after_the_current_one():
+    plan = (Subgoal("navigate", "Bowl"), Subgoal("pickup", "Bowl"))
+    episode = EpisodeSpec("e", "pick_and_place_simple", "Take a bowl.", plan)
+    observation = Observation(np.zeros((4, 4, 3), np.uint8), np.zeros((4, 4), np.float32), np.eye(3), np.eye(4),
+                              Pose2D(0, 0, 0))
+    first = PlannerInput("Take a bowl.", observation, episode.public(), subgoal=plan[0], subgoals=plan)
+    assert first.subgoals_left == 1
+    assert dataclasses.replace(first, subgoal=plan[1], subgoal_index=1).subgoals_left == 0
+    assert dataclasses.replace(first, subgoal=None).subgoals_left is None

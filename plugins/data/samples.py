@@ -113,6 +113,7 @@ class SampleMaker:
             "points": prompt_points(keyframe.planner_input, prompt.view_image, prompt.map_image).to_dict(),
             "where": where_target(keyframe, image_size(prompt.map_image)),
             "failure": None if keyframe.planner_input.failure is None else keyframe.planner_input.failure.value,
+            "subgoals_left": keyframe.planner_input.subgoals_left,
             **keyframe.meta,
         }
         if keyframe.history_outcomes is not None:

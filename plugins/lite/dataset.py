@@ -8,7 +8,8 @@ version), so ablation runs share the work.
 
 The where-to-look targets come from ``meta.where`` (the true instance positions the data engine
 stores; :mod:`.where`), the failure inputs from ``meta.failure`` and ``meta.history_outcomes``
-(absent: nothing failed). A dataset made before those fields trains everything else.
+(absent: nothing failed), the plan position from ``meta.subgoals_left`` (absent: from the
+episode's breakdown sample). A dataset made before those fields trains everything else.
 
 With ``labels="base"`` (the no-marker ablation) a marker label is replaced by the base action
 the expert takes at that step: ``meta.expert_action`` in an on-policy round's samples, else
@@ -52,9 +53,9 @@ from .where import GRID, target_distribution, true_cells
 
 log = logging.getLogger(__name__)
 
-ENCODING_VERSION = 3
+ENCODING_VERSION = 4
 ARRAY_FIELDS = ("view", "map_rgb", "heat", "markers", "marker_ids", "geometry", "tokens", "history", "label_cats",
-                "label_uv", "failure", "outcomes")
+                "label_uv", "failure", "outcomes", "plan")
 LABEL_FIELDS = ("kind", "marker", "known", "sector", "episode", "where", "where_have", "where_cells", "direction_row",
                 "direction_heat", "direction_sector")
 
@@ -96,8 +97,10 @@ def _rgb(dataset: Path, relative: str) -> np.ndarray:
         return np.asarray(image.convert("RGB"))
 
 
-def encode_sample(dataset: Path, sample: Sample, categories: Categories) -> LiteInput:
-    """A Stream A sample's network input, from its saved images and ``meta`` (see features)."""
+def encode_sample(dataset: Path, sample: Sample, categories: Categories, plan_lengths: dict[str, int] | None = None) -> LiteInput:
+    """A Stream A sample's network input, from its saved images and ``meta`` (see features).
+    ``plan_lengths`` (episode id -> number of subgoals, :func:`plan_lengths`) gives the plan
+    position of a sample made before ``meta.subgoals_left`` was stored."""
     points = PromptPoints.from_dict(sample.meta["points"])
     view_path, map_path = sample.image(VIEW), sample.image(MAP)
     view = None if view_path is None else _rgb(dataset, view_path)
@@ -105,7 +108,22 @@ def encode_sample(dataset: Path, sample: Sample, categories: Categories) -> Lite
     spec = sample.meta.get("subgoal_spec")
     return encode(view, world, points, categories, Subgoal.from_dict(spec) if spec else None,
                   sample.meta.get("holding"), sample.history(), sample.meta.get("failure"),
-                  sample.meta.get("history_outcomes"))
+                  sample.meta.get("history_outcomes"), _subgoals_left(sample, plan_lengths or {}))
+
+
+def plan_lengths(samples: list[Sample]) -> dict[str, int]:
+    """Episode id -> how many subgoals its plan has, from the Stream B breakdown samples (their
+    ``meta.truth.subgoals``: the episode's own decomposition, which its keyframes follow)."""
+    return {s.episode_id: len(s.meta["truth"]["subgoals"]) for s in samples
+            if s.stream == "B" and s.type == "breakdown" and "subgoals" in s.meta.get("truth", {})}
+
+
+def _subgoals_left(sample: Sample, lengths: dict[str, int]) -> int | None:
+    if "subgoals_left" in sample.meta:
+        return sample.meta["subgoals_left"]
+    if not sample.meta.get("subgoal_spec") or sample.episode_id not in lengths:
+        return None
+    return max(lengths[sample.episode_id] - 1 - sample.subgoal_index, 0)
 
 
 def where_of(sample: Sample) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -194,8 +212,9 @@ def build(dataset: str | Path, part: str, categories: list[str], labels: Literal
     kind, marker, known, sector, episode, where, where_have, where_cells = [], [], [], [], [], [], [], []
     dropped: Counter[str] = Counter()
     row_of: dict[tuple[str, int, int], int] = {}
+    lengths = plan_lengths(samples)
     for i, sample in enumerate(stream_a):
-        encoded = encode_sample(dataset, sample, vocabulary)
+        encoded = encode_sample(dataset, sample, vocabulary, lengths)
         ids = [int(m) for m in encoded.marker_ids if m >= 0]
         choice = _label_choice(sample, ids)
         if isinstance(choice, str):

@@ -8,7 +8,7 @@ features at its pixel, the map features where it lies on the map, and its geomet
 auxiliary heads state what a chain of thought states (is the target known, in the view, in
 which sector), and a direction head answers Stream B's direction questions from the map alone.
 
-Three optional parts (off in a config that does not name them, so older weights load and run
+Four optional parts (off in a config that does not name them, so older weights load and run
 exactly as before):
 
 * ``where``: a where-to-look head. It reads the map features and the map's labels (each one's
@@ -20,6 +20,9 @@ exactly as before):
 * ``cot_condition``: the chain-of-thought facts (target known, in view, its sector, where to
   look) are predicted first and fed into the decision heads. Training feeds the true facts
   (teacher forcing, ``facts=`` of :meth:`StepLite.forward`); inference feeds the model's own.
+* ``plan_position``: how many subgoals follow the current one
+  (:data:`~step_plugins.lite.features.PLAN_POSITIONS`). A navigation that ends the episode
+  (ObjectNav) must stop closer to its object than one that an interaction follows.
 """
 
 from __future__ import annotations
@@ -39,6 +42,7 @@ from .features import (
     MARKER,
     MARKER_FEATURES,
     OUTCOMES,
+    PLAN_POSITIONS,
     SUBGOAL_ACTIONS,
 )
 from .where import CELL, GRID
@@ -47,7 +51,7 @@ from .where import CELL, GRID
 #: sector (8), and per where-to-look channel its expected (x, y) and its peak.
 FACTS: int = 2 + 8 + 2 * 3
 #: Config fields added after the first shipped weights, with the values that give the old model.
-OPTIONAL_PARTS: dict[str, bool] = {"where": False, "failure_inputs": False, "cot_condition": False}
+OPTIONAL_PARTS: dict[str, bool] = {"where": False, "failure_inputs": False, "cot_condition": False, "plan_position": False}
 
 
 @dataclass
@@ -65,6 +69,7 @@ class LiteConfig:
     where: bool = False
     failure_inputs: bool = False
     cot_condition: bool = False
+    plan_position: bool = False
 
     def to_dict(self) -> dict:
         """The saved form; the optional parts are left out while off, so a model without them
@@ -197,6 +202,9 @@ class StepLite(nn.Module):
             self.failure = nn.Embedding(len(FAILURES), 16)
             self.outcome = nn.Embedding(len(OUTCOMES), 4)
             tokens += 16 + 4 * HISTORY
+        if config.plan_position:
+            self.plan = nn.Embedding(PLAN_POSITIONS, 8)
+            tokens += 8
         self.trunk = nn.Sequential(nn.Linear(4 * w + tokens + GLOBAL_FEATURES, h), nn.ReLU(inplace=True),
                                    nn.Linear(h, h), nn.ReLU(inplace=True))
         self.kind = nn.Linear(h, len(CHOICES))
@@ -238,6 +246,8 @@ class StepLite(nn.Module):
                  self.history(batch["history"]).flatten(1)]
         if cfg.failure_inputs:
             parts += [self.failure(batch["failure"][:, 0]), self.outcome(batch["outcomes"]).flatten(1)]
+        if cfg.plan_position:
+            parts.append(self.plan(batch["plan"][:, 0]))
         text = torch.cat(parts, dim=1)
         geometry = batch["geometry"].float() * (1.0 if cfg.use_map else 0.0)
         g = self.trunk(torch.cat([pv, pm, text, geometry], dim=1))

@@ -41,7 +41,8 @@ def encode_input(planner_input: PlannerInput, categories: Categories, prompt_par
     prompt = build_prompt(planner_input, prompt_params)
     points = prompt_points(planner_input, prompt.view_image, prompt.map_image)
     return encode(prompt.view_image, prompt.map_image, points, categories, planner_input.subgoal,
-                  planner_input.observation.held_object, planner_input.history, planner_input.failure, outcomes)
+                  planner_input.observation.held_object, planner_input.history, planner_input.failure, outcomes,
+                  planner_input.subgoals_left)
 
 
 def where_sector(logits: torch.Tensor) -> str:

@@ -36,6 +36,8 @@ class LiteModelParams(_Section):
     cot_condition: bool = Field(False, description="feed the chain-of-thought facts (known, in view, sector, where "
                                                    "to look) into the decision: the true ones in training "
                                                    "(teacher forcing), the model's own at inference")
+    plan_position: bool = Field(False, description="read how many subgoals follow the current one (a navigation "
+                                                   "that ends the episode, ObjectNav, stops closer)")
 
 
 class LiteLoss(_Section):

@@ -27,11 +27,15 @@ def _sample(rng: np.random.Generator, root: Path, episode: str, step: int) -> li
     points = {"view_size": list(VIEW), "map_size": list(MAP), "view_markers": view_markers, "map_markers": map_markers,
               "map_labels": [["Bowl", *target], ["Sink", 240.0, 100.0]], "map_agent": [239.5, 239.5]}
     key = f"{episode}/t{step:04d}/g00"
+    plan = [{"action": "navigate", "target": "Bowl", "receptacle": None, "text": "Go to the bowl."}]
+    if int(episode.rsplit("-", 1)[1]) % 2:  # odd episodes go on to pick the bowl up and put it in the sink
+        plan += [{"action": "pickup", "target": "Bowl", "receptacle": None, "text": "Take the bowl."},
+                 {"action": "put", "target": "Bowl", "receptacle": "Sink", "text": "Put it in the sink."}]
     meta = {"pose": [0.0, 0.0, 0.0], "subgoal_spec": {"action": "navigate", "target": "Bowl", "receptacle": None},
             "history": [{"kind": "base_action", "marker_id": None, "action": "RotateRight", "target": None,
                          "target_id": None, "target_pixel": None}] * (step % 3),
             "holding": None, "points": points, "where": {"Bowl": [target]},
-            "failure": None if step % 4 else "blocked",
+            "failure": None if step % 4 else "blocked", "subgoals_left": len(plan) - 1,
             "facts": {"target": "Bowl", "in_view": False, "on_map": True, "known": True, "sector": "front",
                       "distance_m": 1.0, "map_direction": "up"}}
     base = {"episode_id": episode, "scene_id": "layout-0", "task_type": "objectnav", "step": step, "subgoal_index": 0}
@@ -44,7 +48,14 @@ def _sample(rng: np.random.Generator, root: Path, episode: str, step: int) -> li
     b = {"id": f"{key}/direction/0", "stream": "B", "type": "direction", **base, "images": [f"{stem}-map.png"],
          "messages": [{"role": "user", "content": "<image>\nWhere is the Sink?"}, {"role": "assistant", "content": "front"}],
          "label": None, "meta": {"truth": {"category": "Sink", "sector": "front"}}, "image_roles": ["map"]}
-    return [a, b]
+    if step < 7:  # the breakdown sample comes with the episode's last keyframe
+        return [a, b]
+    plan_text = "\n".join(f"{i + 1}. {g['action']} {g['target']}" for i, g in enumerate(plan))
+    breakdown = {"id": f"{key}/breakdown/0", "stream": "B", "type": "breakdown", **base, "images": [],
+                 "messages": [{"role": "user", "content": "Break the task down."},
+                              {"role": "assistant", "content": plan_text}],
+                 "label": None, "meta": {"truth": {"subgoals": plan}}, "image_roles": []}
+    return [a, b, breakdown]
 
 
 def as_step_cot_1(sample: dict) -> dict:

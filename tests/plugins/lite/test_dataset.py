@@ -87,3 +87,25 @@ def test_base_labels_of_on_policy_samples_are_the_experts_named_action_not_the_n
     dropped = mixed.dropped.get("no_expert_base_action", 0)
     assert 0 < dropped < markers and len(mixed) == len(everything) - dropped
     assert (mixed.kind == CHOICES.index("MoveAhead")).sum() >= markers - dropped
+
+
+def test_the_plan_position_of_a_sample_made_before_it_was_stored_comes_from_the_breakdown(lite_dataset, tmp_path):
+    """``meta.subgoals_left`` is what the planner computes live; a dataset made before it gets
+    the same value from each episode's breakdown sample (its own list of subgoals)."""
+    stored = build(lite_dataset, "train", CATEGORIES, "all")
+    assert set(np.unique(stored.inputs["plan"])) > {1}  # last subgoals and earlier ones
+
+    def forget(sample: dict) -> dict:
+        sample.get("meta", {}).pop("subgoals_left", None)
+        return sample
+
+    def no_breakdown(sample: dict) -> dict:
+        forget(sample)
+        if sample["type"] == "breakdown":
+            sample["type"], sample["meta"] = "breakdown_gone", {}
+        return sample
+
+    assert np.array_equal(build(_rewritten(lite_dataset, tmp_path / "old", forget), "train", CATEGORIES).inputs["plan"],
+                          stored.inputs["plan"])
+    unknown = build(_rewritten(lite_dataset, tmp_path / "bare", no_breakdown), "train", CATEGORIES).inputs["plan"]
+    assert (unknown == 0).all()

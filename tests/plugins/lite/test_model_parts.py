@@ -22,7 +22,7 @@ from step_plugins.vlm.pointing import PromptPoints
 CATEGORIES = ["Bowl", "Fridge", "Sink"]
 
 
-def _batch(b: int = 4, failure: FailureCode | None = None, outcomes=None) -> dict[str, torch.Tensor]:
+def _batch(b: int = 4, failure: FailureCode | None = None, outcomes=None, left: int | None = None) -> dict[str, torch.Tensor]:
     rng = np.random.default_rng(1)
     rows = []
     for i in range(b):
@@ -34,7 +34,7 @@ def _batch(b: int = 4, failure: FailureCode | None = None, outcomes=None) -> dic
         world = rng.integers(0, 256, (480, 480, 3), dtype=np.uint8)
         history = [Decision(kind="marker", marker_id=2), Decision(kind="base_action", action="MoveAhead")]
         rows.append(encode(view, world, points, Categories(CATEGORIES), Subgoal("pickup", "Bowl"), None, history,
-                           failure, outcomes))
+                           failure, outcomes, left))
     batches = [batch_of(r) for r in rows]
     return {k: torch.cat([x[k] for x in batches]) for k in batches[0]}
 
@@ -98,6 +98,16 @@ def test_failure_inputs_are_encoded_and_reach_the_model():
         assert torch.equal(blind(plain)["kind"], blind(failed)["kind"])
 
 
+def test_the_plan_position_is_encoded_and_reaches_only_a_model_that_reads_it():
+    assert [_batch(1, left=n)["plan"].item() for n in (None, 0, 1, 2, 7)] == [0, 1, 2, 3, 3]
+    last, more = _batch(left=0), _batch(left=3)
+    with torch.no_grad():
+        aware = _model(plan_position=True)
+        assert not torch.allclose(aware(last)["kind"], aware(more)["kind"])
+        blind = _model(where=True, failure_inputs=True)
+        assert torch.equal(blind(last)["kind"], blind(more)["kind"])
+
+
 def test_without_recorded_outcomes_the_last_decision_failed_with_the_failure_code():
     """An on-policy sample that stores meta.failure but no meta.history_outcomes encodes as the
     planner, which learns each outcome from the next call's failure, sees the same moment."""
@@ -126,7 +136,7 @@ def test_weights_without_the_parts_are_written_as_before_and_with_them_load_back
         assert torch.equal(load(tmp_path / "old.safetensors")(batch)["kind"], old(batch)["kind"])
 
 
-@pytest.mark.parametrize("parts", [{}, {"where": True, "failure_inputs": True, "cot_condition": True}])
+@pytest.mark.parametrize("parts", [{}, {"where": True, "failure_inputs": True, "cot_condition": True, "plan_position": True}])
 def test_the_shipped_size_stays_within_the_weights_budget(parts):
     from step_plugins.lite.weights import SHIPPED_SHA256  # noqa: F401  (the budget is the model card's)
 
