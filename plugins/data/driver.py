@@ -85,6 +85,7 @@ class OnPolicyDriver(StageBase):
         self.observer = VisitObserver()
         self.outcomes = DecisionOutcomes()
         self.visits: list[Visit] = []
+        self.positions: list[tuple[float, float]] = []  # where each earlier decision was taken
 
     def reset(self, episode: Episode) -> None:
         """``episode`` is the planner's (public) view: the learner and the search teacher get it."""
@@ -94,6 +95,7 @@ class OnPolicyDriver(StageBase):
         self.mixing.start(episode.episode_id)
         self.outcomes.clear()
         self.visits = []
+        self.positions = []
 
     def decide(self, planner_input: PlannerInput) -> PlannerReply:
         episode, observation = self.observer.episode, self.observer.observation
@@ -101,6 +103,8 @@ class OnPolicyDriver(StageBase):
         keyframe = self.make_keyframe(planner_input, episode, observation)
         keyframe.history_outcomes = tuple(None if code is None else code.value
                                           for code in self.outcomes.update(planner_input))
+        keyframe.visited = tuple(self.positions)
+        self.positions.append((planner_input.observation.pose.x, planner_input.observation.pose.y))
         label = self.labeller.label(keyframe, planner_input)
         teacher = self.mixing.teacher_acts()  # drawn at every decision, label or not: the draws stay in step
         if teacher and label.act is not None:

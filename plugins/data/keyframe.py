@@ -100,6 +100,8 @@ class Keyframe:
         history_outcomes: one entry per ``planner_input.history`` decision, how it went: None
             (it worked) or a :class:`~step_framework.types.FailureCode` value; None when not
             recorded (the expert's own trajectories). Stored as ``meta.history_outcomes``.
+        visited: the floor positions (x, y) of the trajectory's earlier decisions, oldest first
+            (None when not known). Stored as ``meta.visits`` (:mod:`.visits`).
     """
 
     episode: EpisodeSpec
@@ -120,6 +122,7 @@ class Keyframe:
         """The samples' ``episode_id``: the trajectory this keyframe belongs to."""
         return self.trajectory or self.episode.episode_id
     history_outcomes: tuple[str | None, ...] | None = None
+    visited: tuple[tuple[float, float], ...] | None = None
 
     @property
     def subgoal(self) -> Subgoal | None:

@@ -153,8 +153,15 @@ class KeyframeObserver(EpisodeObserver):
             k = pending[position].keyframe
             history = [pending[j].keyframe.label for j in chain if j < position]
             k.planner_input = dataclasses.replace(k.planner_input, history=history)
+            k.visited = tuple(position_of(pending[j].keyframe) for j in chain if j < position)
             keyframes.append(k)
         return keyframes
+
+
+def position_of(keyframe: Keyframe) -> tuple[float, float]:
+    """The floor position the keyframe's planner input shows (its observation's pose)."""
+    pose = keyframe.planner_input.observation.pose
+    return (pose.x, pose.y)
 
 
 def focus_of(subgoal: Subgoal | None) -> list[str]:

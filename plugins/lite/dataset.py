@@ -9,7 +9,9 @@ version), so ablation runs share the work.
 The where-to-look targets come from ``meta.where`` (the true instance positions the data engine
 stores; :mod:`.where`), the failure inputs from ``meta.failure`` and ``meta.history_outcomes``
 (absent: nothing failed), the plan position from ``meta.subgoals_left`` (absent: from the
-episode's breakdown sample). A dataset made before those fields trains everything else.
+episode's breakdown sample), the visit counts from ``meta.visits`` (absent: replayed from the
+trajectory's samples, :func:`replayed_visits`). A dataset made before those fields trains
+everything else.
 
 With ``labels="base"`` (the no-marker ablation) a marker label is replaced by the base action
 the expert takes at that step: ``meta.expert_action`` in an on-policy round's samples, else
@@ -21,6 +23,7 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
+import math
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,7 +35,8 @@ from PIL import Image
 from step_framework.errors import UserError
 from step_framework.types import SUBGOAL_INTERACTIONS, Subgoal
 from step_plugins.data.keyframe import SECTORS
-from step_plugins.data.records import MAP, STREAM_A_TYPE, VIEW, Sample, read_samples, shard_paths
+from step_plugins.data.records import MAP, STREAM_A_TYPE, VIEW, Sample, read_manifest, read_samples, shard_paths
+from step_plugins.data.visits import Visits, count_visits
 from step_plugins.vlm.pointing import PromptPoints
 
 from .features import (
@@ -53,9 +57,10 @@ from .where import GRID, target_distribution, true_cells
 
 log = logging.getLogger(__name__)
 
-ENCODING_VERSION = 4
+ENCODING_VERSION = 5
 ARRAY_FIELDS = ("view", "map_rgb", "heat", "markers", "marker_ids", "geometry", "tokens", "history", "label_cats",
-                "label_uv", "failure", "outcomes", "plan")
+                "label_uv", "failure", "outcomes", "plan", "visits",
+                "visits_here")
 LABEL_FIELDS = ("kind", "marker", "known", "sector", "episode", "where", "where_have", "where_cells", "direction_row",
                 "direction_heat", "direction_sector")
 
@@ -97,10 +102,12 @@ def _rgb(dataset: Path, relative: str) -> np.ndarray:
         return np.asarray(image.convert("RGB"))
 
 
-def encode_sample(dataset: Path, sample: Sample, categories: Categories, plan_lengths: dict[str, int] | None = None) -> LiteInput:
+def encode_sample(dataset: Path, sample: Sample, categories: Categories, plan_lengths: dict[str, int] | None = None,
+                  visits: Visits | None = None) -> LiteInput:
     """A Stream A sample's network input, from its saved images and ``meta`` (see features).
     ``plan_lengths`` (episode id -> number of subgoals, :func:`plan_lengths`) gives the plan
-    position of a sample made before ``meta.subgoals_left`` was stored."""
+    position, and ``visits`` the visit counts, of a sample made before ``meta.subgoals_left`` and
+    ``meta.visits`` were stored (``meta`` wins where it has them)."""
     points = PromptPoints.from_dict(sample.meta["points"])
     view_path, map_path = sample.image(VIEW), sample.image(MAP)
     view = None if view_path is None else _rgb(dataset, view_path)
@@ -108,7 +115,8 @@ def encode_sample(dataset: Path, sample: Sample, categories: Categories, plan_le
     spec = sample.meta.get("subgoal_spec")
     return encode(view, world, points, categories, Subgoal.from_dict(spec) if spec else None,
                   sample.meta.get("holding"), sample.history(), sample.meta.get("failure"),
-                  sample.meta.get("history_outcomes"), _subgoals_left(sample, plan_lengths or {}))
+                  sample.meta.get("history_outcomes"), _subgoals_left(sample, plan_lengths or {}),
+                  Visits.from_dict(sample.meta["visits"]) if "visits" in sample.meta else visits)
 
 
 def plan_lengths(samples: list[Sample]) -> dict[str, int]:
@@ -116,6 +124,53 @@ def plan_lengths(samples: list[Sample]) -> dict[str, int]:
     ``meta.truth.subgoals``: the episode's own decomposition, which its keyframes follow)."""
     return {s.episode_id: len(s.meta["truth"]["subgoals"]) for s in samples
             if s.stream == "B" and s.type == "breakdown" and "subgoals" in s.meta.get("truth", {})}
+
+
+def window_of(dataset: Path) -> float | None:
+    """The map renderer's window (m) the dataset's recipe drew its maps with (None: unknown)."""
+    try:
+        recipe = read_manifest(dataset).get("recipe") or {}
+    except (OSError, ValueError):
+        return None
+    return ((recipe.get("map_renderer") or {}).get("params") or {}).get("window_m")
+
+
+def replayed_visits(stream_a: list[Sample], window_m: float | None) -> dict[tuple[str, int, int], Visits]:
+    """Visit counts of Stream A samples made before ``meta.visits`` was stored, replayed from the
+    samples themselves: the earlier decisions are the trajectory's earlier samples (by step and
+    subgoal; a decision without a kept sample is missed), each marker's floor point comes back
+    from its map pixel through the heading-up map's geometry (``window_m`` wide, the agent at
+    ``map_agent``). ``stream_a`` is sorted by episode, step and subgoal."""
+    out: dict[tuple[str, int, int], Visits] = {}
+    if not window_m:
+        return out
+    visited: list[tuple[float, float]] = []
+    episode = None
+    for sample in stream_a:
+        if sample.episode_id != episode:
+            episode, visited = sample.episode_id, []
+        x, y, heading = sample.meta["pose"]
+        floor = marker_floor_points(PromptPoints.from_dict(sample.meta["points"]), (x, y, heading), window_m)
+        if floor is not None:
+            out[sample.keyframe()] = count_visits(floor, (x, y), visited)
+        visited.append((x, y))
+    return out
+
+
+def marker_floor_points(points: PromptPoints, pose: tuple[float, float, float],
+                        window_m: float) -> dict[int, tuple[float, float]] | None:
+    """Each marker's floor point (x, y), back from its pixel on the heading-up map that is
+    ``window_m`` wide with the agent (at ``pose``: x, y, heading in degrees) at ``map_agent``
+    (None without a map)."""
+    if points.map_size is None or points.map_agent is None:
+        return None
+    x, y, heading = pose
+    k = min(points.map_size) / window_m
+    phi = math.radians(90.0 - heading)
+    c, s = math.cos(phi), math.sin(phi)  # the map's axes are a reflection of the world's: its own inverse
+    au, av = points.map_agent
+    return {marker_id: (x + (c * (u - au) - s * (v - av)) / k, y + (-s * (u - au) - c * (v - av)) / k)
+            for marker_id, (u, v) in points.map_markers.items()}
 
 
 def _subgoals_left(sample: Sample, lengths: dict[str, int]) -> int | None:
@@ -213,8 +268,9 @@ def build(dataset: str | Path, part: str, categories: list[str], labels: Literal
     dropped: Counter[str] = Counter()
     row_of: dict[tuple[str, int, int], int] = {}
     lengths = plan_lengths(samples)
+    replayed = replayed_visits(stream_a, window_of(dataset)) if any("visits" not in s.meta for s in stream_a) else {}
     for i, sample in enumerate(stream_a):
-        encoded = encode_sample(dataset, sample, vocabulary, lengths)
+        encoded = encode_sample(dataset, sample, vocabulary, lengths, replayed.get(sample.keyframe()))
         ids = [int(m) for m in encoded.marker_ids if m >= 0]
         choice = _label_choice(sample, ids)
         if isinstance(choice, str):

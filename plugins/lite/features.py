@@ -20,6 +20,7 @@ import cv2
 import numpy as np
 
 from step_framework.types import BaseAction, Decision, FailureCode, Subgoal
+from step_plugins.data.visits import Visits
 from step_plugins.vlm.pointing import PromptPoints
 
 VIEW_HW: tuple[int, int] = (60, 80)  # the view as the model sees it (rows, cols)
@@ -86,6 +87,8 @@ class LiteInput:
     failure: np.ndarray  # int64 [1]: FAILURES index of the last decision's failure
     outcomes: np.ndarray  # int64 [HISTORY]: OUTCOMES index of each history decision
     plan: np.ndarray  # int64 [1]: plan_position of the subgoal
+    visits: np.ndarray  # float32 [MAX_MARKERS]: log(1 + earlier decisions near each marker row)
+    visits_here: np.ndarray  # float32 [1]: log(1 + earlier decisions near the agent)
 
 
 class Categories:
@@ -208,13 +211,16 @@ def encode(
     failure: FailureCode | str | None = None,
     outcomes: Sequence[FailureCode | str | None] | None = None,
     left: int | None = None,
+    visits: Visits | None = None,
 ) -> LiteInput:
     """Encode one decision step. ``view_image``/``map_image`` are the images the prompt shows
     (None when the prompt shows none); ``history`` holds the earlier decisions, oldest first;
     ``failure`` is why the last one failed and ``outcomes`` how each went (see :func:`outcome_tokens`;
     without them, the last decision's outcome is ``failure`` and every earlier one worked, which
     is what a planner knows from its inputs alone); ``left`` how many subgoals follow this one
-    (:attr:`~step_framework.types.PlannerInput.subgoals_left`)."""
+    (:attr:`~step_framework.types.PlannerInput.subgoals_left`); ``visits`` how many earlier
+    decisions were taken near each marker and here (:mod:`step_plugins.data.visits`; None: none
+    known, all zero)."""
     h, w = VIEW_HW
     if view_image is None:
         view = np.zeros((3, h, w), dtype=np.uint8)
@@ -244,6 +250,7 @@ def encode(
             label_cats[row] = categories.index(category)
             label_uv[row] = (u * s, v * s)
     ids = sorted(points.view_markers)[:MAX_MARKERS]
+    near = np.zeros(MAX_MARKERS, dtype=np.float32)
     for row, marker_id in enumerate(ids):
         u, v = points.view_markers[marker_id]
         vw, vh = points.view_size or (1, 1)
@@ -257,6 +264,8 @@ def encode(
             offsets = _offset(here, target_pts) + _offset(here, recep_pts)
         markers[row] = feats + offsets
         marker_ids[row] = marker_id
+        if visits is not None:
+            near[row] = math.log1p(visits.markers.get(marker_id, 0))
     tokens = np.array([
         SUBGOAL_ACTIONS.index(action) if action in SUBGOAL_ACTIONS else 0,
         categories.index(target), categories.index(receptacle), int(bool(holding)),
@@ -265,4 +274,5 @@ def encode(
         outcomes = [None] * (len(history) - 1) + [failure]
     return LiteInput(view.astype(np.uint8), map_rgb.astype(np.uint8), heats, markers, marker_ids, geometry, tokens,
                      history_tokens(history), label_cats, label_uv, np.array([failure_index(failure)], dtype=np.int64),
-                     outcome_tokens(len(history), outcomes), np.array([plan_position(left)], dtype=np.int64))
+                     outcome_tokens(len(history), outcomes), np.array([plan_position(left)], dtype=np.int64), near,
+                     np.array([math.log1p(visits.here) if visits is not None else 0.0], dtype=np.float32))

@@ -8,7 +8,7 @@ features at its pixel, the map features where it lies on the map, and its geomet
 auxiliary heads state what a chain of thought states (is the target known, in the view, in
 which sector), and a direction head answers Stream B's direction questions from the map alone.
 
-Four optional parts (off in a config that does not name them, so older weights load and run
+Optional parts (off in a config that does not name them, so older weights load and run
 exactly as before):
 
 * ``where``: a where-to-look head. It reads the map features and the map's labels (each one's
@@ -23,6 +23,8 @@ exactly as before):
 * ``plan_position``: how many subgoals follow the current one
   (:data:`~step_plugins.lite.features.PLAN_POSITIONS`). A navigation that ends the episode
   (ObjectNav) must stop closer to its object than one that an interaction follows.
+* ``visits``: how many earlier decisions of the episode were taken near each marker and near
+  the agent (:mod:`step_plugins.data.visits`), so that a search need not walk in circles.
 """
 
 from __future__ import annotations
@@ -51,7 +53,8 @@ from .where import CELL, GRID
 #: sector (8), and per where-to-look channel its expected (x, y) and its peak.
 FACTS: int = 2 + 8 + 2 * 3
 #: Config fields added after the first shipped weights, with the values that give the old model.
-OPTIONAL_PARTS: dict[str, bool] = {"where": False, "failure_inputs": False, "cot_condition": False, "plan_position": False}
+OPTIONAL_PARTS: dict[str, bool] = {"where": False, "failure_inputs": False, "cot_condition": False, "plan_position": False,
+                                   "visits": False}
 
 
 @dataclass
@@ -70,6 +73,7 @@ class LiteConfig:
     failure_inputs: bool = False
     cot_condition: bool = False
     plan_position: bool = False
+    visits: bool = False
 
     def to_dict(self) -> dict:
         """The saved form; the optional parts are left out while off, so a model without them
@@ -205,6 +209,8 @@ class StepLite(nn.Module):
         if config.plan_position:
             self.plan = nn.Embedding(PLAN_POSITIONS, 8)
             tokens += 8
+        if config.visits:
+            tokens += 1
         self.trunk = nn.Sequential(nn.Linear(4 * w + tokens + GLOBAL_FEATURES, h), nn.ReLU(inplace=True),
                                    nn.Linear(h, h), nn.ReLU(inplace=True))
         self.kind = nn.Linear(h, len(CHOICES))
@@ -212,6 +218,8 @@ class StepLite(nn.Module):
         if config.where:
             self.where = _WhereHead(w, len(config.categories), 16)
             marker_features += 2 * WHERE_MARKER_FEATURES
+        if config.visits:
+            marker_features += 1
         if config.cot_condition:
             self.facts_in = nn.Linear(FACTS, h)
         self.marker_in = nn.Linear(marker_features, h)
@@ -248,6 +256,8 @@ class StepLite(nn.Module):
             parts += [self.failure(batch["failure"][:, 0]), self.outcome(batch["outcomes"]).flatten(1)]
         if cfg.plan_position:
             parts.append(self.plan(batch["plan"][:, 0]))
+        if cfg.visits:
+            parts.append(batch["visits_here"].float())
         text = torch.cat(parts, dim=1)
         geometry = batch["geometry"].float() * (1.0 if cfg.use_map else 0.0)
         g = self.trunk(torch.cat([pv, pm, text, geometry], dim=1))
@@ -284,6 +294,8 @@ class StepLite(nn.Module):
         sampled = [_sample(fv, markers[..., 0:2]), _sample(fm, markers[..., 2:4]), markers]
         if where_probs is not None:
             sampled.append(where_at_markers(where_probs, markers[..., 2:4]))
+        if cfg.visits:
+            sampled.append(batch["visits"].float().unsqueeze(-1))
         feats = torch.cat(sampled, dim=-1)
         hidden = self.marker_in(feats) + self.marker_context(g).unsqueeze(1)
         scores = self.pointer(hidden).squeeze(-1).masked_fill(~valid, float("-inf"))

@@ -21,6 +21,7 @@ from step_framework.types import (
     PlannerReply,
 )
 from step_plugins.data.keyframe import SECTORS, sector
+from step_plugins.data.visits import count_visits, marker_points
 from step_plugins.vlm.params import PromptParams
 from step_plugins.vlm.pointing import prompt_points
 from step_plugins.vlm.prompts import build_prompt
@@ -33,16 +34,20 @@ from .where import GRID
 
 
 def encode_input(planner_input: PlannerInput, categories: Categories, prompt_params: PromptParams,
-                 outcomes: Sequence[FailureCode | None] | None = None) -> LiteInput:
+                 outcomes: Sequence[FailureCode | None] | None = None,
+                 visited: Sequence[tuple[float, float]] | None = None) -> LiteInput:
     """The network's input for one decision, computed live from the prompt a VLM planner would
     get: exactly what the data engine's sample of the same moment encodes to. ``outcomes``: how
     each decision of ``planner_input.history`` went
-    (:class:`~step_framework.outcomes.DecisionOutcomes`)."""
+    (:class:`~step_framework.outcomes.DecisionOutcomes`); ``visited``: where the earlier
+    decisions were taken (:mod:`step_plugins.data.visits`)."""
     prompt = build_prompt(planner_input, prompt_params)
     points = prompt_points(planner_input, prompt.view_image, prompt.map_image)
+    pose = planner_input.observation.pose
+    visits = None if visited is None else count_visits(marker_points(planner_input.markers), (pose.x, pose.y), visited)
     return encode(prompt.view_image, prompt.map_image, points, categories, planner_input.subgoal,
                   planner_input.observation.held_object, planner_input.history, planner_input.failure, outcomes,
-                  planner_input.subgoals_left)
+                  planner_input.subgoals_left, visits)
 
 
 def where_sector(logits: torch.Tensor) -> str:
@@ -67,6 +72,7 @@ class StepLitePlanner(StageBase):
         self._rng = torch.Generator().manual_seed(params.seed)
         self._failed: set[Decision] = set()
         self._outcomes = DecisionOutcomes()
+        self._visited: list[tuple[float, float]] = []  # where each earlier call of the episode was
         if params.threads and params.device == "cpu":
             torch.set_num_threads(params.threads)
 
@@ -74,14 +80,18 @@ class StepLitePlanner(StageBase):
         self._rng = torch.Generator().manual_seed(self.params.seed + episode.seed)
         self._failed.clear()
         self._outcomes.clear()
+        self._visited.clear()
 
-    def encode(self, planner_input: PlannerInput, outcomes: Sequence[FailureCode | None] | None = None) -> LiteInput:
-        return encode_input(planner_input, self.categories, self.params.prompt, outcomes)
+    def encode(self, planner_input: PlannerInput, outcomes: Sequence[FailureCode | None] | None = None,
+               visited: Sequence[tuple[float, float]] | None = None) -> LiteInput:
+        return encode_input(planner_input, self.categories, self.params.prompt, outcomes, visited)
 
     @torch.no_grad()
     def decide(self, planner_input: PlannerInput) -> PlannerReply:
         started = time.perf_counter()
-        encoded = self.encode(planner_input, self._outcomes.update(planner_input))
+        encoded = self.encode(planner_input, self._outcomes.update(planner_input), self._visited)
+        pose = planner_input.observation.pose
+        self._visited.append((pose.x, pose.y))
         out = self.model(batch_of(encoded, self.params.device))
         kind, scores = out["kind"][0].clone(), out["markers"][0].clone()
         interaction = SUBGOAL_INTERACTIONS.get(planner_input.subgoal.action) if planner_input.subgoal else None

@@ -38,6 +38,8 @@ class LiteModelParams(_Section):
                                                    "(teacher forcing), the model's own at inference")
     plan_position: bool = Field(False, description="read how many subgoals follow the current one (a navigation "
                                                    "that ends the episode, ObjectNav, stops closer)")
+    visits: bool = Field(False, description="read how many earlier decisions were taken near each marker and "
+                                            "near the agent (a search that remembers where it has been)")
 
 
 class LiteLoss(_Section):

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import time
 from pathlib import Path
 
@@ -201,7 +202,7 @@ def test_step_lite_encodes_a_saved_sample_exactly_as_the_planner_encodes_the_liv
             sample = by_id.get(f"{keyframe.key()}/action")
             if sample is None:
                 continue
-            live = encode_input(keyframe.planner_input, categories, maker.config.prompt)
+            live = encode_input(keyframe.planner_input, categories, maker.config.prompt, visited=keyframe.visited)
             stored = encode_sample(folder, sample, categories)
             for name, value in vars(live).items():
                 assert np.array_equal(value, getattr(stored, name)), (sample.id, name)
@@ -218,3 +219,31 @@ def test_a_dataset_folder_another_process_writes_is_refused_before_anything_is_b
     assert code == 2 and f"holder pid {holder.pid}" in err and "Traceback" not in err, err
     assert time.monotonic() - started < 30  # no simulator was started
     assert sorted(p.name for p in (tmp_path / "d").iterdir()) == [".lock"]  # the holder's, nothing of ours
+
+
+def test_visit_counts_are_stored_and_each_markers_floor_point_comes_back_from_its_map_pixel(made):
+    """``meta.visits`` counts the trajectory's earlier decisions near each marker and here. For a
+    dataset made before it was stored they are replayed (``replayed_visits``): each marker's floor
+    point comes back from its pixel on the heading-up map, within a centimetre."""
+    from step_plugins.data.visits import Visits
+    from step_plugins.lite.dataset import marker_floor_points, window_of
+    from step_plugins.vlm.pointing import PromptPoints
+
+    folder, captured, _ = made
+    by_id = {s.id: s for s in read_samples(folder)}
+    window = window_of(folder)
+    assert window
+    checked = 0
+    for maker, keyframes in captured:
+        for keyframe in keyframes:
+            sample = by_id.get(f"{keyframe.key()}/action")
+            if sample is None or not keyframe.planner_input.markers:
+                continue
+            floor = marker_floor_points(PromptPoints.from_dict(sample.meta["points"]), tuple(sample.meta["pose"]), window)
+            for marker_id, marker in keyframe.planner_input.markers.items():
+                if marker_id in floor:
+                    assert math.dist(floor[marker_id], marker.world[:2]) < 0.01, (sample.id, marker_id)
+                    checked += 1
+    assert checked >= 50
+    stored = [Visits.from_dict(s.meta["visits"]) for s in by_id.values() if s.stream == "A"]
+    assert any(v.here > 0 for v in stored) and any(any(v.markers.values()) for v in stored)

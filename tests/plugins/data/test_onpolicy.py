@@ -10,6 +10,7 @@ custom split; SAPIEN renders on the CPU, nothing is mocked.
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -178,3 +179,32 @@ def test_step_lite_drives_a_round_as_the_learner(cache, tmp_path, round_data):
     assert code == 0, err
     samples = _stream_a(tmp_path / "lite" / "round-01")
     assert samples and {s.meta["driver"] for s in samples} == {"learner"}
+
+
+def test_visit_counts_are_the_earlier_decisions_near_each_place_and_a_replay_never_counts_more(made):
+    """``meta.visits`` counts, of the episode's earlier decisions (every one the loop asked for,
+    whoever acted), those within VISIT_RADIUS_M of the agent and of each marker. A replay from the
+    samples (for rounds made before it was stored) misses the decisions without a kept sample
+    and so never counts more."""
+    from step_plugins.data.visits import VISIT_RADIUS_M, Visits
+    from step_plugins.lite.dataset import replayed_visits, window_of
+
+    rounds, seen, _ = made
+    round_dir = rounds / "round-01"
+    stored = {s.keyframe(): Visits.from_dict(s.meta["visits"]) for s in _stream_a(round_dir)}
+    earlier: dict[str, list[tuple[float, float]]] = {}
+    checked = 0
+    for planner_input, keyframe in seen:
+        mine = earlier.setdefault(keyframe.trajectory_id, [])
+        pose = planner_input.observation.pose
+        visits = stored.get((keyframe.trajectory_id, keyframe.step, keyframe.subgoal_index))
+        if visits is not None and visits.here == sum(math.dist(p, (pose.x, pose.y)) <= VISIT_RADIUS_M for p in mine):
+            checked += 1
+        mine.append((pose.x, pose.y))
+    assert checked >= 0.8 * len(stored)  # a state decided twice (same step) keeps its last visit's counts
+    assert any(v.here >= 2 for v in stored.values())
+    stream_a = sorted(_stream_a(round_dir), key=lambda s: (s.episode_id, s.step, s.subgoal_index))
+    replayed = replayed_visits(stream_a, window_of(round_dir))
+    assert replayed.keys() == stored.keys()
+    assert all(replayed[k].here <= v.here for k, v in stored.items())
+    assert sum(replayed[k] == v for k, v in stored.items()) >= 0.5 * len(stored)

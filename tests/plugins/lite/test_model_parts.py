@@ -12,6 +12,7 @@ import pytest
 import torch
 
 from step_framework.types import Decision, EpisodeSpec, FailureCode, Observation, PlannerInput, Pose2D, Subgoal
+from step_plugins.data.visits import Visits
 from step_plugins.lite.features import FAILURES, HISTORY, OUTCOMES, Categories, encode, outcome_tokens
 from step_plugins.lite.model import LiteConfig, StepLite
 from step_plugins.lite.planner import batch_of
@@ -22,7 +23,8 @@ from step_plugins.vlm.pointing import PromptPoints
 CATEGORIES = ["Bowl", "Fridge", "Sink"]
 
 
-def _batch(b: int = 4, failure: FailureCode | None = None, outcomes=None, left: int | None = None) -> dict[str, torch.Tensor]:
+def _batch(b: int = 4, failure: FailureCode | None = None, outcomes=None, left: int | None = None,
+           visits: Visits | None = None) -> dict[str, torch.Tensor]:
     rng = np.random.default_rng(1)
     rows = []
     for i in range(b):
@@ -34,7 +36,7 @@ def _batch(b: int = 4, failure: FailureCode | None = None, outcomes=None, left: 
         world = rng.integers(0, 256, (480, 480, 3), dtype=np.uint8)
         history = [Decision(kind="marker", marker_id=2), Decision(kind="base_action", action="MoveAhead")]
         rows.append(encode(view, world, points, Categories(CATEGORIES), Subgoal("pickup", "Bowl"), None, history,
-                           failure, outcomes, left))
+                           failure, outcomes, left, visits))
     batches = [batch_of(r) for r in rows]
     return {k: torch.cat([x[k] for x in batches]) for k in batches[0]}
 
@@ -108,6 +110,20 @@ def test_the_plan_position_is_encoded_and_reaches_only_a_model_that_reads_it():
         assert torch.equal(blind(last)["kind"], blind(more)["kind"])
 
 
+def test_visit_counts_are_encoded_per_marker_row_and_reach_only_a_model_that_reads_them():
+    walked = Visits({2: 3, 5: 1}, here=2)
+    batch = _batch(2, visits=walked)
+    assert batch["visits"][0, :6].tolist() == pytest.approx([0.0, np.log1p(3), 0.0, 0.0, np.log1p(1), 0.0])
+    assert batch["visits_here"][0, 0].item() == pytest.approx(np.log1p(2))
+    fresh = _batch(2)
+    assert not fresh["visits"].any() and not fresh["visits_here"].any()
+    with torch.no_grad():
+        aware = _model(visits=True)
+        assert not torch.allclose(aware(batch)["markers"][:, :6], aware(fresh)["markers"][:, :6])
+        blind = _model(plan_position=True)
+        assert torch.equal(blind(batch)["markers"], blind(fresh)["markers"])
+
+
 def test_without_recorded_outcomes_the_last_decision_failed_with_the_failure_code():
     """An on-policy sample that stores meta.failure but no meta.history_outcomes encodes as the
     planner, which learns each outcome from the next call's failure, sees the same moment."""
@@ -136,7 +152,8 @@ def test_weights_without_the_parts_are_written_as_before_and_with_them_load_back
         assert torch.equal(load(tmp_path / "old.safetensors")(batch)["kind"], old(batch)["kind"])
 
 
-@pytest.mark.parametrize("parts", [{}, {"where": True, "failure_inputs": True, "cot_condition": True, "plan_position": True}])
+@pytest.mark.parametrize("parts", [{}, {"where": True, "failure_inputs": True, "cot_condition": True, "plan_position": True,
+                                             "visits": True}])
 def test_the_shipped_size_stays_within_the_weights_budget(parts):
     from step_plugins.lite.weights import SHIPPED_SHA256  # noqa: F401  (the budget is the model card's)
 
