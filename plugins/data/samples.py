@@ -38,7 +38,10 @@ from .teachers import thought_facts
 from .where import where_target
 from .records import IMAGES_DIR, MAP, NORTH_MAP, SAMPLES_FILE, STREAM_A_TYPE, VIEW, Sample, user_content
 
-PNG_FLAGS = (cv2.IMWRITE_PNG_COMPRESSION, 1)  # lossless, fast; the same pixels give the same bytes
+#: Lossless, and the same pixels give the same bytes. No row filter and zlib level 3: on the data
+#: engine's views and maps about 3x faster to encode than libpng's adaptive filter choice, and
+#: the files about 14 % smaller (docs/results.md, issue 23).
+PNG_FLAGS = (cv2.IMWRITE_PNG_COMPRESSION, 3, cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_NONE)
 
 
 def same_decision(a: Decision, b: Decision) -> bool:
