@@ -70,6 +70,8 @@ class AsmRenderer(StageBase):
         self._coarse = frozenset(params.coarse_categories or coarse)
         self._colour_key: tuple[str, ...] | None = None
         self._lut = np.zeros((CATEGORY, 3), dtype=np.uint8)
+        self._packed_lut = np.zeros(CATEGORY, dtype="<u4")  # the colours as little-endian RGBA words
+        self._colour_tuples: list[tuple[int, int, int]] = []  # the colours as cv2 drawing takes them
         self._font_scale = 0.36 * params.image_px / 480.0
         self._thickness = 1
         self._text_sizes: dict[str, tuple[tuple[int, int], int]] = {}
@@ -83,7 +85,15 @@ class AsmRenderer(StageBase):
             lut[UNEXPLORED], lut[FREE], lut[OBSTACLE] = palette.UNEXPLORED, palette.FREE, palette.OBSTACLE
             lut[CATEGORY:] = palette.category_colours(len(categories))
             self._lut, self._colour_key = lut, categories
+            self._packed_lut = np.concatenate([lut, np.zeros((len(lut), 1), np.uint8)], axis=1).view("<u4").ravel()
+            self._colour_tuples = [tuple(c) for c in lut.tolist()]
         return self._lut
+
+    def _colour_image(self, codes: np.ndarray) -> np.ndarray:
+        """The RGB image of label codes: one word lookup per pixel, then RGBA to RGB (about 3×
+        faster than a lookup of three bytes per pixel)."""
+        words = np.take(self._packed_lut, codes)
+        return cv2.cvtColor(words.view(np.uint8).reshape(*codes.shape, 4), cv2.COLOR_RGBA2RGB)
 
     # -- eq. 3 -------------------------------------------------------------------------
 
@@ -141,7 +151,7 @@ class AsmRenderer(StageBase):
         rows_n, cols_n = m.grid.shape[1:]
         r0, c0 = max(r0, 0), max(c0, 0)
         r1, c1 = min(r1 + 1, rows_n), min(c1 + 1, cols_n)
-        lut = self.colours(m.categories)
+        self.colours(m.categories)
         if r1 > r0 and c1 > c0:
             # shrink to the explored part of the crop (every mapped cell is explored), padded
             # so that dilation at its edge is unchanged
@@ -164,7 +174,7 @@ class AsmRenderer(StageBase):
             warp = (a @ cell_to_world)[:2]
             codes = cv2.warpAffine(crop, warp, (size, size), flags=cv2.INTER_NEAREST,
                                    borderMode=cv2.BORDER_CONSTANT, borderValue=UNEXPLORED)
-        image = np.take(lut, codes, axis=0)
+        image = self._colour_image(codes)
 
         if p.trajectory and len(m.trajectory) > 1:
             pts = np.asarray(m.trajectory, dtype=np.float64) @ a[:2, :2].T + a[:2, 2]
@@ -173,7 +183,7 @@ class AsmRenderer(StageBase):
         agent_box = self._draw_agent(image, a, pose.heading_deg)
         labels = self._labels(image, codes, m, a, focus, agent_box)
         if p.legend:
-            image = self._legend(image, codes, m, lut, focus)
+            image = self._legend(image, codes, m, focus)
         return RenderedMap(image=image, labels=labels, world_to_pixel=a, heading_normalized=p.heading_normalization)
 
     # -- drawing -----------------------------------------------------------------------
@@ -278,11 +288,10 @@ class AsmRenderer(StageBase):
                 break
             if per_category.get(name, 0) >= REGIONS_PER_CATEGORY:
                 continue
-            blob, code = divmod(int(groups[g]), n_codes)
-            x, y, w, h = stats[blob, :4]
-            sub_y, sub_x = np.nonzero((blobs[y:y + h, x:x + w] == blob) & (small[y:y + h, x:x + w] == code))
-            k = int(np.argmin((sub_x + x - cx[g]) ** 2 + (sub_y + y - cy[g]) ** 2))
-            anchor = (float((sub_x[k] + x) * step), float((sub_y[k] + y) * step))  # a sampled pixel: on the region
+            mine = np.flatnonzero(key == groups[g])  # the region's pixels, in row-major order
+            gx, gy = xs[mine], ys[mine]
+            k = int(np.argmin((gx - cx[g]) ** 2 + (gy - cy[g]) ** 2))
+            anchor = (float(gx[k] * step), float(gy[k] * step))  # a sampled pixel: on the region
             found.append((prio, name, anchor, None))
             per_category[name] = per_category.get(name, 0) + 1
         return found
@@ -303,11 +312,10 @@ class AsmRenderer(StageBase):
                              keep_out=[agent_box], iterations=self.params.layout_iterations)
         inverse = np.linalg.inv(a)
         labels: list[MapLabel] = []
-        lut = self._lut
         for (_, name, anchor, world_point), box in zip(regions, boxes):
             if box is None:
                 continue
-            colour = tuple(int(c) for c in lut[CATEGORY + m.categories.index(name)])
+            colour = self._colour_tuples[CATEGORY + m.categories.index(name)]
             u0, v0, u1, v1 = (int(round(b)) for b in box)
             au, av = int(round(anchor[0])), int(round(anchor[1]))
             # leader line from the anchor to the nearest point of the box
@@ -328,7 +336,7 @@ class AsmRenderer(StageBase):
         return labels
 
     def _legend(
-        self, image: np.ndarray, codes: np.ndarray, m: SemanticMap, lut: np.ndarray, focus: Sequence[str]
+        self, image: np.ndarray, codes: np.ndarray, m: SemanticMap, focus: Sequence[str]
     ) -> np.ndarray:
         p = self.params
         size = image.shape[0]
@@ -341,7 +349,7 @@ class AsmRenderer(StageBase):
         names = focus_names + sorted(n for n in names if n not in focus_names)
         entries = [("agent", palette.AGENT), ("trajectory", palette.TRAJECTORY), ("obstacle", palette.OBSTACLE),
                    ("free", palette.FREE)]
-        entries += [(n, tuple(int(c) for c in lut[CATEGORY + m.categories.index(n)])) for n in names]
+        entries += [(n, self._colour_tuples[CATEGORY + m.categories.index(n)]) for n in names]
         (_, th), base = cv2.getTextSize("Ag", _FONT, self._font_scale, 1)
         line = th + base + 5
         room = max(1, (size - 6) // line)

@@ -58,34 +58,41 @@ def place_labels(
 
 
 def _relax(pos, half, target, keep_out, lo, hi, iterations) -> np.ndarray:
+    # Axis first: every (2, n, m) array holds the x pairs then the y pairs, so that a push sums
+    # one contiguous row per box (the summation order of a row does not depend on the layout).
     n = len(pos)
     fixed = np.array([((b[0] + b[2]) / 2, (b[1] + b[3]) / 2, (b[2] - b[0]) / 2, (b[3] - b[1]) / 2)
                       for b in keep_out]).reshape(-1, 4)
-    all_half = np.vstack([half, fixed[:, 2:]])
-    reach = half[:, None, :] + all_half[None, :, :]  # n × (n + k) × 2
+    m = n + len(fixed)
+    all_half = np.vstack([half, fixed[:, 2:]]).T
+    reach = half.T[:, :, None] + all_half[:, None, :]  # 2 × n × m
     # a movable pair shares the push; a keep-out box does not move, so the label takes it all
-    share = np.concatenate([np.full(n, 0.5), np.ones(len(fixed))])[None, :]
+    share = np.concatenate([np.full(n, 0.5), np.ones(len(fixed))])
     # identical centres: break the tie by index so that the pair separates
-    tie_sign = np.where(np.arange(n)[:, None] >= np.arange(n + len(fixed))[None, :], 1.0, -1.0)
-    not_self = ~np.eye(n, n + len(fixed), dtype=bool)
-    centres = np.vstack([pos, fixed[:, :2]])
+    tie_share = np.where(np.arange(n)[:, None] >= np.arange(m)[None, :], 1.0, -1.0) * share
+    not_self = ~np.eye(n, m, dtype=bool)
+    centres = np.vstack([pos, fixed[:, :2]]).T.copy()  # 2 × m
+    pos, target, lo, hi = (np.ascontiguousarray(a.T) for a in (pos, target, lo, hi))  # 2 × n
+    pushed = np.empty((2, n, m), dtype=bool)  # [0]: pairs pushed along x, [1]: along y
     for i in range(iterations):
         if i:  # the spring acts before the overlaps are resolved, so a pass ends resolved
-            pos = np.clip(pos + 0.05 * (target - pos), lo, hi)
-        centres[:n] = pos
-        delta = pos[:, None, :] - centres[None, :, :]
+            pos = np.minimum(np.maximum(pos + 0.05 * (target - pos), lo), hi)
+        centres[:, :n] = pos
+        delta = pos[:, :, None] - centres[:, None, :]
         over = reach - np.abs(delta)
-        hit = (over[..., 0] > 0) & (over[..., 1] > 0) & not_self
+        hit = (np.minimum(over[0], over[1]) > 0) & not_self
         if not hit.any():
             break
-        along_x = over[..., 0] < over[..., 1]
-        sign = np.where(delta > 0, 1.0, np.where(delta < 0, -1.0, tie_sign[..., None]))
-        amount = np.where(hit, share, 0.0)
-        # resolve a little past touching, so rounding cannot leave a hair-thin overlap
-        push_x = (amount * along_x * (over[..., 0] + 0.1) * sign[..., 0]).sum(axis=1)
-        push_y = (amount * ~along_x * (over[..., 1] + 0.1) * sign[..., 1]).sum(axis=1)
-        pos = np.clip(pos + np.stack([push_x, push_y], axis=1), lo, hi)
-    return pos
+        along_x = over[0] < over[1]
+        np.logical_and(hit, along_x, out=pushed[0])
+        np.greater(hit, along_x, out=pushed[1])  # hit and not along x
+        # the push of a pair: sign × share × (overlap + 0.1), resolving a little past touching so
+        # that rounding cannot leave a hair-thin overlap (sign and share are exact factors)
+        signed = np.where(delta == 0, tie_share, np.copysign(share, delta))
+        push = np.where(pushed, signed, 0.0)
+        push *= over + 0.1
+        pos = np.minimum(np.maximum(pos + np.add.reduce(push, axis=2), lo), hi)
+    return np.ascontiguousarray(pos.T)
 
 
 def _final_pass(
@@ -97,54 +104,47 @@ def _final_pass(
     gap: float,
 ) -> list[Box | None]:
     width, height = bounds
-    placed = np.array(list(keep_out), dtype=np.float64).reshape(-1, 4)
+    placed = [tuple(float(x) for x in box) for box in keep_out]  # the boxes taken, plain Python: fast
     out: list[Box | None] = []
     reach = math.hypot(width, height)
-    for i in range(len(anchors)):
-        hw, hh = half[i]
+    anchor_list, pos_list = anchors.tolist(), pos.tolist()
+    for i, (hw, hh) in enumerate(half.tolist()):
         if 2 * hw > width or 2 * hh > height:
             out.append(None)
             continue
-        found: np.ndarray | None = None
-        # the force layout's spot, or just above / below the anchor (plain Python: fast)
-        boxes_py = placed.tolist()
-        for cu, cv in ((pos[i, 0], pos[i, 1]), (anchors[i, 0], anchors[i, 1] - hh - 3.0),
-                       (anchors[i, 0], anchors[i, 1] + hh + 3.0)):
-            cu = min(max(float(cu), hw), width - hw)
-            cv = min(max(float(cv), hh), height - hh)
-            box = (cu - hw, cv - hh, cu + hw, cv + hh)
-            if not any(overlaps(box, other) for other in boxes_py):
-                found = np.array(box)
+        found: Box | None = None
+        # the force layout's spot, or just above / below the anchor
+        (au, av), (pu, pv) = anchor_list[i], pos_list[i]
+        for cu, cv in ((pu, pv), (au, av - hh - 3.0), (au, av + hh + 3.0)):
+            cu = min(max(cu, hw), width - hw)
+            cv = min(max(cv, hh), height - hh)
+            u0, v0, u1, v1 = box = (cu - hw, cv - hh, cu + hw, cv + hh)
+            if not any(u0 < o[2] and o[0] < u1 and v0 < o[3] and o[1] < v1 for o in placed):
+                found = box
                 break
-        for centres in () if found is not None else _rings_by_batch(anchors[i], reach):
-            cu = np.clip(centres[:, 0], hw, width - hw)
-            cv = np.clip(centres[:, 1], hh, height - hh)
-            boxes = np.stack([cu - hw, cv - hh, cu + hw, cv + hh], axis=1)
-            clash = (
-                (boxes[:, None, 0] < placed[None, :, 2])
-                & (placed[None, :, 0] < boxes[:, None, 2])
-                & (boxes[:, None, 1] < placed[None, :, 3])
-                & (placed[None, :, 1] < boxes[:, None, 3])
-            ).any(axis=1)
-            free = np.flatnonzero(~clash)
-            if free.size:
-                found = boxes[free[0]]
+        taken = None if found is not None else np.array(placed, dtype=np.float64).reshape(-1, 4)
+        for us, vs in () if found is not None else _rings_by_batch(anchor_list[i], reach):
+            cu = np.clip(us, hw, width - hw)
+            cv = np.clip(vs, hh, height - hh)
+            u0, v0, u1, v1 = (cu - hw)[:, None], (cv - hh)[:, None], (cu + hw)[:, None], (cv + hh)[:, None]
+            clash = ((u0 < taken[:, 2]) & (taken[:, 0] < u1) & (v0 < taken[:, 3]) & (taken[:, 1] < v1)).any(axis=1)
+            first = int(clash.argmin())  # the first free place, if any
+            if not clash[first]:
+                found = (float(u0[first, 0]), float(v0[first, 0]), float(u1[first, 0]), float(v1[first, 0]))
                 break
         if found is None:
             out.append(None)
             continue
-        placed = np.vstack([placed, found[None, :]])
+        placed.append(found)
         m = gap / 2.0  # stored boxes carry half the gap on each side; the returned ones do not
-        out.append((float(found[0] + m), float(found[1] + m), float(found[2] - m), float(found[3] - m)))
+        out.append((found[0] + m, found[1] + m, found[2] - m, found[3] - m))
     return out
 
 
-def _rings(anchor: np.ndarray, r_from: float, r_to: float) -> np.ndarray:
-    """Points on rings around ``anchor`` with radii r_from, …, < r_to, about 6 px apart."""
+def _rings(anchor: tuple[float, float], r_from: float, r_to: float) -> tuple[np.ndarray, np.ndarray]:
+    """(u, v) of points on rings around ``anchor`` with radii r_from, …, < r_to, about 6 px apart."""
     dx, dy = _ring_offsets(r_from, r_to)
-    if not dx.size:
-        return np.zeros((0, 2))
-    return np.stack([anchor[0] + dx, anchor[1] + dy], axis=1)
+    return anchor[0] + dx, anchor[1] + dy
 
 
 @functools.lru_cache(maxsize=64)
@@ -164,12 +164,12 @@ def _ring_offsets(r_from: float, r_to: float) -> tuple[np.ndarray, np.ndarray]:
     return out
 
 
-def _rings_by_batch(anchor: np.ndarray, reach: float) -> Iterator[np.ndarray]:
-    """Candidate box centres on rings around the anchor, in batches of growing radius."""
+def _rings_by_batch(anchor: tuple[float, float], reach: float) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+    """Candidate box centres (u, v) on rings around the anchor, in batches of growing radius."""
     r = 6.0
     for r_to in (60.0, 200.0, reach + 1.0):
-        ring = _rings(anchor, r, r_to)
-        if len(ring):
-            yield ring
+        us, vs = _rings(anchor, r, r_to)
+        if us.size:
+            yield us, vs
         while r < r_to:
             r = r * 1.25 + 6.0

@@ -205,3 +205,19 @@ def test_goal_label_is_drawn_for_tiny_and_off_window_regions():
     assert fridge.world == pytest.approx((8.025, 0.0), abs=0.05)
     legend = renderer.render(m, focus=["Fridge"]).image[:, 480:]
     assert (legend == _colour(renderer, m, "Fridge")).all(axis=2).any()
+
+
+def test_a_renderer_that_saw_other_categories_draws_what_a_fresh_one_draws():
+    """The colour tables are kept per category list: a new list must not reuse the old ones."""
+    first = _map(categories=("Fridge", "Mug"))
+    _paint(first, "Mug", 0.5, 0.5, 1.0, 1.0)
+    second = _map(categories=CATS)
+    _paint(second, "Apple", 0.5, 0.5, 1.0, 1.0)
+    _paint(second, "Fridge", -1.5, -1.0, -0.5, 0.0)
+    used = AsmRenderer(AsmParams())
+    used.render(first, focus=["Mug"])
+    again, fresh = used.render(second, focus=["Apple"]), AsmRenderer(AsmParams()).render(second, focus=["Apple"])
+    assert np.array_equal(again.image, fresh.image)
+    assert again.labels == fresh.labels
+    u, v = _px(fresh, 0.75, 0.75)
+    assert tuple(fresh.image[v, u]) == _colour(AsmRenderer(AsmParams()), second, "Apple")
