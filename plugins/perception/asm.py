@@ -33,6 +33,8 @@ from .params import AsmParams
 #: codes of the label image before colouring; category channel c gets CATEGORY + c
 UNEXPLORED, FREE, OBSTACLE, CATEGORY = 0, 1, 2, 3
 REGIONS_PER_CATEGORY = 3
+#: How many legend panels a renderer keeps (keyed by their entries).
+LEGEND_CACHE_SIZE = 8
 _FONT = cv2.FONT_HERSHEY_SIMPLEX
 
 
@@ -75,6 +77,7 @@ class AsmRenderer(StageBase):
         self._font_scale = 0.36 * params.image_px / 480.0
         self._thickness = 1
         self._text_sizes: dict[str, tuple[tuple[int, int], int]] = {}
+        self._panels: dict[tuple, np.ndarray] = {}  # legend panels by their size and entries, oldest first
 
     # -- colours -----------------------------------------------------------------------
 
@@ -338,9 +341,7 @@ class AsmRenderer(StageBase):
     def _legend(
         self, image: np.ndarray, codes: np.ndarray, m: SemanticMap, focus: Sequence[str]
     ) -> np.ndarray:
-        p = self.params
         size = image.shape[0]
-        panel = np.full((size, p.legend_width_px, 3), 255, dtype=np.uint8)
         present = np.flatnonzero(np.bincount(codes[::2, ::2].ravel(), minlength=CATEGORY)[CATEGORY:])
         names = [m.categories[i] for i in present]
         names += [f for f in focus if f not in names and (m.category_channel(f) is not None)
@@ -355,16 +356,29 @@ class AsmRenderer(StageBase):
         room = max(1, (size - 6) // line)
         if len(entries) > room:
             entries = entries[: room - 1] + [(f"+{len(entries) - room + 1} more", None)]
+        key = (size, tuple((name + (" *" if name in focus_names else ""), colour) for name, colour in entries))
+        panel = self._panels.get(key)
+        if panel is None:  # drawn from its key alone; consecutive maps mostly show the same legend
+            panel = self._panels[key] = self._legend_panel(size, key[1], th, base, line)
+            while len(self._panels) > LEGEND_CACHE_SIZE:
+                del self._panels[next(iter(self._panels))]
+        return np.concatenate([image, panel], axis=1)
+
+    def _legend_panel(
+        self, size: int, entries: tuple[tuple[str, tuple[int, int, int] | None], ...], th: int, base: int, line: int
+    ) -> np.ndarray:
+        """The legend panel: one swatch and name per entry (no swatch where the colour is None)."""
+        panel = np.full((size, self.params.legend_width_px, 3), 255, dtype=np.uint8)
         sw = th + base
-        for i, (name, colour) in enumerate(entries):
+        for i, (label, colour) in enumerate(entries):
             y = 4 + i * line
             if colour is not None:
                 cv2.rectangle(panel, (4, y), (4 + sw, y + sw), colour, -1)
                 cv2.rectangle(panel, (4, y), (4 + sw, y + sw), (60, 60, 60), 1)
-            label = name + (" *" if name in focus_names else "")
             cv2.putText(panel, label, (8 + sw, y + th), _FONT, self._font_scale, palette.TEXT, 1, cv2.LINE_AA)
         panel[:, 0] = (160, 160, 160)
-        return np.concatenate([image, panel], axis=1)
+        panel.setflags(write=False)  # shared by the maps that show this legend
+        return panel
 
 
 def build(params: AsmParams, context: BuildContext) -> AsmRenderer:

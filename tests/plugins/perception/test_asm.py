@@ -207,8 +207,9 @@ def test_goal_label_is_drawn_for_tiny_and_off_window_regions():
     assert (legend == _colour(renderer, m, "Fridge")).all(axis=2).any()
 
 
-def test_a_renderer_that_saw_other_categories_draws_what_a_fresh_one_draws():
-    """The colour tables are kept per category list: a new list must not reuse the old ones."""
+def test_a_renderer_that_saw_other_maps_draws_what_a_fresh_one_draws():
+    """Colour tables are kept per category list and legend panels per entries: another list, or
+    the same names with another focus, must not reuse them."""
     first = _map(categories=("Fridge", "Mug"))
     _paint(first, "Mug", 0.5, 0.5, 1.0, 1.0)
     second = _map(categories=CATS)
@@ -221,3 +222,6 @@ def test_a_renderer_that_saw_other_categories_draws_what_a_fresh_one_draws():
     assert again.labels == fresh.labels
     u, v = _px(fresh, 0.75, 0.75)
     assert tuple(fresh.image[v, u]) == _colour(AsmRenderer(AsmParams()), second, "Apple")
+    refocused = used.render(second, focus=["Fridge"])
+    assert np.array_equal(refocused.image, AsmRenderer(AsmParams()).render(second, focus=["Fridge"]).image)
+    assert not np.array_equal(refocused.image[:, 480:], again.image[:, 480:])  # the legend marks the focus
