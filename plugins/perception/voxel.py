@@ -220,13 +220,18 @@ class VoxelMapper(StageBase):
                 fx, fy, fz, cls, valid, width, segmentation, p.fill_gaps_m * inv, stride)
         inside = valid & (fx >= 0) & (fx < cols) & (fy >= 0) & (fy < rows)
         keep = np.flatnonzero(inside)
-        # truncation is the floor here (0 <= fx < cols); int32 arithmetic, then the index type
-        flat = (fy[keep].astype(np.int32) * np.int32(cols) + fx[keep].astype(np.int32)).astype(np.intp)
+        # the cell of every point in int32 (float32 to int32 is the fast cast), then the kept
+        # points' (truncation is the floor there: 0 <= fx < cols); the others' values are unused
+        with np.errstate(invalid="ignore"):
+            every = fy.astype(np.int32)
+            every *= np.int32(cols)
+            every += fx.astype(np.int32)
+        flat = every[keep].astype(np.intp)  # indexes the map: intp once, not per use
         height = fz[keep]  # in cells: point k lies in height bin floor(height[k])
 
         plane = rows * cols
         cells = m.grid.reshape(-1)
-        cells[plane * SemanticMap.EXPLORED + flat] = 1
+        m.grid[SemanticMap.EXPLORED].reshape(-1)[flat] = 1
 
         camera_height = t[2] - p.floor_z
         lo_bin = math.floor(p.obstacle_min_height_m * inv + 1e-6)
