@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import enum
 import hashlib
+import math
 import warnings
 from collections.abc import Collection
 from dataclasses import InitVar, dataclass, field
@@ -328,8 +329,10 @@ class SemanticMap:
         return self.grid[2 + self.categories.index(category)]
 
     def world_to_cell(self, x: float, y: float) -> tuple[int, int]:
-        col = int(np.floor((x - self.origin[0]) / self.resolution))
-        row = int(np.floor((y - self.origin[1]) / self.resolution))
+        # math.floor, not np.floor: the same integer, without a numpy scalar round trip (local
+        # planners call this per sample of every candidate move)
+        col = math.floor((x - self.origin[0]) / self.resolution)
+        row = math.floor((y - self.origin[1]) / self.resolution)
         return row, col
 
     def cell_to_world(self, row: float, col: float) -> tuple[float, float]:

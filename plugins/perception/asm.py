@@ -266,7 +266,7 @@ class AsmRenderer(StageBase):
         focus: Sequence[str],
     ) -> list:
         p = self.params
-        n_blobs, blobs, stats, _ = cv2.connectedComponentsWithStats(is_category, connectivity=8)
+        _, blobs = cv2.connectedComponents(is_category, connectivity=8)
         n_codes = len(m.categories) + CATEGORY
         where = np.flatnonzero(is_category.ravel())
         key = blobs.ravel()[where].astype(np.int64) * n_codes + small.ravel()[where]
