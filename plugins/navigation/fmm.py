@@ -229,7 +229,8 @@ class FmmLocalPlanner(StageBase):
         if category:
             # Grow over furniture (an apple on a table is reached from beside the table) but not
             # through walls, which are obstacles no category channel claims.
-            labelled = np.asarray(semantic_map.grid[2:, rs, cs]).any(axis=0) if semantic_map.grid.shape[0] > 2 else goal_local
+            # max > 0 is any(), about a quarter faster on the uint8 channels
+            labelled = np.asarray(semantic_map.grid[2:, rs, cs]).max(axis=0) > 0 if semantic_map.grid.shape[0] > 2 else goal_local
             goal_region = _geodesic_dilate(goal_local, ~obstacle | labelled | goal_local, tol_cells)
         else:
             goal_region = _dilate(goal_local, tol_cells)
@@ -264,7 +265,7 @@ class FmmLocalPlanner(StageBase):
         if slow is not None:
             speed[slow] = self.params.slow_speed
         dist = skfmm.travel_time(np.ma.MaskedArray(phi, ~free), speed, dx=1.0)
-        dist = np.ma.filled(dist.astype(np.float64), np.inf)
+        dist = np.ma.filled(dist, np.inf).astype(np.float64, copy=False)  # one copy at most
         dist[targets] = 0.0
         dist[~free] = np.inf
         if key is not None:
