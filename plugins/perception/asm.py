@@ -285,19 +285,34 @@ class AsmRenderer(StageBase):
             prio = (0 if name in focus_rank else 1, focus_rank.get(name, 0), -int(area[g]))
             candidates.append((prio, name, int(g)))
         candidates.sort(key=lambda c: c[0])
-        found, per_category = [], {}
+        chosen, per_category = [], {}
         for prio, name, g in candidates:
-            if len(found) >= p.max_labels:
+            if len(chosen) >= p.max_labels:
                 break
             if per_category.get(name, 0) >= REGIONS_PER_CATEGORY:
                 continue
-            mine = np.flatnonzero(key == groups[g])  # the region's pixels, in row-major order
-            gx, gy = xs[mine], ys[mine]
-            k = int(np.argmin((gx - cx[g]) ** 2 + (gy - cy[g]) ** 2))
-            anchor = (float(gx[k] * step), float(gy[k] * step))  # a sampled pixel: on the region
-            found.append((prio, name, anchor, None))
+            chosen.append((prio, name, g))
             per_category[name] = per_category.get(name, 0) + 1
-        return found
+        if not chosen:
+            return []
+        # each chosen region's anchor, all in one pass: its pixel nearest to its centroid, the
+        # first in row-major order among equals (as argmin over the region's pixels gives it)
+        picked = np.array([g for _, _, g in chosen])
+        slot = np.full(counts.size, -1, dtype=np.intp)
+        slot[groups[picked]] = np.arange(picked.size)
+        region = slot[key]
+        mine = np.flatnonzero(region >= 0)  # the chosen regions' pixels, in row-major order
+        region = region[mine]
+        d = (xs[mine] - cx[picked][region]) ** 2 + (ys[mine] - cy[picked][region]) ** 2
+        nearest = np.full(picked.size, np.inf)
+        np.minimum.at(nearest, region, d)
+        ties = np.flatnonzero(d == nearest[region])
+        first = np.full(picked.size, mine.size, dtype=np.intp)
+        np.minimum.at(first, region[ties], ties)
+        best = mine[first]
+        # a sampled pixel: on the region
+        return [(prio, name, (float(xs[k] * step), float(ys[k] * step)), None)
+                for (prio, name, _), k in zip(chosen, best.tolist())]
 
     def _labels(
         self, image: np.ndarray, codes: np.ndarray, m: SemanticMap, a: np.ndarray, focus: Sequence[str],
