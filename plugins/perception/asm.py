@@ -33,6 +33,8 @@ from .params import AsmParams
 #: codes of the label image before colouring; category channel c gets CATEGORY + c
 UNEXPLORED, FREE, OBSTACLE, CATEGORY = 0, 1, 2, 3
 REGIONS_PER_CATEGORY = 3
+#: How many legend panels a renderer keeps (keyed by their entries).
+LEGEND_CACHE_SIZE = 8
 _FONT = cv2.FONT_HERSHEY_SIMPLEX
 
 
@@ -70,9 +72,12 @@ class AsmRenderer(StageBase):
         self._coarse = frozenset(params.coarse_categories or coarse)
         self._colour_key: tuple[str, ...] | None = None
         self._lut = np.zeros((CATEGORY, 3), dtype=np.uint8)
+        self._packed_lut = np.zeros(CATEGORY, dtype="<u4")  # the colours as little-endian RGBA words
+        self._colour_tuples: list[tuple[int, int, int]] = []  # the colours as cv2 drawing takes them
         self._font_scale = 0.36 * params.image_px / 480.0
         self._thickness = 1
         self._text_sizes: dict[str, tuple[tuple[int, int], int]] = {}
+        self._panels: dict[tuple, np.ndarray] = {}  # legend panels by their size and entries, oldest first
 
     # -- colours -----------------------------------------------------------------------
 
@@ -83,7 +88,15 @@ class AsmRenderer(StageBase):
             lut[UNEXPLORED], lut[FREE], lut[OBSTACLE] = palette.UNEXPLORED, palette.FREE, palette.OBSTACLE
             lut[CATEGORY:] = palette.category_colours(len(categories))
             self._lut, self._colour_key = lut, categories
+            self._packed_lut = np.concatenate([lut, np.zeros((len(lut), 1), np.uint8)], axis=1).view("<u4").ravel()
+            self._colour_tuples = [tuple(c) for c in lut.tolist()]
         return self._lut
+
+    def _colour_image(self, codes: np.ndarray) -> np.ndarray:
+        """The RGB image of label codes: one word lookup per pixel, then RGBA to RGB (about 3×
+        faster than a lookup of three bytes per pixel)."""
+        words = np.take(self._packed_lut, codes)
+        return cv2.cvtColor(words.view(np.uint8).reshape(*codes.shape, 4), cv2.COLOR_RGBA2RGB)
 
     # -- eq. 3 -------------------------------------------------------------------------
 
@@ -141,7 +154,7 @@ class AsmRenderer(StageBase):
         rows_n, cols_n = m.grid.shape[1:]
         r0, c0 = max(r0, 0), max(c0, 0)
         r1, c1 = min(r1 + 1, rows_n), min(c1 + 1, cols_n)
-        lut = self.colours(m.categories)
+        self.colours(m.categories)
         if r1 > r0 and c1 > c0:
             # shrink to the explored part of the crop (every mapped cell is explored), padded
             # so that dilation at its edge is unchanged
@@ -164,7 +177,7 @@ class AsmRenderer(StageBase):
             warp = (a @ cell_to_world)[:2]
             codes = cv2.warpAffine(crop, warp, (size, size), flags=cv2.INTER_NEAREST,
                                    borderMode=cv2.BORDER_CONSTANT, borderValue=UNEXPLORED)
-        image = np.take(lut, codes, axis=0)
+        image = self._colour_image(codes)
 
         if p.trajectory and len(m.trajectory) > 1:
             pts = np.asarray(m.trajectory, dtype=np.float64) @ a[:2, :2].T + a[:2, 2]
@@ -173,7 +186,7 @@ class AsmRenderer(StageBase):
         agent_box = self._draw_agent(image, a, pose.heading_deg)
         labels = self._labels(image, codes, m, a, focus, agent_box)
         if p.legend:
-            image = self._legend(image, codes, m, lut, focus)
+            image = self._legend(image, codes, m, focus)
         return RenderedMap(image=image, labels=labels, world_to_pixel=a, heading_normalized=p.heading_normalization)
 
     # -- drawing -----------------------------------------------------------------------
@@ -253,7 +266,7 @@ class AsmRenderer(StageBase):
         focus: Sequence[str],
     ) -> list:
         p = self.params
-        n_blobs, blobs, stats, _ = cv2.connectedComponentsWithStats(is_category, connectivity=8)
+        _, blobs = cv2.connectedComponents(is_category, connectivity=8)
         n_codes = len(m.categories) + CATEGORY
         where = np.flatnonzero(is_category.ravel())
         key = blobs.ravel()[where].astype(np.int64) * n_codes + small.ravel()[where]
@@ -272,20 +285,34 @@ class AsmRenderer(StageBase):
             prio = (0 if name in focus_rank else 1, focus_rank.get(name, 0), -int(area[g]))
             candidates.append((prio, name, int(g)))
         candidates.sort(key=lambda c: c[0])
-        found, per_category = [], {}
+        chosen, per_category = [], {}
         for prio, name, g in candidates:
-            if len(found) >= p.max_labels:
+            if len(chosen) >= p.max_labels:
                 break
             if per_category.get(name, 0) >= REGIONS_PER_CATEGORY:
                 continue
-            blob, code = divmod(int(groups[g]), n_codes)
-            x, y, w, h = stats[blob, :4]
-            sub_y, sub_x = np.nonzero((blobs[y:y + h, x:x + w] == blob) & (small[y:y + h, x:x + w] == code))
-            k = int(np.argmin((sub_x + x - cx[g]) ** 2 + (sub_y + y - cy[g]) ** 2))
-            anchor = (float((sub_x[k] + x) * step), float((sub_y[k] + y) * step))  # a sampled pixel: on the region
-            found.append((prio, name, anchor, None))
+            chosen.append((prio, name, g))
             per_category[name] = per_category.get(name, 0) + 1
-        return found
+        if not chosen:
+            return []
+        # each chosen region's anchor, all in one pass: its pixel nearest to its centroid, the
+        # first in row-major order among equals (as argmin over the region's pixels gives it)
+        picked = np.array([g for _, _, g in chosen])
+        slot = np.full(counts.size, -1, dtype=np.intp)
+        slot[groups[picked]] = np.arange(picked.size)
+        region = slot[key]
+        mine = np.flatnonzero(region >= 0)  # the chosen regions' pixels, in row-major order
+        region = region[mine]
+        d = (xs[mine] - cx[picked][region]) ** 2 + (ys[mine] - cy[picked][region]) ** 2
+        nearest = np.full(picked.size, np.inf)
+        np.minimum.at(nearest, region, d)
+        ties = np.flatnonzero(d == nearest[region])
+        first = np.full(picked.size, mine.size, dtype=np.intp)
+        np.minimum.at(first, region[ties], ties)
+        best = mine[first]
+        # a sampled pixel: on the region
+        return [(prio, name, (float(xs[k] * step), float(ys[k] * step)), None)
+                for (prio, name, _), k in zip(chosen, best.tolist())]
 
     def _labels(
         self, image: np.ndarray, codes: np.ndarray, m: SemanticMap, a: np.ndarray, focus: Sequence[str],
@@ -303,11 +330,10 @@ class AsmRenderer(StageBase):
                              keep_out=[agent_box], iterations=self.params.layout_iterations)
         inverse = np.linalg.inv(a)
         labels: list[MapLabel] = []
-        lut = self._lut
         for (_, name, anchor, world_point), box in zip(regions, boxes):
             if box is None:
                 continue
-            colour = tuple(int(c) for c in lut[CATEGORY + m.categories.index(name)])
+            colour = self._colour_tuples[CATEGORY + m.categories.index(name)]
             u0, v0, u1, v1 = (int(round(b)) for b in box)
             au, av = int(round(anchor[0])), int(round(anchor[1]))
             # leader line from the anchor to the nearest point of the box
@@ -328,11 +354,9 @@ class AsmRenderer(StageBase):
         return labels
 
     def _legend(
-        self, image: np.ndarray, codes: np.ndarray, m: SemanticMap, lut: np.ndarray, focus: Sequence[str]
+        self, image: np.ndarray, codes: np.ndarray, m: SemanticMap, focus: Sequence[str]
     ) -> np.ndarray:
-        p = self.params
         size = image.shape[0]
-        panel = np.full((size, p.legend_width_px, 3), 255, dtype=np.uint8)
         present = np.flatnonzero(np.bincount(codes[::2, ::2].ravel(), minlength=CATEGORY)[CATEGORY:])
         names = [m.categories[i] for i in present]
         names += [f for f in focus if f not in names and (m.category_channel(f) is not None)
@@ -341,22 +365,35 @@ class AsmRenderer(StageBase):
         names = focus_names + sorted(n for n in names if n not in focus_names)
         entries = [("agent", palette.AGENT), ("trajectory", palette.TRAJECTORY), ("obstacle", palette.OBSTACLE),
                    ("free", palette.FREE)]
-        entries += [(n, tuple(int(c) for c in lut[CATEGORY + m.categories.index(n)])) for n in names]
+        entries += [(n, self._colour_tuples[CATEGORY + m.categories.index(n)]) for n in names]
         (_, th), base = cv2.getTextSize("Ag", _FONT, self._font_scale, 1)
         line = th + base + 5
         room = max(1, (size - 6) // line)
         if len(entries) > room:
             entries = entries[: room - 1] + [(f"+{len(entries) - room + 1} more", None)]
+        key = (size, tuple((name + (" *" if name in focus_names else ""), colour) for name, colour in entries))
+        panel = self._panels.get(key)
+        if panel is None:  # drawn from its key alone; consecutive maps mostly show the same legend
+            panel = self._panels[key] = self._legend_panel(size, key[1], th, base, line)
+            while len(self._panels) > LEGEND_CACHE_SIZE:
+                del self._panels[next(iter(self._panels))]
+        return np.concatenate([image, panel], axis=1)
+
+    def _legend_panel(
+        self, size: int, entries: tuple[tuple[str, tuple[int, int, int] | None], ...], th: int, base: int, line: int
+    ) -> np.ndarray:
+        """The legend panel: one swatch and name per entry (no swatch where the colour is None)."""
+        panel = np.full((size, self.params.legend_width_px, 3), 255, dtype=np.uint8)
         sw = th + base
-        for i, (name, colour) in enumerate(entries):
+        for i, (label, colour) in enumerate(entries):
             y = 4 + i * line
             if colour is not None:
                 cv2.rectangle(panel, (4, y), (4 + sw, y + sw), colour, -1)
                 cv2.rectangle(panel, (4, y), (4 + sw, y + sw), (60, 60, 60), 1)
-            label = name + (" *" if name in focus_names else "")
             cv2.putText(panel, label, (8 + sw, y + th), _FONT, self._font_scale, palette.TEXT, 1, cv2.LINE_AA)
         panel[:, 0] = (160, 160, 160)
-        return np.concatenate([image, panel], axis=1)
+        panel.setflags(write=False)  # shared by the maps that show this legend
+        return panel
 
 
 def build(params: AsmParams, context: BuildContext) -> AsmRenderer:
