@@ -165,11 +165,11 @@ planner:
     max_container_view_tries: 4
     untiltable_near_tries: 99
 run:
-  episodes: 60
+  episodes: 100
   max_steps: 1000
   max_failed_actions: 10
   max_local_steps: 40
-  out_dir: /work/lite-runs/valid/heuristic
+  out_dir: runs/valid/heuristic
   workers: 2
   backend: local
   address: null
