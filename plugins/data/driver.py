@@ -27,6 +27,7 @@ from step_framework.types import Action, Episode, EpisodeSpec, Observation, Plan
 
 from .keyframe import Keyframe
 from .labeller import Label, Labeller
+from .visits import floor_xy
 
 
 class Mixing:
@@ -104,7 +105,7 @@ class OnPolicyDriver(StageBase):
         keyframe.history_outcomes = tuple(None if code is None else code.value
                                           for code in self.outcomes.update(planner_input))
         keyframe.visited = tuple(self.positions)
-        self.positions.append((planner_input.observation.pose.x, planner_input.observation.pose.y))
+        self.positions.append(floor_xy(planner_input.observation.pose))
         label = self.labeller.label(keyframe, planner_input)
         teacher = self.mixing.teacher_acts()  # drawn at every decision, label or not: the draws stay in step
         if teacher and label.act is not None:

@@ -35,6 +35,7 @@ from step_framework.vocabulary import Vocabulary
 from .keyframe import Keyframe, Truth
 from .labels import ExpertStep, SubgoalTracker, decision_chain, marker_label
 from .params import DataConfig
+from .visits import floor_xy
 
 
 @dataclasses.dataclass
@@ -153,15 +154,9 @@ class KeyframeObserver(EpisodeObserver):
             k = pending[position].keyframe
             history = [pending[j].keyframe.label for j in chain if j < position]
             k.planner_input = dataclasses.replace(k.planner_input, history=history)
-            k.visited = tuple(position_of(pending[j].keyframe) for j in chain if j < position)
+            k.visited = tuple(floor_xy(pending[j].keyframe.planner_input.observation.pose) for j in chain if j < position)
             keyframes.append(k)
         return keyframes
-
-
-def position_of(keyframe: Keyframe) -> tuple[float, float]:
-    """The floor position the keyframe's planner input shows (its observation's pose)."""
-    pose = keyframe.planner_input.observation.pose
-    return (pose.x, pose.y)
 
 
 def focus_of(subgoal: Subgoal | None) -> list[str]:

@@ -35,7 +35,7 @@ from .components import SkillGenerator
 from .keyframe import ImageRefs, Keyframe
 from .params import DataConfig
 from .teachers import thought_facts
-from .visits import count_visits, marker_points
+from .visits import visits_at
 from .where import where_target
 from .records import IMAGES_DIR, MAP, NORTH_MAP, SAMPLES_FILE, STREAM_A_TYPE, VIEW, Sample, user_content
 
@@ -123,9 +123,7 @@ class SampleMaker:
         if keyframe.history_outcomes is not None:
             meta["history_outcomes"] = list(keyframe.history_outcomes)
         if keyframe.visited is not None:
-            pose = keyframe.planner_input.observation.pose
-            meta["visits"] = count_visits(marker_points(keyframe.planner_input.markers), (pose.x, pose.y),
-                                          keyframe.visited).to_dict()
+            meta["visits"] = visits_at(keyframe.planner_input, keyframe.visited).to_dict()
         messages = [
             {"role": "system", "content": system["content"][0]["text"]},
             {"role": "user", "content": user_content(user_text, len(shown))},

@@ -13,7 +13,7 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
-from step_framework.types import Marker
+from step_framework.types import Marker, PlannerInput, Pose2D
 
 #: A decision counts as taken near a place within this floor distance (m).
 VISIT_RADIUS_M: float = 0.75
@@ -50,3 +50,13 @@ def count_visits(points: Mapping[int, tuple[float, float]], here: tuple[float, f
 def marker_points(markers: Mapping[int, Marker]) -> dict[int, tuple[float, float]]:
     """Each marker's floor point (x, y)."""
     return {marker_id: (float(m.world[0]), float(m.world[1])) for marker_id, m in markers.items()}
+
+
+def floor_xy(pose: Pose2D) -> tuple[float, float]:
+    """The floor position (x, y) of a pose: what a decision's visit records."""
+    return (pose.x, pose.y)
+
+
+def visits_at(planner_input: PlannerInput, visited: Sequence[tuple[float, float]]) -> Visits:
+    """The :class:`Visits` of a decision: its markers and its pose against ``visited``."""
+    return count_visits(marker_points(planner_input.markers), floor_xy(planner_input.observation.pose), visited)

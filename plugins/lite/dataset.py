@@ -268,7 +268,13 @@ def build(dataset: str | Path, part: str, categories: list[str], labels: Literal
     dropped: Counter[str] = Counter()
     row_of: dict[tuple[str, int, int], int] = {}
     lengths = plan_lengths(samples)
-    replayed = replayed_visits(stream_a, window_of(dataset)) if any("visits" not in s.meta for s in stream_a) else {}
+    replayed: dict[tuple[str, int, int], Visits] = {}
+    if any("visits" not in s.meta for s in stream_a):
+        window = window_of(dataset)
+        if window is None:
+            log.warning("%s: samples without meta.visits and no map window in the manifest's recipe: their visit "
+                        "counts are 0 (a model with model.visits learns nothing from them)", dataset)
+        replayed = replayed_visits(stream_a, window)
     for i, sample in enumerate(stream_a):
         encoded = encode_sample(dataset, sample, vocabulary, lengths, replayed.get(sample.keyframe()))
         ids = [int(m) for m in encoded.marker_ids if m >= 0]

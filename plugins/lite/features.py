@@ -53,6 +53,8 @@ OUTCOMES: tuple[str, ...] = ("<pad>", "ok", *(code.value for code in FailureCode
 #: Geometry per marker: view (u, v), map (u, v) about the agent, then target and receptacle
 #: offsets (dx, dy, distance, found) from the marker on the map.
 MARKER_FEATURES: int = 4 + 8
+#: Global geometry: target and receptacle offsets from the agent (dx, dy, distance, found).
+GLOBAL_FEATURES: int = 8
 
 #: Where the subgoal sits in the plan: 0 is unknown (no subgoal, or a sample made before it was
 #: stored), then 1 + how many subgoals follow it, capped. An ObjectNav episode's navigation is its
@@ -63,8 +65,6 @@ PLAN_POSITIONS: int = 4
 def plan_position(subgoals_left: int | None) -> int:
     """The :data:`PLAN_POSITIONS` index for ``subgoals_left`` subgoals after the current one."""
     return 0 if subgoals_left is None or subgoals_left < 0 else 1 + min(subgoals_left, PLAN_POSITIONS - 2)
-#: Global geometry: target and receptacle offsets from the agent (dx, dy, distance, found).
-GLOBAL_FEATURES: int = 8
 
 
 @dataclass
@@ -210,14 +210,14 @@ def encode(
     history: Sequence[Decision],
     failure: FailureCode | str | None = None,
     outcomes: Sequence[FailureCode | str | None] | None = None,
-    left: int | None = None,
+    subgoals_left: int | None = None,
     visits: Visits | None = None,
 ) -> LiteInput:
     """Encode one decision step. ``view_image``/``map_image`` are the images the prompt shows
     (None when the prompt shows none); ``history`` holds the earlier decisions, oldest first;
     ``failure`` is why the last one failed and ``outcomes`` how each went (see :func:`outcome_tokens`;
     without them, the last decision's outcome is ``failure`` and every earlier one worked, which
-    is what a planner knows from its inputs alone); ``left`` how many subgoals follow this one
+    is what a planner knows from its inputs alone); ``subgoals_left`` how many subgoals follow this one
     (:attr:`~step_framework.types.PlannerInput.subgoals_left`); ``visits`` how many earlier
     decisions were taken near each marker and here (:mod:`step_plugins.data.visits`; None: none
     known, all zero)."""
@@ -274,5 +274,5 @@ def encode(
         outcomes = [None] * (len(history) - 1) + [failure]
     return LiteInput(view.astype(np.uint8), map_rgb.astype(np.uint8), heats, markers, marker_ids, geometry, tokens,
                      history_tokens(history), label_cats, label_uv, np.array([failure_index(failure)], dtype=np.int64),
-                     outcome_tokens(len(history), outcomes), np.array([plan_position(left)], dtype=np.int64), near,
+                     outcome_tokens(len(history), outcomes), np.array([plan_position(subgoals_left)], dtype=np.int64), near,
                      np.array([math.log1p(visits.here) if visits is not None else 0.0], dtype=np.float32))

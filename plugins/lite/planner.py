@@ -21,7 +21,7 @@ from step_framework.types import (
     PlannerReply,
 )
 from step_plugins.data.keyframe import SECTORS, sector
-from step_plugins.data.visits import count_visits, marker_points
+from step_plugins.data.visits import floor_xy, visits_at
 from step_plugins.vlm.params import PromptParams
 from step_plugins.vlm.pointing import prompt_points
 from step_plugins.vlm.prompts import build_prompt
@@ -43,8 +43,7 @@ def encode_input(planner_input: PlannerInput, categories: Categories, prompt_par
     decisions were taken (:mod:`step_plugins.data.visits`)."""
     prompt = build_prompt(planner_input, prompt_params)
     points = prompt_points(planner_input, prompt.view_image, prompt.map_image)
-    pose = planner_input.observation.pose
-    visits = None if visited is None else count_visits(marker_points(planner_input.markers), (pose.x, pose.y), visited)
+    visits = None if visited is None else visits_at(planner_input, visited)
     return encode(prompt.view_image, prompt.map_image, points, categories, planner_input.subgoal,
                   planner_input.observation.held_object, planner_input.history, planner_input.failure, outcomes,
                   planner_input.subgoals_left, visits)
@@ -89,9 +88,10 @@ class StepLitePlanner(StageBase):
     @torch.no_grad()
     def decide(self, planner_input: PlannerInput) -> PlannerReply:
         started = time.perf_counter()
-        encoded = self.encode(planner_input, self._outcomes.update(planner_input), self._visited)
-        pose = planner_input.observation.pose
-        self._visited.append((pose.x, pose.y))
+        # visit counts only for a network that reads them: the others would throw them away
+        encoded = self.encode(planner_input, self._outcomes.update(planner_input),
+                              self._visited if self.model.config.visits else None)
+        self._visited.append(floor_xy(planner_input.observation.pose))
         out = self.model(batch_of(encoded, self.params.device))
         kind, scores = out["kind"][0].clone(), out["markers"][0].clone()
         interaction = SUBGOAL_INTERACTIONS.get(planner_input.subgoal.action) if planner_input.subgoal else None

@@ -186,3 +186,23 @@ def test_the_live_encoding_reads_the_history_records_not_their_text():
     categories, prompt = Categories(["Bowl"]), StepLiteParams().prompt
     a, b = encode_input(plain, categories, prompt), encode_input(reworded, categories, prompt)
     assert a.history[-2:].tolist() == [1, 3] and np.array_equal(a.history, b.history)
+
+
+def test_a_network_that_reads_visits_sees_its_own_earlier_calls_and_a_new_episode_starts_afresh():
+    import torch
+
+    from step_plugins.lite.model import LiteConfig, StepLite
+
+    seen = []
+    torch.manual_seed(0)
+    model = StepLite(LiteConfig(categories=["Bowl", "Sink"], width=8, hidden=16, visits=True)).eval()
+    model.register_forward_pre_hook(lambda _, args: seen.append((args[0]["visits_here"].item(),
+                                                                  args[0]["visits"][0, :8].tolist())))
+    planner = StepLitePlanner(model, StepLiteParams())
+    pi = _input(Subgoal("navigate", "Bowl"))  # the agent at (1, 1); markers 1-7 within 0.75 m of it, 8 not
+    for _ in range(3):
+        planner.decide(pi)
+    planner.reset(EpisodeSpec("e2", "pick_and_place_simple", "Put a bowl in the sink.").public())
+    planner.decide(pi)
+    assert [here for here, _ in seen] == pytest.approx([0.0, np.log1p(1), np.log1p(2), 0.0])
+    assert seen[2][1] == pytest.approx([np.log1p(2)] * 7 + [0.0])
