@@ -82,8 +82,9 @@ def validate_data(loaded: LoadedRecipe, registry: Any) -> None:
 
 
 def _validate_onpolicy(loaded: LoadedRecipe, registry: Any) -> None:
-    """An on-policy round: the planner is the learner, the loop follows the episode's own
-    subgoals, and the search teacher is not privileged."""
+    """An on-policy round: the planner is the learner, the loop follows a decomposer's subgoals
+    (the environment aligns another one than the oracle with the episode's own), and the search
+    teacher is not privileged."""
     recipe = loaded.recipe
     assert isinstance(recipe, DataRecipe) and recipe.data.onpolicy is not None
     if registry.get("planner", recipe.planner.type).privileged:
@@ -93,13 +94,12 @@ def _validate_onpolicy(loaded: LoadedRecipe, registry: Any) -> None:
             "is built in)",
             hint="name the learner, e.g. `planner: {type: step_lite, params: {weights: ...}}`",
         )
-    decomposer = recipe.task_decomposer
-    if decomposer is None or decomposer.type != "oracle":
-        where = loaded.origin_of(("task_decomposer", "type")) if decomposer else str(loaded.source)
+    if recipe.task_decomposer is None:
         raise UserError(
-            f"{where}: task_decomposer: an on-policy round labels each state for the episode's own subgoals, so "
-            f"the loop must follow them, not {'no decomposer' if decomposer is None else repr(decomposer.type)}",
-            hint="set `task_decomposer: {type: oracle}`",
+            f"{loaded.source}: task_decomposer: an on-policy round labels each state for the subgoal the learner "
+            "works on, so the loop needs a decomposer",
+            hint="set `task_decomposer: {type: oracle}` (the episode's own subgoals) or the one the learner is "
+                 "evaluated with, e.g. `{type: rules}`",
         )
     if recipe.marker_prompter is not None and recipe.local_planner is None:
         raise UserError(

@@ -81,7 +81,7 @@ class DataCollector:
             # the expert reads no prompt, so the loop renders no map for it: each keyframe renders the
             # map for its own ground-truth subgoal (see KeyframeObserver), which the loop cannot know
             self.loop_stages = dataclasses.replace(stages, map_renderer=None)
-        else:  # the learner reads the map the loop renders for the episode's own subgoals (oracle)
+        else:  # the learner reads the map the loop renders for the decomposer's subgoals
             self.loop_stages = stages
             if not callable(getattr(stages.environment, "expert_advice", None)):
                 raise UserError(

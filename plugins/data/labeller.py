@@ -7,7 +7,8 @@ At a keyframe of an on-policy round (:mod:`.driver`) the label is
   map (``meta.facts.known`` false), or while the expert would head for an instance the planner
   cannot know about; so no such label depends on where an unseen object is;
 * else the **expert's advice** from the current state (the environment's ``expert_advice``:
-  an earlier subgoal whose effect is missing is redone first, a stray object put down first):
+  an earlier subgoal whose effect is missing is redone first, a stray object put down first;
+  for a decomposer's subgoals that are not the episode's own, the environment aligns them):
   its interaction, its stop, or its plan projected onto the view's markers as in eq. 9 (the
   farthest pose of the plan within Δ that lies on a marker), else the plan's first move.
 
@@ -94,13 +95,21 @@ class Labeller:
         """The label at ``keyframe``; ``seen`` is the live planner input the search teacher reads."""
         facts, _ = thought_facts(keyframe)
         known = known_instances(keyframe, self.onpolicy.known_radius_m)
-        advice = self.environment.expert_advice(keyframe.subgoal_index, known)
+        advice = self._advice(keyframe, known)
         if advice.kind == "stop":  # the subgoal is done: true wherever its object is
             return self._expert(keyframe, advice)
         hidden = advice.target not in known
         if (facts.target is not None and not facts.known) or hidden:
             return self._explore(seen)
         return self._expert(keyframe, advice)
+
+    def _advice(self, keyframe: Keyframe, known: set[int]) -> Any:
+        """The expert's advice for the keyframe's subgoal, in the decomposition the planner works
+        from (the environment aligns another decomposer's subgoals with the episode's own)."""
+        own = [(s.action, s.target, s.receptacle) for s in keyframe.episode.subgoals]
+        if [(s.action, s.target, s.receptacle) for s in keyframe.subgoals] == own:
+            return self.environment.expert_advice(keyframe.subgoal_index, known)
+        return self.environment.expert_advice(keyframe.subgoal_index, known, subgoals=keyframe.subgoals)
 
     def _explore(self, seen: PlannerInput) -> Label:
         decision = self.explorer.decide(seen).decision

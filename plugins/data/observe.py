@@ -178,8 +178,13 @@ def make_keyframe(
 ) -> Keyframe:
     """The keyframe at ``seen`` for subgoal ``subgoal_index``: the planner input with ``rendered``
     as its map, kept light (with ``as_visited`` it keeps the history and the last outcome the loop
-    gave it), and the ground truth from ``observation`` (the environment's, ids included)."""
-    subgoal = episode.subgoals[subgoal_index] if episode.subgoals else None
+    gave it, and the subgoals the loop's decomposer gave, which on-policy rounds may take from a
+    decomposer other than the oracle), and the ground truth from ``observation`` (the
+    environment's, ids included)."""
+    if as_visited:
+        subgoal, subgoals = seen.subgoal, seen.subgoals
+    else:
+        subgoal, subgoals = (episode.subgoals[subgoal_index] if episode.subgoals else None), episode.subgoals
     semantic_map = seen.semantic_map
     north = north_renderer.render(semantic_map, focus=focus_of(subgoal)) if north_renderer and semantic_map else None
     # the prompt shows the view and the map, never depth or masks: keep a keyframe light
@@ -189,7 +194,7 @@ def make_keyframe(
         observation=light,
         episode=episode.public(),
         subgoal=subgoal,
-        subgoals=episode.subgoals,
+        subgoals=subgoals,
         subgoal_index=subgoal_index,
         prompted_view=seen.prompted_view,
         markers=dict(seen.markers),

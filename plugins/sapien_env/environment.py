@@ -2,17 +2,18 @@
 
 from __future__ import annotations
 
-from collections.abc import Collection, Iterator
+from collections.abc import Collection, Iterator, Sequence
 from typing import Any
 
 import numpy as np
 
 from step_framework.stages import BuildContext
 from step_framework.vocabulary import Vocabulary
-from step_framework.types import Action, EpisodeSpec, GoalStatus, Observation, Pose2D, SceneObject
+from step_framework.types import Action, EpisodeSpec, GoalStatus, Observation, Pose2D, SceneObject, Subgoal
 
 from . import layout as layout_mod
 from .advice import Advice, Advisor
+from .alignment import UNALIGNED, aligned_instances, aligned_prefix
 from .camera import camera_to_world, intrinsics
 from .expert import CameraSpec, Expert
 from .params import SapienEnvParams
@@ -47,6 +48,7 @@ class SapienEnvironment:
         self.episode: EpisodeSpec | None = None
         self._expert: Expert | None = None
         self._advisor: Advisor | None = None
+        self._aligned: tuple[tuple[Subgoal, ...], Advisor | None, int] | None = None  # another decomposition's advisor
         self._categories: dict[int, str] = {}
         self._last_frame: object | None = None
         self.steps = 0
@@ -80,6 +82,7 @@ class SapienEnvironment:
         self.steps = 0
         self._expert = None
         self._advisor = None
+        self._aligned = None
         self._categories = {iid: inst.category for iid, inst in layout.instances.items()}
         return self._observation(ActionResult(True))
 
@@ -135,23 +138,53 @@ class SapienEnvironment:
             self._expert = self._new_expert()
         return self._expert.next_action()
 
-    def expert_advice(self, subgoal_index: int, prefer: Collection[int] = ()) -> Advice:
+    def expert_advice(self, subgoal_index: int, prefer: Collection[int] = (),
+                      subgoals: Sequence[Subgoal] | None = None) -> Advice:
         """What the expert would do now for subgoal ``subgoal_index`` of the episode, from the
         state whatever policy drove so far (:class:`~.advice.Advisor`): redo an earlier subgoal
         whose effect is missing, put a stray object down, then plan from where the agent stands.
-        ``prefer``: instance ids the asking policy could know about (seen or mapped). Asking
-        changes nothing in the episode."""
+        ``prefer``: instance ids the asking policy could know about (seen or mapped).
+        ``subgoals``: the decomposition the asking policy works from, when it is not the
+        episode's own (a task decomposer's): the index is into it, and its subgoals' instances are
+        found by :func:`~.alignment.aligned_instances` when first asked; a subgoal from the first
+        one without an instance on gets ``none`` advice (reason ``unaligned``). Asking changes
+        nothing in the episode."""
+        episode = self.episode
+        assert episode is not None
+        if subgoals is not None and _steps(subgoals) != _steps(episode.subgoals):
+            return self._aligned_advice(tuple(subgoals), subgoal_index, prefer)
         if self._advisor is None:
             expert = self._new_expert()
             self._advisor = Advisor(expert, Progress(expert.world, expert.subgoals, expert.subgoal_ids))
         return self._advisor.advise(subgoal_index, prefer)
 
-    def _new_expert(self) -> Expert:
+    def _aligned_advice(self, subgoals: tuple[Subgoal, ...], index: int, prefer: Collection[int]) -> Advice:
+        if self._aligned is None or _steps(self._aligned[0]) != _steps(subgoals):
+            sim, episode = self._require(), self.episode
+            assert episode is not None
+            ids = aligned_instances(sim.world, _steps(episode.subgoals), episode.info["task"]["subgoal_ids"], subgoals)
+            n = aligned_prefix(ids)
+            advisor = None
+            if n:
+                expert = self._new_expert(_steps(subgoals[:n]), [int(i) for i in ids[:n] if i is not None])
+                advisor = Advisor(expert, Progress(expert.world, expert.subgoals, expert.subgoal_ids))
+            self._aligned = (subgoals, advisor, n)
+        _, advisor, n = self._aligned
+        if advisor is None or (index >= n and n < len(subgoals)):
+            return Advice("none", index, UNALIGNED)
+        return advisor.advise(index, prefer)
+
+    def _new_expert(self, subgoals: list[tuple[str, str | None, str | None]] | None = None,
+                    ids: list[int] | None = None) -> Expert:
+        """The expert for the episode's own subgoals, or for ``subgoals`` with instances ``ids``."""
         sim, episode = self._require(), self.episode
         assert episode is not None
+        if subgoals is None:
+            subgoals = _steps(episode.subgoals)
+            ids = list(episode.info["task"]["subgoal_ids"])
+        assert ids is not None
         return Expert(
-            sim.world, episode.task_type, [(s.action, s.target, s.receptacle) for s in episode.subgoals],
-            list(episode.info["task"]["subgoal_ids"]),
+            sim.world, episode.task_type, subgoals, ids,
             CameraSpec(self.config.width, self.config.height, self.config.hfov_deg, self.config.eye_height),
             self.config.rotate_step_deg,
         )
@@ -228,6 +261,11 @@ class SapienEnvironment:
             step=self.steps,
             info={"episode_id": self.episode.episode_id if self.episode else ""},
         )
+
+
+def _steps(subgoals: Sequence[Subgoal]) -> list[tuple[str, str | None, str | None]]:
+    """Subgoals as the expert reads them: (action, target, receptacle), their wording left out."""
+    return [(s.action, s.target, s.receptacle) for s in subgoals]
 
 
 def build(params: SapienEnvParams, context: BuildContext) -> SapienEnvironment:

@@ -208,3 +208,34 @@ def test_visit_counts_are_the_earlier_decisions_near_each_place_and_a_replay_nev
     assert replayed.keys() == stored.keys()
     assert all(replayed[k].here <= v.here for k, v in stored.items())
     assert sum(replayed[k] == v for k, v in stored.items()) >= 0.5 * len(stored)
+
+
+def test_a_round_on_a_parsers_subgoals_labels_the_subgoals_the_learner_was_given(cache, tmp_path, round_data):
+    """With the rules decomposer the learner works from the instruction's subgoals, not the
+    episode's own: each sample is for the parsed subgoal it was taken for, and the expert still
+    labels the states whose target the planner knows (the environment aligns the two)."""
+    from step_plugins.planning.decomposers import RulesDecomposer
+    from step_plugins.planning.language import Lexicon
+    from step_plugins.planning.params import RulesParams
+    from step_plugins.sapien_env.environment import SapienEnvironment
+    from step_plugins.sapien_env.params import SapienEnvParams
+
+    code, _, err = round_data(f"environment.params.episodes_dir={cache}", f"run.out_dir={tmp_path / 'rules'}",
+                              "run.workers=1", "run.episodes=2", "data.skills=[]", "task_decomposer={type: rules}",
+                              *FUMBLING)
+    assert code == 0, err
+    settings = dict(a.split("=", 1) for a in SMALL[:5])
+    env = SapienEnvironment(SapienEnvParams(
+        split="custom", episodes=2, seed_start=5151, rooms_max=2, episodes_dir=str(cache),
+        task_types=settings["environment.params.task_types"].strip("[]").split(", ")))
+    parser = RulesDecomposer(RulesParams(), Lexicon(env.vocabulary()))
+    def steps(subgoals):
+        return [{"action": s.action, "target": s.target, "receptacle": s.receptacle} for s in subgoals]
+
+    parsed = {e.episode_id: steps(parser.decompose(e.public())) for e in env.episodes()}
+    own = {e.episode_id: steps(e.subgoals) for e in env.episodes()}
+    samples = _stream_a(tmp_path / "rules" / "round-01")
+    assert samples and any(parsed[e] != own[e] for e in parsed)
+    for s in samples:
+        assert s.meta["subgoal_spec"] == parsed[s.meta["split_episode_id"]][s.subgoal_index]
+    assert {s.meta["label_source"] for s in samples} == {"expert", "explorer"}

@@ -1,0 +1,69 @@
+"""The instances a decomposition that is not the episode's own refers to.
+
+A planner evaluated with a task decomposer (the rules parser) works from that decomposer's
+subgoals, which need not be the episode's ground-truth ones: "put a clean sponge on the counter"
+parses to ``navigate DishSponge, pickup DishSponge, ...`` while the ground truth, whose sponge
+lies in a closed fridge, reads ``navigate Fridge, open Fridge, pickup DishSponge, close Fridge,
+...``. For the expert to advise on such a decomposition (an on-policy round that trains the
+planner on the subgoals it will be evaluated with), each of its subgoals needs the instance it
+is about. :func:`aligned_instances` finds it:
+
+1. the next ground-truth subgoal, in order, with the same action on the same category (a put
+   also with the same object): its instance;
+2. else an instance of that category that some ground-truth subgoal acts on (the navigation to
+   the sponge gets the sponge the ground truth picks up);
+3. else the instance of that category nearest to the agent;
+4. else none (the parser named a category the scene does not have): that subgoal and every one
+   after it get no advice (:data:`UNALIGNED`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from step_framework.types import Subgoal
+
+from .world import World
+
+#: Advice reason for a subgoal at or after the first one :func:`aligned_instances` could not place.
+UNALIGNED = "unaligned"
+
+
+def _category_of_subgoal(action: str, target: str | None, receptacle: str | None) -> str | None:
+    """The category of a subgoal's instance (a put's is its receptacle's)."""
+    return receptacle if action == "put" else target
+
+
+def aligned_instances(world: World, truth: Sequence[tuple[str, str | None, str | None]], truth_ids: Sequence[int],
+                      subgoals: Sequence[Subgoal]) -> list[int | None]:
+    """The instance each of ``subgoals`` refers to (None: none found), given the episode's
+    ground-truth subgoals ``truth`` and their instances ``truth_ids`` (see the module docstring)."""
+    out: list[int | None] = []
+    cursor = 0
+    for subgoal in subgoals:
+        category = _category_of_subgoal(subgoal.action, subgoal.target, subgoal.receptacle)
+        if category is None:
+            out.append(None)
+            continue
+        match = next((k for k in range(cursor, len(truth))
+                      if truth[k][0] == subgoal.action and world.inst(truth_ids[k]).category == category
+                      and (subgoal.action != "put" or truth[k][1] == subgoal.target)), None)
+        if match is not None:
+            out.append(truth_ids[match])
+            cursor = match + 1
+            continue
+        used = next((iid for iid in truth_ids if world.inst(iid).category == category), None)
+        if used is not None:
+            out.append(used)
+            continue
+        a = world.agent
+        every = sorted((math.hypot(i.x - a.x, i.y - a.y), i.iid) for i in world.layout.instances.values()
+                       if i.category == category)
+        out.append(every[0][1] if every else None)
+    return out
+
+
+def aligned_prefix(ids: Sequence[int | None]) -> int:
+    """How many leading subgoals have an instance (advice is given for those only)."""
+    return next((k for k, iid in enumerate(ids) if iid is None), len(ids))
