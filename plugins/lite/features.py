@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from step_framework.types import BaseAction, Decision, FailureCode, Subgoal
+from step_framework.types import BaseAction, Decision, FailureCode, Interaction, Subgoal
 from step_plugins.data.visits import Visits
 from step_plugins.vlm.pointing import PromptPoints
 
@@ -35,9 +35,21 @@ SUBGOAL_ACTIONS: tuple[str, ...] = ("<unk>", "navigate", "pickup", "put", "open"
                                     "toggle_off", "slice", "clean", "heat", "cool", "look")
 
 #: Decision classes of the kind head. A marker is chosen by the pointer head; ``interact``
-#: carries out the subgoal's own interaction on its object.
-CHOICES: tuple[str, ...] = ("marker", "MoveAhead", "RotateLeft", "RotateRight", "LookUp", "LookDown", "interact", "stop")
-MARKER, INTERACT, STOP = 0, 6, 7
+#: carries out the subgoal's own interaction on its object; ``open`` and ``close`` (a model with
+#: the ``containers`` part only) open or close a container in view, whose category the container
+#: head picks.
+CHOICES: tuple[str, ...] = ("marker", "MoveAhead", "RotateLeft", "RotateRight", "LookUp", "LookDown", "interact", "stop",
+                            "open", "close")
+MARKER, INTERACT, STOP, OPEN, CLOSE = 0, 6, 7, 8, 9
+#: The interaction each container choice carries out (:class:`~step_framework.types.Interaction`).
+CONTAINER_ACTIONS: dict[int, str] = {OPEN: Interaction.OPEN.value, CLOSE: Interaction.CLOSE.value}
+#: The container choice of each of those interactions.
+CONTAINER_CHOICES: dict[str, int] = {action: choice for choice, action in CONTAINER_ACTIONS.items()}
+
+
+def choice_count(containers: bool) -> int:
+    """How many of :data:`CHOICES` a kind head has: a model without ``containers`` stops before ``open``."""
+    return len(CHOICES) if containers else OPEN
 
 #: History tokens: what each earlier decision was, from its ``kind`` and ``action``
 #: (:func:`history_token`); ``other`` is a navigate decision or an unknown base action.

@@ -25,6 +25,10 @@ exactly as before):
   (ObjectNav) must stop closer to its object than one that an interaction follows.
 * ``visits``: how many earlier decisions of the episode were taken near each marker and near
   the agent (:mod:`step_plugins.data.visits`), so that a search need not walk in circles.
+* ``containers``: two more choices, ``open`` and ``close`` (:data:`~step_plugins.lite.features.CHOICES`),
+  and a container head over the category vocabulary that says which category to open or close
+  (the planner keeps to the categories in view). The search teacher opens containers while the
+  subgoal's object is not found, and closes them after.
 """
 
 from __future__ import annotations
@@ -36,7 +40,6 @@ import torch.nn.functional as F
 from torch import nn
 
 from .features import (
-    CHOICES,
     FAILURES,
     GLOBAL_FEATURES,
     HISTORY,
@@ -46,6 +49,8 @@ from .features import (
     OUTCOMES,
     PLAN_POSITIONS,
     SUBGOAL_ACTIONS,
+    Categories,
+    choice_count,
 )
 from .where import CELL, GRID
 
@@ -54,7 +59,7 @@ from .where import CELL, GRID
 FACTS: int = 2 + 8 + 2 * 3
 #: Config fields added after the first shipped weights, with the values that give the old model.
 OPTIONAL_PARTS: dict[str, bool] = {"where": False, "failure_inputs": False, "cot_condition": False, "plan_position": False,
-                                   "visits": False}
+                                   "visits": False, "containers": False}
 
 
 @dataclass
@@ -74,6 +79,7 @@ class LiteConfig:
     cot_condition: bool = False
     plan_position: bool = False
     visits: bool = False
+    containers: bool = False
 
     def to_dict(self) -> dict:
         """The saved form; the optional parts are left out while off, so a model without them
@@ -84,6 +90,11 @@ class LiteConfig:
     def extended(self) -> bool:
         """Whether any optional part is on."""
         return any(getattr(self, k) != v for k, v in OPTIONAL_PARTS.items())
+
+    @property
+    def choices(self) -> int:
+        """How many :data:`~step_plugins.lite.features.CHOICES` the kind head scores."""
+        return choice_count(self.containers)
 
 
 def _conv(cin: int, cout: int, stride: int) -> nn.Sequential:
@@ -213,7 +224,7 @@ class StepLite(nn.Module):
             tokens += 1
         self.trunk = nn.Sequential(nn.Linear(4 * w + tokens + GLOBAL_FEATURES, h), nn.ReLU(inplace=True),
                                    nn.Linear(h, h), nn.ReLU(inplace=True))
-        self.kind = nn.Linear(h, len(CHOICES))
+        self.kind = nn.Linear(h, config.choices)
         marker_features = 2 * w + MARKER_FEATURES
         if config.where:
             self.where = _WhereHead(w, len(config.categories), 16)
@@ -228,6 +239,8 @@ class StepLite(nn.Module):
         self.known = nn.Linear(h, 2)  # chain-of-thought heads: target known, target in view
         self.sector = nn.Linear(h, 8)
         self.direction = nn.Sequential(nn.Linear(2 * w, h), nn.ReLU(inplace=True), nn.Linear(h, 8))
+        if config.containers:
+            self.container = nn.Linear(h, len(Categories(config.categories)))
 
     @staticmethod
     def _images(batch: dict[str, torch.Tensor], use_map: bool) -> tuple[torch.Tensor, torch.Tensor]:
@@ -238,8 +251,9 @@ class StepLite(nn.Module):
         return view, world
 
     def forward(self, batch: dict[str, torch.Tensor], facts: dict[str, torch.Tensor] | None = None) -> dict[str, torch.Tensor]:
-        """Logits: ``kind`` [B, 8], ``markers`` [B, M] (-inf where none), ``known`` [B, 2],
-        ``sector`` [B, 8]; with ``where`` also ``where`` [B, 2, GRID * GRID].
+        """Logits: ``kind`` [B, config.choices], ``markers`` [B, M] (-inf where none), ``known`` [B, 2],
+        ``sector`` [B, 8]; with ``where`` also ``where`` [B, 2, GRID * GRID]; with ``containers``
+        also ``container`` [B, categories + 1] (index 0: unknown).
 
         ``facts`` (training with ``cot_condition``): the true facts the decision reads instead of
         the model's own, per row where ``facts["forced"]`` is true: ``known`` [B, 2] (0/1),
@@ -287,6 +301,8 @@ class StepLite(nn.Module):
                     where_probs = torch.where(pick.unsqueeze(-1), true_probs, where_probs)
             g = g + self.facts_in(F.pad(own_facts, (0, FACTS - own_facts.shape[1])))
         kind = self.kind(g)
+        if cfg.containers:
+            result["container"] = self.container(g)
         markers = batch["markers"].float()
         valid = batch["marker_ids"] >= 0
         if not cfg.use_map:
@@ -302,7 +318,7 @@ class StepLite(nn.Module):
         no_marker = ~valid.any(dim=1)
         if not cfg.use_markers:
             no_marker = torch.ones_like(no_marker)
-        kind = kind.masked_fill(no_marker.unsqueeze(1) & (torch.arange(len(CHOICES), device=kind.device) == MARKER), float("-inf"))
+        kind = kind.masked_fill(no_marker.unsqueeze(1) & (torch.arange(cfg.choices, device=kind.device) == MARKER), float("-inf"))
         if not cfg.cot_condition:
             # the order in which the graph is built sets the order in which gradients add up:
             # kept as it was, so weights without the new parts train bit for bit as before

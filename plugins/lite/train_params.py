@@ -40,6 +40,9 @@ class LiteModelParams(_Section):
                                                    "that ends the episode, ObjectNav, stops closer)")
     visits: bool = Field(False, description="read how many earlier decisions were taken near each marker and "
                                             "near the agent (a search that remembers where it has been)")
+    containers: bool = Field(False, description="two more choices, open and close a container in view, and a head "
+                                                "that names its category (the search teacher's openings and "
+                                                "closings become labels instead of being dropped)")
 
 
 class LiteLoss(_Section):

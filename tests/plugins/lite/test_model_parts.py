@@ -172,3 +172,28 @@ def test_a_marker_in_the_direction_of_the_likely_place_reads_more_of_it():
     at, toward = feats[:, 0], feats[:, 2]
     assert toward[0] > 0.9 and toward[1] == 0.0 and feats[:, 1].abs().max() == 0  # the receptacle channel is empty
     assert at[2] > at[0] and at[2] > 5.0  # the marker on the likely cell reads its lift
+
+
+def test_a_model_without_containers_keeps_eight_choices_and_no_container_head(tmp_path):
+    from step_plugins.lite.features import CHOICES, CLOSE, OPEN
+
+    assert CHOICES[:8] == ("marker", "MoveAhead", "RotateLeft", "RotateRight", "LookUp", "LookDown", "interact", "stop")
+    assert (CHOICES[OPEN], CHOICES[CLOSE]) == ("open", "close")
+    old, new = _model(visits=True), _model(visits=True, containers=True)
+    assert old.kind.out_features == 8 and not hasattr(old, "container") and "containers" not in old.config.to_dict()
+    assert new.kind.out_features == 10 and new.container.out_features == len(CATEGORIES) + 1
+    batch = _batch(2)
+    with torch.no_grad():
+        out_old, out_new = old(batch), new(batch)
+    assert out_old["kind"].shape == (2, 8) and "container" not in out_old
+    assert out_new["kind"].shape == (2, 10) and out_new["container"].shape == (2, len(CATEGORIES) + 1)
+    save(new, tmp_path / "containers.safetensors")
+    assert header(tmp_path / "containers.safetensors")["config"]["containers"] is True
+    back = load(tmp_path / "containers.safetensors")
+    with torch.no_grad():
+        assert torch.equal(back(batch)["container"], out_new["container"]) and back.config == new.config
+
+
+def test_the_shipped_weights_still_load_with_eight_choices():
+    model = load()
+    assert model.kind.out_features == 8 and not model.config.containers and not hasattr(model, "container")
