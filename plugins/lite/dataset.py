@@ -13,6 +13,12 @@ episode's breakdown sample), the visit counts from ``meta.visits`` (absent: repl
 trajectory's samples, :func:`replayed_visits`). A dataset made before those fields trains
 everything else.
 
+For a model with the ``containers`` part (``build(..., containers=True)``), the search teacher's
+openings and closings of containers that are not the subgoal's own interaction
+(:func:`container_label`) become the choices ``open`` / ``close`` with the container's category
+(``container``); without it they are dropped as ``foreign_interaction``, as every other
+interaction that is not the subgoal's own is.
+
 With ``labels="base"`` (the no-marker ablation) a marker label is replaced by the base action
 the expert takes at that step: ``meta.expert_action`` in an on-policy round's samples, else
 read from the pose of the keyframe that follows.
@@ -41,6 +47,7 @@ from step_plugins.vlm.pointing import PromptPoints
 
 from .features import (
     CHOICES,
+    CONTAINER_CHOICES,
     INTERACT,
     MARKER,
     STOP,
@@ -57,12 +64,12 @@ from .where import GRID, target_distribution, true_cells
 
 log = logging.getLogger(__name__)
 
-ENCODING_VERSION = 5
+ENCODING_VERSION = 6
 ARRAY_FIELDS = ("view", "map_rgb", "heat", "markers", "marker_ids", "geometry", "tokens", "history", "label_cats",
                 "label_uv", "failure", "outcomes", "plan", "visits",
                 "visits_here")
 LABEL_FIELDS = ("kind", "marker", "known", "sector", "episode", "where", "where_have", "where_cells", "direction_row",
-                "direction_heat", "direction_sector")
+                "direction_heat", "direction_sector", "container")
 
 
 @dataclass
@@ -82,18 +89,23 @@ class LiteArrays:
     direction_heat: np.ndarray  # float16 [K, S, S] the asked category's labels
     direction_sector: np.ndarray  # int64 [K]
     dropped: dict[str, int]
+    container: np.ndarray  # int64 [N] category index of the container to open / close, -1 unless kind is one of those
 
     def __len__(self) -> int:
         return len(self.kind)
 
 
-def categories_of(dataset: Path) -> list[str]:
-    """Every category a subgoal of ``dataset`` names (the model's category vocabulary)."""
+def categories_of(dataset: Path, containers: bool = False) -> list[str]:
+    """Every category a subgoal of ``dataset`` names (the model's category vocabulary); with
+    ``containers`` also every container a label opens or closes (:func:`container_label`)."""
     names: set[str] = set()
     for sample in read_samples(dataset):
         spec = sample.meta.get("subgoal_spec") if sample.stream == "A" else None
         if spec:
             names.update(n for n in (spec.get("target"), spec.get("receptacle")) if n)
+        opened = container_label(sample) if containers and sample.stream == "A" else None
+        if opened is not None:
+            names.add(opened[1])
     return sorted(names)
 
 
@@ -203,21 +215,44 @@ def where_of(sample: Sample) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return out, have, cells
 
 
-def _label_choice(sample: Sample, ids: list[int]) -> tuple[int, int] | str:
-    """(choice, marker row) of a Stream A label, or the reason it cannot be used."""
+def _own_interaction(sample: Sample) -> bool:
+    """Whether the label is the subgoal's own interaction (its action; the target is the subgoal's)."""
+    spec = sample.meta.get("subgoal_spec") or {}
+    return SUBGOAL_INTERACTIONS.get(spec.get("action", "")) == (sample.label or {}).get("action")
+
+
+def container_label(sample: Sample) -> tuple[int, str] | None:
+    """(``open`` or ``close`` choice, the container's category) of a label that opens or closes a
+    container other than by the subgoal's own interaction (the search teacher's moves); else None."""
+    label = sample.label or {}
+    choice = CONTAINER_CHOICES.get(label.get("action") or "")
+    if label.get("kind") != "interaction" or choice is None or not label.get("target") or _own_interaction(sample):
+        return None
+    return choice, str(label["target"])
+
+
+def _label_choice(sample: Sample, ids: list[int], vocabulary: Categories | None = None) -> tuple[int, int, int] | str:
+    """(choice, marker row, container category) of a Stream A label, or the reason it cannot be
+    used. With a ``vocabulary`` (a model with ``containers``), a container's opening or closing is
+    a choice; without one it is a ``foreign_interaction``."""
     label = sample.label or {}
     kind = label.get("kind")
     if kind == "marker":
         marker_id = label.get("marker_id")
-        return (MARKER, ids.index(marker_id)) if marker_id in ids else "marker_not_encoded"
+        return (MARKER, ids.index(marker_id), -1) if marker_id in ids else "marker_not_encoded"
     if kind == "base_action":
         action = label.get("action")
-        return (CHOICES.index(action), -1) if action in CHOICES[1:6] else "unknown_base_action"
+        return (CHOICES.index(action), -1, -1) if action in CHOICES[1:6] else "unknown_base_action"
     if kind == "interaction":
-        spec = sample.meta.get("subgoal_spec") or {}
-        return (INTERACT, -1) if SUBGOAL_INTERACTIONS.get(spec.get("action", "")) == label.get("action") else "foreign_interaction"
+        if _own_interaction(sample):
+            return INTERACT, -1, -1
+        opened = container_label(sample) if vocabulary is not None else None
+        if opened is None:
+            return "foreign_interaction"
+        category = vocabulary.index(opened[1])
+        return (opened[0], -1, category) if category else "container_not_in_vocabulary"
     if kind == "stop":
-        return STOP, -1
+        return STOP, -1, -1
     return f"kind_{kind}"
 
 
@@ -242,18 +277,21 @@ def _expert_base_action(sample: Sample, following: Sample | None) -> int | None:
     return None
 
 
-def _cache_key(dataset: Path, part: str, categories: list[str], labels: str) -> str:
+def _cache_key(dataset: Path, part: str, categories: list[str], labels: str, containers: bool) -> str:
     stamp = [(p.name, p.stat().st_size) for p in shard_paths(dataset, part)]
-    text = json.dumps([ENCODING_VERSION, part, categories, labels, stamp])
+    text = json.dumps([ENCODING_VERSION, part, categories, labels, containers, stamp])
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def build(dataset: str | Path, part: str, categories: list[str], labels: Literal["all", "base"] = "all") -> LiteArrays:
-    """Encode ``part`` (train | heldout) of ``dataset`` (cached; see the module docstring)."""
+def build(dataset: str | Path, part: str, categories: list[str], labels: Literal["all", "base"] = "all",
+          containers: bool = False) -> LiteArrays:
+    """Encode ``part`` (train | heldout) of ``dataset`` (cached; see the module docstring);
+    ``containers``: for a model with that part (its ``config.containers``)."""
     dataset = Path(dataset)
     if not shard_paths(dataset, part):
         raise UserError(f"{dataset}: no {part} shards under data/", hint="make the dataset with step-data first")
-    cache = dataset / "cache" / f"step-lite-{part}-{_cache_key(dataset, part, categories, labels)}.npz"
+    key = _cache_key(dataset, part, categories, labels, containers)
+    cache = dataset / "cache" / f"step-lite-{part}-{key}.npz"
     if cache.exists():
         return _load(cache)
     vocabulary = Categories(categories)
@@ -264,7 +302,7 @@ def build(dataset: str | Path, part: str, categories: list[str], labels: Literal
                         hint="make the dataset again with this version of step-data")
     stream_a.sort(key=lambda s: (s.episode_id, s.step, s.subgoal_index))
     rows: list[LiteInput] = []
-    kind, marker, known, sector, episode, where, where_have, where_cells = [], [], [], [], [], [], [], []
+    kind, marker, container, known, sector, episode, where, where_have, where_cells = [], [], [], [], [], [], [], [], []
     dropped: Counter[str] = Counter()
     row_of: dict[tuple[str, int, int], int] = {}
     lengths = plan_lengths(samples)
@@ -278,7 +316,7 @@ def build(dataset: str | Path, part: str, categories: list[str], labels: Literal
     for i, sample in enumerate(stream_a):
         encoded = encode_sample(dataset, sample, vocabulary, lengths, replayed.get(sample.keyframe()))
         ids = [int(m) for m in encoded.marker_ids if m >= 0]
-        choice = _label_choice(sample, ids)
+        choice = _label_choice(sample, ids, vocabulary if containers else None)
         if isinstance(choice, str):
             dropped[choice] += 1
             continue
@@ -288,12 +326,13 @@ def build(dataset: str | Path, part: str, categories: list[str], labels: Literal
             if base is None:
                 dropped["no_expert_base_action"] += 1
                 continue
-            choice = (base, -1)
+            choice = (base, -1, -1)
         facts = sample.meta.get("facts", {})
         row_of[sample.keyframe()] = len(rows)
         rows.append(encoded)
         kind.append(choice[0])
         marker.append(choice[1])
+        container.append(choice[2])
         known.append([int(bool(facts.get("known"))), int(bool(facts.get("in_view")))])
         sector.append(SECTORS.index(facts["sector"]) if facts.get("sector") else -1)
         episode.append(sample.episode_id)
@@ -328,7 +367,8 @@ def build(dataset: str | Path, part: str, categories: list[str], labels: Literal
         where_cells=np.stack(where_cells),
         direction_row=np.asarray(d_row, dtype=np.int64),
         direction_heat=np.stack(d_heat) if d_heat else np.zeros((0, *rows[0].heat.shape[1:]), np.float16),
-        direction_sector=np.asarray(d_sector, dtype=np.int64), dropped=dict(dropped))
+        direction_sector=np.asarray(d_sector, dtype=np.int64), dropped=dict(dropped),
+        container=np.asarray(container, dtype=np.int64))
     _save(cache, arrays)
     log.info("encoded %d Stream A and %d direction samples of %s/%s (dropped %s)", len(rows), len(d_row), dataset,
              part, dict(dropped) or "none")

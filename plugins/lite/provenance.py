@@ -6,7 +6,8 @@ retrain could not tell whether it saw the same data, the same code or the same t
 now records:
 
 * ``arrays``: the SHA-256 of the encoded arrays each part trains or evaluates on (inputs and
-  labels, :data:`~.dataset.ARRAY_FIELDS` and :data:`~.dataset.LABEL_FIELDS`), so the data *as the
+  labels, :data:`~.dataset.ARRAY_FIELDS` and :data:`~.dataset.LABEL_FIELDS`; ``container`` only
+  where a row has a container label), so the data *as the
   network sees it* (the samples, their images and the encoding code together) is pinned;
 * ``code``: the SHA-256 of the source files that shape training (this package, the pointing
   and the shared optimiser helpers), whether or not they are committed (the run folder's
@@ -42,7 +43,10 @@ CODE_FILES: tuple[Path, ...] = (
 def arrays_sha256(arrays: LiteArrays) -> str:
     """SHA-256 of a part's encoded inputs and labels (names, dtypes, shapes and bytes)."""
     digest = hashlib.sha256()
-    fields = [(f"input_{k}", arrays.inputs[k]) for k in ARRAY_FIELDS] + [(k, getattr(arrays, k)) for k in LABEL_FIELDS]
+    # without a container label the (all -1) container column adds nothing: arrays built for a
+    # model without the containers part keep the fingerprint they had before it existed
+    labels = [k for k in LABEL_FIELDS if k != "container" or (arrays.container >= 0).any()]
+    fields = [(f"input_{k}", arrays.inputs[k]) for k in ARRAY_FIELDS] + [(k, getattr(arrays, k)) for k in labels]
     for name, value in fields:
         value = np.ascontiguousarray(value)
         digest.update(f"{name}:{value.dtype.str}:{value.shape};".encode())

@@ -5,6 +5,7 @@ step-cot/2; :func:`as_step_cot_1` rewrites a sample as step-cot/1 wrote it)."""
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -68,6 +69,38 @@ def as_step_cot_1(sample: dict) -> dict:
     return old
 
 
+def rewritten(source: Path, target: Path, change: Callable[[dict], dict]) -> Path:
+    """A copy of the dataset ``source`` whose every sample went through ``change`` (images shared)."""
+    (target / "data").mkdir(parents=True)
+    (target / "images").symlink_to(source / "images")
+    for shard in sorted((source / "data").glob("*.jsonl")):
+        lines = [json.dumps(change(json.loads(line))) for line in shard.read_text().splitlines() if line]
+        (target / "data" / shard.name).write_text("\n".join(lines) + "\n")
+    return target
+
+
+def _interaction(action: str, target: str) -> dict:
+    return {"kind": "interaction", "marker_id": None, "action": action, "target": target, "target_id": None,
+            "target_pixel": None}
+
+
+#: What :func:`with_containers` makes of each step's label (the rest stay markers): the search
+#: teacher opens the Fridge and closes it while the subgoal is ``navigate Bowl``, picks up a Cup
+#: (a foreign interaction that no choice carries out), and at step 6 the subgoal is ``pickup Bowl``
+#: with its own interaction.
+CONTAINER_STEPS: dict[int, tuple[str, str]] = {2: ("OpenObject", "Fridge"), 5: ("CloseObject", "Fridge"),
+                                               3: ("PickupObject", "Cup"), 6: ("PickupObject", "Bowl")}
+
+
+def with_containers(sample: dict) -> dict:
+    """A :func:`lite_dataset` sample whose label :data:`CONTAINER_STEPS` changes."""
+    if sample["stream"] == "A" and sample["step"] in CONTAINER_STEPS:
+        sample["label"] = _interaction(*CONTAINER_STEPS[sample["step"]])
+        if sample["step"] == 6:
+            sample["meta"]["subgoal_spec"] = {"action": "pickup", "target": "Bowl", "receptacle": None}
+    return sample
+
+
 @pytest.fixture(scope="session")
 def lite_dataset(tmp_path_factory: pytest.TempPathFactory) -> Path:
     root = tmp_path_factory.mktemp("lite") / "stepcot"
@@ -77,6 +110,12 @@ def lite_dataset(tmp_path_factory: pytest.TempPathFactory) -> Path:
         lines = [json.dumps(s) for e in episodes for t in range(8) for s in _sample(rng, root, f"ep-{e}", t)]
         (root / "data" / f"{part}-00000-of-00001.jsonl").write_text("\n".join(lines) + "\n")
     return root
+
+
+@pytest.fixture(scope="session")
+def containers_dataset(lite_dataset: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """:func:`lite_dataset` with the search teacher's container labels (:func:`with_containers`)."""
+    return rewritten(lite_dataset, tmp_path_factory.mktemp("containers") / "stepcot", with_containers)
 
 
 @pytest.fixture(scope="session")

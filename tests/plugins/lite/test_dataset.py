@@ -4,27 +4,15 @@ from __future__ import annotations
 
 import hashlib
 import json
-from collections.abc import Callable
-from pathlib import Path
 
 import numpy as np
 
 from step_plugins.lite.dataset import LiteArrays, build
 from step_plugins.lite.features import CHOICES
 
-from .conftest import as_step_cot_1
+from .conftest import as_step_cot_1, rewritten
 
 CATEGORIES = ["Bowl", "Sink"]
-
-
-def _rewritten(source: Path, target: Path, change: Callable[[dict], dict]) -> Path:
-    """A copy of the dataset ``source`` whose every sample went through ``change`` (images shared)."""
-    (target / "data").mkdir(parents=True)
-    (target / "images").symlink_to(source / "images")
-    for shard in sorted((source / "data").glob("*.jsonl")):
-        lines = [json.dumps(change(json.loads(line))) for line in shard.read_text().splitlines() if line]
-        (target / "data" / shard.name).write_text("\n".join(lines) + "\n")
-    return target
 
 
 def _assert_same(a: LiteArrays, b: LiteArrays) -> None:
@@ -37,7 +25,7 @@ def _assert_same(a: LiteArrays, b: LiteArrays) -> None:
 
 
 def test_a_step_cot_1_dataset_gives_the_same_arrays(lite_dataset, tmp_path):
-    old = _rewritten(lite_dataset, tmp_path / "v1", as_step_cot_1)
+    old = rewritten(lite_dataset, tmp_path / "v1", as_step_cot_1)
     sample = json.loads((old / "data" / "train-00000-of-00001.jsonl").read_text().splitlines()[2])
     assert "image_roles" not in sample and sample["meta"]["history"] == ["RotateRight"]
     now = build(lite_dataset, "train", CATEGORIES)
@@ -54,7 +42,7 @@ def _opaque_and_map_first(sample: dict) -> dict:
 
 
 def test_ids_are_never_parsed_and_images_are_found_by_their_role(lite_dataset, tmp_path):
-    moved = _rewritten(lite_dataset, tmp_path / "opaque", _opaque_and_map_first)
+    moved = rewritten(lite_dataset, tmp_path / "opaque", _opaque_and_map_first)
     _assert_same(build(moved, "train", CATEGORIES), build(lite_dataset, "train", CATEGORIES))
 
 
@@ -72,7 +60,7 @@ def test_base_labels_of_on_policy_samples_are_the_experts_named_action_not_the_n
     everything = build(lite_dataset, "train", CATEGORIES, "all")
     was_marker = everything.kind == CHOICES.index("marker")
     markers = int(was_marker.sum())
-    left = build(_rewritten(lite_dataset, tmp_path / "left", named("RotateLeft")), "train", CATEGORIES, "base")
+    left = build(rewritten(lite_dataset, tmp_path / "left", named("RotateLeft")), "train", CATEGORIES, "base")
     assert markers > 0 and len(left) == len(everything)
     assert (left.kind[was_marker] == CHOICES.index("RotateLeft")).all()
     assert np.array_equal(left.kind[~was_marker], everything.kind[~was_marker])
@@ -83,7 +71,7 @@ def test_base_labels_of_on_policy_samples_are_the_experts_named_action_not_the_n
             sample["meta"]["expert_action"] = None if even else "MoveAhead"
         return sample
 
-    mixed = build(_rewritten(lite_dataset, tmp_path / "mixed", explorer_at_even_steps), "train", CATEGORIES, "base")
+    mixed = build(rewritten(lite_dataset, tmp_path / "mixed", explorer_at_even_steps), "train", CATEGORIES, "base")
     dropped = mixed.dropped.get("no_expert_base_action", 0)
     assert 0 < dropped < markers and len(mixed) == len(everything) - dropped
     assert (mixed.kind == CHOICES.index("MoveAhead")).sum() >= markers - dropped
@@ -105,7 +93,66 @@ def test_the_plan_position_of_a_sample_made_before_it_was_stored_comes_from_the_
             sample["type"], sample["meta"] = "breakdown_gone", {}
         return sample
 
-    assert np.array_equal(build(_rewritten(lite_dataset, tmp_path / "old", forget), "train", CATEGORIES).inputs["plan"],
+    assert np.array_equal(build(rewritten(lite_dataset, tmp_path / "old", forget), "train", CATEGORIES).inputs["plan"],
                           stored.inputs["plan"])
-    unknown = build(_rewritten(lite_dataset, tmp_path / "bare", no_breakdown), "train", CATEGORIES).inputs["plan"]
+    unknown = build(rewritten(lite_dataset, tmp_path / "bare", no_breakdown), "train", CATEGORIES).inputs["plan"]
     assert (unknown == 0).all()
+
+
+def _rows(arrays: LiteArrays, keep: np.ndarray) -> dict[str, np.ndarray]:
+    """Every per-row array of ``arrays`` at the rows ``keep``."""
+    out = {f"input_{k}": v[keep] for k, v in arrays.inputs.items()}
+    out.update({k: getattr(arrays, k)[keep] for k in ("kind", "marker", "known", "sector", "episode", "where",
+                                                       "where_have", "where_cells")})
+    return out
+
+
+def _label_drops(arrays: LiteArrays) -> dict[str, int]:
+    """The dropped Stream A labels (not the direction questions about their keyframes)."""
+    return {k: v for k, v in arrays.dropped.items() if not k.startswith("direction_")}
+
+
+def test_the_search_teachers_openings_and_closings_are_choices_with_their_category(containers_dataset):
+    from step_plugins.lite.dataset import categories_of
+    from step_plugins.lite.features import Categories
+
+    assert categories_of(containers_dataset) == ["Bowl"]  # the subgoals' categories, as before
+    categories = categories_of(containers_dataset, containers=True)
+    assert categories == ["Bowl", "Fridge"]  # and the containers the labels open
+    arrays = build(containers_dataset, "train", categories, containers=True)
+    fridge = Categories(categories).index("Fridge")
+    opened, closed = arrays.kind == CHOICES.index("open"), arrays.kind == CHOICES.index("close")
+    assert opened.sum() == closed.sum() == 8  # one of each per train episode
+    assert (arrays.container[opened | closed] == fridge).all() and (arrays.container[~(opened | closed)] == -1).all()
+    assert (arrays.marker[opened | closed] == -1).all()
+    assert (arrays.kind == CHOICES.index("interact")).sum() == 8  # the subgoal's own PickupObject Bowl
+    assert _label_drops(arrays) == {"foreign_interaction": 8}  # the Cup: no choice picks up another object
+
+
+def test_without_containers_their_labels_are_dropped_and_the_other_rows_are_the_same(containers_dataset):
+    categories = ["Bowl", "Fridge"]
+    old = build(containers_dataset, "train", categories)
+    new = build(containers_dataset, "train", categories, containers=True)
+    assert _label_drops(old) == {"foreign_interaction": 24}  # open, close and the Cup of each of 8 episodes
+    assert len(old) == len(new) - 16 and (old.container == -1).all()
+    assert not np.isin(old.kind, [CHOICES.index("open"), CHOICES.index("close")]).any()
+    kept = ~np.isin(new.kind, [CHOICES.index("open"), CHOICES.index("close")])
+    mine, theirs = _rows(old, np.ones(len(old), dtype=bool)), _rows(new, kept)
+    for name in mine:
+        assert np.array_equal(mine[name], theirs[name]), name
+
+
+def test_a_container_outside_the_vocabulary_is_dropped_and_counted(containers_dataset):
+    arrays = build(containers_dataset, "train", CATEGORIES, containers=True)
+    assert _label_drops(arrays) == {"foreign_interaction": 8, "container_not_in_vocabulary": 16}
+
+
+def test_the_container_column_changes_no_fingerprint_of_arrays_without_container_labels(containers_dataset, lite_dataset):
+    from step_plugins.lite.provenance import arrays_sha256
+
+    plain = build(lite_dataset, "train", CATEGORIES)
+    switched = build(lite_dataset, "train", CATEGORIES, containers=True)  # the switch alone: no label to map
+    assert arrays_sha256(plain) == arrays_sha256(switched)
+    with_labels = build(containers_dataset, "train", ["Bowl", "Fridge"], containers=True)
+    moved = LiteArrays(**{**vars(with_labels), "container": np.where(with_labels.container >= 0, 0, -1)})
+    assert arrays_sha256(moved) != arrays_sha256(with_labels)
