@@ -29,7 +29,8 @@ def main() -> None:
     parser.add_argument("--labels", choices=["all", "base"], default="all", help="base: the no-marker ablation's labels")
     args = parser.parse_args()
     model = load(args.weights)
-    arrays = [build(args.dataset, part, model.config.categories, args.labels) for part in ("train", "heldout")]
+    arrays = [build(args.dataset, part, model.config.categories, args.labels, model.config.containers)
+              for part in ("train", "heldout")]
     right = np.concatenate([correct_rows(model, a, torch.device("cpu"))[0] for a in arrays])
     kinds = np.concatenate([a.kind for a in arrays])
     report = {"dataset": args.dataset, "weights": args.weights or "shipped", "n": int(len(right))}

@@ -1,8 +1,8 @@
 """Train STEP-lite from STEP-CoT data: ``step-train``'s ``step_lite`` trainer (its recipe schema is
 :class:`~step_plugins.lite.train_params.LiteTrainRecipe`).
 
-The loss is the decision's cross-entropy (the kind, then the marker when the label is one),
-plus ``loss.cot`` times the chain-of-thought heads' losses (target known / in view, its
+The loss is the decision's cross-entropy (the kind, then the marker when the label is one and,
+with ``model.containers``, the container's category when the label opens or closes one), plus ``loss.cot`` times the chain-of-thought heads' losses (target known / in view, its
 sector), ``loss.stream_b`` times Stream B's direction loss and, with ``model.where``,
 ``loss.where`` times the where-to-look head's cross-entropy against the true instance cells.
 With ``model.cot_condition`` the decision reads the true facts in training (``cot_forcing`` of
@@ -36,7 +36,7 @@ from step_framework.train_log import CURVE_FILE, LOG_FILE, TrainFolder, TrainLog
 from step_framework.training import TrainOutcome, TrainRequest
 
 from .dataset import LiteArrays, build, categories_of
-from .features import CHOICES, MARKER
+from .features import CHOICES, CONTAINER_ACTIONS, MARKER
 from .model import LiteConfig, StepLite
 from .provenance import fingerprints, run_provenance
 from .train_params import LiteTrainRecipe
@@ -63,12 +63,27 @@ def _tensors(arrays: LiteArrays, rows: np.ndarray, device: torch.device) -> dict
     return batch
 
 
-def _decision_loss(out: dict[str, torch.Tensor], kind: torch.Tensor, marker: torch.Tensor) -> torch.Tensor:
+def _opens_or_closes(kind: torch.Tensor) -> torch.Tensor:
+    """The rows whose choice is a container's (``open`` / ``close``)."""
+    return torch.isin(kind, torch.tensor(list(CONTAINER_ACTIONS), device=kind.device))
+
+
+def _decision_loss(out: dict[str, torch.Tensor], kind: torch.Tensor, marker: torch.Tensor,
+                   container: torch.Tensor | None = None) -> torch.Tensor:
     loss = F.cross_entropy(out["kind"], kind)
     chose = kind == MARKER
     if chose.any():
         loss = loss + F.cross_entropy(out["markers"][chose], marker[chose])
+    if "container" in out and container is not None:
+        opened = _opens_or_closes(kind)
+        if opened.any():
+            loss = loss + F.cross_entropy(out["container"][opened], container[opened])
     return loss
+
+
+def _labels(arrays: LiteArrays, rows: np.ndarray, device: torch.device) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """The decision labels of ``rows``: choice, marker row, container category."""
+    return tuple(torch.from_numpy(a[rows]).to(device) for a in (arrays.kind, arrays.marker, arrays.container))
 
 
 def _cot_loss(out: dict[str, torch.Tensor], known: torch.Tensor, sector: torch.Tensor) -> torch.Tensor:
@@ -100,7 +115,8 @@ def true_facts(arrays: LiteArrays, rows: np.ndarray, device: torch.device, force
 @torch.no_grad()
 def correct_rows(model: StepLite, arrays: LiteArrays, device: torch.device, batch_size: int = 256,
                  forced: bool = False) -> tuple[np.ndarray, float]:
-    """Per row: is the argmax decision the label (the choice and, for markers, the marker)?
+    """Per row: is the argmax decision the label (the choice and, for markers, the marker; for
+    ``open`` / ``close``, the container's category)?
     Also the mean decision loss. ``forced``: the decision reads the true facts (with
     ``cot_condition``; a diagnostic), else the model's own, as at inference."""
     model.eval()
@@ -109,17 +125,22 @@ def correct_rows(model: StepLite, arrays: LiteArrays, device: torch.device, batc
     for start in range(0, len(arrays), batch_size):
         rows = np.arange(start, min(start + batch_size, len(arrays)))
         batch = _tensors(arrays, rows, device)
-        kind, marker = torch.from_numpy(arrays.kind[rows]).to(device), torch.from_numpy(arrays.marker[rows]).to(device)
+        kind, marker, container = _labels(arrays, rows, device)
         out = model(batch, true_facts(arrays, rows, device) if forced else None)
-        loss_sum += float(_decision_loss(out, kind, marker)) * len(rows)
+        loss_sum += float(_decision_loss(out, kind, marker, container)) * len(rows)
         choice = out["kind"].argmax(dim=1)
         chosen = out["markers"].masked_fill(torch.isinf(out["markers"]), -1e9).argmax(dim=1)
-        right[rows] = ((choice == kind) & ((kind != MARKER) | (chosen == marker))).cpu().numpy()
+        ok = (choice == kind) & ((kind != MARKER) | (chosen == marker))
+        if "container" in out:  # the planner never names an unknown category (index 0)
+            named = out["container"][:, 1:].argmax(dim=1) + 1
+            ok &= ~_opens_or_closes(kind) | (named == container)
+        right[rows] = ok.cpu().numpy()
     return right, loss_sum / max(1, len(arrays))
 
 
 def evaluate(model: StepLite, arrays: LiteArrays, device: torch.device) -> dict[str, Any]:
-    """Held-out decision accuracy (choice and, for markers, the marker), overall and per label kind;
+    """Held-out decision accuracy (choice and, for markers, the marker; for containers, the
+    category), overall and per label kind;
     with the optional parts also the decision given the true facts and the where-to-look quality."""
     right, loss = correct_rows(model, arrays, device)
     per_kind = {CHOICES[k]: round(float(right[arrays.kind == k].mean()), 4) for k in np.unique(arrays.kind)}
@@ -229,12 +250,12 @@ def _epoch(fit: _Fit) -> float:
     for b in range(fit.steps_per_epoch):
         rows = order[b * recipe.batch_size:(b + 1) * recipe.batch_size]
         batch = _tensors(train, rows, device)
-        kind = torch.from_numpy(train.kind[rows]).to(device)
+        kind, marker, container = _labels(train, rows, device)
         facts = None
         if model.config.cot_condition:
             facts = true_facts(train, rows, device, fit.forcing.random(len(rows)) < recipe.cot_forcing)
         out = model(batch, facts)
-        loss = _decision_loss(out, kind, torch.from_numpy(train.marker[rows]).to(device))
+        loss = _decision_loss(out, kind, marker, container)
         if recipe.loss.cot > 0:
             loss = loss + recipe.loss.cot * _cot_loss(out, torch.from_numpy(train.known[rows]).to(device),
                                                       torch.from_numpy(train.sector[rows]).to(device))
@@ -279,9 +300,10 @@ def train_lite(loaded: LoadedRecipe, argv: Sequence[str], show_progress: bool = 
     rng = np.random.default_rng(recipe.seed)
     dataset = Path(recipe.data.dataset)
     started = time.perf_counter()
-    categories = categories_of(dataset)
-    train = build(dataset, recipe.data.train_part, categories, recipe.data.labels)
-    held = build(dataset, recipe.data.eval_part, categories, recipe.data.labels)
+    containers = recipe.model.containers
+    categories = categories_of(dataset, containers)
+    train = build(dataset, recipe.data.train_part, categories, recipe.data.labels, containers)
+    held = build(dataset, recipe.data.eval_part, categories, recipe.data.labels, containers)
     encode_s = time.perf_counter() - started
     config = LiteConfig(categories=categories, **recipe.model.model_dump())
     pinned = fingerprints(train, held)

@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 import pytest
+import torch
 
 from step_plugins.learning import train_cli
 
@@ -15,9 +16,9 @@ RECIPE = ROOT / "recipes" / "train" / "step-lite.yaml"
 SMALL = ["model.width=16", "model.hidden=32", "batch_size=16", "lr=3.0e-3", "export=null", "threads=2"]
 
 
-def _step_train(*args: str) -> tuple[int, str, str]:
+def _step_train(*args: str, recipe: Path = RECIPE) -> tuple[int, str, str]:
     out, err = io.StringIO(), io.StringIO()
-    code = train_cli.main([str(RECIPE), *SMALL, "-q", *args], out=out, err=err)
+    code = train_cli.main([str(recipe), *SMALL, "-q", *args], out=out, err=err)
     return code, out.getvalue(), err.getvalue()
 
 
@@ -100,11 +101,9 @@ def test_the_search_parts_learn_labels_above_the_majority_rate_and_where_the_tar
     from step_plugins.lite.dataset import build
     from step_plugins.lite.where import GRID
 
-    search = ROOT / "recipes" / "train" / "step-lite-search.yaml"
-    out, err = io.StringIO(), io.StringIO()
-    code = train_cli.main([str(search), *SMALL, "-q", f"data.dataset={lite_dataset}", f"out_dir={tmp_path / 'run'}",
-                           "epochs=8"], out=out, err=err)
-    assert code == 0, err.getvalue()
+    code, _, err = _step_train(f"data.dataset={lite_dataset}", f"out_dir={tmp_path / 'run'}", "epochs=8",
+                               recipe=ROOT / "recipes" / "train" / "step-lite-search.yaml")
+    assert code == 0, err
     metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
     held = build(lite_dataset, "heldout", ["Bowl"])
     majority = Counter(zip(held.kind.tolist(), held.marker.tolist())).most_common(1)[0][1] / len(held)
@@ -112,3 +111,54 @@ def test_the_search_parts_learn_labels_above_the_majority_rate_and_where_the_tar
     assert metrics["heldout"]["accuracy"] > majority + 0.1, (metrics["heldout"]["accuracy"], majority)
     assert metrics["heldout"]["where"]["all"]["mass"] > 3.0 / (GRID * GRID), metrics["heldout"]["where"]
     assert "accuracy_true_facts" in metrics["heldout"] and metrics["provenance"]["arrays"]["train"]
+
+
+def test_containers_train_on_the_search_teachers_openings_and_lower_the_loss(containers_dataset, tmp_path):
+    code, _, err = _step_train(f"data.dataset={containers_dataset}", f"out_dir={tmp_path / 'run'}", "epochs=6",
+                               recipe=ROOT / "recipes" / "train" / "step-lite-containers.yaml")
+    assert code == 0, err
+    metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert metrics["losses"][-1] < 0.8 * metrics["losses"][0], metrics["losses"]
+    assert metrics["dropped"]["train"]["foreign_interaction"] == 8  # the Cup only
+    assert {"open", "close", "interact", "marker"} <= set(metrics["heldout"]["per_choice"])
+    from step_plugins.lite.weights import load
+
+    model = load(tmp_path / "run" / "model.safetensors")
+    assert model.config.containers and model.config.categories == ["Bowl", "Fridge"] and model.kind.out_features == 10
+
+
+class _Fixed(torch.nn.Module):
+    """A stand-in network with fixed answers: ``choice``, marker row 0 and container ``category``."""
+
+    def __init__(self, choice: int, category: int) -> None:
+        super().__init__()
+        self.choice, self.category = choice, category
+
+    def forward(self, batch, facts=None):
+        n = batch["heat"].shape[0]
+        kind, container = torch.zeros(n, 10), torch.zeros(n, 4)
+        kind[:, self.choice], container[:, self.category] = 5.0, 5.0
+        return {"kind": kind, "markers": torch.zeros(n, 3), "container": container}
+
+
+def test_an_opening_counts_as_right_only_with_its_category_and_its_category_is_in_the_loss():
+    import numpy as np
+
+    from step_plugins.lite.dataset import LiteArrays
+    from step_plugins.lite.features import OPEN
+    from step_plugins.lite.train import _decision_loss, correct_rows
+
+    empty = np.zeros(0, dtype=np.int64)
+    arrays = LiteArrays(inputs={"heat": np.zeros((2, 1), np.float16)}, kind=np.array([OPEN, OPEN]), marker=np.array([-1, -1]),
+                        known=np.zeros((2, 2), np.int64), sector=np.array([-1, -1]), episode=np.array(["a", "b"]),
+                        where=np.zeros((2, 2, 1), np.float16), where_have=np.zeros((2, 2), bool),
+                        where_cells=np.zeros((2, 2, 1), bool), direction_row=empty,
+                        direction_heat=np.zeros((0, 1, 1), np.float16), direction_sector=empty, dropped={},
+                        container=np.array([2, 3]))
+    right, loss = correct_rows(_Fixed(OPEN, 2), arrays, torch.device("cpu"))
+    assert right.tolist() == [True, False]
+    assert correct_rows(_Fixed(OPEN - 1, 2), arrays, torch.device("cpu"))[0].tolist() == [False, False]
+    out = _Fixed(OPEN, 2)({"heat": torch.zeros(2, 1)})
+    kind, marker = torch.tensor([OPEN, OPEN]), torch.tensor([-1, -1])
+    assert float(_decision_loss(out, kind, marker, torch.tensor([2, 2]))) < float(_decision_loss(out, kind, marker, torch.tensor([2, 3])))
+    assert loss == pytest.approx(float(_decision_loss(out, kind, marker, torch.tensor([2, 3]))))
