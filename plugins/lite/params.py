@@ -23,5 +23,8 @@ class StepLiteParams(BaseModel):
     temperature: float = Field(0.0, ge=0.0, le=5.0, description="0: argmax; above 0: draw the choice and the "
                                                                "marker at this temperature (seeded per episode)")
     seed: int = Field(0, description="added to the episode seed for draws")
+    min_container_pixels: int = Field(8, ge=1, description="with a model that opens and closes containers: the "
+                                                           "pixels of the segmentation a category needs to count "
+                                                           "as in view, and so as one it may open or close")
     prompt: PromptParams = Field(default_factory=PromptParams,
                                  description="the prompt whose images the model reads (as the data engine made them)")

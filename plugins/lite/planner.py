@@ -26,7 +26,7 @@ from step_plugins.vlm.params import PromptParams
 from step_plugins.vlm.pointing import prompt_points
 from step_plugins.vlm.prompts import build_prompt
 
-from .features import CHOICES, INTERACT, MARKER, STOP, Categories, LiteInput, encode
+from .features import CHOICES, CONTAINER_ACTIONS, CONTAINER_CHOICES, INTERACT, MARKER, STOP, Categories, LiteInput, encode
 from .model import StepLite
 from .params import StepLiteParams
 from .weights import load
@@ -62,7 +62,12 @@ def batch_of(encoded: LiteInput, device: torch.device | str = "cpu") -> dict[str
 
 
 class StepLitePlanner(StageBase):
-    """Decides with a :class:`~step_plugins.lite.model.StepLite` network (argmax, deterministic)."""
+    """Decides with a :class:`~step_plugins.lite.model.StepLite` network (argmax, deterministic).
+
+    A network with the ``containers`` part may open or close a container: a category that the
+    planner input's segmentation shows with at least ``min_container_pixels`` pixels (without
+    one in view the two choices are ruled out). The decision names the category only; the loop
+    finds its pixels in the same segmentation."""
 
     def __init__(self, model: StepLite, params: StepLiteParams) -> None:
         self.model = model.to(params.device)
@@ -97,15 +102,21 @@ class StepLitePlanner(StageBase):
         interaction = SUBGOAL_INTERACTIONS.get(planner_input.subgoal.action) if planner_input.subgoal else None
         if interaction is None:
             kind[INTERACT] = float("-inf")
-        masked = self._mask_failed(planner_input, encoded, kind, scores) if self.params.avoid_failed else ""
+        containers = self._containers_in_view(planner_input, out["container"][0]) if "container" in out else {}
+        masked = self._mask_failed(planner_input, encoded, kind, scores, containers) if self.params.avoid_failed else ""
+        for container_choice, categories in containers.items():
+            if torch.isinf(categories).all():
+                kind[container_choice] = float("-inf")
         choice = self._pick(kind)
         row = self._pick(scores) if choice == MARKER else -1
-        decision = self._decision(choice, row, encoded, planner_input, interaction)
+        category = self.categories.names[self._pick(containers[choice])] if choice in containers else None
+        decision = self._decision(choice, row, encoded, planner_input, interaction, category)
         known = torch.sigmoid(out["known"][0])
         p = torch.softmax(kind, dim=0)[choice]
         look = f", look {where_sector(out['where'][0, 0])}" if "where" in out else ""
+        what = CHOICES[choice] if category is None else f"{CHOICES[choice]} {category}"
         reasoning = (f"target known {known[0]:.2f}, in view {known[1]:.2f}, sector "
-                     f"{SECTORS[int(out['sector'][0].argmax())]}{look}; {CHOICES[choice]} p={p:.2f}{masked}")
+                     f"{SECTORS[int(out['sector'][0].argmax())]}{look}; {what} p={p:.2f}{masked}")
         return PlannerReply(decision=decision, reasoning=reasoning,
                             latency_ms=round((time.perf_counter() - started) * 1000.0, 3))
 
@@ -116,34 +127,64 @@ class StepLitePlanner(StageBase):
         probs = torch.softmax(logits / self.params.temperature, dim=0)
         return int(torch.multinomial(probs, 1, generator=self._rng))
 
-    def _mask_failed(self, planner_input: PlannerInput, encoded: LiteInput, kind: torch.Tensor, scores: torch.Tensor) -> str:
+    def _containers_in_view(self, planner_input: PlannerInput, logits: torch.Tensor) -> dict[int, torch.Tensor]:
+        """The container head's ``logits`` for each container choice, -inf at every category the
+        segmentation does not show with ``min_container_pixels`` pixels (every one without a
+        segmentation, and always at the unknown category)."""
+        shown = torch.zeros(len(self.categories), dtype=torch.bool)
+        segmentation = planner_input.segmentation
+        if segmentation is not None:
+            ids = segmentation.class_ids
+            counts = np.bincount(ids[ids >= 0].ravel(), minlength=len(segmentation.categories))
+            for name, pixels in zip(segmentation.categories, counts.tolist()):
+                index = self.categories.index(name)
+                shown[index] = bool(index) and pixels >= self.params.min_container_pixels
+        in_view = logits.masked_fill(~shown.to(logits.device), float("-inf"))
+        return {choice: in_view.clone() for choice in CONTAINER_ACTIONS}
+
+    def _mask_failed(self, planner_input: PlannerInput, encoded: LiteInput, kind: torch.Tensor, scores: torch.Tensor,
+                     containers: dict[int, torch.Tensor] | None = None) -> str:
         """Rule out every decision that failed since the last one that worked (the network cannot
         see why a decision failed, so it would repeat it, or swap between two that fail): those
-        markers, base actions or the interaction."""
+        markers, base actions or the interaction. With ``containers`` (the container logits per
+        container choice, :meth:`_containers_in_view`), a failed opening or closing that is not the
+        subgoal's own interaction rules out that category for that choice, and the choice when
+        none is left."""
         if planner_input.failure is None or not planner_input.history:
             self._failed.clear()
             return ""
         self._failed.add(planner_input.history[-1])
+        containers = containers or {}
         kind_masked, scores_masked = kind.clone(), scores.clone()
+        containers_masked = {choice: logits.clone() for choice, logits in containers.items()}
         for failed in self._failed:
             if failed.kind == "marker":
                 scores_masked[torch.from_numpy(np.flatnonzero(encoded.marker_ids == failed.marker_id))] = float("-inf")
             elif failed.kind == "interaction":
-                kind_masked[INTERACT] = float("-inf")
+                container_choice = CONTAINER_CHOICES.get(str(failed.action))
+                if container_choice in containers_masked:
+                    containers_masked[container_choice][self.categories.index(failed.target)] = float("-inf")
+                if container_choice not in containers_masked or _is_own_interaction(failed, planner_input):
+                    kind_masked[INTERACT] = float("-inf")
             elif failed.kind == "base_action" and failed.action in CHOICES:
                 kind_masked[CHOICES.index(str(failed.action))] = float("-inf")
         if torch.isinf(scores_masked).all():
             kind_masked[MARKER] = float("-inf")
+        for container_choice, logits in containers_masked.items():
+            if torch.isinf(logits).all():
+                kind_masked[container_choice] = float("-inf")
         if torch.isinf(kind_masked).all():  # everything failed here: let the network choose again
             self._failed.clear()
             return ""
         kind.copy_(kind_masked)
         scores.copy_(scores_masked)
+        for container_choice, logits in containers_masked.items():
+            containers[container_choice].copy_(logits)
         return " (not " + ", ".join(sorted(d.describe() for d in self._failed)) + ": failed here)"
 
     @staticmethod
     def _decision(choice: int, row: int, encoded: LiteInput, planner_input: PlannerInput,
-                  interaction: str | None) -> Decision:
+                  interaction: str | None, category: str | None = None) -> Decision:
         if choice == MARKER:
             return Decision(kind="marker", marker_id=int(encoded.marker_ids[row]))
         if choice == STOP:
@@ -152,7 +193,17 @@ class StepLitePlanner(StageBase):
             subgoal = planner_input.subgoal
             assert subgoal is not None and interaction is not None
             return Decision(kind="interaction", action=interaction, target=subgoal.aimed_at)
+        if choice in CONTAINER_ACTIONS:
+            assert category is not None
+            return Decision(kind="interaction", action=CONTAINER_ACTIONS[choice], target=category)
         return Decision(kind="base_action", action=BaseAction(CHOICES[choice]).value)
+
+
+def _is_own_interaction(decision: Decision, planner_input: PlannerInput) -> bool:
+    """Whether ``decision`` is the subgoal's own interaction (its action, on the object it aims at)."""
+    subgoal = planner_input.subgoal
+    return (subgoal is not None and SUBGOAL_INTERACTIONS.get(subgoal.action) == decision.action
+            and decision.target == subgoal.aimed_at)
 
 
 def make_step_lite_planner(params: StepLiteParams, context: BuildContext) -> StepLitePlanner:

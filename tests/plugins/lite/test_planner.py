@@ -103,7 +103,8 @@ def test_the_decision_that_just_failed_is_ruled_out_at_the_next_call(lite_weight
     planner = StepLitePlanner(load(lite_weights), StepLiteParams(weights=str(lite_weights)))
     pi = dataclasses.replace(_input(Subgoal("pickup", "Bowl")), history=[failed], failure=FailureCode.BLOCKED)
     encoded = planner.encode(pi)
-    kind, scores = torch.zeros(len(CHOICES)), torch.where(torch.from_numpy(encoded.marker_ids) >= 0, 0.0, float("-inf"))
+    assert planner.model.config.choices == 8  # a model without containers
+    kind, scores = torch.zeros(8), torch.where(torch.from_numpy(encoded.marker_ids) >= 0, 0.0, float("-inf"))
     note = planner._mask_failed(pi, encoded, kind, scores)
     assert "failed here" in note
     assert [CHOICES[i] for i in torch.nonzero(torch.isinf(kind)).flatten().tolist()] == ([masked_choice] if masked_choice else [])
@@ -206,3 +207,93 @@ def test_a_network_that_reads_visits_sees_its_own_earlier_calls_and_a_new_episod
     planner.decide(pi)
     assert [here for here, _ in seen] == pytest.approx([0.0, np.log1p(1), np.log1p(2), 0.0])
     assert seen[2][1] == pytest.approx([np.log1p(2)] * 7 + [0.0])
+
+
+def _container_planner(choice: str = "open", prefer: tuple[str, ...] = ("Sink", "Fridge"), **params) -> StepLitePlanner:
+    """A tiny network with the containers part that always wants ``choice``, and of the categories
+    ``prefer`` (likeliest first) before the others."""
+    import torch
+
+    from step_plugins.lite.features import CHOICES, Categories
+    from step_plugins.lite.model import LiteConfig, StepLite
+
+    torch.manual_seed(0)
+    categories = ["Bowl", "Fridge", "Sink"]
+    model = StepLite(LiteConfig(categories=categories, width=8, hidden=16, containers=True)).eval()
+    with torch.no_grad():
+        for head in (model.kind, model.container):
+            head.weight.zero_()
+            head.bias.zero_()
+        model.kind.bias[CHOICES.index(choice)] = 50.0
+        model.kind.bias[CHOICES.index("MoveAhead")] = 25.0  # the next best
+        vocabulary = Categories(categories)
+        for rank, name in enumerate(prefer):
+            model.container.bias[vocabulary.index(name)] = 10.0 - rank
+    return StepLitePlanner(model, StepLiteParams(**params))
+
+
+def _seen(subgoal: Subgoal = Subgoal("navigate", "Bowl"), **pixels: int) -> PlannerInput:
+    """The planner input whose segmentation shows each named category on that many pixels."""
+    from step_framework.types import Segmentation
+
+    names = ("Floor", "Bowl", "Fridge", "Sink")
+    ids = np.full((240, 320), -1, dtype=np.int32)
+    ids[200:, :] = 0
+    flat = ids.reshape(-1)
+    start = 0
+    for name, n in pixels.items():
+        flat[start:start + n] = names.index(name)
+        start += n
+    return dataclasses.replace(_input(subgoal), segmentation=Segmentation(ids, names, ids == 0))
+
+
+def test_open_and_close_are_ruled_out_without_a_category_in_view():
+    planner = _container_planner()
+    for pi in (_input(Subgoal("navigate", "Bowl")), _seen(Fridge=7, Sink=3), _seen(Floor=500, Bowl=0)):
+        reply = planner.decide(pi)
+        assert reply.decision == Decision(kind="base_action", action="MoveAhead"), reply.reasoning
+    reply = _container_planner(min_container_pixels=200).decide(_seen(Fridge=150))
+    assert reply.decision.kind == "base_action"
+
+
+@pytest.mark.parametrize(("choice", "action"), [("open", "OpenObject"), ("close", "CloseObject")])
+def test_a_container_in_view_is_opened_or_closed_by_its_category(choice, action):
+    """The network prefers the Sink, which shows too few pixels: it opens the Fridge, in view."""
+    reply = _container_planner(choice).decide(_seen(Fridge=40, Sink=3))
+    assert reply.decision == Decision(kind="interaction", action=action, target="Fridge")
+    assert f"{choice} Fridge p=" in reply.reasoning
+    reply = _container_planner(choice).decide(_seen(Fridge=40, Sink=8))
+    assert reply.decision == Decision(kind="interaction", action=action, target="Sink")
+
+
+def test_a_failed_opening_rules_out_its_category_and_a_failed_subgoal_interaction_only_interact():
+    import torch
+
+    from step_plugins.lite.features import CHOICES
+
+    failed_open = Decision(kind="interaction", action="OpenObject", target="Sink")
+    pi = dataclasses.replace(_seen(Fridge=40, Sink=40), history=[failed_open], failure=FailureCode.NOT_INTERACTABLE)
+    reply = _container_planner().decide(pi)
+    assert reply.decision == Decision(kind="interaction", action="OpenObject", target="Fridge")
+    assert "failed here" in reply.reasoning
+
+    def masked(planner: StepLitePlanner, pi: PlannerInput) -> list[str]:
+        encoded = planner.encode(pi)
+        kind = torch.zeros(planner.model.config.choices)
+        scores = torch.where(torch.from_numpy(encoded.marker_ids) >= 0, 0.0, float("-inf"))
+        containers = planner._containers_in_view(pi, torch.zeros(4))
+        planner._mask_failed(pi, encoded, kind, scores, containers)
+        return [CHOICES[i] for i in torch.nonzero(torch.isinf(kind)).flatten().tolist()]
+
+    only_sink = dataclasses.replace(pi, segmentation=_seen(Sink=40).segmentation)
+    assert masked(_container_planner(), only_sink) == ["open"]  # closing the Sink is still allowed
+    pickup = Subgoal("pickup", "Bowl")
+    failed_pickup = dataclasses.replace(_seen(pickup, Fridge=40), history=[Decision(kind="interaction", action="PickupObject",
+                                                                                    target="Bowl")],
+                                        failure=FailureCode.NOT_INTERACTABLE)
+    assert masked(_container_planner(), failed_pickup) == ["interact"]
+    own = Subgoal("open", "Fridge")  # the subgoal's own opening: interact, and that category, are ruled out
+    failed_own = dataclasses.replace(_seen(own, Fridge=40), history=[Decision(kind="interaction", action="OpenObject",
+                                                                              target="Fridge")],
+                                     failure=FailureCode.NOT_INTERACTABLE)
+    assert masked(_container_planner(), failed_own) == ["interact", "open"]
