@@ -132,6 +132,19 @@ def lite_weights(lite_dataset: Path, tmp_path_factory: pytest.TempPathFactory) -
 
 
 @pytest.fixture(scope="session")
+def lite_containers_weights(containers_dataset: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Weights of a tiny STEP-lite that opens and closes containers (recipes/train/step-lite-containers.yaml), one epoch."""
+    from step_plugins.learning import train_cli
+
+    out = tmp_path_factory.mktemp("lite_containers_weights") / "run"
+    recipe = Path(__file__).resolve().parents[3] / "recipes" / "train" / "step-lite-containers.yaml"
+    code = train_cli.main([str(recipe), f"data.dataset={containers_dataset}", f"out_dir={out}", "epochs=1",
+                           "model.width=16", "model.hidden=32", "-q"])
+    assert code == 0
+    return out / "model.safetensors"
+
+
+@pytest.fixture(scope="session")
 def lite_search_weights(lite_dataset: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Weights of a tiny STEP-lite with every optional part (recipes/train/step-lite-search.yaml), one epoch."""
     from step_plugins.learning import train_cli

@@ -34,9 +34,10 @@ SMALL = ["environment.params.split=custom", "environment.params.seed_start=4242"
          "run.episodes=1", "run.max_steps=40"]
 
 
-@pytest.mark.parametrize("weights", ["lite_weights", "lite_search_weights"])
+@pytest.mark.parametrize("weights", ["lite_weights", "lite_search_weights", "lite_containers_weights"])
 def test_full_learned_runs_a_sapien_episode_with_trained_weights(weights, request, tmp_path):
-    """The shipped kind of weights, and weights with the where head, failure inputs and CoT conditioning."""
+    """The shipped kind of weights, weights with the where head, failure inputs and CoT
+    conditioning, and weights with every part, containers included."""
     path = request.getfixturevalue(weights)
     outcome = run_file(ROOT / "recipes" / "full-learned.yaml", [
         *SMALL, f"environment.params.episodes_dir={tmp_path / 'episodes'}", f"run.out_dir={tmp_path / 'run'}",
