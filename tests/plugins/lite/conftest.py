@@ -5,6 +5,7 @@ step-cot/2; :func:`as_step_cot_1` rewrites a sample as step-cot/1 wrote it)."""
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -68,6 +69,38 @@ def as_step_cot_1(sample: dict) -> dict:
     return old
 
 
+def rewritten(source: Path, target: Path, change: Callable[[dict], dict]) -> Path:
+    """A copy of the dataset ``source`` whose every sample went through ``change`` (images shared)."""
+    (target / "data").mkdir(parents=True)
+    (target / "images").symlink_to(source / "images")
+    for shard in sorted((source / "data").glob("*.jsonl")):
+        lines = [json.dumps(change(json.loads(line))) for line in shard.read_text().splitlines() if line]
+        (target / "data" / shard.name).write_text("\n".join(lines) + "\n")
+    return target
+
+
+def _interaction(action: str, target: str) -> dict:
+    return {"kind": "interaction", "marker_id": None, "action": action, "target": target, "target_id": None,
+            "target_pixel": None}
+
+
+#: What :func:`with_containers` makes of each step's label (the rest stay markers): the search
+#: teacher opens the Fridge and closes it while the subgoal is ``navigate Bowl``, picks up a Cup
+#: (a foreign interaction that no choice carries out), and at step 6 the subgoal is ``pickup Bowl``
+#: with its own interaction.
+CONTAINER_STEPS: dict[int, tuple[str, str]] = {2: ("OpenObject", "Fridge"), 5: ("CloseObject", "Fridge"),
+                                               3: ("PickupObject", "Cup"), 6: ("PickupObject", "Bowl")}
+
+
+def with_containers(sample: dict) -> dict:
+    """A :func:`lite_dataset` sample whose label :data:`CONTAINER_STEPS` changes."""
+    if sample["stream"] == "A" and sample["step"] in CONTAINER_STEPS:
+        sample["label"] = _interaction(*CONTAINER_STEPS[sample["step"]])
+        if sample["step"] == 6:
+            sample["meta"]["subgoal_spec"] = {"action": "pickup", "target": "Bowl", "receptacle": None}
+    return sample
+
+
 @pytest.fixture(scope="session")
 def lite_dataset(tmp_path_factory: pytest.TempPathFactory) -> Path:
     root = tmp_path_factory.mktemp("lite") / "stepcot"
@@ -80,6 +113,12 @@ def lite_dataset(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture(scope="session")
+def containers_dataset(lite_dataset: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """:func:`lite_dataset` with the search teacher's container labels (:func:`with_containers`)."""
+    return rewritten(lite_dataset, tmp_path_factory.mktemp("containers") / "stepcot", with_containers)
+
+
+@pytest.fixture(scope="session")
 def lite_weights(lite_dataset: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Weights of a tiny STEP-lite trained one epoch on :func:`lite_dataset`."""
     from step_plugins.learning import train_cli
@@ -88,6 +127,19 @@ def lite_weights(lite_dataset: Path, tmp_path_factory: pytest.TempPathFactory) -
     recipe = Path(__file__).resolve().parents[3] / "recipes" / "train" / "step-lite.yaml"
     code = train_cli.main([str(recipe), f"data.dataset={lite_dataset}", f"out_dir={out}", "epochs=1", "model.width=16",
                            "model.hidden=32", "export=null", "-q"])
+    assert code == 0
+    return out / "model.safetensors"
+
+
+@pytest.fixture(scope="session")
+def lite_containers_weights(containers_dataset: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Weights of a tiny STEP-lite that opens and closes containers (recipes/train/step-lite-containers.yaml), one epoch."""
+    from step_plugins.learning import train_cli
+
+    out = tmp_path_factory.mktemp("lite_containers_weights") / "run"
+    recipe = Path(__file__).resolve().parents[3] / "recipes" / "train" / "step-lite-containers.yaml"
+    code = train_cli.main([str(recipe), f"data.dataset={containers_dataset}", f"out_dir={out}", "epochs=1",
+                           "model.width=16", "model.hidden=32", "-q"])
     assert code == 0
     return out / "model.safetensors"
 
