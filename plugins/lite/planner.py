@@ -65,13 +65,15 @@ class StepLitePlanner(StageBase):
     """Decides with a :class:`~step_plugins.lite.model.StepLite` network (argmax, deterministic).
 
     A network with the ``containers`` part may open or close a container: a category that the
-    planner input's segmentation shows with at least ``min_container_pixels`` pixels (without
-    one in view the two choices are ruled out). The decision names the category only; the loop
+    planner input's segmentation shows with at least ``min_container_pixels`` pixels, of the
+    ``openable`` categories (the environment's vocabulary; without one in view the two choices are
+    ruled out). The decision names the category only; the loop
     finds its pixels in the same segmentation."""
 
-    def __init__(self, model: StepLite, params: StepLiteParams) -> None:
+    def __init__(self, model: StepLite, params: StepLiteParams, openable: frozenset[str] | None = None) -> None:
         self.model = model.to(params.device)
         self.params = params
+        self.openable = openable  # the environment's categories that open and close (None: any)
         self.categories = Categories(model.config.categories)
         self._rng = torch.Generator().manual_seed(params.seed)
         self._failed: set[Decision] = set()
@@ -138,7 +140,8 @@ class StepLitePlanner(StageBase):
             counts = np.bincount(ids[ids >= 0].ravel(), minlength=len(segmentation.categories))
             for name, pixels in zip(segmentation.categories, counts.tolist()):
                 index = self.categories.index(name)
-                shown[index] = bool(index) and pixels >= self.params.min_container_pixels
+                opens = self.openable is None or name in self.openable
+                shown[index] = bool(index) and opens and pixels >= self.params.min_container_pixels
         in_view = logits.masked_fill(~shown.to(logits.device), float("-inf"))
         return {choice: in_view.clone() for choice in CONTAINER_ACTIONS}
 
@@ -207,5 +210,8 @@ def _is_own_interaction(decision: Decision, planner_input: PlannerInput) -> bool
 
 
 def make_step_lite_planner(params: StepLiteParams, context: BuildContext) -> StepLitePlanner:
-    """Factory of the ``step_lite`` planner."""
-    return StepLitePlanner(load(params.weights, params.sha256), params)
+    """Factory of the ``step_lite`` planner; a container is one the environment's vocabulary
+    says opens (any category without a vocabulary)."""
+    vocabulary = context.vocabulary()
+    return StepLitePlanner(load(params.weights, params.sha256), params,
+                           vocabulary.openable if vocabulary is not None else None)

@@ -230,7 +230,8 @@ def _container_planner(choice: str = "open", prefer: tuple[str, ...] = ("Sink", 
         vocabulary = Categories(categories)
         for rank, name in enumerate(prefer):
             model.container.bias[vocabulary.index(name)] = 10.0 - rank
-    return StepLitePlanner(model, StepLiteParams(**params))
+    openable = params.pop("openable", None)
+    return StepLitePlanner(model, StepLiteParams(**params), openable)
 
 
 def _seen(subgoal: Subgoal = Subgoal("navigate", "Bowl"), **pixels: int) -> PlannerInput:
@@ -265,6 +266,8 @@ def test_a_container_in_view_is_opened_or_closed_by_its_category(choice, action)
     assert f"{choice} Fridge p=" in reply.reasoning
     reply = _container_planner(choice).decide(_seen(Fridge=40, Sink=8))
     assert reply.decision == Decision(kind="interaction", action=action, target="Sink")
+    reply = _container_planner(choice, openable=frozenset({"Fridge"})).decide(_seen(Fridge=40, Sink=8))
+    assert reply.decision == Decision(kind="interaction", action=action, target="Fridge")  # a sink does not open
 
 
 def test_a_failed_opening_rules_out_its_category_and_a_failed_subgoal_interaction_only_interact():
