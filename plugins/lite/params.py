@@ -26,5 +26,8 @@ class StepLiteParams(BaseModel):
     min_container_pixels: int = Field(8, ge=1, description="with a model that opens and closes containers: the "
                                                            "pixels of the segmentation a category needs to count "
                                                            "as in view, and so as one it may open or close")
+    container_reach_m: float | None = Field(1.45, gt=0, description="with a model that opens and closes containers: "
+                                                                    "only pixels the depth puts this close count "
+                                                                    "(the heuristic's reach_m; null: any distance)")
     prompt: PromptParams = Field(default_factory=PromptParams,
                                  description="the prompt whose images the model reads (as the data engine made them)")

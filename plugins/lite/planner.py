@@ -65,7 +65,8 @@ class StepLitePlanner(StageBase):
     """Decides with a :class:`~step_plugins.lite.model.StepLite` network (argmax, deterministic).
 
     A network with the ``containers`` part may open or close a container: a category that the
-    planner input's segmentation shows with at least ``min_container_pixels`` pixels, of the
+    planner input's segmentation shows with at least ``min_container_pixels`` pixels within
+    ``container_reach_m`` (by the observation's depth), of the
     ``openable`` categories (the environment's vocabulary; without one in view the two choices are
     ruled out). The decision names the category only; the loop
     finds its pixels in the same segmentation."""
@@ -137,7 +138,11 @@ class StepLitePlanner(StageBase):
         segmentation = planner_input.segmentation
         if segmentation is not None:
             ids = segmentation.class_ids
-            counts = np.bincount(ids[ids >= 0].ravel(), minlength=len(segmentation.categories))
+            depth, reach = planner_input.observation.depth, self.params.container_reach_m
+            counted = ids >= 0
+            if reach is not None and depth.shape == ids.shape:  # within reach: what an interaction can touch
+                counted &= depth <= reach
+            counts = np.bincount(ids[counted].ravel(), minlength=len(segmentation.categories))
             for name, pixels in zip(segmentation.categories, counts.tolist()):
                 index = self.categories.index(name)
                 opens = self.openable is None or name in self.openable

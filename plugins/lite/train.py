@@ -69,8 +69,9 @@ def _opens_or_closes(kind: torch.Tensor) -> torch.Tensor:
 
 
 def _decision_loss(out: dict[str, torch.Tensor], kind: torch.Tensor, marker: torch.Tensor,
-                   container: torch.Tensor | None = None) -> torch.Tensor:
-    loss = F.cross_entropy(out["kind"], kind)
+                   container: torch.Tensor | None = None, choice_weights: torch.Tensor | None = None) -> torch.Tensor:
+    """The decision's cross-entropy; ``choice_weights`` weighs the kind head's classes (None: alike)."""
+    loss = F.cross_entropy(out["kind"], kind, weight=choice_weights)
     chose = kind == MARKER
     if chose.any():
         loss = loss + F.cross_entropy(out["markers"][chose], marker[chose])
@@ -214,6 +215,7 @@ class _Fit:
     steps_per_epoch: int
     has_direction: bool
     forcing: np.random.Generator  # which rows read the true facts (its own stream: the data order is unchanged)
+    choice_weights: torch.Tensor | None = None  # the kind loss's class weights (None: all alike)
     step: int = 0
 
 
@@ -237,7 +239,12 @@ def _fit(recipe: LiteTrainRecipe, train: LiteArrays, config: LiteConfig, device:
     schedule = torch.optim.lr_scheduler.LambdaLR(optimiser, lambda s: 0.5 * (1 + math.cos(math.pi * min(s, total) / total)))
     has_direction = len(train.direction_row) > 0 and recipe.loss.stream_b > 0 and config.use_map
     forcing = np.random.default_rng([recipe.seed, 1])
-    return _Fit(recipe, model, train, device, rng, optimiser, schedule, steps_per_epoch, has_direction, forcing)
+    weights = None
+    if config.containers and recipe.loss.container_choices != 1.0:
+        weights = torch.ones(config.choices, device=device)
+        weights[list(CONTAINER_ACTIONS)] = recipe.loss.container_choices
+    return _Fit(recipe, model, train, device, rng, optimiser, schedule, steps_per_epoch, has_direction, forcing,
+                weights)
 
 
 def _epoch(fit: _Fit) -> float:
@@ -255,7 +262,7 @@ def _epoch(fit: _Fit) -> float:
         if model.config.cot_condition:
             facts = true_facts(train, rows, device, fit.forcing.random(len(rows)) < recipe.cot_forcing)
         out = model(batch, facts)
-        loss = _decision_loss(out, kind, marker, container)
+        loss = _decision_loss(out, kind, marker, container, fit.choice_weights)
         if recipe.loss.cot > 0:
             loss = loss + recipe.loss.cot * _cot_loss(out, torch.from_numpy(train.known[rows]).to(device),
                                                       torch.from_numpy(train.sector[rows]).to(device))

@@ -51,6 +51,9 @@ class LiteLoss(_Section):
     cot: float = Field(0.5, ge=0.0, description="weight of the chain-of-thought heads (0: the no-CoT ablation)")
     stream_b: float = Field(0.5, ge=0.0, description="weight of Stream B's direction loss (0: the no-Stream-B ablation)")
     where: float = Field(0.5, ge=0.0, description="weight of the where-to-look loss (with model.where)")
+    container_choices: float = Field(1.0, gt=0.0, description="with model.containers: the weight of the open and "
+                                                              "close classes in the kind loss (the search teacher's "
+                                                              "openings are about 1 % of the labels)")
 
 
 class LiteTrainRecipe(_Section):

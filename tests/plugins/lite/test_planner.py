@@ -270,6 +270,15 @@ def test_a_container_in_view_is_opened_or_closed_by_its_category(choice, action)
     assert reply.decision == Decision(kind="interaction", action=action, target="Fridge")  # a sink does not open
 
 
+def test_a_container_beyond_reach_is_not_opened():
+    seen = _seen(Fridge=40)
+    far = dataclasses.replace(seen, observation=dataclasses.replace(seen.observation, depth=np.full((240, 320), 3.0,
+                                                                                                 np.float32)))
+    assert _container_planner().decide(far).decision.kind == "base_action"
+    assert _container_planner(container_reach_m=None).decide(far).decision == Decision(
+        kind="interaction", action="OpenObject", target="Fridge")
+
+
 def test_a_failed_opening_rules_out_its_category_and_a_failed_subgoal_interaction_only_interact():
     import torch
 
