@@ -162,3 +162,21 @@ def test_an_opening_counts_as_right_only_with_its_category_and_its_category_is_i
     kind, marker = torch.tensor([OPEN, OPEN]), torch.tensor([-1, -1])
     assert float(_decision_loss(out, kind, marker, torch.tensor([2, 2]))) < float(_decision_loss(out, kind, marker, torch.tensor([2, 3])))
     assert loss == pytest.approx(float(_decision_loss(out, kind, marker, torch.tensor([2, 3]))))
+
+
+def test_weighing_the_container_choices_raises_the_openings_share_of_the_kind_loss():
+    """With ``loss.container_choices`` an opening the network misses costs more than a missed move."""
+    from step_plugins.lite.features import OPEN
+    from step_plugins.lite.train import _decision_loss
+
+    out = _Fixed(1, 2)({"heat": torch.zeros(2, 1)})  # answers MoveAhead, RotateLeft its second best
+    out["kind"][:, 2] = 3.0
+    kind, marker, container = torch.tensor([OPEN, 2]), torch.tensor([-1, -1]), torch.tensor([2, -1])
+    weights = torch.ones(10)
+    weights[OPEN] = 8.0
+    plain = float(_decision_loss(out, kind, marker, container))
+    weighed = float(_decision_loss(out, kind, marker, container, weights))
+    per_row = torch.nn.functional.cross_entropy(out["kind"], kind, reduction="none")
+    rest = plain - float(per_row.mean())  # the container head's part, the same in both
+    assert weighed - rest == pytest.approx(float(8 * per_row[0] + per_row[1]) / 9, rel=1e-5)
+    assert weighed > plain
