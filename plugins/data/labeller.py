@@ -95,21 +95,14 @@ class Labeller:
         """The label at ``keyframe``; ``seen`` is the live planner input the search teacher reads."""
         facts, _ = thought_facts(keyframe)
         known = known_instances(keyframe, self.onpolicy.known_radius_m)
-        advice = self._advice(keyframe, known)
+        # in the decomposition the planner works from (the environment aligns another one than the episode's own)
+        advice = self.environment.expert_advice(keyframe.subgoal_index, known, subgoals=keyframe.subgoals)
         if advice.kind == "stop":  # the subgoal is done: true wherever its object is
             return self._expert(keyframe, advice)
         hidden = advice.target not in known
         if (facts.target is not None and not facts.known) or hidden:
             return self._explore(seen)
         return self._expert(keyframe, advice)
-
-    def _advice(self, keyframe: Keyframe, known: set[int]) -> Any:
-        """The expert's advice for the keyframe's subgoal, in the decomposition the planner works
-        from (the environment aligns another decomposer's subgoals with the episode's own)."""
-        own = [(s.action, s.target, s.receptacle) for s in keyframe.episode.subgoals]
-        if [(s.action, s.target, s.receptacle) for s in keyframe.subgoals] == own:
-            return self.environment.expert_advice(keyframe.subgoal_index, known)
-        return self.environment.expert_advice(keyframe.subgoal_index, known, subgoals=keyframe.subgoals)
 
     def _explore(self, seen: PlannerInput) -> Label:
         decision = self.explorer.decide(seen).decision

@@ -13,8 +13,8 @@ is about. :func:`aligned_instances` finds it:
 2. else an instance of that category that some ground-truth subgoal acts on (the navigation to
    the sponge gets the sponge the ground truth picks up);
 3. else the instance of that category nearest to the agent;
-4. else none (the parser named a category the scene does not have): that subgoal and every one
-   after it get no advice (:data:`UNALIGNED`).
+4. else none (the parser named a category the scene does not have, or a put without its
+   receptacle): that subgoal and every one after it get no advice (:data:`UNALIGNED`).
 """
 
 from __future__ import annotations
@@ -26,23 +26,21 @@ from step_framework.types import Subgoal
 
 from .world import World
 
+#: A subgoal as the expert reads it: (action, target, receptacle).
+Step = tuple[str, str | None, str | None]
 #: Advice reason for a subgoal at or after the first one :func:`aligned_instances` could not place.
 UNALIGNED = "unaligned"
 
 
-def _category_of_subgoal(action: str, target: str | None, receptacle: str | None) -> str | None:
-    """The category of a subgoal's instance (a put's is its receptacle's)."""
-    return receptacle if action == "put" else target
-
-
-def aligned_instances(world: World, truth: Sequence[tuple[str, str | None, str | None]], truth_ids: Sequence[int],
+def aligned_instances(world: World, truth: Sequence[Step], truth_ids: Sequence[int],
                       subgoals: Sequence[Subgoal]) -> list[int | None]:
     """The instance each of ``subgoals`` refers to (None: none found), given the episode's
     ground-truth subgoals ``truth`` and their instances ``truth_ids`` (see the module docstring)."""
     out: list[int | None] = []
     cursor = 0
     for subgoal in subgoals:
-        category = _category_of_subgoal(subgoal.action, subgoal.target, subgoal.receptacle)
+        # a put's instance is its receptacle: one the parser did not name cannot be placed
+        category = None if subgoal.action == "put" and not subgoal.receptacle else subgoal.aimed_at
         if category is None:
             out.append(None)
             continue
@@ -58,9 +56,9 @@ def aligned_instances(world: World, truth: Sequence[tuple[str, str | None, str |
             out.append(used)
             continue
         a = world.agent
-        every = sorted((math.hypot(i.x - a.x, i.y - a.y), i.iid) for i in world.layout.instances.values()
-                       if i.category == category)
-        out.append(every[0][1] if every else None)
+        nearest = min(((math.hypot(i.x - a.x, i.y - a.y), i.iid) for i in world.layout.instances.values()
+                       if i.category == category), default=None)
+        out.append(nearest[1] if nearest else None)
     return out
 
 

@@ -13,7 +13,7 @@ from step_framework.types import Action, EpisodeSpec, GoalStatus, Observation, P
 
 from . import layout as layout_mod
 from .advice import Advice, Advisor
-from .alignment import UNALIGNED, aligned_instances, aligned_prefix
+from .alignment import UNALIGNED, Step, aligned_instances, aligned_prefix
 from .camera import camera_to_world, intrinsics
 from .expert import CameraSpec, Expert
 from .params import SapienEnvParams
@@ -48,7 +48,7 @@ class SapienEnvironment:
         self.episode: EpisodeSpec | None = None
         self._expert: Expert | None = None
         self._advisor: Advisor | None = None
-        self._aligned: tuple[tuple[Subgoal, ...], Advisor | None, int] | None = None  # another decomposition's advisor
+        self._aligned: tuple[list[Step], Advisor | None, int] | None = None  # another decomposition's advisor
         self._categories: dict[int, str] = {}
         self._last_frame: object | None = None
         self.steps = 0
@@ -152,29 +152,30 @@ class SapienEnvironment:
         episode = self.episode
         assert episode is not None
         if subgoals is not None and _steps(subgoals) != _steps(episode.subgoals):
-            return self._aligned_advice(tuple(subgoals), subgoal_index, prefer)
+            return self._aligned_advice(subgoals, subgoal_index, prefer)
         if self._advisor is None:
             expert = self._new_expert()
             self._advisor = Advisor(expert, Progress(expert.world, expert.subgoals, expert.subgoal_ids))
         return self._advisor.advise(subgoal_index, prefer)
 
-    def _aligned_advice(self, subgoals: tuple[Subgoal, ...], index: int, prefer: Collection[int]) -> Advice:
-        if self._aligned is None or _steps(self._aligned[0]) != _steps(subgoals):
+    def _aligned_advice(self, subgoals: Sequence[Subgoal], index: int, prefer: Collection[int]) -> Advice:
+        steps = _steps(subgoals)
+        if self._aligned is None or self._aligned[0] != steps:
             sim, episode = self._require(), self.episode
             assert episode is not None
             ids = aligned_instances(sim.world, _steps(episode.subgoals), episode.info["task"]["subgoal_ids"], subgoals)
             n = aligned_prefix(ids)
             advisor = None
             if n:
-                expert = self._new_expert(_steps(subgoals[:n]), [int(i) for i in ids[:n] if i is not None])
+                expert = self._new_expert(steps[:n], [int(i) for i in ids[:n] if i is not None])
                 advisor = Advisor(expert, Progress(expert.world, expert.subgoals, expert.subgoal_ids))
-            self._aligned = (subgoals, advisor, n)
+            self._aligned = (steps, advisor, n)
         _, advisor, n = self._aligned
         if advisor is None or (index >= n and n < len(subgoals)):
             return Advice("none", index, UNALIGNED)
         return advisor.advise(index, prefer)
 
-    def _new_expert(self, subgoals: list[tuple[str, str | None, str | None]] | None = None,
+    def _new_expert(self, subgoals: list[Step] | None = None,
                     ids: list[int] | None = None) -> Expert:
         """The expert for the episode's own subgoals, or for ``subgoals`` with instances ``ids``."""
         sim, episode = self._require(), self.episode
@@ -263,7 +264,7 @@ class SapienEnvironment:
         )
 
 
-def _steps(subgoals: Sequence[Subgoal]) -> list[tuple[str, str | None, str | None]]:
+def _steps(subgoals: Sequence[Subgoal]) -> list[Step]:
     """Subgoals as the expert reads them: (action, target, receptacle), their wording left out."""
     return [(s.action, s.target, s.receptacle) for s in subgoals]
 
