@@ -64,12 +64,11 @@ def batch_of(encoded: LiteInput, device: torch.device | str = "cpu") -> dict[str
 class StepLitePlanner(StageBase):
     """Decides with a :class:`~step_plugins.lite.model.StepLite` network (argmax, deterministic).
 
-    A network with the ``containers`` part may open or close a container: a category that the
-    planner input's segmentation shows with at least ``min_container_pixels`` pixels within
-    ``container_reach_m`` (by the observation's depth), of the
-    ``openable`` categories (the environment's vocabulary; without one in view the two choices are
-    ruled out). The decision names the category only; the loop
-    finds its pixels in the same segmentation."""
+    A network with the ``containers`` part may open or close a container: one of the ``openable``
+    categories (the environment's vocabulary) that the planner input's segmentation shows on at
+    least ``min_container_pixels`` pixels within ``container_reach_m`` (by the observation's
+    depth); without one the two choices are ruled out. The decision names the category only; the
+    loop finds its pixels in the same segmentation."""
 
     def __init__(self, model: StepLite, params: StepLiteParams, openable: frozenset[str] | None = None) -> None:
         self.model = model.to(params.device)
@@ -131,8 +130,8 @@ class StepLitePlanner(StageBase):
         return int(torch.multinomial(probs, 1, generator=self._rng))
 
     def _containers_in_view(self, planner_input: PlannerInput, logits: torch.Tensor) -> dict[int, torch.Tensor]:
-        """The container head's ``logits`` for each container choice, -inf at every category the
-        segmentation does not show with ``min_container_pixels`` pixels (every one without a
+        """The container head's ``logits`` for each container choice, -inf at every category that
+        is not an openable one in view and reach (see the class docstring; every one without a
         segmentation, and always at the unknown category)."""
         shown = torch.zeros(len(self.categories), dtype=torch.bool)
         segmentation = planner_input.segmentation

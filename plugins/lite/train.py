@@ -1,9 +1,10 @@
 """Train STEP-lite from STEP-CoT data: ``step-train``'s ``step_lite`` trainer (its recipe schema is
 :class:`~step_plugins.lite.train_params.LiteTrainRecipe`).
 
-The loss is the decision's cross-entropy (the kind, then the marker when the label is one and,
-with ``model.containers``, the container's category when the label opens or closes one), plus ``loss.cot`` times the chain-of-thought heads' losses (target known / in view, its
-sector), ``loss.stream_b`` times Stream B's direction loss and, with ``model.where``,
+The loss is the decision's cross-entropy (the kind, weighted per class with
+``loss.container_choices``; the marker when the label is one; with ``model.containers`` the
+container's category when the label opens or closes one), plus ``loss.cot`` times the
+chain-of-thought heads' losses (target known / in view, its sector), ``loss.stream_b`` times Stream B's direction loss and, with ``model.where``,
 ``loss.where`` times the where-to-look head's cross-entropy against the true instance cells.
 With ``model.cot_condition`` the decision reads the true facts in training (``cot_forcing`` of
 the rows) and its own predictions at evaluation, as at inference. Setting either weight to 0,
