@@ -121,6 +121,7 @@ planner:
     temperature: 0.0
     seed: 0
     min_container_pixels: 8
+    container_reach_m: 1.45
     prompt:
       use_rgb: true
       use_markers: true
