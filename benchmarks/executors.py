@@ -37,9 +37,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from step_framework.runner import prepare, run_file
+from step_framework.types import WALL_CLOCK_FIELDS
 
 ROOT = Path(__file__).resolve().parent.parent
-WALL_CLOCK = ("duration_s", "planner_latency_ms")
 
 
 @dataclass
@@ -86,7 +86,7 @@ def _run(recipe: str, overrides: list[str], folder: Path) -> Measured:
     first_duration = next((r["duration_s"] for r in results if r["episode_id"] == arrivals.first_id), 0.0)
     startup = times[0] - started - first_duration if times else 0.0
     tail = times[-1] - times[-2] if len(times) > 1 else 0.0
-    same = [{k: v for k, v in r.items() if k not in WALL_CLOCK} for r in results]
+    same = [{k: v for k, v in r.items() if k not in WALL_CLOCK_FIELDS} for r in results]
     return Measured(command_s, startup, tail, cpu_s, same)
 
 

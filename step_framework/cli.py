@@ -171,6 +171,17 @@ def format_metrics(metrics: dict[str, Any]) -> str:
     return "\n".join(rows)
 
 
+def format_timing(metrics: dict[str, Any]) -> str:
+    """Where the episodes' time went: the summed episode time, the environment's share of it
+    (its reset and steps with their pictures) and the rest over the environment, the
+    ``loop_overhead`` of ``benchmarks/episode.py``; empty for a run without the figures."""
+    total, environment = metrics.get("duration_s"), metrics.get("environment_s")
+    if not isinstance(total, (int, float)) or not isinstance(environment, (int, float)) or environment <= 0:
+        return ""
+    return (f"time: episodes {total:.1f} s, the environment {environment:.1f} s ({100 * environment / total:.0f} %), "
+            f"the rest over the environment {(total - environment) / environment:.3f}")
+
+
 def _run(args: argparse.Namespace, argv: Sequence[str], out: TextIO, err: TextIO) -> int:
     from .runner import prepare, run_recipe
 
@@ -188,6 +199,9 @@ def _run(args: argparse.Namespace, argv: Sequence[str], out: TextIO, err: TextIO
         argv=["step-run", *argv],
     )
     out.write(format_metrics(outcome.metrics) + "\n")
+    timing = format_timing(outcome.metrics)
+    if timing:
+        out.write(timing + "\n")
     errors = outcome.metrics.get("errors", 0)
     out.write(f"run folder: {outcome.run_dir}  (errors: {errors})\n")
     if outcome.failed_fast is not None:

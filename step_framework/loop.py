@@ -185,7 +185,9 @@ class EpisodeRunner:
         if r.steps >= self.limits.max_steps:
             raise EpisodeAborted("max_steps")
         before = now.observation.pose
+        began = time.perf_counter()
         observation = self.checks.call("environment", self.stages.environment, "step", action)
+        r.environment_s += time.perf_counter() - began
         r.steps += 1
         self._trace.action(action, observation)
         after = observation.pose
@@ -294,6 +296,7 @@ class EpisodeRunner:
         result.path_length_m = round(result.path_length_m, 4)
         result.planner_latency_ms = round(result.planner_latency_ms, 3)
         result.duration_s = round(time.perf_counter() - started, 3)
+        result.environment_s = round(result.environment_s, 3)
         try:
             self.hook.step_episode_end(run=self.run, episode=episode, result=result)
         except DiskFull:
@@ -306,7 +309,9 @@ class EpisodeRunner:
     def _loop(self, episode: EpisodeSpec, r: EpisodeResult) -> str:
         """The decision loop; counts into ``r`` and returns the stop reason."""
         s, call = self.stages, self.checks.call
+        began = time.perf_counter()
         observation = call("environment", s.environment, "reset", episode)
+        r.environment_s += time.perf_counter() - began
         for kind, stage in s.on():
             if kind != "environment" and hasattr(stage, "reset"):
                 stage.reset(s.view(kind, episode))

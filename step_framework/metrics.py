@@ -50,6 +50,10 @@ CORE_KEYS: tuple[str, ...] = (
 )
 
 
+#: Keys of :func:`summarize` measured with the wall clock (they differ between identical runs).
+WALL_CLOCK_METRICS: tuple[str, ...] = ("planner_latency_ms_mean", "duration_s", "environment_s")
+
+
 def _mean(values: Sequence[float]) -> float:
     return float(fmean(values)) if values else 0.0
 
@@ -132,6 +136,8 @@ def summarize(results: Sequence[EpisodeResult]) -> dict[str, Any]:
         "tokens_out_mean": _mean([r.tokens_out for r in results]),
         "parse_failures": sum(r.parse_failures for r in results),
         "errors": sum(1 for r in results if r.error),
+        "duration_s": round(sum(r.duration_s for r in results), 3),
+        "environment_s": round(sum(r.environment_s for r in results), 3),
     }
 
 

@@ -720,6 +720,10 @@ class LocalPlan:
 
 # --------------------------------------------------------------------------- results
 
+#: Fields of :class:`EpisodeResult` measured with the wall clock: the only ones that differ
+#: between two runs of the same recipe and seed.
+WALL_CLOCK_FIELDS: tuple[str, ...] = ("duration_s", "environment_s", "planner_latency_ms")
+
 
 @dataclass
 class EpisodeResult(Record):
@@ -742,5 +746,6 @@ class EpisodeResult(Record):
     failed_actions: int = 0
     stop_reason: str = ""
     duration_s: float = 0.0
+    environment_s: float = 0.0  # of duration_s: the environment's reset and steps (wall clock)
     error: str | None = None
     extra: dict[str, Any] = field(default_factory=dict)

@@ -17,7 +17,9 @@ import ray
 
 from step_framework import sweep_cli
 from step_framework.cli import main
+from step_framework.metrics import WALL_CLOCK_METRICS
 from step_framework.runner import RunOutcome, run_file
+from step_framework.types import WALL_CLOCK_FIELDS
 
 TOY = Path(__file__).resolve().parent / "toy"
 OBSERVER = TOY / "observer_plugin.py"
@@ -27,11 +29,11 @@ def _comparable(outcome: RunOutcome) -> tuple[list[dict], dict]:
     """Results and metrics without wall-clock figures (the only ones that may differ run to run)."""
 
     def metrics(m: dict) -> dict:
-        kept = {k: v for k, v in m.items() if k != "planner_latency_ms_mean"}
+        kept = {k: v for k, v in m.items() if k not in WALL_CLOCK_METRICS}
         kept["by_task_type"] = {t: metrics(sub) for t, sub in m.get("by_task_type", {}).items()}
         return kept
 
-    timeless = [{k: v for k, v in r.to_dict().items() if k not in ("duration_s", "planner_latency_ms")}
+    timeless = [{k: v for k, v in r.to_dict().items() if k not in WALL_CLOCK_FIELDS}
                 for r in outcome.results]
     return timeless, metrics(outcome.metrics)
 

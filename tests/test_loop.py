@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 from step_framework.loop import EpisodeRunner, Limits, Stages
+from step_framework.metrics import summarize
 from step_framework.plugins import load_plugins
 from step_framework.recipe import Recipe
 from step_framework.run_info import RunInfo
@@ -33,10 +35,10 @@ class TwoSubgoals(StageBase):
         return [Subgoal("navigate", "Goal"), Subgoal("navigate", "Goal")]
 
 
-def _runner(planner, tmp_path, limits=Limits(), decomposer=None):
+def _runner(planner, tmp_path, limits=Limits(), decomposer=None, wrap_environment=lambda env: env):
     plugins = load_plugins([TOY], autoload=False)
     env_spec = plugins.stages.get("environment", "toy_grid")
-    env = env_spec.build(env_spec.params(), BuildContext(seed=0))
+    env = wrap_environment(env_spec.build(env_spec.params(), BuildContext(seed=0)))
     recipe = Recipe.model_validate({"name": "t", "environment": {"type": "toy_grid"}, "planner": {"type": "x"}})
     stages = Stages(environment=env, planner=planner, task_decomposer=decomposer)
     return EpisodeRunner(stages, plugins.hook, RunInfo(recipe, tmp_path), limits), env.episodes()[0]
@@ -180,3 +182,33 @@ def test_the_local_planner_s_failures_are_counted(tmp_path):
     runner.stages.local_planner = Spinner()
     runner.stages.mapper = FakeMapper()
     assert runner.run_episode(episode).extra["failures"] == {"not_reached": 1}
+
+
+class _Slow:
+    """Delegates to a stage, sleeping ``delay_s`` in each call of ``method``."""
+
+    def __init__(self, stage, method, delay_s):
+        self._stage, self._method, self._delay_s = stage, method, delay_s
+
+    def __getattr__(self, name):
+        attribute = getattr(self._stage, name)
+        if name not in self._method:
+            return attribute
+
+        def slowed(*args, **kwargs):
+            time.sleep(self._delay_s)
+            return attribute(*args, **kwargs)
+
+        return slowed
+
+
+def test_the_environment_s_own_time_is_measured_apart_from_the_stages(tmp_path):
+    planner = _Slow(Scripted([Decision(kind="base_action", action="RotateLeft")] * 3), ("decide",), 0.03)
+    runner, episode = _runner(planner, tmp_path, wrap_environment=lambda env: _Slow(env, ("reset", "step"), 0.02))
+    result = runner.run_episode(episode)
+    assert result.steps == 3 and result.planner_calls == 4
+    assert 4 * 0.02 <= result.environment_s < 4 * 0.02 + 0.03  # reset and 3 steps, no planner call
+    assert result.duration_s >= result.environment_s + 4 * 0.03
+    metrics = summarize([result, result])
+    assert metrics["environment_s"] == round(2 * result.environment_s, 3)
+    assert metrics["duration_s"] == round(2 * result.duration_s, 3)

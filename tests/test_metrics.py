@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from step_framework.cli import format_metrics
+from step_framework.cli import format_metrics, format_timing
 from step_framework.errors import UserError
 from step_framework.metrics import CORE_KEYS, compute_metrics, summarize, wilson_interval
 from step_framework.plugins import load_plugins
@@ -104,3 +104,9 @@ def test_compute_metrics_merges_plugins_overall_and_per_task_type():
     clashing = load_plugins([str(Path(__file__).parent / "toy" / "clashing_metric_plugin.py")], autoload=False)
     with pytest.raises(UserError, match="metric 'sr' is computed by both"):
         compute_metrics(clashing, results)
+
+
+def test_the_timing_line_gives_the_environment_s_share_and_the_rest_over_it():
+    assert format_timing({"duration_s": 150.0, "environment_s": 100.0}) == (
+        "time: episodes 150.0 s, the environment 100.0 s (67 %), the rest over the environment 0.500")
+    assert format_timing({"duration_s": 3.0}) == ""  # a run made before the environment was timed

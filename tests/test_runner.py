@@ -15,7 +15,9 @@ import yaml
 
 from step_framework.cli import main
 from step_framework.errors import UserError
+from step_framework.metrics import WALL_CLOCK_METRICS
 from step_framework.runner import run_file
+from step_framework.types import WALL_CLOCK_FIELDS
 
 TESTS = Path(__file__).resolve().parent
 TOY_PLUGIN = TESTS / "toy" / "toy_plugin.py"
@@ -52,7 +54,7 @@ def test_the_frozen_recipe_reproduces_the_run(toy_recipe, tmp_path):
     first = run_file(toy_recipe(planner_params="{detour_probability: 0.3}"), show_progress=False)
     frozen = first.run_dir / "recipe.yaml"
     second = run_file(frozen, [f"run.out_dir={tmp_path / 'again'}"], show_progress=False)
-    strip = lambda rs: [{k: v for k, v in r.to_dict().items() if k not in ("duration_s", "planner_latency_ms")} for r in rs]  # noqa: E731
+    strip = lambda rs: [{k: v for k, v in r.to_dict().items() if k not in WALL_CLOCK_FIELDS} for r in rs]  # noqa: E731
     assert strip(first.results) == strip(second.results)
 
 
@@ -176,10 +178,10 @@ def test_workers_give_the_same_results_as_one_process(toy_recipe, tmp_path):
     path = toy_recipe(planner_params="{detour_probability: 0.3}", env_params="{episodes: 6}")
     one = run_file(path, [f"run.out_dir={tmp_path / 'one'}"], show_progress=False)
     two = run_file(path, [f"run.out_dir={tmp_path / 'two'}", "run.workers=2"], show_progress=False)
-    strip = lambda rs: [{k: v for k, v in r.to_dict().items() if k not in ("duration_s", "planner_latency_ms")} for r in rs]  # noqa: E731
+    strip = lambda rs: [{k: v for k, v in r.to_dict().items() if k not in WALL_CLOCK_FIELDS} for r in rs]  # noqa: E731
     assert strip(one.results) == strip(two.results)
-    def drop(metrics: dict) -> dict:  # latency is wall time: the one figure that may differ
-        kept = {k: v for k, v in metrics.items() if k != "planner_latency_ms_mean"}
+    def drop(metrics: dict) -> dict:  # the wall-clock figures are the ones that may differ
+        kept = {k: v for k, v in metrics.items() if k not in WALL_CLOCK_METRICS}
         if "by_task_type" in kept:
             kept["by_task_type"] = {t: drop(m) for t, m in kept["by_task_type"].items()}
         return kept

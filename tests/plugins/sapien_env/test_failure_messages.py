@@ -8,13 +8,13 @@ from step_framework.loop import EpisodeRunner
 from step_framework.run_info import RunInfo
 from step_framework.runner import _episode_seed, _limits, build_stages, close_stages, prepare
 from step_framework.seeding import seed_everything
-from step_framework.types import FailureCode
+from step_framework.types import WALL_CLOCK_FIELDS, FailureCode
 from step_plugins.sapien_env import world
 
 FULL = Path(__file__).parents[3] / "recipes" / "full.yaml"
 #: valid_unseen episodes of the default method that have failed interactions (short ones).
 EPISODES = ("valid_unseen-0001", "valid_unseen-0018", "valid_unseen-0019", "valid_unseen-0023")
-TIMING = {"duration_s", "planner_latency_ms"}
+TIMING = set(WALL_CLOCK_FIELDS)
 
 
 def _run(tmp_path: Path) -> list[dict]:
