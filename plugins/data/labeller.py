@@ -14,8 +14,9 @@ At a keyframe of an on-policy round (:mod:`.driver`) the label is
 
 A stop the expert gives (the subgoal is done, or its object in reach) is the label whatever is
 known: it does not say where anything is. The explorer's stop (it gives an unfinished subgoal
-up), a decision outside the planner's action space (a ``navigate``) and an expert that finds no
-pose give no label: the keyframe makes no sample, and the reason is counted.
+up), a decision outside the planner's action space (a ``navigate``, unless the round's
+``label_navigate`` makes it a label for a learner that has the choice) and an expert that finds
+no pose give no label: the keyframe makes no sample, and the reason is counted.
 """
 
 from __future__ import annotations
@@ -106,7 +107,8 @@ class Labeller:
 
     def _explore(self, seen: PlannerInput) -> Label:
         decision = self.explorer.decide(seen).decision
-        if decision.kind not in LABEL_KINDS or decision.kind == "stop":  # a stop here gives up an unfinished subgoal
+        kinds = LABEL_KINDS | {"navigate"} if self.onpolicy.label_navigate else LABEL_KINDS
+        if decision.kind not in kinds or decision.kind == "stop":  # a stop here gives up an unfinished subgoal
             return Label(None, decision, "explorer", decision.kind)
         d = decision
         return Label(Decision(kind=d.kind, marker_id=d.marker_id, action=d.action, target=d.target), d, "explorer", d.kind)

@@ -63,6 +63,10 @@ class OnPolicyConfig(BaseModel):
         description="the search teacher while the target is unknown: a planner that is not privileged")
     known_radius_m: float = Field(
         1.0, gt=0.0, description="an instance counts as on the map when a label of its category lies this close (m)")
+    label_navigate: bool = Field(
+        False, description="the search teacher's `navigate <category>` decisions are labels too (for a learner "
+                           "with that choice, STEP-lite's model.navigate; the explorer then needs navigate: true); "
+                           "false: they give no label, the paper's action space")
 
     @model_validator(mode="after")
     def _round_in_schedule(self) -> OnPolicyConfig:

@@ -91,7 +91,8 @@ class SampleMaker:
         label = keyframe.label
         assert label is not None, "keyframes are labelled before samples are made"
         written = teacher.write(keyframe, label, prompt)
-        reply = read_answer(written.text, keyframe.planner_input, prompt)
+        walks = self.config.onpolicy is not None and self.config.onpolicy.label_navigate
+        reply = read_answer(written.text, keyframe.planner_input, prompt, allow_navigate=walks)
         if reply.parse_failed:
             return None, "parse_failed"
         if not same_decision(reply.decision, label):

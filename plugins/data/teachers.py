@@ -170,6 +170,10 @@ class TemplateTeacher:
             return f"It is in view and within reach, so I {doing} now." if obj is not None else f"I {doing} from here."
         if label.kind == "stop":
             return "I have arrived: what the subgoal asks for is right here, so this subgoal is done."
+        if label.kind == "navigate":
+            if target and obj is None:
+                return f"The map shows a {label.target}, where a {target} may be, so I walk there to look."
+            return f"The map shows the {label.target}, so I walk there."
         return ""
 
 

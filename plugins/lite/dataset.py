@@ -17,7 +17,10 @@ For a model with the ``containers`` part (``build(..., containers=True)``), the 
 openings and closings of containers that are not the subgoal's own interaction
 (:func:`container_label`) become the choices ``open`` / ``close`` with the container's category
 (``container``); without it they are dropped as ``foreign_interaction``, as every other
-interaction that is not the subgoal's own is.
+interaction that is not the subgoal's own is. With the ``navigate`` part too
+(``build(..., navigate=True)``), a ``navigate <category>`` label (a search teacher run with
+``navigate: true``) becomes the choice ``navigate`` with that category in the same column;
+without it such a label is dropped as ``kind_navigate``.
 
 With ``labels="base"`` (the no-marker ablation) a marker label is replaced by the base action
 the expert takes at that step: ``meta.expert_action`` in an on-policy round's samples, else
@@ -50,6 +53,7 @@ from .features import (
     CONTAINER_CHOICES,
     INTERACT,
     MARKER,
+    NAVIGATE,
     STOP,
     Categories,
     LiteInput,
@@ -89,15 +93,16 @@ class LiteArrays:
     direction_heat: np.ndarray  # float16 [K, S, S] the asked category's labels
     direction_sector: np.ndarray  # int64 [K]
     dropped: dict[str, int]
-    container: np.ndarray  # int64 [N] category index of the container to open / close, -1 unless kind is one of those
+    container: np.ndarray  # int64 [N] category index of the container to open / close or of the destination, else -1
 
     def __len__(self) -> int:
         return len(self.kind)
 
 
-def categories_of(dataset: Path, containers: bool = False) -> list[str]:
+def categories_of(dataset: Path, containers: bool = False, navigate: bool = False) -> list[str]:
     """Every category a subgoal of ``dataset`` names (the model's category vocabulary); with
-    ``containers`` also every container a label opens or closes (:func:`container_label`)."""
+    ``containers`` also every container a label opens or closes (:func:`container_label`), with
+    ``navigate`` every category a label walks to (:func:`destination_label`)."""
     names: set[str] = set()
     for sample in read_samples(dataset):
         spec = sample.meta.get("subgoal_spec") if sample.stream == "A" else None
@@ -106,6 +111,9 @@ def categories_of(dataset: Path, containers: bool = False) -> list[str]:
         opened = container_label(sample) if containers and sample.stream == "A" else None
         if opened is not None:
             names.add(opened[1])
+        destination = destination_label(sample) if navigate and sample.stream == "A" else None
+        if destination is not None:
+            names.add(destination)
     return sorted(names)
 
 
@@ -231,12 +239,23 @@ def container_label(sample: Sample) -> tuple[int, str] | None:
     return choice, str(label["target"])
 
 
-def _label_choice(sample: Sample, ids: list[int], vocabulary: Categories | None = None) -> tuple[int, int, int] | str:
-    """(choice, marker row, container category) of a Stream A label, or the reason it cannot be
-    used. With a ``vocabulary`` (a model with ``containers``), a container's opening or closing is
-    a choice; without one it is a ``foreign_interaction``."""
+def destination_label(sample: Sample) -> str | None:
+    """The category a ``navigate`` label walks to; else None."""
+    label = sample.label or {}
+    return str(label["target"]) if label.get("kind") == "navigate" and label.get("target") else None
+
+
+def _label_choice(sample: Sample, ids: list[int], vocabulary: Categories | None = None,
+                  navigate: bool = False) -> tuple[int, int, int] | str:
+    """(choice, marker row, category) of a Stream A label, or the reason it cannot be used. With a
+    ``vocabulary`` (a model with ``containers``), a container's opening or closing is a choice;
+    without one it is a ``foreign_interaction``. With ``navigate`` too, a ``navigate`` label is."""
     label = sample.label or {}
     kind = label.get("kind")
+    if kind == "navigate" and navigate and vocabulary is not None:
+        destination = destination_label(sample)
+        category = vocabulary.index(destination) if destination else 0
+        return (NAVIGATE, -1, category) if category else "destination_not_in_vocabulary"
     if kind == "marker":
         marker_id = label.get("marker_id")
         return (MARKER, ids.index(marker_id), -1) if marker_id in ids else "marker_not_encoded"
@@ -277,20 +296,22 @@ def _expert_base_action(sample: Sample, following: Sample | None) -> int | None:
     return None
 
 
-def _cache_key(dataset: Path, part: str, categories: list[str], labels: str, containers: bool) -> str:
+def _cache_key(dataset: Path, part: str, categories: list[str], labels: str, containers: bool,
+               navigate: bool = False) -> str:
     stamp = [(p.name, p.stat().st_size) for p in shard_paths(dataset, part)]
-    text = json.dumps([ENCODING_VERSION, part, categories, labels, containers, stamp])
+    flags = [containers, "navigate"] if navigate else [containers]  # the keys of before without it
+    text = json.dumps([ENCODING_VERSION, part, categories, labels, *flags, stamp])
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def build(dataset: str | Path, part: str, categories: list[str], labels: Literal["all", "base"] = "all",
-          containers: bool = False) -> LiteArrays:
+          containers: bool = False, navigate: bool = False) -> LiteArrays:
     """Encode ``part`` (train | heldout) of ``dataset`` (cached; see the module docstring);
-    ``containers``: for a model with that part (its ``config.containers``)."""
+    ``containers``, ``navigate``: for a model with those parts (its ``config``)."""
     dataset = Path(dataset)
     if not shard_paths(dataset, part):
         raise UserError(f"{dataset}: no {part} shards under data/", hint="make the dataset with step-data first")
-    key = _cache_key(dataset, part, categories, labels, containers)
+    key = _cache_key(dataset, part, categories, labels, containers, navigate)
     cache = dataset / "cache" / f"step-lite-{part}-{key}.npz"
     if cache.exists():
         return _load(cache)
@@ -316,7 +337,7 @@ def build(dataset: str | Path, part: str, categories: list[str], labels: Literal
     for i, sample in enumerate(stream_a):
         encoded = encode_sample(dataset, sample, vocabulary, lengths, replayed.get(sample.keyframe()))
         ids = [int(m) for m in encoded.marker_ids if m >= 0]
-        choice = _label_choice(sample, ids, vocabulary if containers else None)
+        choice = _label_choice(sample, ids, vocabulary if containers else None, navigate)
         if isinstance(choice, str):
             dropped[choice] += 1
             continue

@@ -37,19 +37,23 @@ SUBGOAL_ACTIONS: tuple[str, ...] = ("<unk>", "navigate", "pickup", "put", "open"
 #: Decision classes of the kind head. A marker is chosen by the pointer head; ``interact``
 #: carries out the subgoal's own interaction on its object; ``open`` and ``close`` (a model with
 #: the ``containers`` part only) open or close a container in view, whose category the container
-#: head picks.
+#: head picks; ``navigate`` (the ``navigate`` part, which needs ``containers``) walks to a
+#: category the map shows, which the destination head picks.
 CHOICES: tuple[str, ...] = ("marker", "MoveAhead", "RotateLeft", "RotateRight", "LookUp", "LookDown", "interact", "stop",
-                            "open", "close")
-MARKER, INTERACT, STOP, OPEN, CLOSE = 0, 6, 7, 8, 9
+                            "open", "close", "navigate")
+MARKER, INTERACT, STOP, OPEN, CLOSE, NAVIGATE = 0, 6, 7, 8, 9, 10
 #: The interaction each container choice carries out (:class:`~step_framework.types.Interaction`).
 CONTAINER_ACTIONS: dict[int, str] = {OPEN: Interaction.OPEN.value, CLOSE: Interaction.CLOSE.value}
 #: The container choice of each of those interactions.
 CONTAINER_CHOICES: dict[str, int] = {action: choice for choice, action in CONTAINER_ACTIONS.items()}
 
 
-def choice_count(containers: bool) -> int:
-    """How many of :data:`CHOICES` a kind head has: a model without ``containers`` stops before ``open``."""
-    return len(CHOICES) if containers else OPEN
+def choice_count(containers: bool, navigate: bool = False) -> int:
+    """How many of :data:`CHOICES` a kind head has: a model without ``containers`` stops before
+    ``open``, one without ``navigate`` before ``navigate``."""
+    if navigate:
+        return len(CHOICES)
+    return NAVIGATE if containers else OPEN
 
 #: History tokens: what each earlier decision was, from its ``kind`` and ``action``
 #: (:func:`history_token`); ``other`` is a navigate decision or an unknown base action.

@@ -29,6 +29,10 @@ exactly as before):
   and a container head over the category vocabulary that says which category to open or close
   (the planner keeps to the categories in view). The search teacher opens containers while the
   subgoal's object is not found, and closes them after.
+* ``navigate`` (with ``containers``): one more choice, ``navigate``, and a destination head over
+  the category vocabulary: the local planner walks to the nearest instance of that category on
+  the map (the planner keeps to the categories the map shows). The heuristic's strongest search
+  move (a walk to a usual place of the object), outside the paper's action space (Eq. 8).
 """
 
 from __future__ import annotations
@@ -59,7 +63,7 @@ from .where import CELL, GRID
 FACTS: int = 2 + 8 + 2 * 3
 #: Config fields added after the first shipped weights, with the values that give the old model.
 OPTIONAL_PARTS: dict[str, bool] = {"where": False, "failure_inputs": False, "cot_condition": False, "plan_position": False,
-                                   "visits": False, "containers": False}
+                                   "visits": False, "containers": False, "navigate": False}
 
 
 @dataclass
@@ -80,6 +84,11 @@ class LiteConfig:
     plan_position: bool = False
     visits: bool = False
     containers: bool = False
+    navigate: bool = False
+
+    def __post_init__(self) -> None:
+        if self.navigate and not self.containers:
+            raise ValueError("the navigate part needs the containers part (its choice follows open and close)")
 
     def to_dict(self) -> dict:
         """The saved form; the optional parts are left out while off, so a model without them
@@ -94,7 +103,7 @@ class LiteConfig:
     @property
     def choices(self) -> int:
         """How many :data:`~step_plugins.lite.features.CHOICES` the kind head scores."""
-        return choice_count(self.containers)
+        return choice_count(self.containers, self.navigate)
 
 
 def _conv(cin: int, cout: int, stride: int) -> nn.Sequential:
@@ -241,6 +250,8 @@ class StepLite(nn.Module):
         self.direction = nn.Sequential(nn.Linear(2 * w, h), nn.ReLU(inplace=True), nn.Linear(h, 8))
         if config.containers:
             self.container = nn.Linear(h, len(Categories(config.categories)))
+        if config.navigate:
+            self.destination = nn.Linear(h, len(Categories(config.categories)))
 
     @staticmethod
     def _images(batch: dict[str, torch.Tensor], use_map: bool) -> tuple[torch.Tensor, torch.Tensor]:
@@ -253,7 +264,8 @@ class StepLite(nn.Module):
     def forward(self, batch: dict[str, torch.Tensor], facts: dict[str, torch.Tensor] | None = None) -> dict[str, torch.Tensor]:
         """Logits: ``kind`` [B, config.choices], ``markers`` [B, M] (-inf where none), ``known`` [B, 2],
         ``sector`` [B, 8]; with ``where`` also ``where`` [B, 2, GRID * GRID]; with ``containers``
-        also ``container`` [B, categories + 1] (index 0: unknown).
+        also ``container`` [B, categories + 1] (index 0: unknown); with ``navigate`` also
+        ``destination`` [B, categories + 1].
 
         ``facts`` (training with ``cot_condition``): the true facts the decision reads instead of
         the model's own, per row where ``facts["forced"]`` is true: ``known`` [B, 2] (0/1),
@@ -303,6 +315,8 @@ class StepLite(nn.Module):
         kind = self.kind(g)
         if cfg.containers:
             result["container"] = self.container(g)
+        if cfg.navigate:
+            result["destination"] = self.destination(g)
         markers = batch["markers"].float()
         valid = batch["marker_ids"] >= 0
         if not cfg.use_map:

@@ -26,7 +26,18 @@ from step_plugins.vlm.params import PromptParams
 from step_plugins.vlm.pointing import prompt_points
 from step_plugins.vlm.prompts import build_prompt
 
-from .features import CHOICES, CONTAINER_ACTIONS, CONTAINER_CHOICES, INTERACT, MARKER, STOP, Categories, LiteInput, encode
+from .features import (
+    CHOICES,
+    CONTAINER_ACTIONS,
+    CONTAINER_CHOICES,
+    INTERACT,
+    MARKER,
+    NAVIGATE,
+    STOP,
+    Categories,
+    LiteInput,
+    encode,
+)
 from .model import StepLite
 from .params import StepLiteParams
 from .weights import load
@@ -68,7 +79,9 @@ class StepLitePlanner(StageBase):
     categories (the environment's vocabulary) that the planner input's segmentation shows on at
     least ``min_container_pixels`` pixels within ``container_reach_m`` (by the observation's
     depth); without one the two choices are ruled out. The decision names the category only; the
-    loop finds its pixels in the same segmentation."""
+    loop finds its pixels in the same segmentation. A network with the ``navigate`` part may walk
+    to a category the planner input's semantic map shows (``Decision(kind="navigate")``, the
+    local planner's walk to its nearest instance), not to the one the previous decision walked to."""
 
     def __init__(self, model: StepLite, params: StepLiteParams, openable: frozenset[str] | None = None) -> None:
         self.model = model.to(params.device)
@@ -105,6 +118,8 @@ class StepLitePlanner(StageBase):
         if interaction is None:
             kind[INTERACT] = float("-inf")
         containers = self._containers_in_view(planner_input, out["container"][0]) if "container" in out else {}
+        if "destination" in out:
+            containers[NAVIGATE] = self._destinations_on_map(planner_input, out["destination"][0])
         masked = self._mask_failed(planner_input, encoded, kind, scores, containers) if self.params.avoid_failed else ""
         for container_choice, categories in containers.items():
             if torch.isinf(categories).all():
@@ -149,6 +164,21 @@ class StepLitePlanner(StageBase):
         in_view = logits.masked_fill(~shown.to(logits.device), float("-inf"))
         return {choice: in_view.clone() for choice in CONTAINER_ACTIONS}
 
+    def _destinations_on_map(self, planner_input: PlannerInput, logits: torch.Tensor) -> torch.Tensor:
+        """The destination head's ``logits``, -inf at every category the semantic map does not
+        show, at the unknown category and at the one the previous decision walked to."""
+        shown = torch.zeros(len(self.categories), dtype=torch.bool)
+        semantic_map = planner_input.semantic_map
+        if semantic_map is not None and semantic_map.categories:
+            channels = np.asarray(semantic_map.grid[2:]).reshape(len(semantic_map.categories), -1)
+            for name, present in zip(semantic_map.categories, channels.any(axis=1).tolist()):
+                index = self.categories.index(name)
+                shown[index] = bool(index) and present
+        history = planner_input.history
+        if history and history[-1].kind == "navigate" and history[-1].target:
+            shown[self.categories.index(history[-1].target)] = False
+        return logits.masked_fill(~shown.to(logits.device), float("-inf"))
+
     def _mask_failed(self, planner_input: PlannerInput, encoded: LiteInput, kind: torch.Tensor, scores: torch.Tensor,
                      containers: dict[int, torch.Tensor] | None = None) -> str:
         """Rule out every decision that failed since the last one that worked (the network cannot
@@ -173,6 +203,8 @@ class StepLitePlanner(StageBase):
                     containers_masked[container_choice][self.categories.index(failed.target)] = float("-inf")
                 if container_choice not in containers_masked or _is_own_interaction(failed, planner_input):
                     kind_masked[INTERACT] = float("-inf")
+            elif failed.kind == "navigate" and NAVIGATE in containers_masked and failed.target:
+                containers_masked[NAVIGATE][self.categories.index(failed.target)] = float("-inf")
             elif failed.kind == "base_action" and failed.action in CHOICES:
                 kind_masked[CHOICES.index(str(failed.action))] = float("-inf")
         if torch.isinf(scores_masked).all():
@@ -203,6 +235,9 @@ class StepLitePlanner(StageBase):
         if choice in CONTAINER_ACTIONS:
             assert category is not None
             return Decision(kind="interaction", action=CONTAINER_ACTIONS[choice], target=category)
+        if choice == NAVIGATE:
+            assert category is not None
+            return Decision(kind="navigate", target=category)
         return Decision(kind="base_action", action=BaseAction(CHOICES[choice]).value)
 
 

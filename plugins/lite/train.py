@@ -37,7 +37,7 @@ from step_framework.train_log import CURVE_FILE, LOG_FILE, TrainFolder, TrainLog
 from step_framework.training import TrainOutcome, TrainRequest
 
 from .dataset import LiteArrays, build, categories_of
-from .features import CHOICES, CONTAINER_ACTIONS, MARKER
+from .features import CHOICES, CONTAINER_ACTIONS, MARKER, NAVIGATE
 from .model import LiteConfig, StepLite
 from .provenance import fingerprints, run_provenance
 from .train_params import LiteTrainRecipe
@@ -80,11 +80,15 @@ def _decision_loss(out: dict[str, torch.Tensor], kind: torch.Tensor, marker: tor
         opened = _opens_or_closes(kind)
         if opened.any():
             loss = loss + F.cross_entropy(out["container"][opened], container[opened])
+    if "destination" in out and container is not None:
+        walks = kind == NAVIGATE
+        if walks.any():
+            loss = loss + F.cross_entropy(out["destination"][walks], container[walks])
     return loss
 
 
 def _labels(arrays: LiteArrays, rows: np.ndarray, device: torch.device) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-    """The decision labels of ``rows``: choice, marker row, container category."""
+    """The decision labels of ``rows``: choice, marker row, category (a container's or a destination's)."""
     return tuple(torch.from_numpy(a[rows]).to(device) for a in (arrays.kind, arrays.marker, arrays.container))
 
 
@@ -118,7 +122,7 @@ def true_facts(arrays: LiteArrays, rows: np.ndarray, device: torch.device, force
 def correct_rows(model: StepLite, arrays: LiteArrays, device: torch.device, batch_size: int = 256,
                  forced: bool = False) -> tuple[np.ndarray, float]:
     """Per row: is the argmax decision the label (the choice and, for markers, the marker; for
-    ``open`` / ``close``, the container's category)?
+    ``open`` / ``close``, the container's category; for ``navigate``, the destination's)?
     Also the mean decision loss. ``forced``: the decision reads the true facts (with
     ``cot_condition``; a diagnostic), else the model's own, as at inference."""
     model.eval()
@@ -136,6 +140,9 @@ def correct_rows(model: StepLite, arrays: LiteArrays, device: torch.device, batc
         if "container" in out:  # the planner never names an unknown category (index 0)
             named = out["container"][:, 1:].argmax(dim=1) + 1
             ok &= ~_opens_or_closes(kind) | (named == container)
+        if "destination" in out:
+            named = out["destination"][:, 1:].argmax(dim=1) + 1
+            ok &= (kind != NAVIGATE) | (named == container)
         right[rows] = ok.cpu().numpy()
     return right, loss_sum / max(1, len(arrays))
 
@@ -308,10 +315,10 @@ def train_lite(loaded: LoadedRecipe, argv: Sequence[str], show_progress: bool = 
     rng = np.random.default_rng(recipe.seed)
     dataset = Path(recipe.data.dataset)
     started = time.perf_counter()
-    containers = recipe.model.containers
-    categories = categories_of(dataset, containers)
-    train = build(dataset, recipe.data.train_part, categories, recipe.data.labels, containers)
-    held = build(dataset, recipe.data.eval_part, categories, recipe.data.labels, containers)
+    containers, navigate = recipe.model.containers, recipe.model.navigate
+    categories = categories_of(dataset, containers, navigate)
+    train = build(dataset, recipe.data.train_part, categories, recipe.data.labels, containers, navigate)
+    held = build(dataset, recipe.data.eval_part, categories, recipe.data.labels, containers, navigate)
     encode_s = time.perf_counter() - started
     config = LiteConfig(categories=categories, **recipe.model.model_dump())
     pinned = fingerprints(train, held)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 
 class _Section(BaseModel):
@@ -43,6 +43,15 @@ class LiteModelParams(_Section):
     containers: bool = Field(False, description="two more choices, open and close a container in view, and a head "
                                                 "that names its category (the search teacher's openings and "
                                                 "closings become labels instead of being dropped)")
+    navigate: bool = Field(False, description="with containers: one more choice, walk to a category the map shows, "
+                                              "and a head that names it (the search teacher's navigate labels, "
+                                              "made with navigate: true, become labels instead of being dropped)")
+
+    @model_validator(mode="after")
+    def _navigate_needs_containers(self) -> LiteModelParams:
+        if self.navigate and not self.containers:
+            raise ValueError("model.navigate needs model.containers: true (its choice follows open and close)")
+        return self
 
 
 class LiteLoss(_Section):

@@ -12,7 +12,9 @@ candidates before it settles). Actions it understands:
   ``toggle_on Lamp`` (``turn on``), ``toggle_off Lamp``, ``slice Bread`` -> an interaction whose
   target is the object (the receptacle for ``put``); the loop ends the subgoal when it is
   the subgoal's own interaction and succeeds;
-* ``stop`` / ``done`` -> the subgoal is achieved.
+* ``stop`` / ``done`` -> the subgoal is achieved;
+* ``navigate CounterTop`` -> walk to a category on the map, only with ``allow_navigate`` (the
+  prompts do not offer it; the data engine's labels for a learner with that choice).
 
 Anything else yields the fallback base action (``RotateLeft`` unless told otherwise: it
 changes the view, so the next call sees something new) with ``parse_failed=True``.
@@ -40,7 +42,8 @@ _BASE = (
     r"(?:turn|rotate)[\s_-]*left|(?:turn|rotate)[\s_-]*right|left|right)\b)"
 )
 _STOP = r"(?P<stop>\b(?:stop|done|finish|finished)\b)"
-_ACTION = re.compile("|".join((_MARKER, _INTERACT, _BASE, _STOP)), re.IGNORECASE)
+_NAVIGATE = r"(?P<walk>\bnavigate(?:\s+to)?\b)"
+_ACTION = re.compile("|".join((_MARKER, _INTERACT, _BASE, _STOP, _NAVIGATE)), re.IGNORECASE)
 
 _VERBS: dict[str, str] = {
     "pickup": Interaction.PICKUP.value,
@@ -108,7 +111,11 @@ def object_phrase(text: str, categories: dict[str, str]) -> tuple[str | None, st
     return obj, receptacle
 
 
-def _decision_for(match: re.Match[str], text: str, categories: dict[str, str], allow_markers: bool) -> Decision | None:
+def _decision_for(match: re.Match[str], text: str, categories: dict[str, str], allow_markers: bool,
+                  allow_navigate: bool = False) -> Decision | None:
+    if match.group("walk"):
+        obj = object_phrase(text[match.end() :], categories)[0] if allow_navigate else None
+        return Decision(kind="navigate", target=obj) if obj else None
     if match.group("marker"):
         if not allow_markers:
             return None
@@ -136,10 +143,10 @@ def _decision_for(match: re.Match[str], text: str, categories: dict[str, str], a
     return Decision(kind="stop")
 
 
-def _actions(text: str, categories: dict[str, str], allow_markers: bool) -> list[_Found]:
+def _actions(text: str, categories: dict[str, str], allow_markers: bool, allow_navigate: bool = False) -> list[_Found]:
     found = []
     for match in _ACTION.finditer(text):
-        decision = _decision_for(match, text, categories, allow_markers)
+        decision = _decision_for(match, text, categories, allow_markers, allow_navigate)
         if decision is not None:
             found.append(_Found(decision, match.start()))
     return found
@@ -150,6 +157,7 @@ def parse_decision(
     categories: Iterable[str] = (),
     fallback_action: str = DEFAULT_FALLBACK,
     allow_markers: bool = True,
+    allow_navigate: bool = False,
 ) -> PlannerReply:
     """The decision in a model's answer, with the reasoning before it.
 
@@ -159,6 +167,7 @@ def parse_decision(
             (``counter top`` -> ``CounterTop``).
         fallback_action: base action used when nothing can be parsed.
         allow_markers: whether ``Marker N`` is a valid answer (False without markers).
+        allow_navigate: whether ``navigate <category>`` is (no prompt offers it).
 
     Returns:
         A :class:`PlannerReply` with ``raw_text`` and ``reasoning`` set (no cost: the caller
@@ -170,13 +179,13 @@ def parse_decision(
     decision: Decision | None = None
     reasoning = raw
     for head in reversed(heads):
-        found = _actions(raw[head.end() :], by_key, allow_markers)
+        found = _actions(raw[head.end() :], by_key, allow_markers, allow_navigate)
         if found:
             decision = found[0].decision
             reasoning = raw[: head.start()]
             break
     if decision is None:
-        found = _actions(raw, by_key, allow_markers)
+        found = _actions(raw, by_key, allow_markers, allow_navigate)
         if found:
             decision = found[-1].decision
     failed = decision is None

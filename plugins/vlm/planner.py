@@ -44,15 +44,18 @@ def _put_into_receptacle(decision: Decision, planner_input: PlannerInput) -> Dec
     return decision
 
 
-def read_answer(text: str, planner_input: PlannerInput, prompt: Prompt, fallback_action: str = DEFAULT_FALLBACK) -> PlannerReply:
+def read_answer(text: str, planner_input: PlannerInput, prompt: Prompt, fallback_action: str = DEFAULT_FALLBACK,
+                allow_navigate: bool = False) -> PlannerReply:
     """The planner's reading of a model answer to ``prompt``: the parser with the prompt's
-    action space (markers only when the prompt showed them), then ``put`` aimed at the
-    receptacle. The data engine checks teachers' texts with this very function."""
+    action space (markers only when the prompt showed them; ``navigate`` only when asked: the
+    data engine's labels for a learner with that choice), then ``put`` aimed at the receptacle.
+    The data engine checks teachers' texts with this very function."""
     parsed = parse_decision(
         text,
         categories=known_categories(planner_input),
         fallback_action=fallback_action,
         allow_markers=bool(prompt.meta.get("markers_shown")),
+        allow_navigate=allow_navigate,
     )
     return dataclasses.replace(parsed, decision=_put_into_receptacle(parsed.decision, planner_input))
 

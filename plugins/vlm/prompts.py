@@ -145,6 +145,8 @@ def format_decision(decision: Decision, held_object: str | None = None) -> str:
         if verb == "put" and held_object:
             return f"put {held_object} in {decision.target}"
         return f"{verb} {decision.target}"
+    if decision.kind == "navigate" and decision.target:  # not offered by the prompt: the data engine's walks
+        return f"navigate {decision.target}"
     raise ValueError(f"decision kind {decision.kind!r} has no answer in the planner's action space")
 
 

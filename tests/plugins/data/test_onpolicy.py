@@ -239,3 +239,23 @@ def test_a_round_on_a_parsers_subgoals_labels_the_subgoals_the_learner_was_given
     for s in samples:
         assert s.meta["subgoal_spec"] == parsed[s.meta["split_episode_id"]][s.subgoal_index]
     assert {s.meta["label_source"] for s in samples} == {"expert", "explorer"}
+
+
+def test_with_label_navigate_the_search_teachers_walks_are_labels_and_without_they_make_no_sample(cache, tmp_path,
+                                                                                                 round_data):
+    walks = ["run.workers=1", "run.episodes=2", "data.skills=[]", "task_decomposer={type: rules}",
+             "data.onpolicy.explorer={type: heuristic, params: {navigate: true}}", *FUMBLING]
+    for name, label in (("kept", "true"), ("dropped", "false")):
+        code, _, err = round_data(f"environment.params.episodes_dir={cache}", f"run.out_dir={tmp_path / name}",
+                                  f"data.onpolicy.label_navigate={label}", *walks)
+        assert code == 0, err
+        results = (tmp_path / name / "round-01" / "results.jsonl").read_text().splitlines()
+        assert len(results) == 2 and all(json.loads(line)["error"] is None for line in results)
+    kept, dropped = (_stream_a(tmp_path / name / "round-01") for name in ("kept", "dropped"))
+    walked = [s for s in kept if s.label["kind"] == "navigate"]
+    assert walked, "the search teacher walked to no mapped category in these episodes"
+    assert all(s.meta["label_source"] == "explorer" and not s.meta["facts"]["known"] and s.label["target"]
+               for s in walked)
+    assert not any(s.label["kind"] == "navigate" for s in dropped)
+    key = lambda s: (s.meta["split_episode_id"], s.step, s.subgoal_index)  # noqa: E731
+    assert {key(s) for s in dropped} == {key(s) for s in kept} - {key(s) for s in walked}

@@ -155,3 +155,36 @@ def lite_search_weights(lite_dataset: Path, tmp_path_factory: pytest.TempPathFac
                            "model.hidden=32", "-q"])
     assert code == 0
     return out / "model.safetensors"
+
+
+#: What :func:`with_walks` makes of each step's label besides :data:`CONTAINER_STEPS`: the search
+#: teacher walks to the CounterTop (a usual place, not a subgoal's category) and to the Sink.
+WALK_STEPS: dict[int, str] = {1: "CounterTop", 4: "Sink"}
+
+
+def with_walks(sample: dict) -> dict:
+    """A :func:`with_containers` sample whose label :data:`WALK_STEPS` changes to a navigate."""
+    sample = with_containers(sample)
+    if sample["stream"] == "A" and sample["step"] in WALK_STEPS:
+        sample["label"] = {"kind": "navigate", "marker_id": None, "action": None, "target": WALK_STEPS[sample["step"]],
+                           "target_id": None, "target_pixel": None}
+    return sample
+
+
+@pytest.fixture(scope="session")
+def navigate_dataset(lite_dataset: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """:func:`lite_dataset` with container labels and the search teacher's walks (:func:`with_walks`)."""
+    return rewritten(lite_dataset, tmp_path_factory.mktemp("walks") / "stepcot", with_walks)
+
+
+@pytest.fixture(scope="session")
+def lite_navigate_weights(navigate_dataset: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Weights of a tiny STEP-lite with the navigate choice (recipes/train/step-lite-navigate.yaml), one epoch."""
+    from step_plugins.learning import train_cli
+
+    out = tmp_path_factory.mktemp("lite_navigate_weights") / "run"
+    recipe = Path(__file__).resolve().parents[3] / "recipes" / "train" / "step-lite-navigate.yaml"
+    code = train_cli.main([str(recipe), f"data.dataset={navigate_dataset}", f"out_dir={out}", "epochs=1",
+                           "model.width=16", "model.hidden=32", "-q"])
+    assert code == 0
+    return out / "model.safetensors"

@@ -156,3 +156,25 @@ def test_the_container_column_changes_no_fingerprint_of_arrays_without_container
     with_labels = build(containers_dataset, "train", ["Bowl", "Fridge"], containers=True)
     moved = LiteArrays(**{**vars(with_labels), "container": np.where(with_labels.container >= 0, 0, -1)})
     assert arrays_sha256(moved) != arrays_sha256(with_labels)
+
+
+def test_the_search_teachers_walks_are_navigate_choices_with_their_category_only_with_the_part(navigate_dataset):
+    from step_plugins.lite.dataset import categories_of
+    from step_plugins.lite.features import NAVIGATE, Categories
+
+    assert categories_of(navigate_dataset, containers=True) == ["Bowl", "Fridge"]
+    categories = categories_of(navigate_dataset, containers=True, navigate=True)
+    assert categories == ["Bowl", "CounterTop", "Fridge", "Sink"]  # and every category a label walks to
+    walks = build(navigate_dataset, "train", categories, containers=True, navigate=True)
+    vocabulary = Categories(categories)
+    walked = walks.kind == NAVIGATE
+    assert walked.sum() == 16 and (walks.marker[walked] == -1).all()  # two per train episode
+    assert sorted(set(walks.container[walked].tolist())) == [vocabulary.index("CounterTop"), vocabulary.index("Sink")]
+    assert "kind_navigate" not in walks.dropped
+    without = build(navigate_dataset, "train", categories, containers=True)
+    assert _label_drops(without) == {"foreign_interaction": 8, "kind_navigate": 16}
+    mine, theirs = _rows(without, np.ones(len(without), dtype=bool)), _rows(walks, ~walked)
+    for name in mine:
+        assert np.array_equal(mine[name], theirs[name]), name
+    outside = build(navigate_dataset, "train", ["Bowl", "Fridge"], containers=True, navigate=True)
+    assert _label_drops(outside)["destination_not_in_vocabulary"] == 16

@@ -197,3 +197,26 @@ def test_a_model_without_containers_keeps_eight_choices_and_no_container_head(tm
 def test_the_shipped_weights_still_load_with_eight_choices():
     model = load()
     assert model.kind.out_features == 8 and not model.config.containers and not hasattr(model, "container")
+
+
+def test_the_navigate_part_adds_an_eleventh_choice_and_a_destination_head_and_needs_containers(tmp_path):
+    from step_plugins.lite.features import CHOICES, NAVIGATE
+    from step_plugins.lite.train_params import LiteModelParams
+
+    assert CHOICES[NAVIGATE] == "navigate" and len(CHOICES) == 11
+    containers, walking = _model(containers=True), _model(containers=True, navigate=True)
+    assert containers.kind.out_features == 10 and not hasattr(containers, "destination")
+    assert "navigate" not in containers.config.to_dict()
+    assert walking.kind.out_features == 11 and walking.destination.out_features == len(CATEGORIES) + 1
+    batch = _batch(2)
+    with torch.no_grad():
+        out = walking(batch)
+    assert out["kind"].shape == (2, 11) and out["destination"].shape == (2, len(CATEGORIES) + 1)
+    save(walking, tmp_path / "navigate.safetensors")
+    back = load(tmp_path / "navigate.safetensors")
+    with torch.no_grad():
+        assert torch.equal(back(batch)["destination"], out["destination"]) and back.config == walking.config
+    with pytest.raises(ValueError, match="needs the containers part"):
+        LiteConfig(categories=CATEGORIES, navigate=True)
+    with pytest.raises(ValueError, match="model.navigate needs model.containers"):
+        LiteModelParams(navigate=True)

@@ -34,10 +34,11 @@ SMALL = ["environment.params.split=custom", "environment.params.seed_start=4242"
          "run.episodes=1", "run.max_steps=40"]
 
 
-@pytest.mark.parametrize("weights", ["lite_weights", "lite_search_weights", "lite_containers_weights"])
+@pytest.mark.parametrize("weights", ["lite_weights", "lite_search_weights", "lite_containers_weights",
+                                     "lite_navigate_weights"])
 def test_full_learned_runs_a_sapien_episode_with_trained_weights(weights, request, tmp_path):
     """The shipped kind of weights, weights with the where head, failure inputs and CoT
-    conditioning, and weights with every part, containers included."""
+    conditioning, weights with every part, containers included, and with the navigate choice."""
     path = request.getfixturevalue(weights)
     outcome = run_file(ROOT / "recipes" / "full-learned.yaml", [
         *SMALL, f"environment.params.episodes_dir={tmp_path / 'episodes'}", f"run.out_dir={tmp_path / 'run'}",
@@ -310,3 +311,61 @@ def test_a_failed_opening_rules_out_its_category_and_a_failed_subgoal_interactio
                                                                               target="Fridge")],
                                      failure=FailureCode.NOT_INTERACTABLE)
     assert masked(_container_planner(), failed_own) == ["interact", "open"]
+
+
+def _navigate_planner(prefer: tuple[str, ...] = ("Sink", "Fridge")) -> StepLitePlanner:
+    """A tiny network with the navigate part that always wants to walk, to the categories
+    ``prefer`` (likeliest first) before the others; MoveAhead is its next best choice."""
+    import torch
+
+    from step_plugins.lite.features import CHOICES, Categories
+    from step_plugins.lite.model import LiteConfig, StepLite
+
+    torch.manual_seed(0)
+    categories = ["Bowl", "Fridge", "Sink"]
+    model = StepLite(LiteConfig(categories=categories, width=8, hidden=16, containers=True, navigate=True)).eval()
+    with torch.no_grad():
+        for head in (model.kind, model.destination):
+            head.weight.zero_()
+            head.bias.zero_()
+        model.kind.bias[CHOICES.index("navigate")] = 50.0
+        model.kind.bias[CHOICES.index("MoveAhead")] = 25.0
+        vocabulary = Categories(categories)
+        for rank, name in enumerate(prefer):
+            model.destination.bias[vocabulary.index(name)] = 10.0 - rank
+    return StepLitePlanner(model, StepLiteParams())
+
+
+def _mapped(*names: str, history: list[Decision] = (), failure: FailureCode | None = None) -> PlannerInput:
+    """The planner input whose semantic map shows each of ``names`` on one cell."""
+    from step_framework.types import SemanticMap
+
+    channels = ("Bowl", "Fridge", "Sink", "Cup")
+    grid = np.zeros((2 + len(channels), 40, 40), dtype=np.uint8)
+    for i, name in enumerate(names):
+        grid[2 + channels.index(name), 10 + i, 20] = 1
+    semantic_map = SemanticMap(grid, channels, 0.05, (0.0, 0.0), Pose2D(1.0, 1.0, 90.0))
+    return dataclasses.replace(_input(Subgoal("navigate", "Bowl")), semantic_map=semantic_map, history=list(history),
+                               failure=failure)
+
+
+def test_navigate_walks_only_to_a_category_the_map_shows():
+    planner = _navigate_planner()
+    assert planner.decide(_mapped("Fridge", "Sink")).decision == Decision(kind="navigate", target="Sink")
+    reply = planner.decide(_mapped("Fridge", "Cup"))  # the Sink is not mapped; the Cup is not in the vocabulary
+    assert reply.decision == Decision(kind="navigate", target="Fridge") and "navigate Fridge p=" in reply.reasoning
+    for seen in (_mapped("Cup"), _input(Subgoal("navigate", "Bowl"))):  # nothing to walk to: no semantic map, or none named
+        assert planner.decide(seen).decision == Decision(kind="base_action", action="MoveAhead")
+
+
+def test_navigate_does_not_walk_again_to_where_it_just_walked_and_a_failed_walk_is_ruled_out():
+    planner = _navigate_planner()
+    walked = Decision(kind="navigate", target="Sink")
+    assert planner.decide(_mapped("Fridge", "Sink", history=[walked])).decision == Decision(kind="navigate", target="Fridge")
+    assert planner.decide(_mapped("Sink", history=[walked, Decision(kind="marker", marker_id=2)])).decision == walked
+    turned = Decision(kind="base_action", action="RotateLeft")
+    planner.decide(_mapped("Fridge", "Sink", history=[walked], failure=FailureCode.UNREACHABLE))
+    # the walk failed, then a turn: the Sink stays ruled out until a decision works
+    reply = planner.decide(_mapped("Fridge", "Sink", history=[walked, turned], failure=FailureCode.BLOCKED))
+    assert reply.decision == Decision(kind="navigate", target="Fridge") and "failed here" in reply.reasoning
+

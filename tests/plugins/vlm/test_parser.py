@@ -145,3 +145,17 @@ def test_fuzz_decision_line_is_found_after_noise(noise, action):
     assert not reply.parse_failed
     expected = parse_decision(f"Decision: {action}", CATEGORIES)
     assert reply.decision == expected.decision
+
+
+def test_navigate_is_read_only_when_allowed_and_reads_back_what_format_decision_writes():
+    from step_framework.types import Decision
+    from step_plugins.vlm.prompts import format_decision
+
+    walk = Decision(kind="navigate", target="CounterTop")
+    text = f"Thought: no apple in sight.\nDecision: {format_decision(walk)}"
+    assert parse_decision(text, CATEGORIES, allow_navigate=True).decision == walk
+    assert parse_decision("Decision: navigate to the counter top", CATEGORIES, allow_navigate=True).decision == walk
+    refused = parse_decision(text, CATEGORIES)  # the prompts do not offer it: as before it was known
+    assert refused.parse_failed and refused.decision.describe() == "RotateLeft"
+    assert parse_decision("Decision: navigate to the left", CATEGORIES).decision.describe() == "RotateLeft"
+    assert not parse_decision("Decision: navigate to the left", CATEGORIES).parse_failed
