@@ -118,43 +118,35 @@ def containers_dataset(lite_dataset: Path, tmp_path_factory: pytest.TempPathFact
     return rewritten(lite_dataset, tmp_path_factory.mktemp("containers") / "stepcot", with_containers)
 
 
+def _train_tiny(recipe: str, dataset: Path, folder: Path, *overrides: str) -> Path:
+    """The weights of a tiny STEP-lite (16 channels, 32 wide) trained one epoch with
+    ``recipes/train/<recipe>.yaml`` on ``dataset``, in ``folder``."""
+    from step_plugins.learning import train_cli
+
+    out = folder / "run"
+    path = Path(__file__).resolve().parents[3] / "recipes" / "train" / f"{recipe}.yaml"
+    code = train_cli.main([str(path), f"data.dataset={dataset}", f"out_dir={out}", "epochs=1", "model.width=16",
+                           "model.hidden=32", *overrides, "-q"])
+    assert code == 0
+    return out / "model.safetensors"
+
+
 @pytest.fixture(scope="session")
 def lite_weights(lite_dataset: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Weights of a tiny STEP-lite trained one epoch on :func:`lite_dataset`."""
-    from step_plugins.learning import train_cli
-
-    out = tmp_path_factory.mktemp("lite_weights") / "run"
-    recipe = Path(__file__).resolve().parents[3] / "recipes" / "train" / "step-lite.yaml"
-    code = train_cli.main([str(recipe), f"data.dataset={lite_dataset}", f"out_dir={out}", "epochs=1", "model.width=16",
-                           "model.hidden=32", "export=null", "-q"])
-    assert code == 0
-    return out / "model.safetensors"
+    return _train_tiny("step-lite", lite_dataset, tmp_path_factory.mktemp("lite_weights"), "export=null")
 
 
 @pytest.fixture(scope="session")
 def lite_containers_weights(containers_dataset: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Weights of a tiny STEP-lite that opens and closes containers (recipes/train/step-lite-containers.yaml), one epoch."""
-    from step_plugins.learning import train_cli
-
-    out = tmp_path_factory.mktemp("lite_containers_weights") / "run"
-    recipe = Path(__file__).resolve().parents[3] / "recipes" / "train" / "step-lite-containers.yaml"
-    code = train_cli.main([str(recipe), f"data.dataset={containers_dataset}", f"out_dir={out}", "epochs=1",
-                           "model.width=16", "model.hidden=32", "-q"])
-    assert code == 0
-    return out / "model.safetensors"
+    return _train_tiny("step-lite-containers", containers_dataset, tmp_path_factory.mktemp("lite_containers_weights"))
 
 
 @pytest.fixture(scope="session")
 def lite_search_weights(lite_dataset: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Weights of a tiny STEP-lite with every optional part (recipes/train/step-lite-search.yaml), one epoch."""
-    from step_plugins.learning import train_cli
-
-    out = tmp_path_factory.mktemp("lite_search_weights") / "run"
-    recipe = Path(__file__).resolve().parents[3] / "recipes" / "train" / "step-lite-search.yaml"
-    code = train_cli.main([str(recipe), f"data.dataset={lite_dataset}", f"out_dir={out}", "epochs=1", "model.width=16",
-                           "model.hidden=32", "-q"])
-    assert code == 0
-    return out / "model.safetensors"
+    return _train_tiny("step-lite-search", lite_dataset, tmp_path_factory.mktemp("lite_search_weights"))
 
 
 #: What :func:`with_walks` makes of each step's label besides :data:`CONTAINER_STEPS`: the search
@@ -180,11 +172,4 @@ def navigate_dataset(lite_dataset: Path, tmp_path_factory: pytest.TempPathFactor
 @pytest.fixture(scope="session")
 def lite_navigate_weights(navigate_dataset: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Weights of a tiny STEP-lite with the navigate choice (recipes/train/step-lite-navigate.yaml), one epoch."""
-    from step_plugins.learning import train_cli
-
-    out = tmp_path_factory.mktemp("lite_navigate_weights") / "run"
-    recipe = Path(__file__).resolve().parents[3] / "recipes" / "train" / "step-lite-navigate.yaml"
-    code = train_cli.main([str(recipe), f"data.dataset={navigate_dataset}", f"out_dir={out}", "epochs=1",
-                           "model.width=16", "model.hidden=32", "-q"])
-    assert code == 0
-    return out / "model.safetensors"
+    return _train_tiny("step-lite-navigate", navigate_dataset, tmp_path_factory.mktemp("lite_navigate_weights"))
