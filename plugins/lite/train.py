@@ -251,6 +251,9 @@ def _fit(recipe: LiteTrainRecipe, train: LiteArrays, config: LiteConfig, device:
     if config.containers and recipe.loss.container_choices != 1.0:
         weights = torch.ones(config.choices, device=device)
         weights[list(CONTAINER_ACTIONS)] = recipe.loss.container_choices
+    if config.navigate and recipe.loss.navigate_choice != 1.0:
+        weights = torch.ones(config.choices, device=device) if weights is None else weights
+        weights[NAVIGATE] = recipe.loss.navigate_choice
     return _Fit(recipe, model, train, device, rng, optimiser, schedule, steps_per_epoch, has_direction, forcing,
                 weights)
 

@@ -63,6 +63,9 @@ class LiteLoss(_Section):
     container_choices: float = Field(1.0, gt=0.0, description="with model.containers: the weight of the open and "
                                                               "close classes in the kind loss (the search teacher's "
                                                               "openings are about 1 % of the labels)")
+    navigate_choice: float = Field(1.0, gt=0.0, description="with model.navigate: the weight of the navigate class in "
+                                                            "the kind loss (only rounds made with label_navigate "
+                                                            "have its labels)")
 
 
 class LiteTrainRecipe(_Section):

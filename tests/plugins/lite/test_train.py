@@ -180,3 +180,40 @@ def test_weighing_the_container_choices_raises_the_openings_share_of_the_kind_lo
     rest = plain - float(per_row.mean())  # the container head's part, the same in both
     assert weighed - rest == pytest.approx(float(8 * per_row[0] + per_row[1]) / 9, rel=1e-5)
     assert weighed > plain
+
+
+def test_a_walk_counts_as_right_only_with_its_destination_and_its_class_can_be_weighed():
+    import numpy as np
+
+    from step_plugins.lite.dataset import LiteArrays
+    from step_plugins.lite.features import NAVIGATE, OPEN
+    from step_plugins.lite.model import LiteConfig
+    from step_plugins.lite.train import _decision_loss, _fit, correct_rows
+    from step_plugins.lite.train_params import LiteTrainRecipe
+
+    class Walker(_Fixed):
+        """Always walks, to the destination ``category``."""
+
+        def forward(self, batch, facts=None):
+            n = batch["heat"].shape[0]
+            kind, destination = torch.zeros(n, NAVIGATE + 1), torch.zeros(n, 4)
+            kind[:, self.choice], destination[:, self.category] = 5.0, 5.0
+            return {"kind": kind, "markers": torch.zeros(n, 3), "destination": destination}
+
+    empty = np.zeros(0, dtype=np.int64)
+    arrays = LiteArrays(inputs={"heat": np.zeros((2, 1), np.float16)}, kind=np.array([NAVIGATE, NAVIGATE]),
+                        marker=np.array([-1, -1]), known=np.zeros((2, 2), np.int64), sector=np.array([-1, -1]),
+                        episode=np.array(["a", "b"]), where=np.zeros((2, 2, 1), np.float16),
+                        where_have=np.zeros((2, 2), bool), where_cells=np.zeros((2, 2, 1), bool), direction_row=empty,
+                        direction_heat=np.zeros((0, 1, 1), np.float16), direction_sector=empty, dropped={},
+                        container=np.array([2, 3]))
+    assert correct_rows(Walker(NAVIGATE, 2), arrays, torch.device("cpu"))[0].tolist() == [True, False]
+    out = Walker(NAVIGATE, 2)({"heat": torch.zeros(2, 1)})
+    kind, marker = torch.tensor([NAVIGATE, NAVIGATE]), torch.tensor([-1, -1])
+    assert float(_decision_loss(out, kind, marker, torch.tensor([2, 2]))) < float(_decision_loss(out, kind, marker, torch.tensor([2, 3])))
+    recipe = LiteTrainRecipe.model_validate({"trainer": "step_lite", "name": "t", "data": {"dataset": "d"},
+                                             "model": {"containers": True, "navigate": True},
+                                             "loss": {"container_choices": 8.0, "navigate_choice": 4.0}})
+    config = LiteConfig(categories=["Bowl"], width=8, hidden=16, containers=True, navigate=True)
+    weights = _fit(recipe, arrays, config, torch.device("cpu"), np.random.default_rng(0)).choice_weights
+    assert weights.tolist() == [1.0] * OPEN + [8.0, 8.0, 4.0]
