@@ -29,5 +29,7 @@ class StepLiteParams(BaseModel):
     container_reach_m: float | None = Field(1.45, gt=0, description="with a model that opens and closes containers: "
                                                                     "only pixels the depth puts this close count "
                                                                     "(the heuristic's reach_m; null: any distance)")
+    walk_once: bool = Field(True, description="with a model that walks to mapped categories: to each category at "
+                                              "most once per subgoal (another walk there shows nothing new)")
     prompt: PromptParams = Field(default_factory=PromptParams,
                                  description="the prompt whose images the model reads (as the data engine made them)")

@@ -19,6 +19,7 @@ from step_framework.types import (
     FailureCode,
     PlannerInput,
     PlannerReply,
+    Subgoal,
 )
 from step_plugins.data.keyframe import SECTORS, sector
 from step_plugins.data.visits import floor_xy, visits_at
@@ -81,7 +82,8 @@ class StepLitePlanner(StageBase):
     depth); without one the two choices are ruled out. The decision names the category only; the
     loop finds its pixels in the same segmentation. A network with the ``navigate`` part may walk
     to a category the planner input's semantic map shows (``Decision(kind="navigate")``, the
-    local planner's walk to its nearest instance), not to the one the previous decision walked to."""
+    local planner's walk to its nearest instance), not to the one the previous decision walked to
+    and, with ``walk_once``, to none it walked to before for the same subgoal."""
 
     def __init__(self, model: StepLite, params: StepLiteParams, openable: frozenset[str] | None = None) -> None:
         self.model = model.to(params.device)
@@ -92,6 +94,7 @@ class StepLitePlanner(StageBase):
         self._failed: set[Decision] = set()
         self._outcomes = DecisionOutcomes()
         self._visited: list[tuple[float, float]] = []  # where each earlier call of the episode was
+        self._walked: dict[tuple[int, Subgoal | None], set[str]] = {}  # per subgoal: categories walked to
         if params.threads and params.device == "cpu":
             torch.set_num_threads(params.threads)
 
@@ -100,6 +103,7 @@ class StepLitePlanner(StageBase):
         self._failed.clear()
         self._outcomes.clear()
         self._visited.clear()
+        self._walked.clear()
 
     def encode(self, planner_input: PlannerInput, outcomes: Sequence[FailureCode | None] | None = None,
                visited: Sequence[tuple[float, float]] | None = None) -> LiteInput:
@@ -128,6 +132,8 @@ class StepLitePlanner(StageBase):
         row = self._pick(scores) if choice == MARKER else -1
         category = self.categories.names[self._pick(containers[choice])] if choice in containers else None
         decision = self._decision(choice, row, encoded, planner_input, interaction, category)
+        if decision.kind == "navigate" and decision.target:
+            self._walked.setdefault(self._subgoal_key(planner_input), set()).add(decision.target)
         known = torch.sigmoid(out["known"][0])
         p = torch.softmax(kind, dim=0)[choice]
         look = f", look {where_sector(out['where'][0, 0])}" if "where" in out else ""
@@ -177,7 +183,14 @@ class StepLitePlanner(StageBase):
         history = planner_input.history
         if history and history[-1].kind == "navigate" and history[-1].target:
             shown[self.categories.index(history[-1].target)] = False
+        if self.params.walk_once:
+            for name in self._walked.get(self._subgoal_key(planner_input), ()):
+                shown[self.categories.index(name)] = False
         return logits.masked_fill(~shown.to(logits.device), float("-inf"))
+
+    @staticmethod
+    def _subgoal_key(planner_input: PlannerInput) -> tuple[int, Subgoal | None]:
+        return planner_input.subgoal_index, planner_input.subgoal
 
     def _mask_failed(self, planner_input: PlannerInput, encoded: LiteInput, kind: torch.Tensor, scores: torch.Tensor,
                      containers: dict[int, torch.Tensor] | None = None) -> str:

@@ -360,6 +360,7 @@ def test_navigate_walks_only_to_a_category_the_map_shows():
 
 def test_navigate_does_not_walk_again_to_where_it_just_walked_and_a_failed_walk_is_ruled_out():
     planner = _navigate_planner()
+    planner.params = planner.params.model_copy(update={"walk_once": False})  # these two rules alone
     walked = Decision(kind="navigate", target="Sink")
     assert planner.decide(_mapped("Fridge", "Sink", history=[walked])).decision == Decision(kind="navigate", target="Fridge")
     assert planner.decide(_mapped("Sink", history=[walked, Decision(kind="marker", marker_id=2)])).decision == walked
@@ -369,3 +370,18 @@ def test_navigate_does_not_walk_again_to_where_it_just_walked_and_a_failed_walk_
     reply = planner.decide(_mapped("Fridge", "Sink", history=[walked, turned], failure=FailureCode.BLOCKED))
     assert reply.decision == Decision(kind="navigate", target="Fridge") and "failed here" in reply.reasoning
 
+
+
+def test_with_walk_once_no_category_is_walked_to_twice_for_one_subgoal_and_a_new_subgoal_may_again():
+    planner = _navigate_planner()
+    marker = Decision(kind="marker", marker_id=2)
+    assert planner.decide(_mapped("Fridge", "Sink")).decision == Decision(kind="navigate", target="Sink")
+    assert planner.decide(_mapped("Fridge", "Sink", history=[marker])).decision == Decision(kind="navigate", target="Fridge")
+    both = _mapped("Fridge", "Sink", history=[marker, marker])
+    assert planner.decide(both).decision == Decision(kind="base_action", action="MoveAhead")  # both walked to
+    next_subgoal = dataclasses.replace(both, subgoal_index=1)
+    assert planner.decide(next_subgoal).decision == Decision(kind="navigate", target="Sink")
+    free = _navigate_planner()
+    free.params = free.params.model_copy(update={"walk_once": False})
+    free.decide(_mapped("Fridge", "Sink"))
+    assert free.decide(_mapped("Fridge", "Sink", history=[marker])).decision == Decision(kind="navigate", target="Sink")
