@@ -121,16 +121,16 @@ class StepLitePlanner(StageBase):
         interaction = SUBGOAL_INTERACTIONS.get(planner_input.subgoal.action) if planner_input.subgoal else None
         if interaction is None:
             kind[INTERACT] = float("-inf")
-        containers = self._containers_in_view(planner_input, out["container"][0]) if "container" in out else {}
+        named = self._containers_in_view(planner_input, out["container"][0]) if "container" in out else {}
         if "destination" in out:
-            containers[NAVIGATE] = self._destinations_on_map(planner_input, out["destination"][0])
-        masked = self._mask_failed(planner_input, encoded, kind, scores, containers) if self.params.avoid_failed else ""
-        for container_choice, categories in containers.items():
+            named[NAVIGATE] = self._destinations_on_map(planner_input, out["destination"][0])
+        masked = self._mask_failed(planner_input, encoded, kind, scores, named) if self.params.avoid_failed else ""
+        for named_choice, categories in named.items():
             if torch.isinf(categories).all():
-                kind[container_choice] = float("-inf")
+                kind[named_choice] = float("-inf")
         choice = self._pick(kind)
         row = self._pick(scores) if choice == MARKER else -1
-        category = self.categories.names[self._pick(containers[choice])] if choice in containers else None
+        category = self.categories.names[self._pick(named[choice])] if choice in named else None
         decision = self._decision(choice, row, encoded, planner_input, interaction, category)
         if decision.kind == "navigate" and decision.target:
             self._walked.setdefault(self._subgoal_key(planner_input), set()).add(decision.target)
@@ -193,45 +193,46 @@ class StepLitePlanner(StageBase):
         return planner_input.subgoal_index, planner_input.subgoal
 
     def _mask_failed(self, planner_input: PlannerInput, encoded: LiteInput, kind: torch.Tensor, scores: torch.Tensor,
-                     containers: dict[int, torch.Tensor] | None = None) -> str:
+                     named: dict[int, torch.Tensor] | None = None) -> str:
         """Rule out every decision that failed since the last one that worked (the network cannot
         see why a decision failed, so it would repeat it, or swap between two that fail): those
-        markers, base actions or the interaction. With ``containers`` (the container logits per
-        container choice, :meth:`_containers_in_view`), a failed opening or closing that is not the
+        markers, base actions or the interaction. With ``named`` (the category logits of each
+        choice that names one: :meth:`_containers_in_view`, :meth:`_destinations_on_map`), a
+        failed walk rules out its category, and a failed opening or closing that is not the
         subgoal's own interaction rules out that category for that choice, and the choice when
         none is left."""
         if planner_input.failure is None or not planner_input.history:
             self._failed.clear()
             return ""
         self._failed.add(planner_input.history[-1])
-        containers = containers or {}
+        named = named or {}
         kind_masked, scores_masked = kind.clone(), scores.clone()
-        containers_masked = {choice: logits.clone() for choice, logits in containers.items()}
+        named_masked = {choice: logits.clone() for choice, logits in named.items()}
         for failed in self._failed:
             if failed.kind == "marker":
                 scores_masked[torch.from_numpy(np.flatnonzero(encoded.marker_ids == failed.marker_id))] = float("-inf")
             elif failed.kind == "interaction":
-                container_choice = CONTAINER_CHOICES.get(str(failed.action))
-                if container_choice in containers_masked:
-                    containers_masked[container_choice][self.categories.index(failed.target)] = float("-inf")
-                if container_choice not in containers_masked or _is_own_interaction(failed, planner_input):
+                named_choice = CONTAINER_CHOICES.get(str(failed.action))
+                if named_choice in named_masked:
+                    named_masked[named_choice][self.categories.index(failed.target)] = float("-inf")
+                if named_choice not in named_masked or _is_own_interaction(failed, planner_input):
                     kind_masked[INTERACT] = float("-inf")
-            elif failed.kind == "navigate" and NAVIGATE in containers_masked and failed.target:
-                containers_masked[NAVIGATE][self.categories.index(failed.target)] = float("-inf")
+            elif failed.kind == "navigate" and NAVIGATE in named_masked and failed.target:
+                named_masked[NAVIGATE][self.categories.index(failed.target)] = float("-inf")
             elif failed.kind == "base_action" and failed.action in CHOICES:
                 kind_masked[CHOICES.index(str(failed.action))] = float("-inf")
         if torch.isinf(scores_masked).all():
             kind_masked[MARKER] = float("-inf")
-        for container_choice, logits in containers_masked.items():
+        for named_choice, logits in named_masked.items():
             if torch.isinf(logits).all():
-                kind_masked[container_choice] = float("-inf")
+                kind_masked[named_choice] = float("-inf")
         if torch.isinf(kind_masked).all():  # everything failed here: let the network choose again
             self._failed.clear()
             return ""
         kind.copy_(kind_masked)
         scores.copy_(scores_masked)
-        for container_choice, logits in containers_masked.items():
-            containers[container_choice].copy_(logits)
+        for named_choice, logits in named_masked.items():
+            named[named_choice].copy_(logits)
         return " (not " + ", ".join(sorted(d.describe() for d in self._failed)) + ": failed here)"
 
     @staticmethod
