@@ -20,7 +20,10 @@ openings and closings of containers that are not the subgoal's own interaction
 interaction that is not the subgoal's own is. With the ``navigate`` part too
 (``build(..., navigate=True)``), a ``navigate <category>`` label (a search teacher run with
 ``navigate: true``) becomes the choice ``navigate`` with that category in the same column;
-without it such a label is dropped as ``kind_navigate``.
+without it such a label is dropped as ``kind_navigate``. With ``walk_to_mapped`` as well, the
+expert's marker or base-action label of a state whose target is on the map, out of view and
+beyond reach (:func:`mapped_walk`) becomes a walk to the target's category: the heuristic's own
+move there, which no round labels (the expert walks to the instance marker by marker).
 
 With ``labels="base"`` (the no-marker ablation) a marker label is replaced by the base action
 the expert takes at that step: ``meta.expert_action`` in an on-policy round's samples, else
@@ -245,13 +248,32 @@ def destination_label(sample: Sample) -> str | None:
     return str(label["target"]) if label.get("kind") == "navigate" and label.get("target") else None
 
 
+#: A mapped target out of view is walked to (``walk_to_mapped``) when farther than this (m): the
+#: heuristic planner's reach.
+WALK_MIN_M: float = 1.5
+
+
+def mapped_walk(sample: Sample) -> str | None:
+    """The category of the subgoal's target when the expert labelled the state with a marker or a
+    base action while the target is on the map, not in view and beyond :data:`WALK_MIN_M`; else None."""
+    label, facts = sample.label or {}, sample.meta.get("facts") or {}
+    if sample.meta.get("label_source", "expert") != "expert" or label.get("kind") not in ("marker", "base_action"):
+        return None
+    if not facts.get("on_map") or facts.get("in_view") or (facts.get("distance_m") or 0.0) <= WALK_MIN_M:
+        return None
+    return facts.get("target") or None
+
+
 def _label_choice(sample: Sample, ids: list[int], vocabulary: Categories | None = None,
-                  navigate: bool = False) -> tuple[int, int, int] | str:
+                  navigate: bool = False, walk_to_mapped: bool = False) -> tuple[int, int, int] | str:
     """(choice, marker row, category) of a Stream A label, or the reason it cannot be used. With a
     ``vocabulary`` (a model with ``containers``), a container's opening or closing is a choice;
     without one it is a ``foreign_interaction``. With ``navigate`` too, a ``navigate`` label is."""
     label = sample.label or {}
     kind = label.get("kind")
+    walk = mapped_walk(sample) if walk_to_mapped and navigate and vocabulary is not None else None
+    if walk is not None and vocabulary is not None and vocabulary.index(walk):
+        return NAVIGATE, -1, vocabulary.index(walk)
     if kind == "navigate" and navigate and vocabulary is not None:
         destination = destination_label(sample)
         category = vocabulary.index(destination) if destination else 0
@@ -297,21 +319,23 @@ def _expert_base_action(sample: Sample, following: Sample | None) -> int | None:
 
 
 def _cache_key(dataset: Path, part: str, categories: list[str], labels: str, containers: bool,
-               navigate: bool = False) -> str:
+               navigate: bool = False, walk_to_mapped: bool = False) -> str:
     stamp = [(p.name, p.stat().st_size) for p in shard_paths(dataset, part)]
     flags = [containers, "navigate"] if navigate else [containers]  # the keys of before without it
+    flags += ["walk_to_mapped"] if walk_to_mapped else []
     text = json.dumps([ENCODING_VERSION, part, categories, labels, *flags, stamp])
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def build(dataset: str | Path, part: str, categories: list[str], labels: Literal["all", "base"] = "all",
-          containers: bool = False, navigate: bool = False) -> LiteArrays:
+          containers: bool = False, navigate: bool = False, walk_to_mapped: bool = False) -> LiteArrays:
     """Encode ``part`` (train | heldout) of ``dataset`` (cached; see the module docstring);
-    ``containers``, ``navigate``: for a model with those parts (its ``config``)."""
+    ``containers``, ``navigate``: for a model with those parts (its ``config``);
+    ``walk_to_mapped`` (with ``navigate``): see the module docstring."""
     dataset = Path(dataset)
     if not shard_paths(dataset, part):
         raise UserError(f"{dataset}: no {part} shards under data/", hint="make the dataset with step-data first")
-    key = _cache_key(dataset, part, categories, labels, containers, navigate)
+    key = _cache_key(dataset, part, categories, labels, containers, navigate, walk_to_mapped)
     cache = dataset / "cache" / f"step-lite-{part}-{key}.npz"
     if cache.exists():
         return _load(cache)
@@ -337,7 +361,7 @@ def build(dataset: str | Path, part: str, categories: list[str], labels: Literal
     for i, sample in enumerate(stream_a):
         encoded = encode_sample(dataset, sample, vocabulary, lengths, replayed.get(sample.keyframe()))
         ids = [int(m) for m in encoded.marker_ids if m >= 0]
-        choice = _label_choice(sample, ids, vocabulary if containers else None, navigate)
+        choice = _label_choice(sample, ids, vocabulary if containers else None, navigate, walk_to_mapped)
         if isinstance(choice, str):
             dropped[choice] += 1
             continue

@@ -320,8 +320,9 @@ def train_lite(loaded: LoadedRecipe, argv: Sequence[str], show_progress: bool = 
     started = time.perf_counter()
     containers, navigate = recipe.model.containers, recipe.model.navigate
     categories = categories_of(dataset, containers, navigate)
-    train = build(dataset, recipe.data.train_part, categories, recipe.data.labels, containers, navigate)
-    held = build(dataset, recipe.data.eval_part, categories, recipe.data.labels, containers, navigate)
+    walk = recipe.data.walk_to_mapped
+    train = build(dataset, recipe.data.train_part, categories, recipe.data.labels, containers, navigate, walk)
+    held = build(dataset, recipe.data.eval_part, categories, recipe.data.labels, containers, navigate, walk)
     encode_s = time.perf_counter() - started
     config = LiteConfig(categories=categories, **recipe.model.model_dump())
     pinned = fingerprints(train, held)

@@ -20,6 +20,9 @@ class LiteData(_Section):
     eval_part: Literal["train", "heldout"] = Field("heldout", description="the part that picks the best epoch")
     labels: Literal["all", "base"] = Field("all", description="base: markers replaced by the expert's base action "
                                                              "(the no-marker ablation)")
+    walk_to_mapped: bool = Field(False, description="with model.navigate: the expert's marker or base-action label "
+                                                    "of a state whose target is mapped, out of view and beyond reach "
+                                                    "becomes a walk to the target's category (the heuristic's move)")
 
 
 class LiteModelParams(_Section):
@@ -90,6 +93,12 @@ class LiteTrainRecipe(_Section):
     threads: int | None = Field(None, ge=1, description="CPU threads for torch (default: torch's choice)")
     out_dir: str | None = Field(None, description="run folder (default runs/train/<name>)")
     export: str | None = Field(None, description="also copy the best weights here (how the shipped file is made)")
+
+    @model_validator(mode="after")
+    def _walks_need_the_choice(self) -> LiteTrainRecipe:
+        if self.data.walk_to_mapped and not self.model.navigate:
+            raise ValueError("data.walk_to_mapped needs model.navigate: true (the walk is its choice)")
+        return self
 
     @property
     def folder(self) -> Path:

@@ -6,6 +6,7 @@ import hashlib
 import json
 
 import numpy as np
+import pytest
 
 from step_plugins.lite.dataset import LiteArrays, build
 from step_plugins.lite.features import CHOICES
@@ -178,3 +179,31 @@ def test_the_search_teachers_walks_are_navigate_choices_with_their_category_only
         assert np.array_equal(mine[name], theirs[name]), name
     outside = build(navigate_dataset, "train", ["Bowl", "Fridge"], containers=True, navigate=True)
     assert _label_drops(outside)["destination_not_in_vocabulary"] == 16
+
+
+def _far(sample: dict) -> dict:
+    """Step 0's target 3 m away (beyond reach, still on the map and out of view); step 7's too, but
+    labelled by the search teacher."""
+    if sample["stream"] == "A" and sample["step"] in (0, 7):
+        sample["meta"]["facts"]["distance_m"] = 3.0
+        if sample["step"] == 7:
+            sample["meta"]["label_source"] = "explorer"
+    return sample
+
+
+def test_walk_to_mapped_turns_the_experts_label_of_a_far_mapped_target_into_a_walk_to_it(navigate_dataset, tmp_path):
+    from step_plugins.lite.features import MARKER, NAVIGATE, Categories
+    from step_plugins.lite.train_params import LiteTrainRecipe
+
+    far = rewritten(navigate_dataset, tmp_path / "far", _far)
+    categories = ["Bowl", "CounterTop", "Fridge", "Sink"]
+    plain = build(far, "train", categories, containers=True, navigate=True)
+    walks = build(far, "train", categories, containers=True, navigate=True, walk_to_mapped=True)
+    changed = plain.kind != walks.kind
+    assert changed.sum() == 8  # step 0 of each train episode; step 7 is the search teacher's
+    assert (plain.kind[changed] == MARKER).all() and (walks.kind[changed] == NAVIGATE).all()
+    assert (walks.container[changed] == Categories(categories).index("Bowl")).all() and (walks.marker[changed] == -1).all()
+    assert (walks.container[~changed] == plain.container[~changed]).all()
+    with pytest.raises(ValueError, match="walk_to_mapped needs model.navigate"):
+        LiteTrainRecipe.model_validate({"trainer": "step_lite", "name": "t", "data": {"dataset": "d", "walk_to_mapped": True},
+                                        "model": {"containers": True}})
