@@ -415,8 +415,8 @@ def build(dataset: str | Path, part: str, categories: list[str], labels: Literal
         direction_sector=np.asarray(d_sector, dtype=np.int64), dropped=dict(dropped),
         container=np.asarray(container, dtype=np.int64))
     _save(cache, arrays)
-    log.info("encoded %d Stream A and %d direction samples of %s/%s (dropped %s)", len(rows), len(d_row), dataset,
-             part, dict(dropped) or "none")
+    log.info("encoded %d Stream A and %d direction samples of %s/%s (dropped %s; %d walks)", len(rows), len(d_row),
+             dataset, part, dict(dropped) or "none", int((arrays.kind == NAVIGATE).sum()))
     return arrays
 
 
