@@ -6,6 +6,7 @@ import math
 import time
 from collections.abc import Sequence
 
+import cv2
 import numpy as np
 import torch
 
@@ -94,7 +95,7 @@ class StepLitePlanner(StageBase):
         self._failed: set[Decision] = set()
         self._outcomes = DecisionOutcomes()
         self._visited: list[tuple[float, float]] = []  # where each earlier call of the episode was
-        self._walked: dict[tuple[int, Subgoal | None], set[str]] = {}  # per subgoal: categories walked to
+        self._walked: tuple[tuple[int, Subgoal | None], set[str]] | None = None  # (subgoal, categories walked to)
         if params.threads and params.device == "cpu":
             torch.set_num_threads(params.threads)
 
@@ -103,7 +104,7 @@ class StepLitePlanner(StageBase):
         self._failed.clear()
         self._outcomes.clear()
         self._visited.clear()
-        self._walked.clear()
+        self._walked = None
 
     def encode(self, planner_input: PlannerInput, outcomes: Sequence[FailureCode | None] | None = None,
                visited: Sequence[tuple[float, float]] | None = None) -> LiteInput:
@@ -133,7 +134,7 @@ class StepLitePlanner(StageBase):
         category = self.categories.names[self._pick(named[choice])] if choice in named else None
         decision = self._decision(choice, row, encoded, planner_input, interaction, category)
         if decision.kind == "navigate" and decision.target:
-            self._walked.setdefault(self._subgoal_key(planner_input), set()).add(decision.target)
+            self._walked_this_subgoal(planner_input).add(decision.target)
         known = torch.sigmoid(out["known"][0])
         p = torch.softmax(kind, dim=0)[choice]
         look = f", look {where_sector(out['where'][0, 0])}" if "where" in out else ""
@@ -173,24 +174,25 @@ class StepLitePlanner(StageBase):
     def _destinations_on_map(self, planner_input: PlannerInput, logits: torch.Tensor) -> torch.Tensor:
         """The destination head's ``logits``, -inf at every category the semantic map does not
         show, at the unknown category and at the one the previous decision walked to."""
-        shown = torch.zeros(len(self.categories), dtype=torch.bool)
-        semantic_map = planner_input.semantic_map
-        if semantic_map is not None and semantic_map.categories:
-            channels = np.asarray(semantic_map.grid[2:]).reshape(len(semantic_map.categories), -1)
-            for name, present in zip(semantic_map.categories, channels.any(axis=1).tolist()):
-                index = self.categories.index(name)
-                shown[index] = bool(index) and present
+        ruled_out = set(self._walked_this_subgoal(planner_input)) if self.params.walk_once else set()
         history = planner_input.history
         if history and history[-1].kind == "navigate" and history[-1].target:
-            shown[self.categories.index(history[-1].target)] = False
-        if self.params.walk_once:
-            for name in self._walked.get(self._subgoal_key(planner_input), ()):
-                shown[self.categories.index(name)] = False
+            ruled_out.add(history[-1].target)
+        shown = torch.zeros(len(self.categories), dtype=torch.bool)
+        semantic_map = planner_input.semantic_map
+        if semantic_map is not None:
+            for channel, name in enumerate(semantic_map.categories):
+                index = self.categories.index(name)
+                if index and name not in ruled_out:  # only the channels that can matter are read
+                    shown[index] = cv2.hasNonZero(semantic_map.grid[2 + channel].view(np.uint8))
         return logits.masked_fill(~shown.to(logits.device), float("-inf"))
 
-    @staticmethod
-    def _subgoal_key(planner_input: PlannerInput) -> tuple[int, Subgoal | None]:
-        return planner_input.subgoal_index, planner_input.subgoal
+    def _walked_this_subgoal(self, planner_input: PlannerInput) -> set[str]:
+        """The categories walked to for the planner input's subgoal (a new subgoal starts afresh)."""
+        key = (planner_input.subgoal_index, planner_input.subgoal)
+        if self._walked is None or self._walked[0] != key:
+            self._walked = (key, set())
+        return self._walked[1]
 
     def _mask_failed(self, planner_input: PlannerInput, encoded: LiteInput, kind: torch.Tensor, scores: torch.Tensor,
                      named: dict[int, torch.Tensor] | None = None) -> str:
