@@ -271,13 +271,13 @@ def _label_choice(sample: Sample, ids: list[int], vocabulary: Categories | None 
     without one it is a ``foreign_interaction``. With ``navigate`` too, a ``navigate`` label is."""
     label = sample.label or {}
     kind = label.get("kind")
-    walk = mapped_walk(sample) if walk_to_mapped and navigate and vocabulary is not None else None
-    if walk is not None and vocabulary is not None and vocabulary.index(walk):
-        return NAVIGATE, -1, vocabulary.index(walk)
-    if kind == "navigate" and navigate and vocabulary is not None:
-        destination = destination_label(sample)
-        category = vocabulary.index(destination) if destination else 0
-        return (NAVIGATE, -1, category) if category else "destination_not_in_vocabulary"
+    if navigate and vocabulary is not None:
+        walk = vocabulary.index(mapped_walk(sample)) if walk_to_mapped else 0
+        if walk:
+            return NAVIGATE, -1, walk
+        if kind == "navigate":
+            destination = vocabulary.index(destination_label(sample))
+            return (NAVIGATE, -1, destination) if destination else "destination_not_in_vocabulary"
     if kind == "marker":
         marker_id = label.get("marker_id")
         return (MARKER, ids.index(marker_id), -1) if marker_id in ids else "marker_not_encoded"
