@@ -181,13 +181,19 @@ class EpisodeRunner:
 
     # -- acting ------------------------------------------------------------------------
 
+    def _environment(self, r: EpisodeResult, method: str, argument: Any) -> Observation:
+        """The environment's ``reset`` or ``step``, its time counted into ``r.environment_s``."""
+        began = time.perf_counter()
+        try:
+            return self.checks.call("environment", self.stages.environment, method, argument)
+        finally:
+            r.environment_s += time.perf_counter() - began
+
     def _act(self, episode: EpisodeSpec, action: Action, now: _Perception, r: EpisodeResult) -> _Perception:
         if r.steps >= self.limits.max_steps:
             raise EpisodeAborted("max_steps")
         before = now.observation.pose
-        began = time.perf_counter()
-        observation = self.checks.call("environment", self.stages.environment, "step", action)
-        r.environment_s += time.perf_counter() - began
+        observation = self._environment(r, "step", action)
         r.steps += 1
         self._trace.action(action, observation)
         after = observation.pose
@@ -309,9 +315,7 @@ class EpisodeRunner:
     def _loop(self, episode: EpisodeSpec, r: EpisodeResult) -> str:
         """The decision loop; counts into ``r`` and returns the stop reason."""
         s, call = self.stages, self.checks.call
-        began = time.perf_counter()
-        observation = call("environment", s.environment, "reset", episode)
-        r.environment_s += time.perf_counter() - began
+        observation = self._environment(r, "reset", episode)
         for kind, stage in s.on():
             if kind != "environment" and hasattr(stage, "reset"):
                 stage.reset(s.view(kind, episode))
