@@ -29,6 +29,10 @@ class StepLiteParams(BaseModel):
     container_reach_m: float | None = Field(1.45, gt=0, description="with a model that opens and closes containers: "
                                                                     "only pixels the depth puts this close count "
                                                                     "(the heuristic's reach_m; null: any distance)")
+    avoid_repeats: bool = Field(False, description="rule out, back in a state (pose, heading, pitch, held object) "
+                                                   "of the same subgoal, the decisions taken there before: an "
+                                                   "argmax policy would repeat them, and a pair of states can hold "
+                                                   "it until the step limit")
     walk_once: bool = Field(True, description="with a model that walks to mapped categories: to each category at "
                                               "most once per subgoal (another walk there shows nothing new)")
     prompt: PromptParams = Field(default_factory=PromptParams,

@@ -42,6 +42,7 @@ from .features import (
 )
 from .model import StepLite
 from .params import StepLiteParams
+from .revisits import Revisits
 from .weights import load
 from .where import GRID
 
@@ -96,6 +97,7 @@ class StepLitePlanner(StageBase):
         self._outcomes = DecisionOutcomes()
         self._visited: list[tuple[float, float]] = []  # where each earlier call of the episode was
         self._walked: tuple[tuple[int, Subgoal | None], set[str]] | None = None  # (subgoal, categories walked to)
+        self._revisits = Revisits()
         if params.threads and params.device == "cpu":
             torch.set_num_threads(params.threads)
 
@@ -105,6 +107,7 @@ class StepLitePlanner(StageBase):
         self._outcomes.clear()
         self._visited.clear()
         self._walked = None
+        self._revisits.clear()
 
     def encode(self, planner_input: PlannerInput, outcomes: Sequence[FailureCode | None] | None = None,
                visited: Sequence[tuple[float, float]] | None = None) -> LiteInput:
@@ -126,6 +129,8 @@ class StepLitePlanner(StageBase):
         if "destination" in out:
             named[NAVIGATE] = self._destinations_on_map(planner_input, out["destination"][0])
         masked = self._mask_failed(planner_input, encoded, kind, scores, named) if self.params.avoid_failed else ""
+        if self.params.avoid_repeats:
+            masked += self._mask_repeats(planner_input, encoded, kind, scores, named)
         for named_choice, categories in named.items():
             if torch.isinf(categories).all():
                 kind[named_choice] = float("-inf")
@@ -135,6 +140,8 @@ class StepLitePlanner(StageBase):
         decision = self._decision(choice, row, encoded, planner_input, interaction, category)
         if decision.kind == "navigate" and decision.target:
             self._walked_this_subgoal(planner_input).add(decision.target)
+        if self.params.avoid_repeats:
+            self._revisits.record(planner_input, decision)
         known = torch.sigmoid(out["known"][0])
         p = torch.softmax(kind, dim=0)[choice]
         look = f", look {where_sector(out['where'][0, 0])}" if "where" in out else ""
@@ -197,45 +204,65 @@ class StepLitePlanner(StageBase):
     def _mask_failed(self, planner_input: PlannerInput, encoded: LiteInput, kind: torch.Tensor, scores: torch.Tensor,
                      named: dict[int, torch.Tensor] | None = None) -> str:
         """Rule out every decision that failed since the last one that worked (the network cannot
-        see why a decision failed, so it would repeat it, or swap between two that fail): those
-        markers, base actions or the interaction. With ``named`` (the category logits of each
-        choice that names one: :meth:`_containers_in_view`, :meth:`_destinations_on_map`), a
-        failed walk rules out its category, and a failed opening or closing that is not the
-        subgoal's own interaction rules out that category for that choice, and the choice when
-        none is left."""
+        see why a decision failed, so it would repeat it, or swap between two that fail); all of
+        them again when nothing would be left. See :meth:`_rule_out`."""
         if planner_input.failure is None or not planner_input.history:
             self._failed.clear()
             return ""
         self._failed.add(planner_input.history[-1])
-        named = named or {}
+        if not self._rule_out(self._failed, planner_input, encoded, kind, scores, named or {}):
+            self._failed.clear()  # everything failed here: let the network choose again
+            return ""
+        return " (not " + ", ".join(sorted(d.describe() for d in self._failed)) + ": failed here)"
+
+    def _mask_repeats(self, planner_input: PlannerInput, encoded: LiteInput, kind: torch.Tensor,
+                      scores: torch.Tensor, named: dict[int, torch.Tensor]) -> str:
+        """Rule out the decisions taken before from this state in this subgoal
+        (:mod:`~step_plugins.lite.revisits`); all of them again when nothing would be left."""
+        taken = self._revisits.taken_here(planner_input)
+        if not taken:
+            return ""
+        if not self._rule_out(taken, planner_input, encoded, kind, scores, named):
+            taken.clear()  # every choice was taken here before: the next round starts afresh
+            return ""
+        return " (not " + ", ".join(sorted(d.describe() for d in taken)) + ": taken here before)"
+
+    def _rule_out(self, decisions: set[Decision], planner_input: PlannerInput, encoded: LiteInput,
+                  kind: torch.Tensor, scores: torch.Tensor, named: dict[int, torch.Tensor]) -> bool:
+        """Mask ``decisions`` in place: those markers, base actions, walks or interactions; False
+        (and nothing masked) when no choice would be left. ``named``: the category logits of each
+        choice that names one (:meth:`_containers_in_view`, :meth:`_destinations_on_map`): a walk
+        rules out its category, and an opening or closing that is not the subgoal's own
+        interaction rules out that category for that choice, and the choice when none is left."""
         kind_masked, scores_masked = kind.clone(), scores.clone()
         named_masked = {choice: logits.clone() for choice, logits in named.items()}
-        for failed in self._failed:
-            if failed.kind == "marker":
-                scores_masked[torch.from_numpy(np.flatnonzero(encoded.marker_ids == failed.marker_id))] = float("-inf")
-            elif failed.kind == "interaction":
-                named_choice = CONTAINER_CHOICES.get(str(failed.action))
+        for decision in decisions:
+            if decision.kind == "marker":
+                scores_masked[torch.from_numpy(np.flatnonzero(encoded.marker_ids == decision.marker_id))] = float("-inf")
+            elif decision.kind == "interaction":
+                named_choice = CONTAINER_CHOICES.get(str(decision.action))
                 if named_choice in named_masked:
-                    named_masked[named_choice][self.categories.index(failed.target)] = float("-inf")
-                if named_choice not in named_masked or _is_own_interaction(failed, planner_input):
+                    named_masked[named_choice][self.categories.index(decision.target)] = float("-inf")
+                if named_choice not in named_masked or _is_own_interaction(decision, planner_input):
                     kind_masked[INTERACT] = float("-inf")
-            elif failed.kind == "navigate" and NAVIGATE in named_masked and failed.target:
-                named_masked[NAVIGATE][self.categories.index(failed.target)] = float("-inf")
-            elif failed.kind == "base_action" and failed.action in CHOICES:
-                kind_masked[CHOICES.index(str(failed.action))] = float("-inf")
+            elif decision.kind == "navigate" and NAVIGATE in named_masked and decision.target:
+                named_masked[NAVIGATE][self.categories.index(decision.target)] = float("-inf")
+            elif decision.kind == "base_action" and decision.action in CHOICES:
+                kind_masked[CHOICES.index(str(decision.action))] = float("-inf")
+            elif decision.kind == "stop":  # a repeat only: a stop never fails
+                kind_masked[STOP] = float("-inf")
         if torch.isinf(scores_masked).all():
             kind_masked[MARKER] = float("-inf")
         for named_choice, logits in named_masked.items():
             if torch.isinf(logits).all():
                 kind_masked[named_choice] = float("-inf")
-        if torch.isinf(kind_masked).all():  # everything failed here: let the network choose again
-            self._failed.clear()
-            return ""
+        if torch.isinf(kind_masked).all():
+            return False
         kind.copy_(kind_masked)
         scores.copy_(scores_masked)
         for named_choice, logits in named_masked.items():
             named[named_choice].copy_(logits)
-        return " (not " + ", ".join(sorted(d.describe() for d in self._failed)) + ": failed here)"
+        return True
 
     @staticmethod
     def _decision(choice: int, row: int, encoded: LiteInput, planner_input: PlannerInput,

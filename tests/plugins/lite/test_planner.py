@@ -385,3 +385,30 @@ def test_with_walk_once_no_category_is_walked_to_twice_for_one_subgoal_and_a_new
     free.params = free.params.model_copy(update={"walk_once": False})
     free.decide(_mapped("Fridge", "Sink"))
     assert free.decide(_mapped("Fridge", "Sink", history=[marker])).decision == Decision(kind="navigate", target="Sink")
+
+
+def test_back_in_a_state_the_planner_takes_a_decision_it_did_not_take_there(lite_weights):
+    """The same input twice: argmax repeats itself; with ``avoid_repeats`` each call from the
+    state takes a new decision, until none is left and the round starts afresh."""
+    pi = _input(Subgoal("navigate", "Bowl"))
+    plain = StepLitePlanner(load(lite_weights), StepLiteParams(weights=str(lite_weights)))
+    assert plain.decide(pi).decision == plain.decide(pi).decision
+    planner = StepLitePlanner(load(lite_weights), StepLiteParams(weights=str(lite_weights), avoid_repeats=True))
+    replies = [planner.decide(pi) for _ in range(6)]
+    decisions = [reply.decision for reply in replies]
+    assert len(set(decisions)) == 6 and decisions[0] == plain.decide(pi).decision
+    assert "taken here before" not in replies[0].reasoning and "taken here before" in replies[1].reasoning
+    moved = dataclasses.replace(pi, observation=dataclasses.replace(pi.observation, pose=Pose2D(1.25, 1.0, 90.0)))
+    assert planner.decide(moved).decision == decisions[0]  # another state: nothing ruled out
+    next_subgoal = dataclasses.replace(pi, subgoal_index=1)
+    assert planner.decide(next_subgoal).decision == decisions[0]  # a new subgoal starts afresh
+
+
+def test_when_every_decision_was_taken_in_a_state_the_round_starts_afresh(lite_weights):
+    pi = _input(Subgoal("navigate", "Bowl"))
+    pi = dataclasses.replace(pi, markers={4: pi.markers[4]})
+    planner = StepLitePlanner(load(lite_weights), StepLiteParams(weights=str(lite_weights), avoid_repeats=True))
+    first = [planner.decide(pi).decision for _ in range(8)]
+    choices = len(set(first))
+    assert choices < 8  # the marker, the base actions and stop (no interaction: a navigate subgoal)
+    assert first[choices] == first[0] and first[choices:] == first[:8 - choices]
