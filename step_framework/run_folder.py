@@ -133,7 +133,8 @@ def provenance(plugin_distributions: Iterable[str], argv: list[str]) -> dict[str
     }
 
 
-def _strip(data: dict[str, Any], paths: Iterable[tuple[str, ...]]) -> dict[str, Any]:
+def strip_settings(data: dict[str, Any], paths: Iterable[tuple[str, ...]]) -> dict[str, Any]:
+    """A copy of the recipe ``data`` without the settings at ``paths`` (key paths)."""
     data = json.loads(json.dumps(data))
     for path in paths:
         node = data
@@ -203,7 +204,7 @@ class RunFolder:
             ) from exc
         if not isinstance(stored, dict):
             raise UserError(f"cannot resume {self.path}: its {RECIPE_FILE} is not a recipe", hint="use --overwrite")
-        differ = _differences(_strip(stored, EXECUTION_ONLY), _strip(recipe, EXECUTION_ONLY))
+        differ = _differences(strip_settings(stored, EXECUTION_ONLY), strip_settings(recipe, EXECUTION_ONLY))
         if differ:
             shown = ", ".join(differ[:6]) + (" …" if len(differ) > 6 else "")
             raise UserError(

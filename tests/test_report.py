@@ -102,6 +102,22 @@ def test_several_seeds_show_the_mean_the_range_and_a_pooled_interval(sweep, tmp_
     assert tab3(groups).rows[0][4] == "55.0 [50.1, 59.8] (seeds 50.0–60.0)"
 
 
+def test_runs_of_one_recipe_with_other_overrides_are_rows_of_their_own(sweep, tmp_path):
+    """Not seeds of one configuration: each keeps its folder's name, and its own numbers."""
+    for folder_name, workers, steps, sr in (("a", 2, 1000, 0.5), ("b", 1, 1000, 0.6), ("c", 2, 500, 0.2)):
+        folder = tmp_path / folder_name
+        shutil.copytree(sweep / "full-test_seen", folder)
+        (folder / "metrics.json").write_text(json.dumps(_metrics(folder) | {"sr": sr}))
+        recipe = (folder / "recipe.yaml").read_text()
+        assert "max_steps: 1000" in recipe and "workers: 2" in recipe
+        recipe = recipe.replace("max_steps: 1000", f"max_steps: {steps}").replace("workers: 2", f"workers: {workers}")
+        (folder / "recipe.yaml").write_text(recipe)
+    groups = group_runs(load_runs([tmp_path]))
+    assert [(g.name, len(g.runs)) for g in groups] == [("full [a]", 2), ("full [c]", 1)]  # workers: how it ran
+    assert [row[0] for row in tab3(groups).rows] == ["`full [a]`", "`full [c]`"]
+    assert [row["sr"] for row in _csv_dicts(tab3(groups))] == [pytest.approx(0.55), 0.2]
+
+
 def test_tab4_is_the_planner_cost_of_metrics_json(sweep):
     row = _csv_dicts(tab4(group_runs(load_runs([sweep / "full-test_seen"]))))[0]
     m = _metrics(sweep / "full-test_seen")

@@ -16,7 +16,7 @@ from typing import Any
 import yaml
 
 from ..errors import UserError
-from ..run_folder import METRICS_FILE, RECIPE_FILE, RESULTS_FILE, RunFolder
+from ..run_folder import EXECUTION_ONLY, METRICS_FILE, RECIPE_FILE, RESULTS_FILE, RunFolder, strip_settings
 from ..types import EpisodeResult
 
 
@@ -32,6 +32,8 @@ class Run:
         oracle: the oracle settings the run used (``metrics.json``'s ``oracle``).
         metrics: ``metrics.json`` as written.
         results: the episodes of ``results.jsonl``, one per id, as :meth:`RunFolder.finished` reads them.
+        settings: the recipe's settings that decide its results, but for the seed (and the name and
+            description), as canonical JSON: runs alike in it are seeds of one configuration.
     """
 
     path: Path
@@ -41,6 +43,7 @@ class Run:
     oracle: tuple[str, ...]
     metrics: dict[str, Any]
     results: list[EpisodeResult] = field(default_factory=list)
+    settings: str = ""
 
     @property
     def complete(self) -> bool:
@@ -49,6 +52,10 @@ class Run:
     @property
     def oracle_text(self) -> str:
         return ", ".join(self.oracle) or "none"
+
+
+#: What may differ between the seeds of one configuration: the seed, the words, how it ran.
+SEED_FREE = (("seed",), ("name",), ("description",), *EXECUTION_ONLY)
 
 
 def _read_run(folder: Path) -> Run:
@@ -79,6 +86,7 @@ def _read_run(folder: Path) -> Run:
         oracle=tuple(str(o) for o in oracle),
         metrics=metrics,
         results=list(RunFolder(folder).finished().values()),  # a torn or repeated line as step-run reads it
+        settings=json.dumps(strip_settings(recipe, SEED_FREE), sort_keys=True),
     )
 
 

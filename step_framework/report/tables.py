@@ -11,6 +11,7 @@ Each :class:`Table` has two faces: ``columns``/``rows`` of text for Markdown, an
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from statistics import fmean
@@ -94,10 +95,16 @@ class Group:
 
 
 def group_runs(runs: Iterable[Run]) -> list[Group]:
-    """Runs grouped by (recipe name, split), in the order each group first appears."""
-    groups: dict[tuple[str, str], Group] = {}
+    """Runs grouped by (recipe name, split, settings), in the order each group first appears: the
+    seeds of one configuration form a group. Where one recipe name on one split has several
+    configurations (other overrides), each group is named ``<recipe> [<its first folder>]``."""
+    groups: dict[tuple[str, str, str], Group] = {}
     for run in runs:
-        groups.setdefault((run.name, run.split), Group(run.name, run.split, [])).runs.append(run)
+        groups.setdefault((run.name, run.split, run.settings), Group(run.name, run.split, [])).runs.append(run)
+    configurations = Counter((name, split) for name, split, _ in groups)
+    for (name, split, _), group in groups.items():
+        if configurations[name, split] > 1:
+            group.name = f"{name} [{group.runs[0].path.name}]"
     return list(groups.values())
 
 
