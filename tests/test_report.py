@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import io
 import json
 import shutil
 from pathlib import Path
@@ -13,6 +14,7 @@ from step_framework.metrics import wilson_interval
 from step_framework.report import failures as fm
 from step_framework.report import group_runs, load_runs, tab2, tab3, tab4, tab5
 from step_framework.report.cli import main, read_rooms
+from step_framework.report.output import failure_episodes_csv
 from step_framework.report.tables import failure_table
 from step_framework.types import EpisodeResult
 
@@ -116,6 +118,8 @@ def test_runs_of_one_recipe_with_other_overrides_are_rows_of_their_own(sweep, tm
     assert [(g.name, len(g.runs)) for g in groups] == [("full [a]", 2), ("full [c]", 1)]  # workers: how it ran
     assert [row[0] for row in tab3(groups).rows] == ["`full [a]`", "`full [c]`"]
     assert [row["sr"] for row in _csv_dicts(tab3(groups))] == [pytest.approx(0.55), 0.2]
+    failed = list(csv.DictReader(io.StringIO(failure_episodes_csv(groups))))
+    assert {row["recipe"] for row in failed} == {"full [a]", "full [c]"}
 
 
 def test_tab4_is_the_planner_cost_of_metrics_json(sweep):

@@ -54,7 +54,7 @@ def failure_episodes_csv(groups: Sequence[Group]) -> str:
                     continue
                 failures = r.extra.get("failures")
                 counts = " ".join(f"{k}={v}" for k, v in sorted(failures.items())) if isinstance(failures, dict) else ""
-                writer.writerow([run.name, run.split, run.seed, r.episode_id, r.task_type, r.stop_reason,
+                writer.writerow([group.name, run.split, run.seed, r.episode_id, r.task_type, r.stop_reason,
                                  r.conditions_met, r.conditions_total, r.extra.get("subgoal_index", ""),
                                  r.extra.get("subgoals", ""), counts, mode])
     return buffer.getvalue()
