@@ -25,10 +25,14 @@ class StepLiteParams(BaseModel):
     seed: int = Field(0, description="added to the episode seed for draws")
     min_container_pixels: int = Field(8, ge=1, description="with a model that opens and closes containers: the "
                                                            "pixels of the segmentation a category needs to count "
-                                                           "as in view, and so as one it may open or close")
+                                                           "as in view, and so as one it may open or close (and "
+                                                           "the subgoal's object, with interact_in_reach)")
     container_reach_m: float | None = Field(1.45, gt=0, description="with a model that opens and closes containers: "
                                                                     "only pixels the depth puts this close count "
                                                                     "(the heuristic's reach_m; null: any distance)")
+    interact_in_reach: bool = Field(False, description="rule out the subgoal's interaction unless the segmentation "
+                                                       "shows its object on min_container_pixels pixels within "
+                                                       "container_reach_m (the heuristic's test before it acts)")
     avoid_repeats: bool = Field(False, description="rule out, back in a state (pose, heading, pitch, held object) "
                                                    "of the same subgoal, the decisions taken there before: an "
                                                    "argmax policy would repeat them, and a pair of states can hold "

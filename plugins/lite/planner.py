@@ -123,9 +123,10 @@ class StepLitePlanner(StageBase):
         out = self.model(batch_of(encoded, self.params.device))
         kind, scores = out["kind"][0].clone(), out["markers"][0].clone()
         interaction = SUBGOAL_INTERACTIONS.get(planner_input.subgoal.action) if planner_input.subgoal else None
-        if interaction is None:
+        in_reach = self._pixels_in_reach(planner_input) if "container" in out or self.params.interact_in_reach else None
+        if interaction is None or (self.params.interact_in_reach and not self._aimed_at_in_reach(planner_input, in_reach)):
             kind[INTERACT] = float("-inf")
-        named = self._containers_in_view(planner_input, out["container"][0]) if "container" in out else {}
+        named = self._containers_in_view(in_reach, out["container"][0]) if "container" in out else {}
         if "destination" in out:
             named[NAVIGATE] = self._destinations_on_map(planner_input, out["destination"][0])
         masked = self._mask_failed(planner_input, encoded, kind, scores, named) if self.params.avoid_failed else ""
@@ -158,25 +159,38 @@ class StepLitePlanner(StageBase):
         probs = torch.softmax(logits / self.params.temperature, dim=0)
         return int(torch.multinomial(probs, 1, generator=self._rng))
 
-    def _containers_in_view(self, planner_input: PlannerInput, logits: torch.Tensor) -> dict[int, torch.Tensor]:
-        """The container head's ``logits`` for each container choice, -inf at every category that
-        is not an openable one in view and reach (see the class docstring; every one without a
-        segmentation, and always at the unknown category)."""
-        shown = torch.zeros(len(self.categories), dtype=torch.bool)
+    def _pixels_in_reach(self, planner_input: PlannerInput) -> dict[str, int] | None:
+        """How many pixels of each category the planner input's segmentation shows within
+        ``container_reach_m`` (by the observation's depth); None without a segmentation."""
         segmentation = planner_input.segmentation
-        if segmentation is not None:
-            ids = segmentation.class_ids
-            depth, reach = planner_input.observation.depth, self.params.container_reach_m
-            counted = ids >= 0
-            if reach is not None and depth.shape == ids.shape:  # within reach: what an interaction can touch
-                counted &= depth <= reach
-            counts = np.bincount(ids[counted].ravel(), minlength=len(segmentation.categories))
-            for name, pixels in zip(segmentation.categories, counts.tolist()):
-                index = self.categories.index(name)
-                opens = self.openable is None or name in self.openable
-                shown[index] = bool(index) and opens and pixels >= self.params.min_container_pixels
+        if segmentation is None:
+            return None
+        ids = segmentation.class_ids
+        depth, reach = planner_input.observation.depth, self.params.container_reach_m
+        counted = ids >= 0
+        if reach is not None and depth.shape == ids.shape:  # within reach: what an interaction can touch
+            counted &= depth <= reach
+        counts = np.bincount(ids[counted].ravel(), minlength=len(segmentation.categories))
+        return dict(zip(segmentation.categories, counts.tolist()))
+
+    def _containers_in_view(self, in_reach: dict[str, int] | None, logits: torch.Tensor) -> dict[int, torch.Tensor]:
+        """The container head's ``logits`` for each container choice, -inf at every category that
+        is not an openable one in view and reach (``in_reach``: :meth:`_pixels_in_reach`; every one
+        without a segmentation, and always at the unknown category)."""
+        shown = torch.zeros(len(self.categories), dtype=torch.bool)
+        for name, pixels in (in_reach or {}).items():
+            index = self.categories.index(name)
+            opens = self.openable is None or name in self.openable
+            shown[index] = bool(index) and opens and pixels >= self.params.min_container_pixels
         in_view = logits.masked_fill(~shown.to(logits.device), float("-inf"))
         return {choice: in_view.clone() for choice in CONTAINER_ACTIONS}
+
+    def _aimed_at_in_reach(self, planner_input: PlannerInput, in_reach: dict[str, int] | None) -> bool:
+        """Whether the subgoal's object shows on ``min_container_pixels`` pixels in reach (True
+        without a segmentation: it cannot tell)."""
+        if in_reach is None or planner_input.subgoal is None:
+            return True
+        return in_reach.get(planner_input.subgoal.aimed_at or "", 0) >= self.params.min_container_pixels
 
     def _destinations_on_map(self, planner_input: PlannerInput, logits: torch.Tensor) -> torch.Tensor:
         """The destination head's ``logits``, -inf at every category the semantic map does not

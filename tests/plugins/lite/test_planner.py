@@ -295,7 +295,7 @@ def test_a_failed_opening_rules_out_its_category_and_a_failed_subgoal_interactio
         encoded = planner.encode(pi)
         kind = torch.zeros(planner.model.config.choices)
         scores = torch.where(torch.from_numpy(encoded.marker_ids) >= 0, 0.0, float("-inf"))
-        containers = planner._containers_in_view(pi, torch.zeros(4))
+        containers = planner._containers_in_view(planner._pixels_in_reach(pi), torch.zeros(4))
         planner._mask_failed(pi, encoded, kind, scores, containers)
         return [CHOICES[i] for i in torch.nonzero(torch.isinf(kind)).flatten().tolist()]
 
@@ -412,3 +412,19 @@ def test_when_every_decision_was_taken_in_a_state_the_round_starts_afresh(lite_w
     choices = len(set(first))
     assert choices < 8  # the marker, the base actions and stop (no interaction: a navigate subgoal)
     assert first[choices] == first[0] and first[choices:] == first[:8 - choices]
+
+
+def test_with_interact_in_reach_the_subgoals_interaction_waits_for_its_object_in_reach():
+    """A network that always wants to interact: it picks the Bowl up only once the segmentation
+    shows a bowl within reach; else its next best choice. Without a segmentation it cannot tell."""
+    pickup = Subgoal("pickup", "Bowl")
+    planner = _container_planner("interact", interact_in_reach=True)
+    act = Decision(kind="interaction", action="PickupObject", target="Bowl")
+    assert planner.decide(_seen(pickup, Bowl=40)).decision == act
+    assert planner.decide(_seen(pickup, Bowl=7, Fridge=40)).decision == Decision(kind="base_action", action="MoveAhead")
+    seen = _seen(pickup, Bowl=40)
+    far = dataclasses.replace(seen, observation=dataclasses.replace(seen.observation, depth=np.full((240, 320), 3.0,
+                                                                                                 np.float32)))
+    assert planner.decide(far).decision == Decision(kind="base_action", action="MoveAhead")
+    assert planner.decide(_input(pickup)).decision == act
+    assert _container_planner("interact").decide(far).decision == act  # the rule is off by default
