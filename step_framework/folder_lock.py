@@ -138,6 +138,29 @@ class FolderLock:
         )
 
 
+def check_not_written(folder: str | Path, setting: str) -> None:
+    """For a reader of ``folder`` (a dataset ``step-train`` reads): raise :class:`FolderBusy`
+    while another process holds its write lock, since the folder may hold old and new files side
+    by side until the writer ends. The check is a moment's shared lock: it never waits."""
+    path = Path(folder) / LOCK_FILE
+    if Path(folder).resolve() in _HELD:
+        return  # this process writes it
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_CLOEXEC)
+    except OSError:
+        return  # no lock file: nobody writes there
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+    except BlockingIOError:
+        holder = _holder(fd)
+        what = f"{holder['command']} " if holder.get("command") else ""
+        pid, host = holder.get("pid", "?"), holder.get("host", "?")
+        raise FolderBusy(f"{setting}: {folder} is being written by another process: {what}pid {pid} on host {host}",
+                         hint="wait for it to end: until then the folder may hold old and new files side by side") from None
+    finally:
+        os.close(fd)  # closing gives back the shared lock
+
+
 def _is_file_at(fd: int, path: Path) -> bool:
     try:
         here, there = os.fstat(fd), os.stat(path)

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from step_framework.errors import UserError
-from step_framework.folder_lock import LOCK_FILE, FolderBusy, FolderLock
+from step_framework.folder_lock import LOCK_FILE, FolderBusy, FolderLock, check_not_written
 
 
 @pytest.fixture
@@ -67,3 +67,18 @@ def test_a_folder_that_is_a_file_is_a_user_error(tmp_path):
     (tmp_path / "taken").write_text("")
     with pytest.raises(UserError, match="is a file"):
         FolderLock(tmp_path / "taken", setting="out_dir").acquire()
+
+
+def test_a_reader_is_refused_while_another_process_writes_the_folder(holder, tmp_path):
+    with pytest.raises(FolderBusy) as refused:
+        check_not_written(tmp_path / "run", "data.dataset")
+    assert refused.value.exit_code == 2 and refused.value.message.startswith("data.dataset: ")
+    assert f"pid {holder.pid} on host {socket.gethostname()}" in refused.value.message
+    os.kill(holder.pid, signal.SIGKILL)
+    holder.wait()
+    check_not_written(tmp_path / "run", "data.dataset")  # the writer is gone: its file is no lock
+    with FolderLock(tmp_path / "run"):
+        check_not_written(tmp_path / "run", "data.dataset")  # this process writes it
+        with FolderLock(tmp_path / "run"):  # and a reader's check left the lock as it was
+            pass
+    check_not_written(tmp_path / "never-written", "data.dataset")

@@ -10,6 +10,7 @@ from typing import Any
 import torch
 
 from step_framework.errors import UserError
+from step_framework.folder_lock import check_not_written
 
 from .encode import IGNORE_INDEX, IMAGE_KEYS
 from .train_params import TrainRecipe
@@ -22,6 +23,7 @@ def read_parts(recipe: TrainRecipe, part: str) -> list[tuple[Path, Any]]:
     found = []
     for name in recipe.data.datasets:
         folder = Path(name)
+        check_not_written(folder, "data.datasets")
         if not (folder / DATA_DIR).is_dir() or not shard_paths(folder, part) and not shard_paths(folder):
             raise UserError(f"data.datasets: {folder} is not a dataset folder (no {DATA_DIR}/*.jsonl shards)",
                             hint="name folders made by `step-data RECIPE.yaml`")

@@ -28,6 +28,7 @@ import torch
 import torch.nn.functional as F
 
 from step_framework.errors import UserError
+from step_framework.folder_lock import check_not_written
 from step_framework.param_groups import weight_decay_groups
 from step_framework.recipe import LoadedRecipe
 from step_framework.run_folder import METRICS_FILE, write_atomic
@@ -317,6 +318,7 @@ def train_lite(loaded: LoadedRecipe, argv: Sequence[str], show_progress: bool = 
     seed_everything(recipe.seed)
     rng = np.random.default_rng(recipe.seed)
     dataset = Path(recipe.data.dataset)
+    check_not_written(dataset, "data.dataset")
     started = time.perf_counter()
     containers, navigate = recipe.model.containers, recipe.model.navigate
     categories = categories_of(dataset, containers, navigate)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import json
+import shutil
 from pathlib import Path
 
 import pytest
@@ -73,6 +74,17 @@ def test_a_dataset_made_before_the_pointing_metadata_is_refused_with_the_fix(lit
         (old / "data" / f"{part}-00000-of-00001.jsonl").write_text("\n".join(stripped) + "\n")
     code, _, err = _step_train(f"data.dataset={old}", f"out_dir={tmp_path / 'run'}")
     assert code == 2 and "meta.points" in err and "step-data" in err
+
+
+def test_a_dataset_that_step_data_is_still_writing_is_refused(lite_dataset, hold_folder, tmp_path):
+    """A dataset folder being rewritten holds old and new shards side by side: reading it then
+    crashed on a shard that went away (a real training started before its round's assembly ended)."""
+    dataset = tmp_path / "dataset"
+    shutil.copytree(lite_dataset, dataset)
+    writer = hold_folder(dataset)
+    code, _, err = _step_train(f"data.dataset={dataset}", f"out_dir={tmp_path / 'run'}", "epochs=1")
+    assert code == 2 and f"data.dataset: {dataset} is being written" in err and f"pid {writer.pid}" in err
+    assert "Traceback" not in err
 
 
 def test_the_run_folder_holds_the_printed_recipe_and_a_finished_run_is_kept(lite_dataset, tmp_path):
