@@ -33,7 +33,7 @@ class StepLiteParams(BaseModel):
     interact_in_reach: bool = Field(False, description="rule out the subgoal's interaction unless the segmentation "
                                                        "shows its object on min_container_pixels pixels within "
                                                        "container_reach_m (the heuristic's test before it acts)")
-    avoid_repeats: bool = Field(False, description="rule out, back in a state (pose, heading, pitch, held object) "
+    avoid_repeats: bool = Field(True, description="rule out, back in a state (pose, heading, pitch, held object) "
                                                    "of the same subgoal, the decisions taken there before: an "
                                                    "argmax policy would repeat them, and a pair of states can hold "
                                                    "it until the step limit")

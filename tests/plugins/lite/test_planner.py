@@ -232,6 +232,7 @@ def _container_planner(choice: str = "open", prefer: tuple[str, ...] = ("Sink", 
         for rank, name in enumerate(prefer):
             model.container.bias[vocabulary.index(name)] = 10.0 - rank
     openable = params.pop("openable", None)
+    params.setdefault("avoid_repeats", False)  # the tests ask one planner about several inputs at one pose
     return StepLitePlanner(model, StepLiteParams(**params), openable)
 
 
@@ -333,7 +334,7 @@ def _navigate_planner(prefer: tuple[str, ...] = ("Sink", "Fridge")) -> StepLiteP
         vocabulary = Categories(categories)
         for rank, name in enumerate(prefer):
             model.destination.bias[vocabulary.index(name)] = 10.0 - rank
-    return StepLitePlanner(model, StepLiteParams())
+    return StepLitePlanner(model, StepLiteParams(avoid_repeats=False))  # several inputs at one pose
 
 
 def _mapped(*names: str, history: list[Decision] = (), failure: FailureCode | None = None) -> PlannerInput:
@@ -388,12 +389,12 @@ def test_with_walk_once_no_category_is_walked_to_twice_for_one_subgoal_and_a_new
 
 
 def test_back_in_a_state_the_planner_takes_a_decision_it_did_not_take_there(lite_weights):
-    """The same input twice: argmax repeats itself; with ``avoid_repeats`` each call from the
-    state takes a new decision, until none is left and the round starts afresh."""
+    """The same input twice: argmax repeats itself; with ``avoid_repeats`` (the default) each call
+    from the state takes a new decision; another state or subgoal starts with nothing ruled out."""
     pi = _input(Subgoal("navigate", "Bowl"))
-    plain = StepLitePlanner(load(lite_weights), StepLiteParams(weights=str(lite_weights)))
+    plain = StepLitePlanner(load(lite_weights), StepLiteParams(weights=str(lite_weights), avoid_repeats=False))
     assert plain.decide(pi).decision == plain.decide(pi).decision
-    planner = StepLitePlanner(load(lite_weights), StepLiteParams(weights=str(lite_weights), avoid_repeats=True))
+    planner = StepLitePlanner(load(lite_weights), StepLiteParams(weights=str(lite_weights)))  # the default
     replies = [planner.decide(pi) for _ in range(6)]
     decisions = [reply.decision for reply in replies]
     assert len(set(decisions)) == 6 and decisions[0] == plain.decide(pi).decision
@@ -407,7 +408,7 @@ def test_back_in_a_state_the_planner_takes_a_decision_it_did_not_take_there(lite
 def test_when_every_decision_was_taken_in_a_state_the_round_starts_afresh(lite_weights):
     pi = _input(Subgoal("navigate", "Bowl"))
     pi = dataclasses.replace(pi, markers={4: pi.markers[4]})
-    planner = StepLitePlanner(load(lite_weights), StepLiteParams(weights=str(lite_weights), avoid_repeats=True))
+    planner = StepLitePlanner(load(lite_weights), StepLiteParams(weights=str(lite_weights)))
     first = [planner.decide(pi).decision for _ in range(8)]
     choices = len(set(first))
     assert choices < 8  # the marker, the base actions and stop (no interaction: a navigate subgoal)
