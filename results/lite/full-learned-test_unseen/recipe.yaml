@@ -108,6 +108,7 @@ local_planner:
     crop_margin_m: 2.0
     agent_radius_cells: 1
     held_object_clearance_m: 0.5
+    reuse_field: true
     max_no_progress: 8
 planner:
   type: step_lite
@@ -119,6 +120,11 @@ planner:
     avoid_failed: true
     temperature: 0.0
     seed: 0
+    min_container_pixels: 8
+    container_reach_m: 1.45
+    interact_in_reach: false
+    avoid_repeats: true
+    walk_once: true
     prompt:
       use_rgb: true
       use_markers: true
@@ -132,7 +138,7 @@ run:
   max_steps: 1000
   max_failed_actions: 10
   max_local_steps: 40
-  out_dir: results/lite/full-learned-test_unseen
+  out_dir: runs/protocol/full-learned-test_unseen
   workers: 2
   backend: local
   address: null
