@@ -33,6 +33,9 @@ class StepLiteParams(BaseModel):
     interact_in_reach: bool = Field(False, description="rule out the subgoal's interaction unless the segmentation "
                                                        "shows its object on min_container_pixels pixels within "
                                                        "container_reach_m (the heuristic's test before it acts)")
+    remember_openings: bool = Field(False, description="with a model that opens and closes containers: no opening "
+                                                       "of a container near here that the agent's own opening or "
+                                                       "an 'already' answer showed open, no closing of one shown closed")
     avoid_repeats: bool = Field(True, description="rule out, back in a state (pose, heading, pitch, held object) "
                                                    "of the same subgoal, the decisions taken there before: an "
                                                    "argmax policy would repeat them, and a pair of states can hold "

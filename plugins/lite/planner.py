@@ -33,8 +33,10 @@ from .features import (
     CONTAINER_ACTIONS,
     CONTAINER_CHOICES,
     INTERACT,
+    CLOSE,
     MARKER,
     NAVIGATE,
+    OPEN,
     STOP,
     Categories,
     LiteInput,
@@ -42,6 +44,7 @@ from .features import (
 )
 from .model import StepLite
 from .params import StepLiteParams
+from .openings import Openings
 from .revisits import Revisits
 from .weights import load
 from .where import GRID
@@ -98,6 +101,7 @@ class StepLitePlanner(StageBase):
         self._visited: list[tuple[float, float]] = []  # where each earlier call of the episode was
         self._walked: tuple[tuple[int, Subgoal | None], set[str]] | None = None  # (subgoal, categories walked to)
         self._revisits = Revisits()
+        self._openings = Openings()
         if params.threads and params.device == "cpu":
             torch.set_num_threads(params.threads)
 
@@ -108,6 +112,7 @@ class StepLitePlanner(StageBase):
         self._visited.clear()
         self._walked = None
         self._revisits.clear()
+        self._openings.clear()
 
     def encode(self, planner_input: PlannerInput, outcomes: Sequence[FailureCode | None] | None = None,
                visited: Sequence[tuple[float, float]] | None = None) -> LiteInput:
@@ -127,6 +132,9 @@ class StepLitePlanner(StageBase):
         if interaction is None or (self.params.interact_in_reach and not self._aimed_at_in_reach(planner_input, in_reach)):
             kind[INTERACT] = float("-inf")
         named = self._containers_in_view(in_reach, out["container"][0]) if "container" in out else {}
+        if self.params.remember_openings and named:
+            self._openings.update(planner_input)
+            self._rule_out_known_states(planner_input, named)
         if "destination" in out:
             named[NAVIGATE] = self._destinations_on_map(planner_input, out["destination"][0])
         masked = self._mask_failed(planner_input, encoded, kind, scores, named) if self.params.avoid_failed else ""
@@ -143,6 +151,8 @@ class StepLitePlanner(StageBase):
             self._walked_this_subgoal(planner_input).add(decision.target)
         if self.params.avoid_repeats:
             self._revisits.record(planner_input, decision)
+        if self.params.remember_openings and decision.kind == "interaction":
+            self._openings.acting(planner_input, decision.action, decision.target)
         known = torch.sigmoid(out["known"][0])
         p = torch.softmax(kind, dim=0)[choice]
         look = f", look {where_sector(out['where'][0, 0])}" if "where" in out else ""
@@ -184,6 +194,14 @@ class StepLitePlanner(StageBase):
             shown[index] = bool(index) and opens and pixels >= self.params.min_container_pixels
         in_view = logits.masked_fill(~shown.to(logits.device), float("-inf"))
         return {choice: in_view.clone() for choice in CONTAINER_ACTIONS}
+
+    def _rule_out_known_states(self, planner_input: PlannerInput, named: dict[int, torch.Tensor]) -> None:
+        """No opening of a container near here that the agent left open, no closing of one it
+        left closed (:mod:`~step_plugins.lite.openings`)."""
+        for index, name in enumerate(self.categories.names):
+            opened = self._openings.state_near(planner_input, name) if index else None
+            if opened is not None:
+                named[OPEN if opened else CLOSE][index] = float("-inf")
 
     def _aimed_at_in_reach(self, planner_input: PlannerInput, in_reach: dict[str, int] | None) -> bool:
         """Whether the subgoal's object shows on ``min_container_pixels`` pixels in reach (True

@@ -429,3 +429,14 @@ def test_with_interact_in_reach_the_subgoals_interaction_waits_for_its_object_in
     assert planner.decide(far).decision == Decision(kind="base_action", action="MoveAhead")
     assert planner.decide(_input(pickup)).decision == act
     assert _container_planner("interact").decide(far).decision == act  # the rule is off by default
+
+
+def test_with_remember_openings_a_container_it_opened_is_not_opened_again():
+    """The network prefers the Sink: it opens it, then (the Sink shown open) the Fridge; without
+    the rule it opens the Sink again."""
+    sink = Decision(kind="interaction", action="OpenObject", target="Sink")
+    first, after = _seen(Fridge=40, Sink=40), dataclasses.replace(_seen(Fridge=40, Sink=40), history=[sink])
+    for remember, then in ((True, "Fridge"), (False, "Sink")):
+        planner = _container_planner("open", remember_openings=remember)
+        assert planner.decide(first).decision == sink
+        assert planner.decide(after).decision == Decision(kind="interaction", action="OpenObject", target=then)
