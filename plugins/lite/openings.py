@@ -47,9 +47,12 @@ class Openings:
             pose = planner_input.observation.pose
             self._pending = (category, pose.x, pose.y, _OPENING[action])
 
-    def state_near(self, planner_input: PlannerInput, category: str) -> bool | None:
-        """Whether the container of ``category`` nearest the agent's spot is open (None: unknown)."""
+    def states_near(self, planner_input: PlannerInput) -> dict[str, bool]:
+        """Per category acted on near the agent's spot: whether its nearest container there is open."""
         pose = planner_input.observation.pose
-        near = [(math.dist((x, y), (pose.x, pose.y)), opened) for name, x, y, opened in self._known
-                if name == category and math.dist((x, y), (pose.x, pose.y)) < NEAR_M]
-        return min(near)[1] if near else None
+        nearest: dict[str, tuple[float, bool]] = {}
+        for name, x, y, opened in self._known:
+            distance = math.dist((x, y), (pose.x, pose.y))
+            if distance < NEAR_M and (name not in nearest or distance < nearest[name][0]):
+                nearest[name] = (distance, opened)
+        return {name: opened for name, (_, opened) in nearest.items()}

@@ -198,9 +198,9 @@ class StepLitePlanner(StageBase):
     def _rule_out_known_states(self, planner_input: PlannerInput, named: dict[int, torch.Tensor]) -> None:
         """No opening of a container near here that the agent left open, no closing of one it
         left closed (:mod:`~step_plugins.lite.openings`)."""
-        for index, name in enumerate(self.categories.names):
-            opened = self._openings.state_near(planner_input, name) if index else None
-            if opened is not None:
+        for name, opened in self._openings.states_near(planner_input).items():
+            index = self.categories.index(name)
+            if index:
                 named[OPEN if opened else CLOSE][index] = float("-inf")
 
     def _aimed_at_in_reach(self, planner_input: PlannerInput, in_reach: dict[str, int] | None) -> bool:

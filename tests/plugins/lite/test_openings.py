@@ -28,26 +28,27 @@ def _act(openings: Openings, decision: Decision, failure: FailureCode | None, x:
 
 def test_an_opening_that_worked_or_was_not_needed_shows_the_container_open():
     openings = Openings()
-    assert openings.state_near(_input(), "Fridge") is None
+    assert openings.states_near(_input()).get("Fridge") is None
     _act(openings, OPEN, None)
-    assert openings.state_near(_input(), "Fridge") is True
+    assert openings.states_near(_input()).get("Fridge") is True
     _act(openings, CLOSE, None)
-    assert openings.state_near(_input(), "Fridge") is False
+    assert openings.states_near(_input()).get("Fridge") is False
     _act(openings, OPEN, FailureCode.ALREADY)  # it was open already
-    assert openings.state_near(_input(), "Fridge") is True
+    assert openings.states_near(_input()).get("Fridge") is True
 
 
 def test_a_failure_for_another_reason_shows_nothing_and_a_container_elsewhere_is_another():
     openings = Openings()
     _act(openings, OPEN, FailureCode.OUT_OF_REACH)
-    assert openings.state_near(_input(), "Fridge") is None
+    assert openings.states_near(_input()).get("Fridge") is None
     _act(openings, OPEN, None)
-    assert openings.state_near(_input(x=4.0), "Fridge") is None  # 3 m away: another fridge, maybe
-    assert openings.state_near(_input(), "Cabinet") is None
+    assert openings.states_near(_input(x=4.0)).get("Fridge") is None  # 3 m away: another fridge, maybe
+    assert openings.states_near(_input()).get("Cabinet") is None
     _act(openings, CLOSE, None, x=4.0)
-    assert openings.state_near(_input(), "Fridge") is True and openings.state_near(_input(x=4.0), "Fridge") is False
+    assert openings.states_near(_input()) == {"Fridge": True}
+    assert openings.states_near(_input(x=4.0)) == {"Fridge": False}
     openings.acting(_input(), "PickupObject", "Apple")  # only openings and closings count
     openings.update(_input(history=(Decision(kind="interaction", action="PickupObject", target="Apple"),)))
-    assert openings.state_near(_input(), "Apple") is None
+    assert openings.states_near(_input()).get("Apple") is None
     openings.clear()
-    assert openings.state_near(_input(), "Fridge") is None
+    assert openings.states_near(_input()).get("Fridge") is None
