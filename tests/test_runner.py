@@ -275,7 +275,7 @@ def test_two_writers_started_together_one_runs_and_the_other_exits_2_naming_it(t
     assert f"step-run pid {winner.pid} on host {socket.gethostname()}" in refused, refused
     assert "Traceback" not in refused
     ids = [r["episode_id"] for r in _results(tmp_path / "runs" / "toy")]
-    assert ids == [f"grid-{i:03d}" for i in range(6)]  # each episode once
+    assert sorted(ids) == [f"grid-{i:03d}" for i in range(6)]  # each episode once (two workers: in the order they ended)
 
 
 def test_a_run_killed_while_it_holds_the_folder_does_not_block_its_resume(toy_recipe, tmp_path, run_step):
