@@ -78,6 +78,18 @@ GLOBAL_FEATURES: int = 8
 PLAN_POSITIONS: int = 4
 
 
+#: How long the planner has been at its subgoal: the decisions taken for it before this one, in
+#: doubling buckets (0, 1, 2-3, 4-7, 8-15, 16-31, 32 or more). The search teacher opens
+#: containers only after some exploring without finding the object (the heuristic's
+#: ``search_after_explores``): from the view and the map alone a fresh search and a long one look alike.
+AGE_BUCKETS: int = 7
+
+
+def subgoal_age(decisions: int | None) -> int:
+    """The :data:`AGE_BUCKETS` index for ``decisions`` earlier decisions of the same subgoal."""
+    return 0 if not decisions or decisions < 0 else min(int(decisions).bit_length(), AGE_BUCKETS - 1)
+
+
 def plan_position(subgoals_left: int | None) -> int:
     """The :data:`PLAN_POSITIONS` index for ``subgoals_left`` subgoals after the current one."""
     return 0 if subgoals_left is None or subgoals_left < 0 else 1 + min(subgoals_left, PLAN_POSITIONS - 2)
@@ -105,6 +117,7 @@ class LiteInput:
     plan: np.ndarray  # int64 [1]: plan_position of the subgoal
     visits: np.ndarray  # float32 [MAX_MARKERS]: log(1 + earlier decisions near each marker row)
     visits_here: np.ndarray  # float32 [1]: log(1 + earlier decisions near the agent)
+    age: np.ndarray  # int64 [1]: subgoal_age of the decisions taken for the subgoal before this one
 
 
 class Categories:
@@ -228,6 +241,7 @@ def encode(
     outcomes: Sequence[FailureCode | str | None] | None = None,
     subgoals_left: int | None = None,
     visits: Visits | None = None,
+    subgoal_decisions: int | None = None,
 ) -> LiteInput:
     """Encode one decision step. ``view_image``/``map_image`` are the images the prompt shows
     (None when the prompt shows none); ``history`` holds the earlier decisions, oldest first;
@@ -236,7 +250,8 @@ def encode(
     is what a planner knows from its inputs alone); ``subgoals_left`` how many subgoals follow this one
     (:attr:`~step_framework.types.PlannerInput.subgoals_left`); ``visits`` how many earlier
     decisions were taken near each marker and here (:mod:`step_plugins.data.visits`; None: none
-    known, all zero)."""
+    known, all zero); ``subgoal_decisions`` how many decisions were taken for the current subgoal
+    before this one (:func:`subgoal_age`)."""
     h, w = VIEW_HW
     if view_image is None:
         view = np.zeros((3, h, w), dtype=np.uint8)
@@ -291,4 +306,5 @@ def encode(
     return LiteInput(view.astype(np.uint8), map_rgb.astype(np.uint8), heats, markers, marker_ids, geometry, tokens,
                      history_tokens(history), label_cats, label_uv, np.array([failure_index(failure)], dtype=np.int64),
                      outcome_tokens(len(history), outcomes), np.array([plan_position(subgoals_left)], dtype=np.int64), near,
-                     np.array([math.log1p(visits.here) if visits is not None else 0.0], dtype=np.float32))
+                     np.array([math.log1p(visits.here) if visits is not None else 0.0], dtype=np.float32),
+                     np.array([subgoal_age(subgoal_decisions)], dtype=np.int64))

@@ -23,6 +23,9 @@ exactly as before):
 * ``plan_position``: how many subgoals follow the current one
   (:data:`~step_plugins.lite.features.PLAN_POSITIONS`). A navigation that ends the episode
   (ObjectNav) must stop closer to its object than one that an interaction follows.
+* ``subgoal_age``: how many decisions were taken for the current subgoal before this one
+  (:data:`~step_plugins.lite.features.AGE_BUCKETS`). The search teacher opens containers once
+  exploring has not found the object; without this input a fresh search and a long one look alike.
 * ``visits``: how many earlier decisions of the episode were taken near each marker and near
   the agent (:mod:`step_plugins.data.visits`), so that a search need not walk in circles.
 * ``containers``: two more choices, ``open`` and ``close`` (:data:`~step_plugins.lite.features.CHOICES`),
@@ -44,6 +47,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from .features import (
+    AGE_BUCKETS,
     FAILURES,
     GLOBAL_FEATURES,
     HISTORY,
@@ -63,7 +67,7 @@ from .where import CELL, GRID
 FACTS: int = 2 + 8 + 2 * 3
 #: Config fields added after the first shipped weights, with the values that give the old model.
 OPTIONAL_PARTS: dict[str, bool] = {"where": False, "failure_inputs": False, "cot_condition": False, "plan_position": False,
-                                   "visits": False, "containers": False, "navigate": False}
+                                   "visits": False, "containers": False, "navigate": False, "subgoal_age": False}
 
 
 @dataclass
@@ -85,6 +89,7 @@ class LiteConfig:
     visits: bool = False
     containers: bool = False
     navigate: bool = False
+    subgoal_age: bool = False
 
     def __post_init__(self) -> None:
         if self.navigate and not self.containers:
@@ -231,6 +236,9 @@ class StepLite(nn.Module):
             tokens += 8
         if config.visits:
             tokens += 1
+        if config.subgoal_age:
+            self.age = nn.Embedding(AGE_BUCKETS, 8)
+            tokens += 8
         self.trunk = nn.Sequential(nn.Linear(4 * w + tokens + GLOBAL_FEATURES, h), nn.ReLU(inplace=True),
                                    nn.Linear(h, h), nn.ReLU(inplace=True))
         self.kind = nn.Linear(h, config.choices)
@@ -284,6 +292,8 @@ class StepLite(nn.Module):
             parts.append(self.plan(batch["plan"][:, 0]))
         if cfg.visits:
             parts.append(batch["visits_here"].float())
+        if cfg.subgoal_age:
+            parts.append(self.age(batch["age"][:, 0]))
         text = torch.cat(parts, dim=1)
         geometry = batch["geometry"].float() * (1.0 if cfg.use_map else 0.0)
         g = self.trunk(torch.cat([pv, pm, text, geometry], dim=1))

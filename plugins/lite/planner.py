@@ -52,18 +52,20 @@ from .where import GRID
 
 def encode_input(planner_input: PlannerInput, categories: Categories, prompt_params: PromptParams,
                  outcomes: Sequence[FailureCode | None] | None = None,
-                 visited: Sequence[tuple[float, float]] | None = None) -> LiteInput:
+                 visited: Sequence[tuple[float, float]] | None = None,
+                 subgoal_decisions: int | None = None) -> LiteInput:
     """The network's input for one decision, computed live from the prompt a VLM planner would
     get: exactly what the data engine's sample of the same moment encodes to. ``outcomes``: how
     each decision of ``planner_input.history`` went
     (:class:`~step_framework.outcomes.DecisionOutcomes`); ``visited``: where the earlier
-    decisions were taken (:mod:`step_plugins.data.visits`)."""
+    decisions were taken (:mod:`step_plugins.data.visits`); ``subgoal_decisions``: how many
+    decisions were taken for the current subgoal before this one."""
     prompt = build_prompt(planner_input, prompt_params)
     points = prompt_points(planner_input, prompt.view_image, prompt.map_image)
     visits = None if visited is None else visits_at(planner_input, visited)
     return encode(prompt.view_image, prompt.map_image, points, categories, planner_input.subgoal,
                   planner_input.observation.held_object, planner_input.history, planner_input.failure, outcomes,
-                  planner_input.subgoals_left, visits)
+                  planner_input.subgoals_left, visits, subgoal_decisions)
 
 
 def where_sector(logits: torch.Tensor) -> str:
@@ -100,6 +102,7 @@ class StepLitePlanner(StageBase):
         self._outcomes = DecisionOutcomes()
         self._visited: list[tuple[float, float]] = []  # where each earlier call of the episode was
         self._walked: tuple[tuple[int, Subgoal | None], set[str]] | None = None  # (subgoal, categories walked to)
+        self._age: tuple[tuple[int, Subgoal | None], int] | None = None  # (subgoal, decisions for it before this one)
         self._revisits = Revisits()
         self._openings = Openings()
         if params.threads and params.device == "cpu":
@@ -111,19 +114,20 @@ class StepLitePlanner(StageBase):
         self._outcomes.clear()
         self._visited.clear()
         self._walked = None
+        self._age = None
         self._revisits.clear()
         self._openings.clear()
 
     def encode(self, planner_input: PlannerInput, outcomes: Sequence[FailureCode | None] | None = None,
-               visited: Sequence[tuple[float, float]] | None = None) -> LiteInput:
-        return encode_input(planner_input, self.categories, self.params.prompt, outcomes, visited)
+               visited: Sequence[tuple[float, float]] | None = None, subgoal_decisions: int | None = None) -> LiteInput:
+        return encode_input(planner_input, self.categories, self.params.prompt, outcomes, visited, subgoal_decisions)
 
     @torch.no_grad()
     def decide(self, planner_input: PlannerInput) -> PlannerReply:
         started = time.perf_counter()
         # visit counts only for a network that reads them: the others would throw them away
         encoded = self.encode(planner_input, self._outcomes.update(planner_input),
-                              self._visited if self.model.config.visits else None)
+                              self._visited if self.model.config.visits else None, self._subgoal_decisions(planner_input))
         self._visited.append(floor_xy(planner_input.observation.pose))
         out = self.model(batch_of(encoded, self.params.device))
         kind, scores = out["kind"][0].clone(), out["markers"][0].clone()
@@ -225,6 +229,13 @@ class StepLitePlanner(StageBase):
                 if index and name not in ruled_out:  # only the channels that can matter are read
                     shown[index] = cv2.hasNonZero(semantic_map.grid[2 + channel].view(np.uint8))
         return logits.masked_fill(~shown.to(logits.device), float("-inf"))
+
+    def _subgoal_decisions(self, planner_input: PlannerInput) -> int:
+        """How many calls were for the planner input's subgoal before this one (counts this one)."""
+        key = (planner_input.subgoal_index, planner_input.subgoal)
+        count = self._age[1] + 1 if self._age is not None and self._age[0] == key else 0
+        self._age = (key, count)
+        return count
 
     def _walked_this_subgoal(self, planner_input: PlannerInput) -> set[str]:
         """The categories walked to for the planner input's subgoal (a new subgoal starts afresh)."""

@@ -22,13 +22,14 @@ from __future__ import annotations
 
 import hashlib
 import platform
+from collections.abc import Collection
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
 
-from .dataset import ARRAY_FIELDS, LABEL_FIELDS, LiteArrays
+from .dataset import ARRAY_FIELDS, LABEL_FIELDS, LATER_INPUTS, LiteArrays
 
 _PACKAGE = Path(__file__).resolve().parent
 #: The sources a training run's result depends on (besides the data).
@@ -40,13 +41,16 @@ CODE_FILES: tuple[Path, ...] = (
 )
 
 
-def arrays_sha256(arrays: LiteArrays) -> str:
-    """SHA-256 of a part's encoded inputs and labels (names, dtypes, shapes and bytes)."""
+def arrays_sha256(arrays: LiteArrays, read: Collection[str] = ()) -> str:
+    """SHA-256 of a part's encoded inputs and labels (names, dtypes, shapes and bytes); of the
+    :data:`~.dataset.LATER_INPUTS` only those in ``read`` (the ones the network reads), so a run
+    without them keeps the fingerprint it had before they existed."""
     digest = hashlib.sha256()
     # without a container label the (all -1) container column adds nothing: arrays built for a
     # model without the containers part keep the fingerprint they had before it existed
     labels = [k for k in LABEL_FIELDS if k != "container" or (arrays.container >= 0).any()]
-    fields = [(f"input_{k}", arrays.inputs[k]) for k in ARRAY_FIELDS] + [(k, getattr(arrays, k)) for k in labels]
+    inputs = [k for k in ARRAY_FIELDS if k not in LATER_INPUTS or k in read]
+    fields = [(f"input_{k}", arrays.inputs[k]) for k in inputs] + [(k, getattr(arrays, k)) for k in labels]
     for name, value in fields:
         value = np.ascontiguousarray(value)
         digest.update(f"{name}:{value.dtype.str}:{value.shape};".encode())
@@ -73,10 +77,11 @@ def _cpu() -> str:
     return platform.processor() or platform.machine()
 
 
-def fingerprints(train: LiteArrays, held: LiteArrays) -> dict[str, Any]:
+def fingerprints(train: LiteArrays, held: LiteArrays, read: Collection[str] = ()) -> dict[str, Any]:
     """What the data (as encoded) and the code were: the part of :func:`run_provenance` that
-    depends on the inputs only."""
-    return {"arrays": {"train": arrays_sha256(train), "heldout": arrays_sha256(held)}, "code": code_sha256()}
+    depends on the inputs only (``read``: see :func:`arrays_sha256`)."""
+    return {"arrays": {"train": arrays_sha256(train, read), "heldout": arrays_sha256(held, read)},
+            "code": code_sha256()}
 
 
 def run_provenance(pinned: dict[str, Any], device: torch.device) -> dict[str, Any]:

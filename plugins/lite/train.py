@@ -37,7 +37,7 @@ from step_framework.stages import BuildContext
 from step_framework.train_log import CURVE_FILE, LOG_FILE, TrainFolder, TrainLog, plot_curve
 from step_framework.training import TrainOutcome, TrainRequest
 
-from .dataset import LiteArrays, build, categories_of
+from .dataset import LATER_INPUTS, LiteArrays, build, categories_of
 from .features import CHOICES, CONTAINER_ACTIONS, MARKER, NAVIGATE
 from .model import LiteConfig, StepLite
 from .provenance import fingerprints, run_provenance
@@ -327,7 +327,7 @@ def train_lite(loaded: LoadedRecipe, argv: Sequence[str], show_progress: bool = 
     held = build(dataset, recipe.data.eval_part, categories, recipe.data.labels, containers, navigate, walk)
     encode_s = time.perf_counter() - started
     config = LiteConfig(categories=categories, **recipe.model.model_dump())
-    pinned = fingerprints(train, held)
+    pinned = fingerprints(train, held, [k for k, part in LATER_INPUTS.items() if getattr(config, part)])
     fit = _fit(recipe, train, config, device, rng)
     train_log = TrainLog(folder.path / LOG_FILE)
     write_atomic(train_log.path, "")

@@ -43,6 +43,9 @@ class LiteModelParams(_Section):
                                                    "that ends the episode, ObjectNav, stops closer)")
     visits: bool = Field(False, description="read how many earlier decisions were taken near each marker and "
                                             "near the agent (a search that remembers where it has been)")
+    subgoal_age: bool = Field(False, description="read how many decisions were taken for the current subgoal "
+                                                 "before this one (the search teacher opens containers after "
+                                                 "exploring has not found the object)")
     containers: bool = Field(False, description="two more choices, open and close a container in view, and a head "
                                                 "that names its category (the search teacher's openings and "
                                                 "closings become labels instead of being dropped)")

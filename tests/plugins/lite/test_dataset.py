@@ -207,3 +207,26 @@ def test_walk_to_mapped_turns_the_experts_label_of_a_far_mapped_target_into_a_wa
     with pytest.raises(ValueError, match="walk_to_mapped needs model.navigate"):
         LiteTrainRecipe.model_validate({"trainer": "step_lite", "name": "t", "data": {"dataset": "d", "walk_to_mapped": True},
                                         "model": {"containers": True}})
+
+
+def test_the_decisions_before_each_sample_of_its_subgoal_are_replayed_from_the_trajectory():
+    from types import SimpleNamespace
+
+    from step_plugins.lite.dataset import subgoal_decisions
+
+    trajectory = [("a", 0), ("a", 0), ("a", 0), ("a", 1), ("a", 1), ("b", 1), ("b", 2), ("b", 2), ("b", 2), ("b", 2)]
+    samples = [SimpleNamespace(episode_id=e, subgoal_index=i) for e, i in trajectory]
+    assert subgoal_decisions(samples) == [0, 1, 2, 0, 1, 0, 0, 1, 2, 3]
+
+
+def test_the_subgoal_age_is_in_the_arrays_and_in_the_fingerprint_only_of_a_network_that_reads_it(lite_dataset):
+    from step_plugins.lite.features import subgoal_age
+    from step_plugins.lite.provenance import arrays_sha256
+
+    arrays = build(lite_dataset, "train", CATEGORIES)
+    ages = arrays.inputs["age"][:, 0]
+    firsts = [0] + [i for i in range(1, len(ages)) if arrays.episode[i] != arrays.episode[i - 1]]
+    assert (ages[firsts] == 0).all() and ages.max() >= subgoal_age(2)
+    older = LiteArrays(**{**vars(arrays), "inputs": {**arrays.inputs, "age": np.zeros_like(arrays.inputs["age"])}})
+    assert arrays_sha256(older) == arrays_sha256(arrays)  # a network without the input: the fingerprint of before
+    assert arrays_sha256(older, ["age"]) != arrays_sha256(arrays, ["age"])

@@ -24,7 +24,7 @@ CATEGORIES = ["Bowl", "Fridge", "Sink"]
 
 
 def _batch(b: int = 4, failure: FailureCode | None = None, outcomes=None, left: int | None = None,
-           visits: Visits | None = None) -> dict[str, torch.Tensor]:
+           visits: Visits | None = None, age: int | None = None) -> dict[str, torch.Tensor]:
     rng = np.random.default_rng(1)
     rows = []
     for i in range(b):
@@ -36,7 +36,7 @@ def _batch(b: int = 4, failure: FailureCode | None = None, outcomes=None, left: 
         world = rng.integers(0, 256, (480, 480, 3), dtype=np.uint8)
         history = [Decision(kind="marker", marker_id=2), Decision(kind="base_action", action="MoveAhead")]
         rows.append(encode(view, world, points, Categories(CATEGORIES), Subgoal("pickup", "Bowl"), None, history,
-                           failure, outcomes, left, visits))
+                           failure, outcomes, left, visits, age))
     batches = [batch_of(r) for r in rows]
     return {k: torch.cat([x[k] for x in batches]) for k in batches[0]}
 
@@ -44,6 +44,13 @@ def _batch(b: int = 4, failure: FailureCode | None = None, outcomes=None, left: 
 def _model(**parts: bool) -> StepLite:
     torch.manual_seed(0)
     return StepLite(LiteConfig(categories=CATEGORIES, width=8, hidden=16, **parts)).eval()
+
+
+def _reaches_only(aware: StepLite, blind: StepLite, one: dict[str, torch.Tensor], other: dict[str, torch.Tensor]) -> None:
+    """The two batches (which differ in one input) get other choices from ``aware`` and the same from ``blind``."""
+    with torch.no_grad():
+        assert not torch.allclose(aware(one)["kind"], aware(other)["kind"])
+        assert torch.equal(blind(one)["kind"], blind(other)["kind"])
 
 
 def _facts(b: int, forced: list[bool], cell: int) -> dict[str, torch.Tensor]:
@@ -102,12 +109,7 @@ def test_failure_inputs_are_encoded_and_reach_the_model():
 
 def test_the_plan_position_is_encoded_and_reaches_only_a_model_that_reads_it():
     assert [_batch(1, left=n)["plan"].item() for n in (None, 0, 1, 2, 7)] == [0, 1, 2, 3, 3]
-    last, more = _batch(left=0), _batch(left=3)
-    with torch.no_grad():
-        aware = _model(plan_position=True)
-        assert not torch.allclose(aware(last)["kind"], aware(more)["kind"])
-        blind = _model(where=True, failure_inputs=True)
-        assert torch.equal(blind(last)["kind"], blind(more)["kind"])
+    _reaches_only(_model(plan_position=True), _model(where=True, failure_inputs=True), _batch(left=0), _batch(left=3))
 
 
 def test_visit_counts_are_encoded_per_marker_row_and_reach_only_a_model_that_reads_them():
@@ -122,6 +124,14 @@ def test_visit_counts_are_encoded_per_marker_row_and_reach_only_a_model_that_rea
         assert not torch.allclose(aware(batch)["markers"][:, :6], aware(fresh)["markers"][:, :6])
         blind = _model(plan_position=True)
         assert torch.equal(blind(batch)["markers"], blind(fresh)["markers"])
+
+
+def test_the_subgoal_age_is_encoded_in_doubling_buckets_and_reaches_only_a_model_that_reads_it():
+    assert [_batch(1, age=n)["age"].item() for n in (None, 0, 1, 2, 3, 4, 7, 8, 31, 32, 900)] == \
+        [0, 0, 1, 2, 2, 3, 3, 4, 5, 6, 6]
+    _reaches_only(_model(subgoal_age=True), _model(plan_position=True, visits=True), _batch(age=0), _batch(age=20))
+    assert "subgoal_age" not in _model(visits=True).config.to_dict()  # off: the header of before
+    assert _model(subgoal_age=True).config.to_dict()["subgoal_age"] is True
 
 
 def test_without_recorded_outcomes_the_last_decision_failed_with_the_failure_code():
@@ -153,7 +163,8 @@ def test_weights_without_the_parts_are_written_as_before_and_with_them_load_back
 
 
 @pytest.mark.parametrize("parts", [{}, {"where": True, "failure_inputs": True, "cot_condition": True, "plan_position": True,
-                                             "visits": True}])
+                                             "visits": True, "subgoal_age": True, "containers": True,
+                                             "navigate": True}])
 def test_the_shipped_size_stays_within_the_weights_budget(parts):
     from step_plugins.lite.weights import SHIPPED_SHA256  # noqa: F401  (the budget is the model card's)
 

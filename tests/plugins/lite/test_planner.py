@@ -440,3 +440,29 @@ def test_with_remember_openings_a_container_it_opened_is_not_opened_again():
         planner = _container_planner("open", remember_openings=remember)
         assert planner.decide(first).decision == sink
         assert planner.decide(after).decision == Decision(kind="interaction", action="OpenObject", target=then)
+
+
+def test_the_network_reads_how_many_decisions_its_subgoal_has_had(lite_weights):
+    """The age input counts this episode's calls for the current subgoal before this one; a new
+    subgoal and a new episode start at 0."""
+    from types import SimpleNamespace
+
+    planner = StepLitePlanner(load(lite_weights), StepLiteParams(weights=str(lite_weights)))
+    network, ages = planner.model, []
+
+    class Spy:
+        config = network.config
+
+        def __call__(self, batch, *args):
+            ages.append(int(batch["age"][0, 0]))
+            return network(batch, *args)
+
+    planner.model = Spy()
+    pi = _input(Subgoal("navigate", "Bowl"))
+    for _ in range(5):
+        planner.decide(pi)
+    planner.decide(dataclasses.replace(pi, subgoal_index=1))
+    planner.decide(dataclasses.replace(pi, subgoal_index=1))
+    planner.reset(SimpleNamespace(seed=0))
+    planner.decide(dataclasses.replace(pi, subgoal_index=1))
+    assert ages == [0, 1, 2, 2, 3, 0, 1, 0]  # subgoal_age buckets of 0, 1, 2, 3, 4; then 0, 1; then 0
