@@ -40,6 +40,9 @@ class StepLiteParams(BaseModel):
                                                    "of the same subgoal, the decisions taken there before: an "
                                                    "argmax policy would repeat them, and a pair of states can hold "
                                                    "it until the step limit")
+    stop_without_subgoal: bool = Field(True, description="stop when the task breakdown gives no subgoal: the "
+                                                          "network learned every decision for a subgoal and has "
+                                                          "nothing to pursue without one")
     walk_once: bool = Field(True, description="with a model that walks to mapped categories: to each category at "
                                               "most once per subgoal (another walk there shows nothing new)")
     prompt: PromptParams = Field(default_factory=PromptParams,

@@ -125,6 +125,9 @@ class StepLitePlanner(StageBase):
     @torch.no_grad()
     def decide(self, planner_input: PlannerInput) -> PlannerReply:
         started = time.perf_counter()
+        if planner_input.subgoal is None and self.params.stop_without_subgoal:
+            return PlannerReply(decision=Decision(kind="stop"), reasoning="no subgoal to pursue; stop",
+                                latency_ms=round((time.perf_counter() - started) * 1000.0, 3))
         # visit counts only for a network that reads them: the others would throw them away
         encoded = self.encode(planner_input, self._outcomes.update(planner_input),
                               self._visited if self.model.config.visits else None, self._subgoal_decisions(planner_input))

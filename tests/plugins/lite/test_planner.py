@@ -466,3 +466,14 @@ def test_the_network_reads_how_many_decisions_its_subgoal_has_had(lite_weights):
     planner.reset(SimpleNamespace(seed=0))
     planner.decide(dataclasses.replace(pi, subgoal_index=1))
     assert ages == [0, 1, 2, 2, 3, 0, 1, 0]  # subgoal_age buckets of 0, 1, 2, 3, 4; then 0, 1; then 0
+
+
+def test_without_a_subgoal_the_planner_stops_unless_told_to_decide(lite_weights):
+    """A breakdown that gives no subgoal (an instruction the rules cannot parse) leaves the network
+    nothing it was trained for: the planner stops at once instead of wandering to the step limit."""
+    pi = dataclasses.replace(_input(Subgoal("navigate", "Bowl")), subgoal=None, subgoals=())
+    planner = StepLitePlanner(load(lite_weights), StepLiteParams(weights=str(lite_weights)))
+    reply = planner.decide(pi)
+    assert reply.decision == Decision(kind="stop") and "no subgoal" in reply.reasoning
+    free = StepLitePlanner(load(lite_weights), StepLiteParams(weights=str(lite_weights), stop_without_subgoal=False))
+    assert "target known" in free.decide(pi).reasoning  # the network decided
