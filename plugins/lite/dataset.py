@@ -12,7 +12,8 @@ stores; :mod:`.where`), the failure inputs from ``meta.failure`` and ``meta.hist
 episode's breakdown sample), the visit counts from ``meta.visits`` (absent: replayed from the
 trajectory's samples, :func:`replayed_visits`). A dataset made before those fields trains
 everything else. How many decisions were taken for the subgoal before each sample (the
-``subgoal_age`` input) is replayed from the trajectory's samples too (:func:`subgoal_decisions`).
+``subgoal_age`` input), and how many while its object was not known (``search_age``), are
+replayed from the trajectory's samples too (:func:`subgoal_decisions`, :func:`search_decisions`).
 
 For a model with the ``containers`` part (``build(..., containers=True)``), the search teacher's
 openings and closings of containers that are not the subgoal's own interaction
@@ -72,13 +73,13 @@ from .where import GRID, target_distribution, true_cells
 
 log = logging.getLogger(__name__)
 
-ENCODING_VERSION = 7
+ENCODING_VERSION = 8
 ARRAY_FIELDS = ("view", "map_rgb", "heat", "markers", "marker_ids", "geometry", "tokens", "history", "label_cats",
                 "label_uv", "failure", "outcomes", "plan", "visits",
-                "visits_here", "age")
+                "visits_here", "age", "search")
 #: Inputs added after weights were trained on this encoding: a run whose network does not read
 #: one fingerprints its arrays without it (:func:`~.provenance.arrays_sha256`), as before it existed.
-LATER_INPUTS: dict[str, str] = {"age": "subgoal_age"}
+LATER_INPUTS: dict[str, str] = {"age": "subgoal_age", "search": "search_age"}
 LABEL_FIELDS = ("kind", "marker", "known", "sector", "episode", "where", "where_have", "where_cells", "direction_row",
                 "direction_heat", "direction_sector", "container")
 
@@ -130,12 +131,14 @@ def _rgb(dataset: Path, relative: str) -> np.ndarray:
 
 
 def encode_sample(dataset: Path, sample: Sample, categories: Categories, plan_lengths: dict[str, int] | None = None,
-                  visits: Visits | None = None, subgoal_decisions: int | None = None) -> LiteInput:
+                  visits: Visits | None = None, subgoal_decisions: int | None = None,
+                  search_decisions: int | None = None) -> LiteInput:
     """A Stream A sample's network input, from its saved images and ``meta`` (see features).
     ``plan_lengths`` (episode id -> number of subgoals, :func:`plan_lengths`) gives the plan
     position, and ``visits`` the visit counts, of a sample made before ``meta.subgoals_left`` and
     ``meta.visits`` were stored (``meta`` wins where it has them); ``subgoal_decisions`` the
-    decisions taken for its subgoal before it (:func:`subgoal_decisions`)."""
+    decisions taken for its subgoal before it (:func:`subgoal_decisions`) and ``search_decisions``
+    those taken while its object was not known (:func:`search_decisions`)."""
     points = PromptPoints.from_dict(sample.meta["points"])
     view_path, map_path = sample.image(VIEW), sample.image(MAP)
     view = None if view_path is None else _rgb(dataset, view_path)
@@ -144,7 +147,8 @@ def encode_sample(dataset: Path, sample: Sample, categories: Categories, plan_le
     return encode(view, world, points, categories, Subgoal.from_dict(spec) if spec else None,
                   sample.meta.get("holding"), sample.history(), sample.meta.get("failure"),
                   sample.meta.get("history_outcomes"), _subgoals_left(sample, plan_lengths or {}),
-                  Visits.from_dict(sample.meta["visits"]) if "visits" in sample.meta else visits, subgoal_decisions)
+                  Visits.from_dict(sample.meta["visits"]) if "visits" in sample.meta else visits, subgoal_decisions,
+                  search_decisions)
 
 
 def subgoal_decisions(stream_a: list[Sample]) -> list[int]:
@@ -159,6 +163,22 @@ def subgoal_decisions(stream_a: list[Sample]) -> list[int]:
         count = count + 1 if key == current else 0
         current = key
         out.append(count)
+    return out
+
+
+def search_decisions(stream_a: list[Sample]) -> list[int | None]:
+    """For each Stream A sample (sorted as for :func:`subgoal_decisions`): None when its subgoal's
+    object is known (``meta.facts.known``: in the view or labelled on the map), else how many
+    earlier samples of the same subgoal were taken while it was not known."""
+    out: list[int | None] = []
+    current, count = None, 0
+    for sample in stream_a:
+        key = (sample.episode_id, sample.subgoal_index)
+        if key != current:
+            current, count = key, 0
+        known = bool(sample.meta.get("facts", {}).get("known"))
+        out.append(None if known else count)
+        count += 0 if known else 1
     return out
 
 
@@ -378,9 +398,10 @@ def build(dataset: str | Path, part: str, categories: list[str], labels: Literal
             log.warning("%s: samples without meta.visits and no map window in the manifest's recipe: their visit "
                         "counts are 0 (a model with model.visits learns nothing from them)", dataset)
         replayed = replayed_visits(stream_a, window)
-    ages = subgoal_decisions(stream_a)
+    ages, searches = subgoal_decisions(stream_a), search_decisions(stream_a)
     for i, sample in enumerate(stream_a):
-        encoded = encode_sample(dataset, sample, vocabulary, lengths, replayed.get(sample.keyframe()), ages[i])
+        encoded = encode_sample(dataset, sample, vocabulary, lengths, replayed.get(sample.keyframe()), ages[i],
+                                searches[i])
         ids = [int(m) for m in encoded.marker_ids if m >= 0]
         choice = _label_choice(sample, ids, vocabulary if containers else None, navigate, walk_to_mapped)
         if isinstance(choice, str):

@@ -90,6 +90,12 @@ def subgoal_age(decisions: int | None) -> int:
     return 0 if not decisions or decisions < 0 else min(int(decisions).bit_length(), AGE_BUCKETS - 1)
 
 
+def search_age(search_decisions: int | None) -> int:
+    """The ``search`` input: 0 while the subgoal's object is known (None), else 1 + the
+    :func:`subgoal_age` of the decisions its subgoal took while it was not known."""
+    return 0 if search_decisions is None else 1 + min(subgoal_age(search_decisions), AGE_BUCKETS - 2)
+
+
 def plan_position(subgoals_left: int | None) -> int:
     """The :data:`PLAN_POSITIONS` index for ``subgoals_left`` subgoals after the current one."""
     return 0 if subgoals_left is None or subgoals_left < 0 else 1 + min(subgoals_left, PLAN_POSITIONS - 2)
@@ -118,6 +124,7 @@ class LiteInput:
     visits: np.ndarray  # float32 [MAX_MARKERS]: log(1 + earlier decisions near each marker row)
     visits_here: np.ndarray  # float32 [1]: log(1 + earlier decisions near the agent)
     age: np.ndarray  # int64 [1]: subgoal_age of the decisions taken for the subgoal before this one
+    search: np.ndarray  # int64 [1]: search_age: how long the subgoal has searched for an object still not known
 
 
 class Categories:
@@ -242,6 +249,7 @@ def encode(
     subgoals_left: int | None = None,
     visits: Visits | None = None,
     subgoal_decisions: int | None = None,
+    search_decisions: int | None = None,
 ) -> LiteInput:
     """Encode one decision step. ``view_image``/``map_image`` are the images the prompt shows
     (None when the prompt shows none); ``history`` holds the earlier decisions, oldest first;
@@ -251,7 +259,8 @@ def encode(
     (:attr:`~step_framework.types.PlannerInput.subgoals_left`); ``visits`` how many earlier
     decisions were taken near each marker and here (:mod:`step_plugins.data.visits`; None: none
     known, all zero); ``subgoal_decisions`` how many decisions were taken for the current subgoal
-    before this one (:func:`subgoal_age`)."""
+    before this one (:func:`subgoal_age`); ``search_decisions`` how many of them were taken while
+    the subgoal's object was not known (None: it is known now; :func:`search_age`)."""
     h, w = VIEW_HW
     if view_image is None:
         view = np.zeros((3, h, w), dtype=np.uint8)
@@ -307,4 +316,5 @@ def encode(
                      history_tokens(history), label_cats, label_uv, np.array([failure_index(failure)], dtype=np.int64),
                      outcome_tokens(len(history), outcomes), np.array([plan_position(subgoals_left)], dtype=np.int64), near,
                      np.array([math.log1p(visits.here) if visits is not None else 0.0], dtype=np.float32),
-                     np.array([subgoal_age(subgoal_decisions)], dtype=np.int64))
+                     np.array([subgoal_age(subgoal_decisions)], dtype=np.int64),
+                     np.array([search_age(search_decisions)], dtype=np.int64))

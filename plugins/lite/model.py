@@ -26,6 +26,10 @@ exactly as before):
 * ``subgoal_age``: how many decisions were taken for the current subgoal before this one
   (:data:`~step_plugins.lite.features.AGE_BUCKETS`). The search teacher opens containers once
   exploring has not found the object; without this input a fresh search and a long one look alike.
+* ``search_age``: while the subgoal's object is not known (in the view or on the map), how many
+  of the subgoal's decisions were taken without knowing it; nothing once it is known, so that
+  the network cannot time its stops by it (``subgoal_age`` let it copy the privileged expert's
+  short approaches: docs/step-lite.md).
 * ``visits``: how many earlier decisions of the episode were taken near each marker and near
   the agent (:mod:`step_plugins.data.visits`), so that a search need not walk in circles.
 * ``containers``: two more choices, ``open`` and ``close`` (:data:`~step_plugins.lite.features.CHOICES`),
@@ -67,7 +71,8 @@ from .where import CELL, GRID
 FACTS: int = 2 + 8 + 2 * 3
 #: Config fields added after the first shipped weights, with the values that give the old model.
 OPTIONAL_PARTS: dict[str, bool] = {"where": False, "failure_inputs": False, "cot_condition": False, "plan_position": False,
-                                   "visits": False, "containers": False, "navigate": False, "subgoal_age": False}
+                                   "visits": False, "containers": False, "navigate": False, "subgoal_age": False,
+                                   "search_age": False}
 
 
 @dataclass
@@ -90,6 +95,7 @@ class LiteConfig:
     containers: bool = False
     navigate: bool = False
     subgoal_age: bool = False
+    search_age: bool = False
 
     def __post_init__(self) -> None:
         if self.navigate and not self.containers:
@@ -239,6 +245,9 @@ class StepLite(nn.Module):
         if config.subgoal_age:
             self.age = nn.Embedding(AGE_BUCKETS, 8)
             tokens += 8
+        if config.search_age:
+            self.search = nn.Embedding(AGE_BUCKETS, 8)
+            tokens += 8
         self.trunk = nn.Sequential(nn.Linear(4 * w + tokens + GLOBAL_FEATURES, h), nn.ReLU(inplace=True),
                                    nn.Linear(h, h), nn.ReLU(inplace=True))
         self.kind = nn.Linear(h, config.choices)
@@ -294,6 +303,8 @@ class StepLite(nn.Module):
             parts.append(batch["visits_here"].float())
         if cfg.subgoal_age:
             parts.append(self.age(batch["age"][:, 0]))
+        if cfg.search_age:
+            parts.append(self.search(batch["search"][:, 0]))
         text = torch.cat(parts, dim=1)
         geometry = batch["geometry"].float() * (1.0 if cfg.use_map else 0.0)
         g = self.trunk(torch.cat([pv, pm, text, geometry], dim=1))

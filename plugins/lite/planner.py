@@ -53,19 +53,20 @@ from .where import GRID
 def encode_input(planner_input: PlannerInput, categories: Categories, prompt_params: PromptParams,
                  outcomes: Sequence[FailureCode | None] | None = None,
                  visited: Sequence[tuple[float, float]] | None = None,
-                 subgoal_decisions: int | None = None) -> LiteInput:
+                 subgoal_decisions: int | None = None, search_decisions: int | None = None) -> LiteInput:
     """The network's input for one decision, computed live from the prompt a VLM planner would
     get: exactly what the data engine's sample of the same moment encodes to. ``outcomes``: how
     each decision of ``planner_input.history`` went
     (:class:`~step_framework.outcomes.DecisionOutcomes`); ``visited``: where the earlier
     decisions were taken (:mod:`step_plugins.data.visits`); ``subgoal_decisions``: how many
-    decisions were taken for the current subgoal before this one."""
+    decisions were taken for the current subgoal before this one, ``search_decisions`` how many of
+    them while its object was not known (None: it is known now)."""
     prompt = build_prompt(planner_input, prompt_params)
     points = prompt_points(planner_input, prompt.view_image, prompt.map_image)
     visits = None if visited is None else visits_at(planner_input, visited)
     return encode(prompt.view_image, prompt.map_image, points, categories, planner_input.subgoal,
                   planner_input.observation.held_object, planner_input.history, planner_input.failure, outcomes,
-                  planner_input.subgoals_left, visits, subgoal_decisions)
+                  planner_input.subgoals_left, visits, subgoal_decisions, search_decisions)
 
 
 def where_sector(logits: torch.Tensor) -> str:
@@ -103,6 +104,7 @@ class StepLitePlanner(StageBase):
         self._visited: list[tuple[float, float]] = []  # where each earlier call of the episode was
         self._walked: tuple[tuple[int, Subgoal | None], set[str]] | None = None  # (subgoal, categories walked to)
         self._age: tuple[tuple[int, Subgoal | None], int] | None = None  # (subgoal, decisions for it before this one)
+        self._search: tuple[tuple[int, Subgoal | None], int] | None = None  # (subgoal, of them with its object unknown)
         self._revisits = Revisits()
         self._openings = Openings()
         if params.threads and params.device == "cpu":
@@ -115,12 +117,15 @@ class StepLitePlanner(StageBase):
         self._visited.clear()
         self._walked = None
         self._age = None
+        self._search = None
         self._revisits.clear()
         self._openings.clear()
 
     def encode(self, planner_input: PlannerInput, outcomes: Sequence[FailureCode | None] | None = None,
-               visited: Sequence[tuple[float, float]] | None = None, subgoal_decisions: int | None = None) -> LiteInput:
-        return encode_input(planner_input, self.categories, self.params.prompt, outcomes, visited, subgoal_decisions)
+               visited: Sequence[tuple[float, float]] | None = None, subgoal_decisions: int | None = None,
+               search_decisions: int | None = None) -> LiteInput:
+        return encode_input(planner_input, self.categories, self.params.prompt, outcomes, visited, subgoal_decisions,
+                            search_decisions)
 
     @torch.no_grad()
     def decide(self, planner_input: PlannerInput) -> PlannerReply:
@@ -130,7 +135,8 @@ class StepLitePlanner(StageBase):
                                 latency_ms=round((time.perf_counter() - started) * 1000.0, 3))
         # visit counts only for a network that reads them: the others would throw them away
         encoded = self.encode(planner_input, self._outcomes.update(planner_input),
-                              self._visited if self.model.config.visits else None, self._subgoal_decisions(planner_input))
+                              self._visited if self.model.config.visits else None, self._subgoal_decisions(planner_input),
+                              self._search_decisions(planner_input))
         self._visited.append(floor_xy(planner_input.observation.pose))
         out = self.model(batch_of(encoded, self.params.device))
         kind, scores = out["kind"][0].clone(), out["markers"][0].clone()
@@ -239,6 +245,30 @@ class StepLitePlanner(StageBase):
         count = self._age[1] + 1 if self._age is not None and self._age[0] == key else 0
         self._age = (key, count)
         return count
+
+    def _search_decisions(self, planner_input: PlannerInput) -> int | None:
+        """How many calls for the planner input's subgoal were made while its object was not known,
+        before this one; None when it is known now (:meth:`_target_known`)."""
+        key = (planner_input.subgoal_index, planner_input.subgoal)
+        count = self._search[1] if self._search is not None and self._search[0] == key else 0
+        known = self._target_known(planner_input)
+        self._search = (key, count + (0 if known else 1))
+        return None if known else count
+
+    def _target_known(self, planner_input: PlannerInput) -> bool:
+        """Whether the subgoal's object is labelled on the rendered map or shows in the view on
+        ``min_container_pixels`` pixels: the data engine's ``meta.facts.known``, from the inputs."""
+        target = planner_input.subgoal.aimed_at if planner_input.subgoal is not None else None
+        if not target:
+            return False
+        rendered = planner_input.rendered_map
+        if rendered is not None and any(label.category == target for label in rendered.labels):
+            return True
+        segmentation = planner_input.segmentation
+        if segmentation is None or target not in segmentation.categories:
+            return False
+        index = list(segmentation.categories).index(target)
+        return int(np.count_nonzero(segmentation.class_ids == index)) >= self.params.min_container_pixels
 
     def _walked_this_subgoal(self, planner_input: PlannerInput) -> set[str]:
         """The categories walked to for the planner input's subgoal (a new subgoal starts afresh)."""

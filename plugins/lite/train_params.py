@@ -46,6 +46,9 @@ class LiteModelParams(_Section):
     subgoal_age: bool = Field(False, description="read how many decisions were taken for the current subgoal "
                                                  "before this one (the search teacher opens containers after "
                                                  "exploring has not found the object)")
+    search_age: bool = Field(False, description="while the subgoal's object is not known (not in view, not on "
+                                                "the map), read how many of the subgoal's decisions were taken "
+                                                "without knowing it; nothing once it is known")
     containers: bool = Field(False, description="two more choices, open and close a container in view, and a head "
                                                 "that names its category (the search teacher's openings and "
                                                 "closings become labels instead of being dropped)")

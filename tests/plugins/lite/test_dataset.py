@@ -230,3 +230,14 @@ def test_the_subgoal_age_is_in_the_arrays_and_in_the_fingerprint_only_of_a_netwo
     older = LiteArrays(**{**vars(arrays), "inputs": {**arrays.inputs, "age": np.zeros_like(arrays.inputs["age"])}})
     assert arrays_sha256(older) == arrays_sha256(arrays)  # a network without the input: the fingerprint of before
     assert arrays_sha256(older, ["age"]) != arrays_sha256(arrays, ["age"])
+
+
+def test_the_search_decisions_count_only_while_the_object_is_not_known_and_are_none_once_it_is():
+    from types import SimpleNamespace
+
+    from step_plugins.lite.dataset import search_decisions
+
+    trajectory = [("a", 0, False), ("a", 0, False), ("a", 0, True), ("a", 0, False), ("a", 1, False), ("b", 1, True),
+                  ("b", 1, False)]
+    samples = [SimpleNamespace(episode_id=e, subgoal_index=i, meta={"facts": {"known": k}}) for e, i, k in trajectory]
+    assert search_decisions(samples) == [0, 1, None, 2, 0, None, 0]

@@ -24,7 +24,7 @@ CATEGORIES = ["Bowl", "Fridge", "Sink"]
 
 
 def _batch(b: int = 4, failure: FailureCode | None = None, outcomes=None, left: int | None = None,
-           visits: Visits | None = None, age: int | None = None) -> dict[str, torch.Tensor]:
+           visits: Visits | None = None, age: int | None = None, search: int | None = None) -> dict[str, torch.Tensor]:
     rng = np.random.default_rng(1)
     rows = []
     for i in range(b):
@@ -36,7 +36,7 @@ def _batch(b: int = 4, failure: FailureCode | None = None, outcomes=None, left: 
         world = rng.integers(0, 256, (480, 480, 3), dtype=np.uint8)
         history = [Decision(kind="marker", marker_id=2), Decision(kind="base_action", action="MoveAhead")]
         rows.append(encode(view, world, points, Categories(CATEGORIES), Subgoal("pickup", "Bowl"), None, history,
-                           failure, outcomes, left, visits, age))
+                           failure, outcomes, left, visits, age, search))
     batches = [batch_of(r) for r in rows]
     return {k: torch.cat([x[k] for x in batches]) for k in batches[0]}
 
@@ -132,6 +132,12 @@ def test_the_subgoal_age_is_encoded_in_doubling_buckets_and_reaches_only_a_model
     _reaches_only(_model(subgoal_age=True), _model(plan_position=True, visits=True), _batch(age=0), _batch(age=20))
     assert "subgoal_age" not in _model(visits=True).config.to_dict()  # off: the header of before
     assert _model(subgoal_age=True).config.to_dict()["subgoal_age"] is True
+
+
+def test_the_search_age_is_nothing_while_the_object_is_known_and_reaches_only_a_model_that_reads_it():
+    assert [_batch(1, search=n)["search"].item() for n in (None, 0, 1, 2, 3, 4, 8, 15, 16, 900)] == \
+        [0, 1, 2, 3, 3, 4, 5, 5, 6, 6]
+    _reaches_only(_model(search_age=True), _model(subgoal_age=True), _batch(search=0), _batch(search=12))
 
 
 def test_without_recorded_outcomes_the_last_decision_failed_with_the_failure_code():

@@ -468,6 +468,30 @@ def test_the_network_reads_how_many_decisions_its_subgoal_has_had(lite_weights):
     assert ages == [0, 1, 2, 2, 3, 0, 1, 0]  # subgoal_age buckets of 0, 1, 2, 3, 4; then 0, 1; then 0
 
 
+def test_the_network_reads_how_long_its_subgoal_has_searched_for_an_object_it_does_not_know(lite_weights):
+    """The search input counts the subgoal's calls while its object was neither labelled on the
+    map nor in view, and is nothing (0) at a call where it is known."""
+    planner = StepLitePlanner(load(lite_weights), StepLiteParams(weights=str(lite_weights)))
+    network, searches = planner.model, []
+
+    class Spy:
+        config = network.config
+
+        def __call__(self, batch, *args):
+            searches.append(int(batch["search"][0, 0]))
+            return network(batch, *args)
+
+    planner.model = Spy()
+    unknown = _input(Subgoal("navigate", "Sink"))  # the map labels only a Bowl; no segmentation
+    known = _input(Subgoal("navigate", "Sink"))
+    known = dataclasses.replace(known, rendered_map=dataclasses.replace(
+        known.rendered_map, labels=[dataclasses.replace(known.rendered_map.labels[0], category="Sink")]))
+    for pi in (unknown, unknown, known, unknown, unknown):
+        planner.decide(pi)
+    planner.decide(dataclasses.replace(unknown, subgoal_index=1))
+    assert searches == [1, 2, 0, 3, 3, 1]  # search_age of 0, 1; known; 2, 3; a new subgoal: 0
+
+
 def test_without_a_subgoal_the_planner_stops_unless_told_to_decide(lite_weights):
     """A breakdown that gives no subgoal (an instruction the rules cannot parse) leaves the network
     nothing it was trained for: the planner stops at once instead of wandering to the step limit."""
