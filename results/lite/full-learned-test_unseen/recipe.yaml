@@ -123,7 +123,9 @@ planner:
     min_container_pixels: 8
     container_reach_m: 1.45
     interact_in_reach: false
+    remember_openings: false
     avoid_repeats: true
+    stop_without_subgoal: true
     walk_once: true
     prompt:
       use_rgb: true
@@ -138,7 +140,7 @@ run:
   max_steps: 1000
   max_failed_actions: 10
   max_local_steps: 40
-  out_dir: runs/protocol/full-learned-test_unseen
+  out_dir: runs/full-learned-test_unseen-stop
   workers: 2
   backend: local
   address: null
