@@ -124,7 +124,7 @@ class LiteInput:
     visits: np.ndarray  # float32 [MAX_MARKERS]: log(1 + earlier decisions near each marker row)
     visits_here: np.ndarray  # float32 [1]: log(1 + earlier decisions near the agent)
     age: np.ndarray  # int64 [1]: subgoal_age of the decisions taken for the subgoal before this one
-    search: np.ndarray  # int64 [1]: search_age: how long the subgoal has searched for an object still not known
+    unknown_for: np.ndarray  # int64 [1]: search_age: how long the subgoal has searched for an object still not known
 
 
 class Categories:

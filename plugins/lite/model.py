@@ -304,7 +304,7 @@ class StepLite(nn.Module):
         if cfg.subgoal_age:
             parts.append(self.age(batch["age"][:, 0]))
         if cfg.search_age:
-            parts.append(self.search(batch["search"][:, 0]))
+            parts.append(self.search(batch["unknown_for"][:, 0]))
         text = torch.cat(parts, dim=1)
         geometry = batch["geometry"].float() * (1.0 if cfg.use_map else 0.0)
         g = self.trunk(torch.cat([pv, pm, text, geometry], dim=1))

@@ -135,7 +135,7 @@ def test_the_subgoal_age_is_encoded_in_doubling_buckets_and_reaches_only_a_model
 
 
 def test_the_search_age_is_nothing_while_the_object_is_known_and_reaches_only_a_model_that_reads_it():
-    assert [_batch(1, search=n)["search"].item() for n in (None, 0, 1, 2, 3, 4, 8, 15, 16, 900)] == \
+    assert [_batch(1, search=n)["unknown_for"].item() for n in (None, 0, 1, 2, 3, 4, 8, 15, 16, 900)] == \
         [0, 1, 2, 3, 3, 4, 5, 5, 6, 6]
     _reaches_only(_model(search_age=True), _model(subgoal_age=True), _batch(search=0), _batch(search=12))
 

@@ -478,7 +478,7 @@ def test_the_network_reads_how_long_its_subgoal_has_searched_for_an_object_it_do
         config = network.config
 
         def __call__(self, batch, *args):
-            searches.append(int(batch["search"][0, 0]))
+            searches.append(int(batch["unknown_for"][0, 0]))
             return network(batch, *args)
 
     planner.model = Spy()
