@@ -39,6 +39,7 @@ import json
 import logging
 import math
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -151,35 +152,39 @@ def encode_sample(dataset: Path, sample: Sample, categories: Categories, plan_le
                   search_decisions)
 
 
-def subgoal_decisions(stream_a: list[Sample]) -> list[int]:
-    """For each Stream A sample (sorted by episode, step and subgoal), how many earlier samples of
-    its trajectory were taken for the same subgoal: the decisions the planner made for it before
-    this one (each decision of a round is a keyframe; one without a kept sample is missed, so
-    the replay never counts more than the planner does)."""
+def _earlier_in_subgoal(stream_a: list[Sample], counts: Callable[[Sample], bool]) -> list[int]:
+    """For each sample (sorted by episode, step and subgoal), how many earlier samples of the same
+    trajectory and subgoal ``counts`` holds for."""
     out: list[int] = []
-    current, count = None, 0
-    for sample in stream_a:
-        key = (sample.episode_id, sample.subgoal_index)
-        count = count + 1 if key == current else 0
-        current = key
-        out.append(count)
-    return out
-
-
-def search_decisions(stream_a: list[Sample]) -> list[int | None]:
-    """For each Stream A sample (sorted as for :func:`subgoal_decisions`): None when its subgoal's
-    object is known (``meta.facts.known``: in the view or labelled on the map), else how many
-    earlier samples of the same subgoal were taken while it was not known."""
-    out: list[int | None] = []
     current, count = None, 0
     for sample in stream_a:
         key = (sample.episode_id, sample.subgoal_index)
         if key != current:
             current, count = key, 0
-        known = bool(sample.meta.get("facts", {}).get("known"))
-        out.append(None if known else count)
-        count += 0 if known else 1
+        out.append(count)
+        count += counts(sample)
     return out
+
+
+def subgoal_decisions(stream_a: list[Sample]) -> list[int]:
+    """For each Stream A sample (sorted by episode, step and subgoal), how many earlier samples of
+    its trajectory were taken for the same subgoal: the decisions the planner made for it before
+    this one (each decision of a round is a keyframe; one without a kept sample is missed, so
+    the replay never counts more than the planner does)."""
+    return _earlier_in_subgoal(stream_a, lambda sample: True)
+
+
+def _known(sample: Sample) -> bool:
+    """``meta.facts.known``: the subgoal's object was in the view or labelled on the map."""
+    return bool(sample.meta.get("facts", {}).get("known"))
+
+
+def search_decisions(stream_a: list[Sample]) -> list[int | None]:
+    """For each Stream A sample (sorted as for :func:`subgoal_decisions`): None when its subgoal's
+    object is known (:func:`_known`), else how many earlier samples of the same subgoal were
+    taken while it was not known."""
+    earlier = _earlier_in_subgoal(stream_a, lambda sample: not _known(sample))
+    return [None if _known(sample) else count for sample, count in zip(stream_a, earlier)]
 
 
 def plan_lengths(samples: list[Sample]) -> dict[str, int]:

@@ -91,7 +91,7 @@ def subgoal_age(decisions: int | None) -> int:
 
 
 def search_age(search_decisions: int | None) -> int:
-    """The ``search`` input: 0 while the subgoal's object is known (None), else 1 + the
+    """The ``unknown_for`` input: 0 while the subgoal's object is known (None), else 1 + the
     :func:`subgoal_age` of the decisions its subgoal took while it was not known."""
     return 0 if search_decisions is None else 1 + min(subgoal_age(search_decisions), AGE_BUCKETS - 2)
 

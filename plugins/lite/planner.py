@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -69,6 +70,16 @@ def encode_input(planner_input: PlannerInput, categories: Categories, prompt_par
                   planner_input.subgoals_left, visits, subgoal_decisions, search_decisions)
 
 
+@dataclass
+class _SubgoalRecord:
+    """What the planner keeps about the subgoal it is working on (a new subgoal starts afresh)."""
+
+    key: tuple[int, Subgoal | None]  # (subgoal index, subgoal)
+    calls: int = 0  # calls for it before this one
+    unknown_calls: int = 0  # of them, made while its object was not known
+    walked: set[str] = field(default_factory=set)  # categories walked to for it
+
+
 def where_sector(logits: torch.Tensor) -> str:
     """The sector (heading up: up is ahead) of the likeliest where-to-look cell."""
     cy, cx = divmod(int(logits.argmax()), GRID)
@@ -102,9 +113,7 @@ class StepLitePlanner(StageBase):
         self._failed: set[Decision] = set()
         self._outcomes = DecisionOutcomes()
         self._visited: list[tuple[float, float]] = []  # where each earlier call of the episode was
-        self._walked: tuple[tuple[int, Subgoal | None], set[str]] | None = None  # (subgoal, categories walked to)
-        self._age: tuple[tuple[int, Subgoal | None], int] | None = None  # (subgoal, decisions for it before this one)
-        self._search: tuple[tuple[int, Subgoal | None], int] | None = None  # (subgoal, of them with its object unknown)
+        self._subgoal: _SubgoalRecord | None = None
         self._revisits = Revisits()
         self._openings = Openings()
         if params.threads and params.device == "cpu":
@@ -115,9 +124,7 @@ class StepLitePlanner(StageBase):
         self._failed.clear()
         self._outcomes.clear()
         self._visited.clear()
-        self._walked = None
-        self._age = None
-        self._search = None
+        self._subgoal = None
         self._revisits.clear()
         self._openings.clear()
 
@@ -133,10 +140,15 @@ class StepLitePlanner(StageBase):
         if planner_input.subgoal is None and self.params.stop_without_subgoal:
             return PlannerReply(decision=Decision(kind="stop"), reasoning="no subgoal to pursue; stop",
                                 latency_ms=round((time.perf_counter() - started) * 1000.0, 3))
-        # visit counts only for a network that reads them: the others would throw them away
+        # visit counts, subgoal and search ages only for a network that reads them: the others
+        # would throw them away
+        config, record = self.model.config, self._subgoal_record(planner_input)
+        unknown = config.search_age and not self._target_known(planner_input)
         encoded = self.encode(planner_input, self._outcomes.update(planner_input),
-                              self._visited if self.model.config.visits else None, self._subgoal_decisions(planner_input),
-                              self._search_decisions(planner_input))
+                              self._visited if config.visits else None, record.calls if config.subgoal_age else None,
+                              record.unknown_calls if unknown else None)
+        record.calls += 1
+        record.unknown_calls += int(unknown)
         self._visited.append(floor_xy(planner_input.observation.pose))
         out = self.model(batch_of(encoded, self.params.device))
         kind, scores = out["kind"][0].clone(), out["markers"][0].clone()
@@ -161,7 +173,7 @@ class StepLitePlanner(StageBase):
         category = self.categories.names[self._pick(named[choice])] if choice in named else None
         decision = self._decision(choice, row, encoded, planner_input, interaction, category)
         if decision.kind == "navigate" and decision.target:
-            self._walked_this_subgoal(planner_input).add(decision.target)
+            record.walked.add(decision.target)
         if self.params.avoid_repeats:
             self._revisits.record(planner_input, decision)
         if self.params.remember_openings and decision.kind == "interaction":
@@ -226,7 +238,7 @@ class StepLitePlanner(StageBase):
     def _destinations_on_map(self, planner_input: PlannerInput, logits: torch.Tensor) -> torch.Tensor:
         """The destination head's ``logits``, -inf at every category the semantic map does not
         show, at the unknown category and at the one the previous decision walked to."""
-        ruled_out = set(self._walked_this_subgoal(planner_input)) if self.params.walk_once else set()
+        ruled_out = set(self._subgoal_record(planner_input).walked) if self.params.walk_once else set()
         history = planner_input.history
         if history and history[-1].kind == "navigate" and history[-1].target:
             ruled_out.add(history[-1].target)
@@ -238,22 +250,6 @@ class StepLitePlanner(StageBase):
                 if index and name not in ruled_out:  # only the channels that can matter are read
                     shown[index] = cv2.hasNonZero(semantic_map.grid[2 + channel].view(np.uint8))
         return logits.masked_fill(~shown.to(logits.device), float("-inf"))
-
-    def _subgoal_decisions(self, planner_input: PlannerInput) -> int:
-        """How many calls were for the planner input's subgoal before this one (counts this one)."""
-        key = (planner_input.subgoal_index, planner_input.subgoal)
-        count = self._age[1] + 1 if self._age is not None and self._age[0] == key else 0
-        self._age = (key, count)
-        return count
-
-    def _search_decisions(self, planner_input: PlannerInput) -> int | None:
-        """How many calls for the planner input's subgoal were made while its object was not known,
-        before this one; None when it is known now (:meth:`_target_known`)."""
-        key = (planner_input.subgoal_index, planner_input.subgoal)
-        count = self._search[1] if self._search is not None and self._search[0] == key else 0
-        known = self._target_known(planner_input)
-        self._search = (key, count + (0 if known else 1))
-        return None if known else count
 
     def _target_known(self, planner_input: PlannerInput) -> bool:
         """Whether the subgoal's object is labelled on the rendered map or shows in the view on
@@ -270,12 +266,12 @@ class StepLitePlanner(StageBase):
         index = list(segmentation.categories).index(target)
         return int(np.count_nonzero(segmentation.class_ids == index)) >= self.params.min_container_pixels
 
-    def _walked_this_subgoal(self, planner_input: PlannerInput) -> set[str]:
-        """The categories walked to for the planner input's subgoal (a new subgoal starts afresh)."""
+    def _subgoal_record(self, planner_input: PlannerInput) -> _SubgoalRecord:
+        """The record of the planner input's subgoal (a new one when the subgoal changed)."""
         key = (planner_input.subgoal_index, planner_input.subgoal)
-        if self._walked is None or self._walked[0] != key:
-            self._walked = (key, set())
-        return self._walked[1]
+        if self._subgoal is None or self._subgoal.key != key:
+            self._subgoal = _SubgoalRecord(key)
+        return self._subgoal
 
     def _mask_failed(self, planner_input: PlannerInput, encoded: LiteInput, kind: torch.Tensor, scores: torch.Tensor,
                      named: dict[int, torch.Tensor] | None = None) -> str:

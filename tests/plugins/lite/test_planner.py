@@ -442,22 +442,35 @@ def test_with_remember_openings_a_container_it_opened_is_not_opened_again():
         assert planner.decide(after).decision == Decision(kind="interaction", action="OpenObject", target=then)
 
 
-def test_the_network_reads_how_many_decisions_its_subgoal_has_had(lite_weights):
-    """The age input counts this episode's calls for the current subgoal before this one; a new
-    subgoal and a new episode start at 0."""
-    from types import SimpleNamespace
+def _reading(key: str, lite_weights, **parts: bool) -> tuple[StepLitePlanner, list[int]]:
+    """A planner whose network (the test weights' vocabulary, untrained, with ``parts``) records
+    the input ``key`` of every call, and that list."""
+    import torch
 
-    planner = StepLitePlanner(load(lite_weights), StepLiteParams(weights=str(lite_weights)))
-    network, ages = planner.model, []
+    from step_plugins.lite.model import LiteConfig, StepLite
+
+    torch.manual_seed(0)
+    network = StepLite(LiteConfig(categories=load(lite_weights).config.categories, width=8, hidden=16, **parts)).eval()
+    seen: list[int] = []
 
     class Spy:
         config = network.config
 
         def __call__(self, batch, *args):
-            ages.append(int(batch["age"][0, 0]))
+            seen.append(int(batch[key][0, 0]))
             return network(batch, *args)
 
+    planner = StepLitePlanner(network, StepLiteParams(weights=str(lite_weights)))
     planner.model = Spy()
+    return planner, seen
+
+
+def test_the_network_reads_how_many_decisions_its_subgoal_has_had(lite_weights):
+    """The age input counts this episode's calls for the current subgoal before this one; a new
+    subgoal and a new episode start at 0; a network without the part is given nothing."""
+    from types import SimpleNamespace
+
+    planner, ages = _reading("age", lite_weights, subgoal_age=True)
     pi = _input(Subgoal("navigate", "Bowl"))
     for _ in range(5):
         planner.decide(pi)
@@ -466,30 +479,26 @@ def test_the_network_reads_how_many_decisions_its_subgoal_has_had(lite_weights):
     planner.reset(SimpleNamespace(seed=0))
     planner.decide(dataclasses.replace(pi, subgoal_index=1))
     assert ages == [0, 1, 2, 2, 3, 0, 1, 0]  # subgoal_age buckets of 0, 1, 2, 3, 4; then 0, 1; then 0
+    blind, given = _reading("age", lite_weights, search_age=True)
+    for _ in range(3):
+        blind.decide(pi)
+    assert given == [0, 0, 0]
 
 
 def test_the_network_reads_how_long_its_subgoal_has_searched_for_an_object_it_does_not_know(lite_weights):
     """The search input counts the subgoal's calls while its object was neither labelled on the
-    map nor in view, and is nothing (0) at a call where it is known."""
-    planner = StepLitePlanner(load(lite_weights), StepLiteParams(weights=str(lite_weights)))
-    network, searches = planner.model, []
-
-    class Spy:
-        config = network.config
-
-        def __call__(self, batch, *args):
-            searches.append(int(batch["unknown_for"][0, 0]))
-            return network(batch, *args)
-
-    planner.model = Spy()
+    map nor in view, and is nothing (0) at a call where it is known, or for a network without it."""
+    planner, searches = _reading("unknown_for", lite_weights, search_age=True)
     unknown = _input(Subgoal("navigate", "Sink"))  # the map labels only a Bowl; no segmentation
-    known = _input(Subgoal("navigate", "Sink"))
-    known = dataclasses.replace(known, rendered_map=dataclasses.replace(
-        known.rendered_map, labels=[dataclasses.replace(known.rendered_map.labels[0], category="Sink")]))
+    known = dataclasses.replace(unknown, rendered_map=dataclasses.replace(
+        unknown.rendered_map, labels=[dataclasses.replace(unknown.rendered_map.labels[0], category="Sink")]))
     for pi in (unknown, unknown, known, unknown, unknown):
         planner.decide(pi)
     planner.decide(dataclasses.replace(unknown, subgoal_index=1))
     assert searches == [1, 2, 0, 3, 3, 1]  # search_age of 0, 1; known; 2, 3; a new subgoal: 0
+    blind, given = _reading("unknown_for", lite_weights, subgoal_age=True)
+    blind.decide(unknown)
+    assert given == [0]
 
 
 def test_without_a_subgoal_the_planner_stops_unless_told_to_decide(lite_weights):
