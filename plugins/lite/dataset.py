@@ -13,7 +13,9 @@ episode's breakdown sample), the visit counts from ``meta.visits`` (absent: repl
 trajectory's samples, :func:`replayed_visits`). A dataset made before those fields trains
 everything else. How many decisions were taken for the subgoal before each sample (the
 ``subgoal_age`` input), and how many while its object was not known (``search_age``), are
-replayed from the trajectory's samples too (:func:`subgoal_decisions`, :func:`search_decisions`).
+replayed from the trajectory's samples too (:func:`subgoal_decisions`, :func:`search_decisions`),
+and so are the categories walked to and opened for the subgoal before each sample (the
+``memory`` input, :func:`subgoal_memories`, from what was done at each earlier sample).
 
 For a model with the ``containers`` part (``build(..., containers=True)``), the search teacher's
 openings and closings of containers that are not the subgoal's own interaction
@@ -63,6 +65,7 @@ from .features import (
     STOP,
     Categories,
     LiteInput,
+    SubgoalMemory,
     encode,
     heat,
     label_points,
@@ -74,13 +77,13 @@ from .where import GRID, target_distribution, true_cells
 
 log = logging.getLogger(__name__)
 
-ENCODING_VERSION = 9
+ENCODING_VERSION = 10
 ARRAY_FIELDS = ("view", "map_rgb", "heat", "markers", "marker_ids", "geometry", "tokens", "history", "label_cats",
                 "label_uv", "failure", "outcomes", "plan", "visits",
-                "visits_here", "age", "unknown_for")
+                "visits_here", "age", "unknown_for", "subgoal_memory")
 #: Inputs added after weights were trained on this encoding: a run whose network does not read
 #: one fingerprints its arrays without it (:func:`~.provenance.arrays_sha256`), as before it existed.
-LATER_INPUTS: dict[str, str] = {"age": "subgoal_age", "unknown_for": "search_age"}
+LATER_INPUTS: dict[str, str] = {"age": "subgoal_age", "unknown_for": "search_age", "subgoal_memory": "memory"}
 LABEL_FIELDS = ("kind", "marker", "known", "sector", "episode", "where", "where_have", "where_cells", "direction_row",
                 "direction_heat", "direction_sector", "container")
 
@@ -133,13 +136,14 @@ def _rgb(dataset: Path, relative: str) -> np.ndarray:
 
 def encode_sample(dataset: Path, sample: Sample, categories: Categories, plan_lengths: dict[str, int] | None = None,
                   visits: Visits | None = None, subgoal_decisions: int | None = None,
-                  search_decisions: int | None = None) -> LiteInput:
+                  search_decisions: int | None = None, memory: SubgoalMemory | None = None) -> LiteInput:
     """A Stream A sample's network input, from its saved images and ``meta`` (see features).
     ``plan_lengths`` (episode id -> number of subgoals, :func:`plan_lengths`) gives the plan
     position, and ``visits`` the visit counts, of a sample made before ``meta.subgoals_left`` and
     ``meta.visits`` were stored (``meta`` wins where it has them); ``subgoal_decisions`` the
     decisions taken for its subgoal before it (:func:`subgoal_decisions`) and ``search_decisions``
-    those taken while its object was not known (:func:`search_decisions`)."""
+    those taken while its object was not known (:func:`search_decisions`); ``memory`` what was
+    walked to and opened for it before (:func:`subgoal_memories`)."""
     points = PromptPoints.from_dict(sample.meta["points"])
     view_path, map_path = sample.image(VIEW), sample.image(MAP)
     view = None if view_path is None else _rgb(dataset, view_path)
@@ -149,7 +153,7 @@ def encode_sample(dataset: Path, sample: Sample, categories: Categories, plan_le
                   sample.meta.get("holding"), sample.history(), sample.meta.get("failure"),
                   sample.meta.get("history_outcomes"), _subgoals_left(sample, plan_lengths or {}),
                   Visits.from_dict(sample.meta["visits"]) if "visits" in sample.meta else visits, subgoal_decisions,
-                  search_decisions)
+                  search_decisions, memory)
 
 
 def _earlier_in_subgoal(stream_a: list[Sample], counts: Callable[[Sample], bool]) -> list[int]:
@@ -185,6 +189,26 @@ def search_decisions(stream_a: list[Sample]) -> list[int | None]:
     taken while it was not known."""
     earlier = _earlier_in_subgoal(stream_a, lambda sample: not _known(sample))
     return [None if _known(sample) else count for sample, count in zip(stream_a, earlier)]
+
+
+def _done_at(sample: Sample) -> dict:
+    """The decision taken at a sample: ``meta.acted`` (on-policy rounds: the learner's or the
+    teacher's), else its label (the expert acted)."""
+    return sample.meta.get("acted") or sample.label or {}
+
+
+def subgoal_memories(stream_a: list[Sample]) -> list[SubgoalMemory]:
+    """For each Stream A sample (sorted as for :func:`subgoal_decisions`), the categories walked to
+    and opened at the earlier samples of the same trajectory and subgoal."""
+    out: list[SubgoalMemory] = []
+    current, memory = None, SubgoalMemory()
+    for sample in stream_a:
+        key = (sample.episode_id, sample.subgoal_index)
+        if key != current:
+            current, memory = key, SubgoalMemory()
+        out.append(memory)
+        memory = memory.after(_done_at(sample))
+    return out
 
 
 def plan_lengths(samples: list[Sample]) -> dict[str, int]:
@@ -403,10 +427,10 @@ def build(dataset: str | Path, part: str, categories: list[str], labels: Literal
             log.warning("%s: samples without meta.visits and no map window in the manifest's recipe: their visit "
                         "counts are 0 (a model with model.visits learns nothing from them)", dataset)
         replayed = replayed_visits(stream_a, window)
-    ages, searches = subgoal_decisions(stream_a), search_decisions(stream_a)
+    ages, searches, memories = subgoal_decisions(stream_a), search_decisions(stream_a), subgoal_memories(stream_a)
     for i, sample in enumerate(stream_a):
         encoded = encode_sample(dataset, sample, vocabulary, lengths, replayed.get(sample.keyframe()), ages[i],
-                                searches[i])
+                                searches[i], memories[i])
         ids = [int(m) for m in encoded.marker_ids if m >= 0]
         choice = _label_choice(sample, ids, vocabulary if containers else None, navigate, walk_to_mapped)
         if isinstance(choice, str):

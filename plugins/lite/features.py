@@ -13,8 +13,9 @@ code of the last decision and how each recent decision went.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import cv2
 import numpy as np
@@ -125,6 +126,35 @@ class LiteInput:
     visits_here: np.ndarray  # float32 [1]: log(1 + earlier decisions near the agent)
     age: np.ndarray  # int64 [1]: subgoal_age of the decisions taken for the subgoal before this one
     unknown_for: np.ndarray  # int64 [1]: search_age: how long the subgoal has searched for an object still not known
+    subgoal_memory: np.ndarray  # uint8 [2, categories]: the categories walked to (row 0) and opened (row 1) for the subgoal
+
+
+@dataclass(frozen=True)
+class SubgoalMemory:
+    """What the planner did for its current subgoal before this decision: the categories it
+    walked to (``navigate``) and the ones it opened."""
+
+    walked: frozenset[str] = frozenset()
+    opened: frozenset[str] = frozenset()
+
+    def after(self, decision: Mapping[str, Any]) -> SubgoalMemory:
+        """The memory once ``decision`` (a decision record: ``kind``, ``action``, ``target``) is taken."""
+        target = decision.get("target")
+        if not target:
+            return self
+        if decision.get("kind") == "navigate":
+            return SubgoalMemory(self.walked | {str(target)}, self.opened)
+        if decision.get("kind") == "interaction" and decision.get("action") == "open":
+            return SubgoalMemory(self.walked, self.opened | {str(target)})
+        return self
+
+    def encode(self, categories: Categories) -> np.ndarray:
+        """[2, len(categories)] uint8 multi-hots (an unknown category counts at index 0)."""
+        out = np.zeros((2, len(categories)), dtype=np.uint8)
+        for row, names in enumerate((self.walked, self.opened)):
+            for name in names:
+                out[row, categories.index(name)] = 1
+        return out
 
 
 class Categories:
@@ -250,6 +280,7 @@ def encode(
     visits: Visits | None = None,
     subgoal_decisions: int | None = None,
     search_decisions: int | None = None,
+    memory: SubgoalMemory | None = None,
 ) -> LiteInput:
     """Encode one decision step. ``view_image``/``map_image`` are the images the prompt shows
     (None when the prompt shows none); ``history`` holds the earlier decisions, oldest first;
@@ -260,7 +291,8 @@ def encode(
     decisions were taken near each marker and here (:mod:`step_plugins.data.visits`; None: none
     known, all zero); ``subgoal_decisions`` how many decisions were taken for the current subgoal
     before this one (:func:`subgoal_age`); ``search_decisions`` how many of them were taken while
-    the subgoal's object was not known (None: it is known now; :func:`search_age`)."""
+    the subgoal's object was not known (None: it is known now; :func:`search_age`); ``memory``
+    what was walked to and opened for the subgoal (None: nothing known, all zero)."""
     h, w = VIEW_HW
     if view_image is None:
         view = np.zeros((3, h, w), dtype=np.uint8)
@@ -317,4 +349,5 @@ def encode(
                      outcome_tokens(len(history), outcomes), np.array([plan_position(subgoals_left)], dtype=np.int64), near,
                      np.array([math.log1p(visits.here) if visits is not None else 0.0], dtype=np.float32),
                      np.array([subgoal_age(subgoal_decisions)], dtype=np.int64),
-                     np.array([search_age(search_decisions)], dtype=np.int64))
+                     np.array([search_age(search_decisions)], dtype=np.int64),
+                     (memory or SubgoalMemory()).encode(categories))

@@ -30,6 +30,14 @@ exactly as before):
   of the subgoal's decisions were taken without knowing it; nothing once it is known, so that
   the network cannot time its stops by it (``subgoal_age`` let it copy the privileged expert's
   short approaches: docs/step-lite.md).
+* ``mapped``: which categories the map labels (a multi-hot over the vocabulary, from the map's
+  labels), read by the trunk and, with ``navigate``, by the destination head as a per-category
+  bias. From the pooled map features alone the kind head cannot tell whether a usual place of
+  the object is on the map, which decides whether walking there is a choice at all.
+* ``memory``: the categories walked to and opened for the current subgoal before this decision
+  (:class:`~step_plugins.lite.features.SubgoalMemory`), read by the trunk and, with ``navigate``,
+  by the destination head as a per-category bias. The search teacher walks to the usual places
+  and containers it has not yet checked; without it a checked fridge and a fresh one look alike.
 * ``visits``: how many earlier decisions of the episode were taken near each marker and near
   the agent (:mod:`step_plugins.data.visits`), so that a search need not walk in circles.
 * ``containers``: two more choices, ``open`` and ``close`` (:data:`~step_plugins.lite.features.CHOICES`),
@@ -72,7 +80,7 @@ FACTS: int = 2 + 8 + 2 * 3
 #: Config fields added after the first shipped weights, with the values that give the old model.
 OPTIONAL_PARTS: dict[str, bool] = {"where": False, "failure_inputs": False, "cot_condition": False, "plan_position": False,
                                    "visits": False, "containers": False, "navigate": False, "subgoal_age": False,
-                                   "search_age": False}
+                                   "search_age": False, "mapped": False, "memory": False}
 
 
 @dataclass
@@ -96,6 +104,8 @@ class LiteConfig:
     navigate: bool = False
     subgoal_age: bool = False
     search_age: bool = False
+    mapped: bool = False
+    memory: bool = False
 
     def __post_init__(self) -> None:
         if self.navigate and not self.containers:
@@ -188,6 +198,19 @@ def where_summary(probs: torch.Tensor, present: torch.Tensor) -> torch.Tensor:
     return (torch.stack([ex, ey, peak], dim=-1) * present.unsqueeze(-1).float()).flatten(1)
 
 
+#: Width of the ``mapped`` part's embedding of the categories the map labels.
+MAPPED_TOKENS: int = 32
+
+
+def mapped_categories(label_cats: torch.Tensor, n_categories: int) -> torch.Tensor:
+    """[B, n_categories] float: 1 where the map shows a label of that category (``label_cats``
+    [B, L], -1 where no label; index 0, an unknown category, counts like any other)."""
+    valid = label_cats >= 0
+    out = torch.zeros(label_cats.shape[0], n_categories, device=label_cats.device)
+    out.scatter_add_(1, label_cats.clamp(min=0), valid.float())
+    return out.clamp(max=1.0)
+
+
 #: Where-to-look features per marker and channel: the lift at the marker's cell and the share of
 #: the mass that lies in the marker's direction from the agent.
 WHERE_MARKER_FEATURES: int = 2
@@ -248,6 +271,12 @@ class StepLite(nn.Module):
         if config.search_age:
             self.search = nn.Embedding(AGE_BUCKETS, 8)
             tokens += 8
+        if config.mapped:
+            self.mapped_in = nn.Linear(len(Categories(config.categories)), MAPPED_TOKENS)
+            tokens += MAPPED_TOKENS
+        if config.memory:
+            self.memory_in = nn.Linear(2 * len(Categories(config.categories)), MAPPED_TOKENS)
+            tokens += MAPPED_TOKENS
         self.trunk = nn.Sequential(nn.Linear(4 * w + tokens + GLOBAL_FEATURES, h), nn.ReLU(inplace=True),
                                    nn.Linear(h, h), nn.ReLU(inplace=True))
         self.kind = nn.Linear(h, config.choices)
@@ -269,6 +298,10 @@ class StepLite(nn.Module):
             self.container = nn.Linear(h, len(Categories(config.categories)))
         if config.navigate:
             self.destination = nn.Linear(h, len(Categories(config.categories)))
+            if config.mapped:
+                self.destination_mapped = nn.Parameter(torch.zeros(1))  # the bias of a category on the map
+            if config.memory:
+                self.destination_walked = nn.Parameter(torch.zeros(1))  # the bias of one walked to before
 
     @staticmethod
     def _images(batch: dict[str, torch.Tensor], use_map: bool) -> tuple[torch.Tensor, torch.Tensor]:
@@ -305,6 +338,14 @@ class StepLite(nn.Module):
             parts.append(self.age(batch["age"][:, 0]))
         if cfg.search_age:
             parts.append(self.search(batch["unknown_for"][:, 0]))
+        on_map = None
+        if cfg.mapped:
+            on_map = mapped_categories(batch["label_cats"], len(Categories(cfg.categories)))
+            if not cfg.use_map:
+                on_map = torch.zeros_like(on_map)
+            parts.append(self.mapped_in(on_map))
+        if cfg.memory:
+            parts.append(self.memory_in(batch["subgoal_memory"].float().flatten(1)))
         text = torch.cat(parts, dim=1)
         geometry = batch["geometry"].float() * (1.0 if cfg.use_map else 0.0)
         g = self.trunk(torch.cat([pv, pm, text, geometry], dim=1))
@@ -338,6 +379,11 @@ class StepLite(nn.Module):
             result["container"] = self.container(g)
         if cfg.navigate:
             result["destination"] = self.destination(g)
+            if on_map is not None:
+                result["destination"] = result["destination"] + self.destination_mapped * on_map
+            if cfg.memory:
+                walked = batch["subgoal_memory"][:, 0].float()
+                result["destination"] = result["destination"] + self.destination_walked * walked
         markers = batch["markers"].float()
         valid = batch["marker_ids"] >= 0
         if not cfg.use_map:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -22,6 +22,7 @@ from step_framework.types import (
     PlannerInput,
     PlannerReply,
     Subgoal,
+    record_to_dict,
 )
 from step_plugins.data.keyframe import SECTORS, sector
 from step_plugins.data.visits import floor_xy, visits_at
@@ -41,6 +42,7 @@ from .features import (
     STOP,
     Categories,
     LiteInput,
+    SubgoalMemory,
     encode,
 )
 from .model import StepLite
@@ -54,20 +56,22 @@ from .where import GRID
 def encode_input(planner_input: PlannerInput, categories: Categories, prompt_params: PromptParams,
                  outcomes: Sequence[FailureCode | None] | None = None,
                  visited: Sequence[tuple[float, float]] | None = None,
-                 subgoal_decisions: int | None = None, search_decisions: int | None = None) -> LiteInput:
+                 subgoal_decisions: int | None = None, search_decisions: int | None = None,
+                 memory: SubgoalMemory | None = None) -> LiteInput:
     """The network's input for one decision, computed live from the prompt a VLM planner would
     get: exactly what the data engine's sample of the same moment encodes to. ``outcomes``: how
     each decision of ``planner_input.history`` went
     (:class:`~step_framework.outcomes.DecisionOutcomes`); ``visited``: where the earlier
     decisions were taken (:mod:`step_plugins.data.visits`); ``subgoal_decisions``: how many
     decisions were taken for the current subgoal before this one, ``search_decisions`` how many of
-    them while its object was not known (None: it is known now)."""
+    them while its object was not known (None: it is known now); ``memory`` what was walked to
+    and opened for the subgoal."""
     prompt = build_prompt(planner_input, prompt_params)
     points = prompt_points(planner_input, prompt.view_image, prompt.map_image)
     visits = None if visited is None else visits_at(planner_input, visited)
     return encode(prompt.view_image, prompt.map_image, points, categories, planner_input.subgoal,
                   planner_input.observation.held_object, planner_input.history, planner_input.failure, outcomes,
-                  planner_input.subgoals_left, visits, subgoal_decisions, search_decisions)
+                  planner_input.subgoals_left, visits, subgoal_decisions, search_decisions, memory)
 
 
 @dataclass
@@ -77,7 +81,7 @@ class _SubgoalRecord:
     key: tuple[int, Subgoal | None]  # (subgoal index, subgoal)
     calls: int = 0  # calls for it before this one
     unknown_calls: int = 0  # of them, made while its object was not known
-    walked: set[str] = field(default_factory=set)  # categories walked to for it
+    memory: SubgoalMemory = SubgoalMemory()  # the categories walked to and opened for it
 
 
 def where_sector(logits: torch.Tensor) -> str:
@@ -130,9 +134,9 @@ class StepLitePlanner(StageBase):
 
     def encode(self, planner_input: PlannerInput, outcomes: Sequence[FailureCode | None] | None = None,
                visited: Sequence[tuple[float, float]] | None = None, subgoal_decisions: int | None = None,
-               search_decisions: int | None = None) -> LiteInput:
+               search_decisions: int | None = None, memory: SubgoalMemory | None = None) -> LiteInput:
         return encode_input(planner_input, self.categories, self.params.prompt, outcomes, visited, subgoal_decisions,
-                            search_decisions)
+                            search_decisions, memory)
 
     @torch.no_grad()
     def decide(self, planner_input: PlannerInput) -> PlannerReply:
@@ -146,7 +150,7 @@ class StepLitePlanner(StageBase):
         unknown = config.search_age and not self._target_known(planner_input)
         encoded = self.encode(planner_input, self._outcomes.update(planner_input),
                               self._visited if config.visits else None, record.calls if config.subgoal_age else None,
-                              record.unknown_calls if unknown else None)
+                              record.unknown_calls if unknown else None, record.memory if config.memory else None)
         record.calls += 1
         record.unknown_calls += int(unknown)
         self._visited.append(floor_xy(planner_input.observation.pose))
@@ -172,8 +176,7 @@ class StepLitePlanner(StageBase):
         row = self._pick(scores) if choice == MARKER else -1
         category = self.categories.names[self._pick(named[choice])] if choice in named else None
         decision = self._decision(choice, row, encoded, planner_input, interaction, category)
-        if decision.kind == "navigate" and decision.target:
-            record.walked.add(decision.target)
+        record.memory = record.memory.after(record_to_dict(decision))
         if self.params.avoid_repeats:
             self._revisits.record(planner_input, decision)
         if self.params.remember_openings and decision.kind == "interaction":
@@ -238,7 +241,7 @@ class StepLitePlanner(StageBase):
     def _destinations_on_map(self, planner_input: PlannerInput, logits: torch.Tensor) -> torch.Tensor:
         """The destination head's ``logits``, -inf at every category the semantic map does not
         show, at the unknown category and at the one the previous decision walked to."""
-        ruled_out = set(self._subgoal_record(planner_input).walked) if self.params.walk_once else set()
+        ruled_out = set(self._subgoal_record(planner_input).memory.walked) if self.params.walk_once else set()
         history = planner_input.history
         if history and history[-1].kind == "navigate" and history[-1].target:
             ruled_out.add(history[-1].target)

@@ -49,6 +49,12 @@ class LiteModelParams(_Section):
     search_age: bool = Field(False, description="while the subgoal's object is not known (not in view, not on "
                                                 "the map), read how many of the subgoal's decisions were taken "
                                                 "without knowing it; nothing once it is known")
+    mapped: bool = Field(False, description="read which categories the map labels (a multi-hot over the "
+                                            "vocabulary); with navigate also a bias of the destination head "
+                                            "towards them")
+    memory: bool = Field(False, description="read the categories walked to and opened for the current subgoal "
+                                            "before this decision; with navigate also a bias of the destination "
+                                            "head on those walked to")
     containers: bool = Field(False, description="two more choices, open and close a container in view, and a head "
                                                 "that names its category (the search teacher's openings and "
                                                 "closings become labels instead of being dropped)")

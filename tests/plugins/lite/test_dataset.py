@@ -241,3 +241,36 @@ def test_the_search_decisions_count_only_while_the_object_is_not_known_and_are_n
                   ("b", 1, False)]
     samples = [SimpleNamespace(episode_id=e, subgoal_index=i, meta={"facts": {"known": k}}) for e, i, k in trajectory]
     assert search_decisions(samples) == [0, 1, None, 2, 0, None, 0]
+
+
+def test_the_categories_walked_to_and_opened_before_each_sample_of_its_subgoal_are_replayed_from_what_was_done():
+    from types import SimpleNamespace
+
+    from step_plugins.lite.dataset import subgoal_memories
+
+    walk = {"kind": "navigate", "target": "Fridge"}
+    opening = {"kind": "interaction", "action": "open", "target": "Fridge"}
+    trajectory = [
+        ("a", 0, None, walk),  # the expert's label is what was done
+        ("a", 0, {"kind": "marker", "marker_id": 3}, walk),  # the learner acted: its decision counts, not the label
+        ("a", 0, opening, {"kind": "stop"}),
+        ("a", 0, {"kind": "navigate", "target": "Sink"}, None),
+        ("a", 1, None, {"kind": "navigate", "target": "Sink"}),  # a new subgoal starts afresh
+        ("b", 1, None, None),
+    ]
+    samples = [SimpleNamespace(episode_id=e, subgoal_index=i, meta={"acted": acted} if acted else {}, label=label)
+               for e, i, acted, label in trajectory]
+    memories = [(sorted(m.walked), sorted(m.opened)) for m in subgoal_memories(samples)]
+    assert memories == [([], []), (["Fridge"], []), (["Fridge"], []), (["Fridge"], ["Fridge"]), ([], []), ([], [])]
+
+
+def test_the_subgoal_memory_is_in_the_arrays_and_in_the_fingerprint_only_of_a_network_that_reads_it(lite_dataset):
+    from step_plugins.lite.provenance import arrays_sha256
+
+    arrays = build(lite_dataset, "train", CATEGORIES)
+    assert arrays.inputs["subgoal_memory"].shape == (len(arrays.kind), 2, len(CATEGORIES) + 1)
+    marked = arrays.inputs["subgoal_memory"].copy()
+    marked[:, 0, 1] = 1
+    older = LiteArrays(**{**vars(arrays), "inputs": {**arrays.inputs, "subgoal_memory": marked}})
+    assert arrays_sha256(older) == arrays_sha256(arrays)
+    assert arrays_sha256(older, ["subgoal_memory"]) != arrays_sha256(arrays, ["subgoal_memory"])

@@ -14,7 +14,7 @@ import torch
 from step_framework.types import Decision, EpisodeSpec, FailureCode, Observation, PlannerInput, Pose2D, Subgoal
 from step_plugins.data.visits import Visits
 from step_plugins.lite.features import FAILURES, HISTORY, OUTCOMES, Categories, encode, outcome_tokens
-from step_plugins.lite.model import LiteConfig, StepLite
+from step_plugins.lite.model import LiteConfig, StepLite, mapped_categories
 from step_plugins.lite.planner import batch_of
 from step_plugins.lite.weights import FORMAT, FORMAT_EXTENDED, header, load, save
 from step_plugins.lite.where import GRID
@@ -138,6 +138,48 @@ def test_the_search_age_is_nothing_while_the_object_is_known_and_reaches_only_a_
     assert [_batch(1, search=n)["unknown_for"].item() for n in (None, 0, 1, 2, 3, 4, 8, 15, 16, 900)] == \
         [0, 1, 2, 3, 3, 4, 5, 5, 6, 6]
     _reaches_only(_model(search_age=True), _model(subgoal_age=True), _batch(search=0), _batch(search=12))
+
+
+def test_the_mapped_categories_are_a_multi_hot_of_the_map_labels():
+    cats = torch.tensor([[2, 3, 3, -1], [-1, -1, -1, -1], [0, -1, 1, -1]])
+    assert mapped_categories(cats, 4).tolist() == [[0, 0, 1, 1], [0, 0, 0, 0], [1, 1, 0, 0]]
+
+
+def test_the_mapped_categories_reach_only_a_model_that_reads_them_and_bias_its_destinations():
+    sink = Categories(CATEGORIES).index("Sink")
+    sink_and_fridge, fridge_only = _batch(2), _batch(2)
+    fridge_only["label_cats"] = fridge_only["label_cats"].masked_fill(fridge_only["label_cats"] == sink, -1)
+    _reaches_only(_model(mapped=True), _model(search_age=True), sink_and_fridge, fridge_only)
+    model = _model(mapped=True, containers=True, navigate=True)
+    with torch.no_grad():
+        plain = model(sink_and_fridge)["destination"]
+        model.destination_mapped.fill_(5.0)
+        biased = model(sink_and_fridge)["destination"]
+    on_map = mapped_categories(sink_and_fridge["label_cats"], len(Categories(CATEGORIES)))
+    assert on_map[:, sink].tolist() == [1.0, 1.0]
+    assert torch.allclose(biased - plain, 5.0 * on_map)
+    assert "mapped" not in _model(search_age=True).config.to_dict()  # off: the header of before
+
+
+def test_the_subgoal_memory_is_encoded_per_category_and_reaches_only_a_model_that_reads_it():
+    from step_plugins.lite.features import SubgoalMemory
+
+    vocabulary = Categories(CATEGORIES)
+    memory = SubgoalMemory().after({"kind": "navigate", "target": "Fridge"}).after(
+        {"kind": "interaction", "action": "open", "target": "Fridge"}).after({"kind": "marker", "marker_id": 2})
+    assert memory == SubgoalMemory(frozenset({"Fridge"}), frozenset({"Fridge"}))
+    fridge = vocabulary.index("Fridge")
+    assert memory.encode(vocabulary).tolist() == [[int(i == fridge) for i in range(len(vocabulary))]] * 2
+    fresh, walked = _batch(2), _batch(2)
+    walked["subgoal_memory"] = torch.from_numpy(np.stack([memory.encode(vocabulary)] * 2))
+    assert not fresh["subgoal_memory"].any()
+    _reaches_only(_model(memory=True), _model(mapped=True), fresh, walked)
+    model = _model(memory=True, containers=True, navigate=True)
+    with torch.no_grad():
+        plain = model(walked)["destination"]
+        model.destination_walked.fill_(-5.0)
+        biased = model(walked)["destination"]
+    assert torch.allclose(biased - plain, -5.0 * walked["subgoal_memory"][:, 0].float())
 
 
 def test_without_recorded_outcomes_the_last_decision_failed_with_the_failure_code():

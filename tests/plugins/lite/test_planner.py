@@ -442,9 +442,10 @@ def test_with_remember_openings_a_container_it_opened_is_not_opened_again():
         assert planner.decide(after).decision == Decision(kind="interaction", action="OpenObject", target=then)
 
 
-def _reading(key: str, lite_weights, **parts: bool) -> tuple[StepLitePlanner, list[int]]:
+def _reading(key: str, lite_weights, force: int | None = None, **parts: bool) -> tuple[StepLitePlanner, list]:
     """A planner whose network (the test weights' vocabulary, untrained, with ``parts``) records
-    the input ``key`` of every call, and that list."""
+    the input ``key`` of every call (its first value; the whole row of a vector input), and that
+    list; ``force``: a choice the network's kind head picks at every call."""
     import torch
 
     from step_plugins.lite.model import LiteConfig, StepLite
@@ -457,8 +458,12 @@ def _reading(key: str, lite_weights, **parts: bool) -> tuple[StepLitePlanner, li
         config = network.config
 
         def __call__(self, batch, *args):
-            seen.append(int(batch[key][0, 0]))
-            return network(batch, *args)
+            row = batch[key][0]
+            seen.append(int(row[0]) if row.dim() == 1 else row.tolist())
+            out = network(batch, *args)
+            if force is not None:
+                out["kind"][:, force] = 1e9
+            return out
 
     planner = StepLitePlanner(network, StepLiteParams(weights=str(lite_weights)))
     planner.model = Spy()
@@ -499,6 +504,27 @@ def test_the_network_reads_how_long_its_subgoal_has_searched_for_an_object_it_do
     blind, given = _reading("unknown_for", lite_weights, subgoal_age=True)
     blind.decide(unknown)
     assert given == [0]
+
+
+def test_the_network_reads_what_its_subgoal_walked_to_before(lite_weights):
+    """The memory input holds the categories the planner walked to (and opened) for the current
+    subgoal before this call; a new subgoal starts afresh; a network without the part is given
+    nothing."""
+    from step_plugins.lite.features import NAVIGATE, Categories
+
+    planner, memories = _reading("subgoal_memory", lite_weights, force=NAVIGATE, memory=True, containers=True,
+                                 navigate=True)
+    pi = _mapped("Bowl")  # the test weights' vocabulary
+    replies = [planner.decide(pi), planner.decide(pi), planner.decide(dataclasses.replace(pi, subgoal_index=1))]
+    bowl = Categories(planner.model.config.categories).index("Bowl")
+    assert replies[0].decision == Decision(kind="navigate", target="Bowl")
+    walked = [[i for i, v in enumerate(m[0]) if v] for m in memories]
+    assert walked == [[], [bowl], []] and not any(any(m[1]) for m in memories)
+    assert replies[1].decision.kind != "navigate"  # walk_once: the Bowl was walked to for this subgoal
+    blind, given = _reading("subgoal_memory", lite_weights, force=NAVIGATE, containers=True, navigate=True)
+    blind.decide(pi)
+    blind.decide(pi)
+    assert not any(any(row) for m in given for row in m)
 
 
 def test_without_a_subgoal_the_planner_stops_unless_told_to_decide(lite_weights):
