@@ -77,7 +77,7 @@ from .where import GRID, target_distribution, true_cells
 
 log = logging.getLogger(__name__)
 
-ENCODING_VERSION = 10
+ENCODING_VERSION = 11
 ARRAY_FIELDS = ("view", "map_rgb", "heat", "markers", "marker_ids", "geometry", "tokens", "history", "label_cats",
                 "label_uv", "failure", "outcomes", "plan", "visits",
                 "visits_here", "age", "unknown_for", "subgoal_memory")

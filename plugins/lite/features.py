@@ -144,7 +144,7 @@ class SubgoalMemory:
             return self
         if decision.get("kind") == "navigate":
             return SubgoalMemory(self.walked | {str(target)}, self.opened)
-        if decision.get("kind") == "interaction" and decision.get("action") == "open":
+        if decision.get("kind") == "interaction" and decision.get("action") == Interaction.OPEN.value:
             return SubgoalMemory(self.walked, self.opened | {str(target)})
         return self
 

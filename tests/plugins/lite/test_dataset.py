@@ -249,7 +249,7 @@ def test_the_categories_walked_to_and_opened_before_each_sample_of_its_subgoal_a
     from step_plugins.lite.dataset import subgoal_memories
 
     walk = {"kind": "navigate", "target": "Fridge"}
-    opening = {"kind": "interaction", "action": "open", "target": "Fridge"}
+    opening = {"kind": "interaction", "action": "OpenObject", "target": "Fridge"}
     trajectory = [
         ("a", 0, None, walk),  # the expert's label is what was done
         ("a", 0, {"kind": "marker", "marker_id": 3}, walk),  # the learner acted: its decision counts, not the label

@@ -162,11 +162,13 @@ def test_the_mapped_categories_reach_only_a_model_that_reads_them_and_bias_its_d
 
 
 def test_the_subgoal_memory_is_encoded_per_category_and_reaches_only_a_model_that_reads_it():
-    from step_plugins.lite.features import SubgoalMemory
+    from step_plugins.lite.features import CLOSE, CONTAINER_ACTIONS, OPEN, SubgoalMemory
 
     vocabulary = Categories(CATEGORIES)
-    memory = SubgoalMemory().after({"kind": "navigate", "target": "Fridge"}).after(
-        {"kind": "interaction", "action": "open", "target": "Fridge"}).after({"kind": "marker", "marker_id": 2})
+    opening = {"kind": "interaction", "action": CONTAINER_ACTIONS[OPEN], "target": "Fridge"}  # as the planner opens
+    memory = SubgoalMemory().after({"kind": "navigate", "target": "Fridge"}).after(opening).after(
+        {"kind": "interaction", "action": CONTAINER_ACTIONS[CLOSE], "target": "Sink"}).after(
+        {"kind": "marker", "marker_id": 2})
     assert memory == SubgoalMemory(frozenset({"Fridge"}), frozenset({"Fridge"}))
     fridge = vocabulary.index("Fridge")
     assert memory.encode(vocabulary).tolist() == [[int(i == fridge) for i in range(len(vocabulary))]] * 2
