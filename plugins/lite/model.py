@@ -198,8 +198,8 @@ def where_summary(probs: torch.Tensor, present: torch.Tensor) -> torch.Tensor:
     return (torch.stack([ex, ey, peak], dim=-1) * present.unsqueeze(-1).float()).flatten(1)
 
 
-#: Width of the ``mapped`` part's embedding of the categories the map labels.
-MAPPED_TOKENS: int = 32
+#: Width of the embedding of a set of categories (the ``mapped`` and ``memory`` parts).
+CATEGORY_SET_TOKENS: int = 32
 
 
 def mapped_categories(label_cats: torch.Tensor, n_categories: int) -> torch.Tensor:
@@ -249,6 +249,7 @@ class StepLite(nn.Module):
         super().__init__()
         self.config = config
         w, h = config.width, config.hidden
+        self.n_categories = len(Categories(config.categories))  # index 0 is the unknown category
         self.view = _Encoder(3, w)
         self.map = _Encoder(5, w)
         self.action = nn.Embedding(len(SUBGOAL_ACTIONS), 16)
@@ -272,11 +273,11 @@ class StepLite(nn.Module):
             self.search = nn.Embedding(AGE_BUCKETS, 8)
             tokens += 8
         if config.mapped:
-            self.mapped_in = nn.Linear(len(Categories(config.categories)), MAPPED_TOKENS)
-            tokens += MAPPED_TOKENS
+            self.mapped_in = nn.Linear(self.n_categories, CATEGORY_SET_TOKENS)
+            tokens += CATEGORY_SET_TOKENS
         if config.memory:
-            self.memory_in = nn.Linear(2 * len(Categories(config.categories)), MAPPED_TOKENS)
-            tokens += MAPPED_TOKENS
+            self.memory_in = nn.Linear(2 * self.n_categories, CATEGORY_SET_TOKENS)
+            tokens += CATEGORY_SET_TOKENS
         self.trunk = nn.Sequential(nn.Linear(4 * w + tokens + GLOBAL_FEATURES, h), nn.ReLU(inplace=True),
                                    nn.Linear(h, h), nn.ReLU(inplace=True))
         self.kind = nn.Linear(h, config.choices)
@@ -295,9 +296,9 @@ class StepLite(nn.Module):
         self.sector = nn.Linear(h, 8)
         self.direction = nn.Sequential(nn.Linear(2 * w, h), nn.ReLU(inplace=True), nn.Linear(h, 8))
         if config.containers:
-            self.container = nn.Linear(h, len(Categories(config.categories)))
+            self.container = nn.Linear(h, self.n_categories)
         if config.navigate:
-            self.destination = nn.Linear(h, len(Categories(config.categories)))
+            self.destination = nn.Linear(h, self.n_categories)
             if config.mapped:
                 self.destination_mapped = nn.Parameter(torch.zeros(1))  # the bias of a category on the map
             if config.memory:
@@ -340,7 +341,7 @@ class StepLite(nn.Module):
             parts.append(self.search(batch["unknown_for"][:, 0]))
         on_map = None
         if cfg.mapped:
-            on_map = mapped_categories(batch["label_cats"], len(Categories(cfg.categories)))
+            on_map = mapped_categories(batch["label_cats"], self.n_categories)
             if not cfg.use_map:
                 on_map = torch.zeros_like(on_map)
             parts.append(self.mapped_in(on_map))
