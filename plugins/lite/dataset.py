@@ -36,6 +36,7 @@ read from the pose of the keyframe that follows.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import logging
@@ -50,7 +51,10 @@ import numpy as np
 from PIL import Image
 
 from step_framework.errors import UserError
+from step_framework.plugins import load_plugins
+from step_framework.stages import BuildContext
 from step_framework.types import SUBGOAL_INTERACTIONS, Subgoal
+from step_framework.vocabulary import Vocabulary
 from step_plugins.data.keyframe import SECTORS
 from step_plugins.data.records import MAP, STREAM_A_TYPE, VIEW, Sample, read_manifest, read_samples, shard_paths
 from step_plugins.data.visits import Visits, count_visits
@@ -73,6 +77,7 @@ from .features import (
     model_map_scale,
     subgoal_categories,
 )
+from .search_rule import LOOK_AROUND_DECISIONS, SearchPlaces, search_label
 from .where import GRID, target_distribution, true_cells
 
 log = logging.getLogger(__name__)
@@ -197,6 +202,20 @@ def _done_at(sample: Sample) -> dict:
     return sample.meta.get("acted") or sample.label or {}
 
 
+def _previous_in_subgoal(stream_a: list[Sample]) -> list[dict | None]:
+    """For each Stream A sample (sorted as for :func:`subgoal_decisions`), the decision taken at
+    the sample of the same trajectory and subgoal before it (None at the first)."""
+    out: list[dict | None] = []
+    current, previous = None, None
+    for sample in stream_a:
+        key = (sample.episode_id, sample.subgoal_index)
+        if key != current:
+            current, previous = key, None
+        out.append(previous)
+        previous = _done_at(sample)
+    return out
+
+
 def subgoal_memories(stream_a: list[Sample]) -> list[SubgoalMemory]:
     """For each Stream A sample (sorted as for :func:`subgoal_decisions`), the categories walked to
     and opened at the earlier samples of the same trajectory and subgoal."""
@@ -225,6 +244,19 @@ def window_of(dataset: Path) -> float | None:
     except (OSError, ValueError):
         return None
     return ((recipe.get("map_renderer") or {}).get("params") or {}).get("window_m")
+
+
+def dataset_vocabulary(dataset: Path, plugins: Any | None = None) -> Vocabulary:
+    """The public vocabulary of the environment the dataset's recipe (in its manifest) ran on,
+    built through the plugin registry (``plugins``: the loaded plugins, else loaded here)."""
+    environment = (read_manifest(dataset).get("recipe") or {}).get("environment") or {}
+    if not environment.get("type"):
+        raise UserError(f"{dataset}/manifest.json: the recipe names no environment",
+                        hint="make the dataset with step-data, whose manifest keeps the recipe")
+    plugins = plugins if plugins is not None else load_plugins()
+    spec = plugins.stages.get("environment", environment["type"], where=f"{dataset}/manifest.json: recipe.environment.type: ")
+    stage = spec.build(spec.params.model_validate(environment.get("params") or {}), BuildContext(seed=0))
+    return stage.vocabulary().public()
 
 
 def replayed_visits(stream_a: list[Sample], window_m: float | None) -> dict[tuple[str, int, int], Visits]:
@@ -388,23 +420,27 @@ def _expert_base_action(sample: Sample, following: Sample | None) -> int | None:
 
 
 def _cache_key(dataset: Path, part: str, categories: list[str], labels: str, containers: bool,
-               navigate: bool = False, walk_to_mapped: bool = False) -> str:
+               navigate: bool = False, walk_to_mapped: bool = False, search: SearchPlaces | None = None) -> str:
     stamp = [(p.name, p.stat().st_size) for p in shard_paths(dataset, part)]
-    flags = [containers, "navigate"] if navigate else [containers]  # the keys of before without it
+    flags: list[Any] = [containers, "navigate"] if navigate else [containers]  # the keys of before without it
     flags += ["walk_to_mapped"] if walk_to_mapped else []
+    flags += [["search_rule", LOOK_AROUND_DECISIONS, sorted(search.usual.items()), sorted(search.openable),
+               sorted(search.pickupable)]] if search is not None else []
     text = json.dumps([ENCODING_VERSION, part, categories, labels, *flags, stamp])
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def build(dataset: str | Path, part: str, categories: list[str], labels: Literal["all", "base"] = "all",
-          containers: bool = False, navigate: bool = False, walk_to_mapped: bool = False) -> LiteArrays:
+          containers: bool = False, navigate: bool = False, walk_to_mapped: bool = False,
+          search: SearchPlaces | None = None) -> LiteArrays:
     """Encode ``part`` (train | heldout) of ``dataset`` (cached; see the module docstring);
     ``containers``, ``navigate``: for a model with those parts (its ``config``);
-    ``walk_to_mapped`` (with ``navigate``): see the module docstring."""
+    ``walk_to_mapped`` (with ``navigate``): see the module docstring; ``search`` (with both): the
+    search teacher's labels replaced by :func:`~.search_rule.search_label` over these places."""
     dataset = Path(dataset)
     if not shard_paths(dataset, part):
         raise UserError(f"{dataset}: no {part} shards under data/", hint="make the dataset with step-data first")
-    key = _cache_key(dataset, part, categories, labels, containers, navigate, walk_to_mapped)
+    key = _cache_key(dataset, part, categories, labels, containers, navigate, walk_to_mapped, search)
     cache = dataset / "cache" / f"step-lite-{part}-{key}.npz"
     if cache.exists():
         return _load(cache)
@@ -428,7 +464,13 @@ def build(dataset: str | Path, part: str, categories: list[str], labels: Literal
                         "counts are 0 (a model with model.visits learns nothing from them)", dataset)
         replayed = replayed_visits(stream_a, window)
     ages, searches, memories = subgoal_decisions(stream_a), search_decisions(stream_a), subgoal_memories(stream_a)
+    previous = _previous_in_subgoal(stream_a)
     for i, sample in enumerate(stream_a):
+        relabel = None if search is None else search_label(sample, memories[i], searches[i], previous[i], search,
+                                                            vocabulary)
+        if relabel is not None:
+            dropped[f"relabelled/search_rule/{relabel['kind']}"] += 1
+            sample = dataclasses.replace(sample, label=relabel)
         encoded = encode_sample(dataset, sample, vocabulary, lengths, replayed.get(sample.keyframe()), ages[i],
                                 searches[i], memories[i])
         ids = [int(m) for m in encoded.marker_ids if m >= 0]

@@ -37,10 +37,11 @@ from step_framework.stages import BuildContext
 from step_framework.train_log import CURVE_FILE, LOG_FILE, TrainFolder, TrainLog, plot_curve
 from step_framework.training import TrainOutcome, TrainRequest
 
-from .dataset import LATER_INPUTS, LiteArrays, build, categories_of
+from .dataset import LATER_INPUTS, LiteArrays, build, categories_of, dataset_vocabulary
 from .features import CHOICES, CONTAINER_ACTIONS, MARKER, NAVIGATE
 from .model import LiteConfig, StepLite
 from .provenance import fingerprints, run_provenance
+from .search_rule import SearchPlaces
 from .train_params import LiteTrainRecipe
 from .weights import save
 from .where import GRID, quality
@@ -323,8 +324,9 @@ def train_lite(loaded: LoadedRecipe, argv: Sequence[str], show_progress: bool = 
     containers, navigate = recipe.model.containers, recipe.model.navigate
     categories = categories_of(dataset, containers, navigate)
     walk = recipe.data.walk_to_mapped
-    train = build(dataset, recipe.data.train_part, categories, recipe.data.labels, containers, navigate, walk)
-    held = build(dataset, recipe.data.eval_part, categories, recipe.data.labels, containers, navigate, walk)
+    search = SearchPlaces.from_vocabulary(dataset_vocabulary(dataset)) if recipe.data.search_rule else None
+    train = build(dataset, recipe.data.train_part, categories, recipe.data.labels, containers, navigate, walk, search)
+    held = build(dataset, recipe.data.eval_part, categories, recipe.data.labels, containers, navigate, walk, search)
     encode_s = time.perf_counter() - started
     config = LiteConfig(categories=categories, **recipe.model.model_dump())
     pinned = fingerprints(train, held, [k for k, part in LATER_INPUTS.items() if getattr(config, part)])

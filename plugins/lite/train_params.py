@@ -23,6 +23,11 @@ class LiteData(_Section):
     walk_to_mapped: bool = Field(False, description="with model.navigate: the expert's marker or base-action label "
                                                     "of a state whose target is mapped, out of view and beyond reach "
                                                     "becomes a walk to the target's category (the heuristic's move)")
+    search_rule: bool = Field(False, description="with model.navigate and model.containers: the search teacher's "
+                                                 "labels while the object is not known are replaced by a rule over "
+                                                 "what the network reads (step_plugins.lite.search_rule): walk to the "
+                                                 "first mapped place of the object not walked to yet, open a "
+                                                 "container once walked to it")
 
 
 class LiteModelParams(_Section):
@@ -110,6 +115,9 @@ class LiteTrainRecipe(_Section):
     def _walks_need_the_choice(self) -> LiteTrainRecipe:
         if self.data.walk_to_mapped and not self.model.navigate:
             raise ValueError("data.walk_to_mapped needs model.navigate: true (the walk is its choice)")
+        if self.data.search_rule and not (self.model.navigate and self.model.containers):
+            raise ValueError("data.search_rule needs model.navigate: true and model.containers: true (its walks and "
+                             "openings are their choices)")
         return self
 
     @property
