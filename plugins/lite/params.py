@@ -45,5 +45,12 @@ class StepLiteParams(BaseModel):
                                                           "nothing to pursue without one")
     walk_once: bool = Field(True, description="with a model that walks to mapped categories: to each category at "
                                               "most once per subgoal (another walk there shows nothing new)")
+    marginal_choices: bool = Field(False, description="weigh each choice that names a category (open, close, "
+                                                      "navigate) by the probability its head leaves to the "
+                                                      "categories the rules allow: a walk whose likely destinations "
+                                                      "are all ruled out gives way to the next best choice")
+    fetch_another: bool = Field(False, description="while a subgoal fetches another object of a category the "
+                                                   "agent put down (step_plugins.lite.placed): no stop at and no "
+                                                   "pickup of the one it put down; the pickup aims at another in view")
     prompt: PromptParams = Field(default_factory=PromptParams,
                                  description="the prompt whose images the model reads (as the data engine made them)")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Sequence
@@ -48,6 +49,7 @@ from .features import (
 from .model import StepLite
 from .params import StepLiteParams
 from .openings import Openings
+from .placed import Placed, fetched_category
 from .revisits import Revisits
 from .weights import load
 from .where import GRID
@@ -120,6 +122,7 @@ class StepLitePlanner(StageBase):
         self._subgoal: _SubgoalRecord | None = None
         self._revisits = Revisits()
         self._openings = Openings()
+        self._placed = Placed()
         if params.threads and params.device == "cpu":
             torch.set_num_threads(params.threads)
 
@@ -131,6 +134,7 @@ class StepLitePlanner(StageBase):
         self._subgoal = None
         self._revisits.clear()
         self._openings.clear()
+        self._placed.clear()
 
     def encode(self, planner_input: PlannerInput, outcomes: Sequence[FailureCode | None] | None = None,
                visited: Sequence[tuple[float, float]] | None = None, subgoal_decisions: int | None = None,
@@ -160,22 +164,30 @@ class StepLitePlanner(StageBase):
         in_reach = self._pixels_in_reach(planner_input) if "container" in out or self.params.interact_in_reach else None
         if interaction is None or (self.params.interact_in_reach and not self._aimed_at_in_reach(planner_input, in_reach)):
             kind[INTERACT] = float("-inf")
+        aim, masked = self._fetch_another(planner_input, kind) if self.params.fetch_another else (None, "")
         named = self._containers_in_view(in_reach, out["container"][0]) if "container" in out else {}
         if self.params.remember_openings and named:
             self._openings.update(planner_input)
             self._rule_out_known_states(planner_input, named)
         if "destination" in out:
             named[NAVIGATE] = self._destinations_on_map(planner_input, out["destination"][0])
-        masked = self._mask_failed(planner_input, encoded, kind, scores, named) if self.params.avoid_failed else ""
+        masked += self._mask_failed(planner_input, encoded, kind, scores, named) if self.params.avoid_failed else ""
         if self.params.avoid_repeats:
             masked += self._mask_repeats(planner_input, encoded, kind, scores, named)
         for named_choice, categories in named.items():
             if torch.isinf(categories).all():
                 kind[named_choice] = float("-inf")
+            elif self.params.marginal_choices:
+                head = out["destination" if named_choice == NAVIGATE else "container"][0]
+                kind[named_choice] += torch.logsumexp(torch.log_softmax(head, 0)[~torch.isinf(categories)], 0)
         choice = self._pick(kind)
         row = self._pick(scores) if choice == MARKER else -1
         category = self.categories.names[self._pick(named[choice])] if choice in named else None
         decision = self._decision(choice, row, encoded, planner_input, interaction, category)
+        if aim is not None and choice == INTERACT:
+            decision = dataclasses.replace(decision, target_pixel=aim)
+        if self.params.fetch_another:
+            self._placed.acting(planner_input, decision.action if decision.kind == "interaction" else None)
         record.memory = record.memory.after(record_to_dict(decision))
         if self.params.avoid_repeats:
             self._revisits.record(planner_input, decision)
@@ -189,6 +201,22 @@ class StepLitePlanner(StageBase):
                      f"{SECTORS[int(out['sector'][0].argmax())]}{look}; {what} p={p:.2f}{masked}")
         return PlannerReply(decision=decision, reasoning=reasoning,
                             latency_ms=round((time.perf_counter() - started) * 1000.0, 3))
+
+    def _fetch_another(self, planner_input: PlannerInput, kind: torch.Tensor) -> tuple[tuple[int, int] | None, str]:
+        """While the subgoal fetches another object of a category the agent put down
+        (:mod:`~step_plugins.lite.placed`): rule out the stop of its ``navigate`` and the
+        interaction of its ``pickup`` unless another instance shows in the view; returns the
+        pixel of that instance (the pickup's aim) and a note for the reasoning."""
+        self._placed.update(planner_input)
+        category = fetched_category(planner_input)
+        if category is None or not self._placed.places(category):
+            return None, ""
+        other = self._placed.other(planner_input, category)
+        if other is not None:
+            return other.pixel, ""
+        assert planner_input.subgoal is not None
+        kind[STOP if planner_input.subgoal.action == "navigate" else INTERACT] = float("-inf")
+        return None, f" (not the {category} it put down)"
 
     def _pick(self, logits: torch.Tensor) -> int:
         """Argmax, or a draw at ``temperature`` from the episode's own generator."""

@@ -536,3 +536,62 @@ def test_without_a_subgoal_the_planner_stops_unless_told_to_decide(lite_weights)
     assert reply.decision == Decision(kind="stop") and "no subgoal" in reply.reasoning
     free = StepLitePlanner(load(lite_weights), StepLiteParams(weights=str(lite_weights), stop_without_subgoal=False))
     assert "target known" in free.decide(pi).reasoning  # the network decided
+
+
+def _bowls(subgoals: tuple[Subgoal, ...], index: int, *columns: int, **changes) -> PlannerInput:
+    """The planner input at ``subgoals[index]`` whose segmentation shows a Bowl instance at each of
+    ``columns`` (pixels u..u+2 of rows 10-12; the test camera puts them at world x ≈ u + 1)."""
+    from step_framework.types import Segmentation
+
+    names = ("Floor", "Bowl", "Sink")
+    ids = np.full((240, 320), -1, dtype=np.int32)
+    instances = np.zeros((240, 320), dtype=np.int32)
+    ids[200:, :] = 0
+    for n, u in enumerate(columns, start=1):
+        ids[10:13, u:u + 3] = 1
+        instances[10:13, u:u + 3] = n
+    pi = dataclasses.replace(_input(subgoals[index]), subgoals=subgoals, subgoal_index=index,
+                             segmentation=Segmentation(ids, names, ids == 0, instance_ids=instances))
+    return dataclasses.replace(pi, **changes)
+
+
+def test_with_fetch_another_the_pickup_neither_takes_back_what_it_put_down_nor_stops_there():
+    """A network that always wants the subgoal's interaction: it puts the Bowl by the Sink (the
+    Bowl at u = 10 is then in view), and fetching another Bowl it picks up only the one at u = 100."""
+    put, walk, pickup = Subgoal("put", "Bowl", "Sink"), Subgoal("navigate", "Bowl"), Subgoal("pickup", "Bowl")
+    plan = (put, walk, pickup)
+    for fetch, expect in ((True, "MoveAhead"), (False, "PickupObject")):
+        planner = _container_planner("interact", fetch_another=fetch)
+        holding = _bowls(plan, 0)
+        holding = dataclasses.replace(holding, observation=dataclasses.replace(holding.observation, held_object="Bowl"))
+        done = planner.decide(holding).decision
+        assert done == Decision(kind="interaction", action="PutObject", target="Sink")
+        planner.decide(_bowls(plan, 0, 10, history=[done]))  # the put went fine: the Bowl at u = 10 is the agent's
+        only_mine = planner.decide(_bowls(plan, 2, 10, history=[done]))
+        assert (only_mine.decision.action or "") == expect, only_mine.reasoning
+        if fetch:
+            assert "not the Bowl it put down" in only_mine.reasoning
+            other = planner.decide(_bowls(plan, 2, 10, 100, history=[done])).decision
+            assert other.action == "PickupObject" and other.target_pixel is not None and other.target_pixel[0] >= 100
+    stopping = _container_planner("stop", fetch_another=True)
+    stopping._placed._places["Bowl"] = [(11.0, 11.0)]
+    assert stopping.decide(_bowls(plan, 1, 10)).decision.kind != "stop"
+    assert stopping.decide(_bowls(plan, 1, 10, 100)).decision.kind == "stop"
+    stopping.reset(EpisodeSpec("e2", "pick_two_obj_and_place", "Put two bowls in the sink.").public())
+    assert stopping.decide(_bowls(plan, 1, 10)).decision.kind == "stop"  # a new episode: nothing put down yet
+
+
+def test_with_marginal_choices_an_opening_weighs_only_the_categories_left_to_it():
+    """The network wants to open (a little more than to move ahead), the Sink most: with the Sink
+    out of view only the Fridge's share of the container head is left (about a quarter), and moving
+    ahead wins; with the Sink in view, or without the rule, it opens."""
+    import torch
+
+    from step_plugins.lite.features import CHOICES
+
+    for marginal, sink_pixels, expect in ((True, 3, "MoveAhead"), (True, 40, "OpenObject"), (False, 3, "OpenObject")):
+        planner = _container_planner("open", marginal_choices=marginal)
+        with torch.no_grad():
+            planner.model.kind.bias[CHOICES.index("open")] = 26.0
+        reply = planner.decide(_seen(Fridge=40, Sink=sink_pixels))
+        assert (reply.decision.action or "") == expect, (marginal, sink_pixels, reply.reasoning)
