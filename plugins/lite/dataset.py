@@ -82,13 +82,14 @@ from .where import GRID, target_distribution, true_cells
 
 log = logging.getLogger(__name__)
 
-ENCODING_VERSION = 11
+ENCODING_VERSION = 12
 ARRAY_FIELDS = ("view", "map_rgb", "heat", "markers", "marker_ids", "geometry", "tokens", "history", "label_cats",
                 "label_uv", "failure", "outcomes", "plan", "visits",
-                "visits_here", "age", "unknown_for", "subgoal_memory")
+                "visits_here", "age", "unknown_for", "subgoal_memory", "tilt")
 #: Inputs added after weights were trained on this encoding: a run whose network does not read
 #: one fingerprints its arrays without it (:func:`~.provenance.arrays_sha256`), as before it existed.
-LATER_INPUTS: dict[str, str] = {"age": "subgoal_age", "unknown_for": "search_age", "subgoal_memory": "memory"}
+LATER_INPUTS: dict[str, str] = {"age": "subgoal_age", "unknown_for": "search_age", "subgoal_memory": "memory",
+                                "tilt": "tilt"}
 LABEL_FIELDS = ("kind", "marker", "known", "sector", "episode", "where", "where_have", "where_cells", "direction_row",
                 "direction_heat", "direction_sector", "container")
 

@@ -97,6 +97,22 @@ def search_age(search_decisions: int | None) -> int:
     return 0 if search_decisions is None else 1 + min(subgoal_age(search_decisions), AGE_BUCKETS - 2)
 
 
+#: The ``tilt`` input tells camera tilts apart up to this many looks either way (more count as this many).
+TILT_RANGE: int = 4
+_TILTS: dict[str, int] = {"LookDown": 1, "LookUp": -1}
+
+
+def camera_tilt(history: Sequence[Decision], outcomes: Sequence[FailureCode | str | None] | None = None) -> int:
+    """How many looks down minus looks up of ``history`` worked (``outcomes`` aligned with its end, as
+    for :func:`outcome_tokens`; None: every one did), clamped to ±:data:`TILT_RANGE`: how far the
+    camera is tilted from the pitch the episode began with, in looks."""
+    known = list(outcomes)[-len(history):] if outcomes is not None and history else []
+    known = [None] * (len(history) - len(known)) + known
+    tilt = sum(_TILTS.get(str(d.action), 0) for d, code in zip(history, known)
+               if d.kind == "base_action" and code is None)
+    return max(-TILT_RANGE, min(TILT_RANGE, tilt))
+
+
 def plan_position(subgoals_left: int | None) -> int:
     """The :data:`PLAN_POSITIONS` index for ``subgoals_left`` subgoals after the current one."""
     return 0 if subgoals_left is None or subgoals_left < 0 else 1 + min(subgoals_left, PLAN_POSITIONS - 2)
@@ -127,6 +143,7 @@ class LiteInput:
     age: np.ndarray  # int64 [1]: subgoal_age of the decisions taken for the subgoal before this one
     unknown_for: np.ndarray  # int64 [1]: search_age: how long the subgoal has searched for an object still not known
     subgoal_memory: np.ndarray  # uint8 [2, categories]: the categories walked to (row 0) and opened (row 1) for the subgoal
+    tilt: np.ndarray  # int64 [1]: camera_tilt + TILT_RANGE: the camera's looks down minus up so far
 
 
 @dataclass(frozen=True)
@@ -350,4 +367,5 @@ def encode(
                      np.array([math.log1p(visits.here) if visits is not None else 0.0], dtype=np.float32),
                      np.array([subgoal_age(subgoal_decisions)], dtype=np.int64),
                      np.array([search_age(search_decisions)], dtype=np.int64),
-                     (memory or SubgoalMemory()).encode(categories))
+                     (memory or SubgoalMemory()).encode(categories),
+                     np.array([camera_tilt(history, outcomes) + TILT_RANGE], dtype=np.int64))

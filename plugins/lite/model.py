@@ -38,6 +38,10 @@ exactly as before):
   (:class:`~step_plugins.lite.features.SubgoalMemory`), read by the trunk and, with ``navigate``,
   by the destination head as a per-category bias. The search teacher walks to the usual places
   and containers it has not yet checked; without it a checked fridge and a fresh one look alike.
+* ``tilt``: how far the camera is tilted from the pitch the episode began with, in looks
+  (:func:`~step_plugins.lite.features.camera_tilt`, from the history and its outcomes). The view
+  alone hardly tells a camera looking at the ceiling from one looking ahead, and the teacher levels
+  the camera before it walks on.
 * ``visits``: how many earlier decisions of the episode were taken near each marker and near
   the agent (:mod:`step_plugins.data.visits`), so that a search need not walk in circles.
 * ``containers``: two more choices, ``open`` and ``close`` (:data:`~step_plugins.lite.features.CHOICES`),
@@ -69,6 +73,7 @@ from .features import (
     OUTCOMES,
     PLAN_POSITIONS,
     SUBGOAL_ACTIONS,
+    TILT_RANGE,
     Categories,
     choice_count,
 )
@@ -80,7 +85,7 @@ FACTS: int = 2 + 8 + 2 * 3
 #: Config fields added after the first shipped weights, with the values that give the old model.
 OPTIONAL_PARTS: dict[str, bool] = {"where": False, "failure_inputs": False, "cot_condition": False, "plan_position": False,
                                    "visits": False, "containers": False, "navigate": False, "subgoal_age": False,
-                                   "search_age": False, "mapped": False, "memory": False}
+                                   "search_age": False, "mapped": False, "memory": False, "tilt": False}
 
 
 @dataclass
@@ -106,6 +111,7 @@ class LiteConfig:
     search_age: bool = False
     mapped: bool = False
     memory: bool = False
+    tilt: bool = False
 
     def __post_init__(self) -> None:
         if self.navigate and not self.containers:
@@ -278,6 +284,9 @@ class StepLite(nn.Module):
         if config.memory:
             self.memory_in = nn.Linear(2 * self.n_categories, CATEGORY_SET_TOKENS)
             tokens += CATEGORY_SET_TOKENS
+        if config.tilt:
+            self.tilt = nn.Embedding(2 * TILT_RANGE + 1, 8)
+            tokens += 8
         self.trunk = nn.Sequential(nn.Linear(4 * w + tokens + GLOBAL_FEATURES, h), nn.ReLU(inplace=True),
                                    nn.Linear(h, h), nn.ReLU(inplace=True))
         self.kind = nn.Linear(h, config.choices)
@@ -347,6 +356,8 @@ class StepLite(nn.Module):
             parts.append(self.mapped_in(on_map))
         if cfg.memory:
             parts.append(self.memory_in(batch["subgoal_memory"].float().flatten(1)))
+        if cfg.tilt:
+            parts.append(self.tilt(batch["tilt"][:, 0]))
         text = torch.cat(parts, dim=1)
         geometry = batch["geometry"].float() * (1.0 if cfg.use_map else 0.0)
         g = self.trunk(torch.cat([pv, pm, text, geometry], dim=1))

@@ -60,6 +60,8 @@ class LiteModelParams(_Section):
     memory: bool = Field(False, description="read the categories walked to and opened for the current subgoal "
                                             "before this decision; with navigate also a bias of the destination "
                                             "head on those walked to")
+    tilt: bool = Field(False, description="read how far the camera is tilted from the pitch the episode began "
+                                          "with, in looks (from the history and its outcomes)")
     containers: bool = Field(False, description="two more choices, open and close a container in view, and a head "
                                                 "that names its category (the search teacher's openings and "
                                                 "closings become labels instead of being dropped)")

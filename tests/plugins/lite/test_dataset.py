@@ -274,3 +274,14 @@ def test_the_subgoal_memory_is_in_the_arrays_and_in_the_fingerprint_only_of_a_ne
     older = LiteArrays(**{**vars(arrays), "inputs": {**arrays.inputs, "subgoal_memory": marked}})
     assert arrays_sha256(older) == arrays_sha256(arrays)
     assert arrays_sha256(older, ["subgoal_memory"]) != arrays_sha256(arrays, ["subgoal_memory"])
+
+
+def test_the_camera_tilt_is_in_the_arrays_and_in_the_fingerprint_only_of_a_network_that_reads_it(lite_dataset):
+    from step_plugins.lite.features import TILT_RANGE
+    from step_plugins.lite.provenance import arrays_sha256
+
+    arrays = build(lite_dataset, "train", CATEGORIES)
+    assert (arrays.inputs["tilt"] == TILT_RANGE).all()  # the synthetic histories hold no looks
+    tilted = LiteArrays(**{**vars(arrays), "inputs": {**arrays.inputs, "tilt": arrays.inputs["tilt"] - 1}})
+    assert arrays_sha256(tilted) == arrays_sha256(arrays)
+    assert arrays_sha256(tilted, ["tilt"]) != arrays_sha256(arrays, ["tilt"])

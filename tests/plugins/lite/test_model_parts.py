@@ -281,3 +281,20 @@ def test_the_navigate_part_adds_an_eleventh_choice_and_a_destination_head_and_ne
         LiteConfig(categories=CATEGORIES, navigate=True)
     with pytest.raises(ValueError, match="model.navigate needs model.containers"):
         LiteModelParams(navigate=True)
+
+
+def test_the_camera_tilt_counts_the_looks_that_worked_and_reaches_only_a_model_that_reads_it():
+    from step_plugins.lite.features import TILT_RANGE, camera_tilt
+
+    down, up, walk = (Decision(kind="base_action", action="LookDown"), Decision(kind="base_action", action="LookUp"),
+                      Decision(kind="marker", marker_id=2))
+    assert camera_tilt([]) == 0
+    assert camera_tilt([up, walk, up, down]) == -1
+    assert camera_tilt([up, up, up], [None, FailureCode.PITCH_LIMIT, None]) == -2  # the failed look left it
+    assert camera_tilt([up, up, down], [FailureCode.PITCH_LIMIT]) == -2  # outcomes align with its end: the last failed
+    assert camera_tilt([up] * 9) == -TILT_RANGE
+    level, tilted = _batch(2), _batch(2)
+    assert (level["tilt"] == TILT_RANGE).all()
+    tilted["tilt"] = torch.full_like(tilted["tilt"], TILT_RANGE - 3)
+    _reaches_only(_model(tilt=True), _model(memory=True), level, tilted)
+    assert "tilt" not in _model(memory=True).config.to_dict()  # off: the header of before
