@@ -35,7 +35,8 @@ from step_plugins.data.records import Sample
 
 from .features import Categories, SubgoalMemory
 
-#: Decisions of a search (``search_age``) during which the teacher's look around is kept.
+#: Decisions of a search (``search_age``) during which the teacher's look around is kept; a
+#: boundary of the ``search_age`` buckets, so the network reads the rule's condition as it is.
 LOOK_AROUND_DECISIONS: int = 4
 
 #: Base actions the rule keeps: camera tilts look at or into what is in front of the agent.

@@ -43,6 +43,9 @@ def test_the_places_are_the_usual_ones_first_then_for_an_object_to_pick_up_every
 
 
 def test_after_the_look_around_the_search_walks_to_the_first_mapped_place_not_walked_to_yet():
+    from step_plugins.lite.features import search_age
+
+    assert search_age(OLD - 1) != search_age(OLD)  # the network's input tells the look around from the rest
     assert _label(_sample(), age=OLD - 1) is None  # still looking around: the teacher's turn stands
     assert _label(_sample()) == {"kind": "navigate", "target": "CounterTop"}
     assert _label(_sample(), walked=["CounterTop"]) == {"kind": "navigate", "target": "Fridge"}
