@@ -250,7 +250,12 @@ def window_of(dataset: Path) -> float | None:
 def dataset_vocabulary(dataset: Path, plugins: Any | None = None) -> Vocabulary:
     """The public vocabulary of the environment the dataset's recipe (in its manifest) ran on,
     built through the plugin registry (``plugins``: the loaded plugins, else loaded here)."""
-    environment = (read_manifest(dataset).get("recipe") or {}).get("environment") or {}
+    try:
+        manifest = read_manifest(dataset)
+    except (OSError, ValueError) as exc:
+        raise UserError(f"{dataset}/manifest.json: cannot read it ({exc})",
+                        hint="data.search_rule reads the environment from the manifest step-data writes") from exc
+    environment = (manifest.get("recipe") or {}).get("environment") or {}
     if not environment.get("type"):
         raise UserError(f"{dataset}/manifest.json: the recipe names no environment",
                         hint="make the dataset with step-data, whose manifest keeps the recipe")

@@ -85,7 +85,8 @@ def search_label(sample: Sample, memory: SubgoalMemory, search_age: int | None, 
     if label.get("kind") == "base_action" and label.get("action") in KEPT_BASE_ACTIONS:
         return None
     ordered = [p for p in places.of(str(target)) if categories.index(p)]
-    walked_to = (previous or {}).get("target") if (previous or {}).get("kind") == "navigate" else None
+    previous = previous or {}
+    walked_to = previous.get("target") if previous.get("kind") == "navigate" else None
     if (walked_to in ordered and walked_to in places.openable and walked_to not in memory.opened
             and sample.meta.get("failure") is None):
         return {"kind": "interaction", "action": Interaction.OPEN.value, "target": walked_to}

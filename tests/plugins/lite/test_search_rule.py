@@ -127,6 +127,8 @@ def test_the_places_come_from_the_vocabulary_of_the_environment_the_dataset_ran_
     (tmp_path / "manifest.json").write_text(json.dumps({"recipe": {"environment": {"type": "nowhere"}}}))
     with pytest.raises(UserError, match=r"manifest.json: recipe.environment.type: unknown environment 'nowhere'"):
         dataset_vocabulary(tmp_path)
+    with pytest.raises(UserError, match="manifest.json: cannot read it"):
+        dataset_vocabulary(tmp_path / "elsewhere")
     (tmp_path / "manifest.json").write_text(json.dumps({"recipe": {}}))
     with pytest.raises(UserError, match="names no environment"):
         dataset_vocabulary(tmp_path)
