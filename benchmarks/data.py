@@ -14,7 +14,10 @@ map renderers, heading-up and north-up), ``keyframes`` (the planner input kept p
 ``labels`` (eq. 9 and the histories), ``prompt`` (the planner prompt of a keyframe), ``teacher``,
 ``parse`` (reading the teacher's answer back: the consistency check), ``judge``, ``skills``
 (Stream B), ``images`` (PNG encoding and writing) and ``writing`` (the samples' JSON lines and
-the episode's file); ``other`` is what none of them accounts for (the loop itself). A call made
+the episode's file). An on-policy round (``data.onpolicy``) adds ``local_planner`` (the FMM
+under the learner's marker choices), ``advice`` (the environment's expert advice from the
+visited state) and ``explorer`` (the search teacher); there ``expert`` is the learner, the
+recipe's planner. ``other`` is what none of them accounts for (the loop itself). A call made
 inside another timed part counts to the inner part only. Compare ratios, not milliseconds.
 
     .venv/bin/python benchmarks/data.py [--episodes 12] [--clock wall|cpu] [--out DIR] [key=value ...]
@@ -43,14 +46,15 @@ from step_plugins.data.params import DataRecipe
 ROOT = Path(__file__).resolve().parent.parent
 #: The shares printed, in order (``other`` last).
 SHARES = ("perception", "expert", "maps", "keyframes", "labels", "prompt", "teacher", "parse", "judge", "skills",
-          "images", "writing")
+          "images", "writing", "local_planner", "advice", "explorer")
 
 
 def instrument(parts: Parts, built: Any) -> None:
     """Time the stages of ``built`` (before the collector is made from them) and the data engine's functions."""
     stage_parts = {"environment": ("env", ("reset", "step")), "segmenter": ("perception", ("segment",)),
                    "mapper": ("perception", ("update",)), "marker_prompter": ("perception", ("prompt",)),
-                   "planner": ("expert", ("decide",)), "map_renderer": ("maps", ("render",))}
+                   "planner": ("expert", ("decide",)), "map_renderer": ("maps", ("render",)),
+                   "local_planner": ("local_planner", ("plan",))}
     for kind, (part, methods) in stage_parts.items():
         stage = getattr(built, kind)
         for method in methods if stage is not None else ():
@@ -73,13 +77,16 @@ def instrument_collector(parts: Parts, collector: DataCollector) -> None:
     if collector.north_renderer is not None:
         parts.patch(collector.north_renderer, "render", "maps")
     parts.patch(collector.maker, "prompt", "prompt")
+    if collector.onpolicy is not None:
+        parts.patch(collector.labeller.environment, "expert_advice", "advice")
+        parts.patch(collector.labeller.explorer, "decide", "explorer")
 
 
 def overhead_line(totals: dict[str, float], actions: int, kept: int, clock: str) -> str:
     """``data_overhead ratio=<everything but the environment / the environment>`` with each part's share."""
     env, whole = totals.get("env", 0.0), totals.get("episodes", 0.0)
     overhead = whole - env
-    named = {part: totals.get(part, 0.0) for part in SHARES}
+    named = {part: totals[part] for part in SHARES if part in totals}  # the parts this recipe runs
     named["other"] = overhead - sum(named.values())
     shares = " ".join(f"{part}={100 * s / overhead:.0f}%" for part, s in named.items()) if overhead > 0 else ""
     return (f"data_overhead ratio={overhead / env if env else float('nan'):.3f} "

@@ -133,47 +133,96 @@ def rays_blocked(origins: np.ndarray, targets: np.ndarray, lo: np.ndarray, hi: n
     return (tmax >= np.maximum(tmin, 0.0)) & (tmin < 0.97)
 
 
-class NavGraph:
-    """BFS over (row, col, heading index) states of a layout's free lattice."""
+#: The moves of the navigation graph, in the order the search tries them (its ties go to the first).
+MOVES = ("RotateLeft", "RotateRight", "MoveAhead")
 
-    def __init__(self, layout: Layout, rotate_step: float) -> None:
-        self.free = layout.free_lattice()
+
+@dataclass(frozen=True)
+class Paths:
+    """A breadth-first search's tree over flat states ``(row * cols + col) * k + heading``:
+    ``parent[s]`` is the state ``s`` was reached from (-1 for the start and the unreached),
+    ``move[s]`` the index in :data:`MOVES` of the move that reached it."""
+
+    cols: int
+    k: int
+    parent: list[int]
+    move: list[int]
+
+    def flat(self, state: tuple[int, int, int]) -> int:
+        return (state[0] * self.cols + state[1]) * self.k + state[2]
+
+
+class NavGraph:
+    """Breadth-first search over (row, col, heading index) states of a layout's free lattice.
+
+    The lattice is fixed for an episode, so each state's successors are found once, as flat
+    indices; a search is then a loop over plain lists. Its ties go the way a first-in-first-out
+    search that tries :data:`MOVES` in order sends them (the first state to reach another is its
+    parent), so the paths are those of the plain search over tuples this replaces."""
+
+    def __init__(self, layout: Layout, rotate_step: float, free: np.ndarray | None = None) -> None:
+        self.free = layout.free_lattice() if free is None else free
         self.k = int(round(360.0 / rotate_step))
         self.step = rotate_step
+        self._successors = self._moves()
+
+    def _moves(self) -> tuple[list[int], list[int], list[int]]:
+        """Per flat state, the state each of :data:`MOVES` leads to (-1: MoveAhead is blocked)."""
+        rows, cols = self.free.shape
+        k = self.k
+        flat = np.arange(rows * cols * k)
+        heading, cell = flat % k, flat // k
+        left = cell * k + (heading + 1) % k
+        right = cell * k + (heading - 1) % k
+        ahead = np.full(flat.size, -1)
+        row, col = cell // cols, cell % cols
+        for index in range(k):
+            step = _DIRS.get(int(round(index * self.step)) % 360)
+            if step is None:
+                continue
+            mine = heading == index
+            nr, nc = row[mine] + step[0], col[mine] + step[1]
+            inside = (nr >= 0) & (nr < rows) & (nc >= 0) & (nc < cols)
+            open_ = np.zeros(nr.size, dtype=bool)
+            open_[inside] = self.free[nr[inside], nc[inside]]
+            ahead[mine] = np.where(open_, (nr * cols + nc) * k + index, -1)
+        return left.tolist(), right.tolist(), ahead.tolist()
 
     def state_of(self, x: float, y: float, heading: float) -> tuple[int, int, int]:
         return int(round(y / GRID)), int(round(x / GRID)), int(round(heading / self.step)) % self.k
 
-    def bfs(self, start: tuple[int, int, int]) -> tuple[np.ndarray, dict]:
+    def bfs(self, start: tuple[int, int, int]) -> tuple[np.ndarray, Paths]:
+        """The number of moves from ``start`` to every state (-1: unreachable), and the paths."""
         rows, cols = self.free.shape
-        dist = np.full((rows, cols, self.k), -1, dtype=np.int32)
-        parent: dict[tuple[int, int, int], tuple[tuple[int, int, int], str]] = {}
-        dist[start] = 0
-        queue = deque([start])
-        while queue:
-            r, c, k = queue.popleft()
-            here = dist[r, c, k]
-            nexts = [((r, c, (k + 1) % self.k), "RotateLeft"), ((r, c, (k - 1) % self.k), "RotateRight")]
-            heading = int(round(k * self.step)) % 360
-            if heading in _DIRS:
-                dr, dc = _DIRS[heading]
-                nr, nc = r + dr, c + dc
-                if 0 <= nr < rows and 0 <= nc < cols and self.free[nr, nc]:
-                    nexts.append(((nr, nc, k), "MoveAhead"))
-            for state, name in nexts:
-                if dist[state] < 0:
-                    dist[state] = here + 1
-                    parent[state] = ((r, c, k), name)
-                    queue.append(state)
-        return dist, parent
+        left, right, ahead = self._successors
+        n = len(left)
+        dist, parent, move = [-1] * n, [-1] * n, [0] * n
+        first = (start[0] * cols + start[1]) * self.k + start[2]
+        dist[first] = 0
+        queue = [first]
+        for state in queue:  # appended to while it is read: first in, first out
+            d = dist[state] + 1
+            successor = left[state]  # the three moves in the order of MOVES, written out: the hot loop
+            if dist[successor] < 0:
+                dist[successor], parent[successor] = d, state
+                queue.append(successor)
+            successor = right[state]
+            if dist[successor] < 0:
+                dist[successor], parent[successor], move[successor] = d, state, 1
+                queue.append(successor)
+            successor = ahead[state]
+            if successor >= 0 and dist[successor] < 0:
+                dist[successor], parent[successor], move[successor] = d, state, 2
+                queue.append(successor)
+        return np.array(dist, dtype=np.int32).reshape(rows, cols, self.k), Paths(cols, self.k, parent, move)
 
     @staticmethod
-    def actions_to(parent: dict, start: tuple[int, int, int], goal: tuple[int, int, int]) -> list[str]:
+    def actions_to(paths: Paths, start: tuple[int, int, int], goal: tuple[int, int, int]) -> list[str]:
         out: list[str] = []
-        state = goal
-        while state != start:
-            state, name = parent[state]
-            out.append(name)
+        state, first = paths.flat(goal), paths.flat(start)
+        while state != first:
+            out.append(MOVES[paths.move[state]])
+            state = paths.parent[state]
         return out[::-1]
 
 
@@ -197,7 +246,7 @@ def geodesic_to(layout: Layout, start: tuple[int, int], goal: np.ndarray) -> flo
 
 def within_of(world: World, iids: list[int], radius: float) -> np.ndarray:
     """Bool lattice grid: free points whose floor distance to any of ``iids`` is ≤ radius."""
-    free = world.layout.free_lattice()
+    free = world.free_lattice()
     rows, cols = free.shape
     gx, gy = np.meshgrid(np.arange(cols) * GRID, np.arange(rows) * GRID)
     out = np.zeros_like(free)
@@ -229,7 +278,7 @@ class Expert:
     _last: Action | None = None
 
     def __post_init__(self) -> None:
-        self.graph = NavGraph(self.world.layout, self.rotate_step)
+        self.graph = NavGraph(self.world.layout, self.rotate_step, self.world.free_lattice())
         self.k_matrix = intrinsics(self.camera.width, self.camera.height, self.camera.hfov_deg)
         self.lo, self.hi, self.owners = occluder_boxes(self.world.layout)
 
@@ -266,6 +315,8 @@ class Expert:
         w, cam = self.world, self.camera
         out = []
         pitches = np.array(self._pitches())
+        cos_p = np.array([math.cos(math.radians(p)) for p in pitches])[:, None, None]
+        sin_p = np.array([math.sin(math.radians(p)) for p in pitches])[:, None, None]
         mlo, mhi, mown = moving_boxes(w)
         clo, chi, cown = container_boxes(w, iids)
         lows, highs = np.concatenate([self.lo, mlo, clo]), np.concatenate([self.hi, mhi, chi])
@@ -295,20 +346,20 @@ class Expert:
                 h = math.radians(k * self.rotate_step)
                 fwd_h = rel[..., 0] * math.cos(h) + rel[..., 1] * math.sin(h)
                 left = -rel[..., 0] * math.sin(h) + rel[..., 1] * math.cos(h)
-                for p in pitches:
-                    pr = math.radians(p)
-                    z = fwd_h * math.cos(pr) - rel[..., 2] * math.sin(pr)
-                    up = fwd_h * math.sin(pr) + rel[..., 2] * math.cos(pr)
-                    with np.errstate(divide="ignore", invalid="ignore"):
-                        u = cx - fx * left / z
-                        v = cy - fx * up / z
-                    inside = (z > 0.1) & (u > 0.06 * cam.width) & (u < 0.94 * cam.width) & (v > 0.06 * cam.height) & (v < 0.94 * cam.height)
-                    if w.held is not None:
-                        inside &= ~((u > 0.55 * cam.width) & (v > 0.6 * cam.height))
-                    seen = (inside & ~blocked).sum(axis=1)
-                    for idx in np.nonzero(seen)[0]:
+                # every pitch at once (pitch × cell × sample), with the same products as one at a time
+                z = fwd_h * cos_p - rel[..., 2] * sin_p
+                up = fwd_h * sin_p + rel[..., 2] * cos_p
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    u = cx - fx * left / z
+                    v = cy - fx * up / z
+                inside = (z > 0.1) & (u > 0.06 * cam.width) & (u < 0.94 * cam.width) & (v > 0.06 * cam.height) & (v < 0.94 * cam.height)
+                if w.held is not None:
+                    inside &= ~((u > 0.55 * cam.width) & (v > 0.6 * cam.height))
+                seen = (inside & ~blocked).sum(axis=2)
+                for pi, p in enumerate(pitches):
+                    for idx in np.nonzero(seen[pi])[0]:
                         r, c = int(cells[idx, 0]), int(cells[idx, 1])
-                        out.append((r, c, k, float(p), int(seen[idx]), iid))
+                        out.append((r, c, k, float(p), int(seen[pi, idx]), iid))
         return [o for o in out if (o[0], o[1], o[2], o[5]) not in self.blacklist]
 
     def plan_to(self, iids: list[int], objectnav: bool = False) -> bool:

@@ -228,11 +228,18 @@ class World:
 
     # -- navigation ---------------------------------------------------------------------
 
+    def free_lattice(self) -> np.ndarray:
+        """The layout's free lattice (:meth:`Layout.free_lattice`), found once: the furniture
+        does not move during an episode. Read-only."""
+        if self._lattice is None:
+            self._lattice = self.layout.free_lattice()
+            self._lattice.flags.writeable = False
+        return self._lattice
+
     def _free_at(self, x: float, y: float) -> bool:
         r, c = y / GRID, x / GRID
         if abs(r - round(r)) < 1e-6 and abs(c - round(c)) < 1e-6:  # a lattice point: look it up
-            if self._lattice is None:
-                self._lattice = self.layout.free_lattice()
+            self.free_lattice()
             r, c = int(round(r)), int(round(c))
             return 0 <= r < self._lattice.shape[0] and 0 <= c < self._lattice.shape[1] and bool(self._lattice[r, c])
         return point_free(self.layout, x, y)
