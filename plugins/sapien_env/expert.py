@@ -133,6 +133,13 @@ def rays_blocked(origins: np.ndarray, targets: np.ndarray, lo: np.ndarray, hi: n
     return (tmax >= np.maximum(tmin, 0.0)) & (tmin < 0.97)
 
 
+def boxes_meet(lo: np.ndarray, hi: np.ndarray, low: np.ndarray, high: np.ndarray, margin: float = 1e-6) -> np.ndarray:
+    """Bool per box (rows of ``lo``, ``hi``): whether it meets the box ``low``-``high`` grown by
+    ``margin``. A segment inside that box is cut only by a box that meets it (``rays_blocked``
+    tilts a direction by at most 1e-9 where it is nearly parallel to an axis)."""
+    return ((lo <= high + margin) & (hi >= low - margin)).all(axis=1)
+
+
 #: The moves of the navigation graph, in the order the search tries them (its ties go to the first).
 MOVES = ("RotateLeft", "RotateRight", "MoveAhead")
 
@@ -339,7 +346,10 @@ class Expert:
             n, s = len(cells), len(samples)
             origins = np.repeat(eyes, s, axis=0)
             targets = np.tile(samples, (n, 1))
-            blocked = rays_blocked(origins, targets, lows[keep], highs[keep]).any(axis=1).reshape(n, s)
+            # only a box that meets the rays' bounding box can cut one of them
+            near = keep & boxes_meet(lows, highs, np.minimum(eyes.min(axis=0), samples.min(axis=0)),
+                                     np.maximum(eyes.max(axis=0), samples.max(axis=0)))
+            blocked = rays_blocked(origins, targets, lows[near], highs[near]).any(axis=1).reshape(n, s)
             rel = samples[None, :, :] - eyes[:, None, :]  # n × s × 3
             fx, cx, cy = self.k_matrix[0, 0], self.k_matrix[0, 2], self.k_matrix[1, 2]
             for k in headings:

@@ -1,4 +1,4 @@
-"""The expert's navigation graph: its fast search gives a plain breadth-first search's paths."""
+"""The expert's navigation graph and sight lines: the fast forms give the plain forms' answers."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from collections import deque
 import numpy as np
 import pytest
 
-from step_plugins.sapien_env.expert import _DIRS, MOVES, NavGraph
+from step_plugins.sapien_env.expert import _DIRS, MOVES, NavGraph, boxes_meet, rays_blocked
 from step_plugins.sapien_env.layout import generate
 
 
@@ -60,3 +60,17 @@ def test_a_blocked_lattice_point_is_never_entered():
     start = tuple(int(v) for v in np.argwhere(graph.free)[0]) + (0,)
     dist, _ = graph.bfs(start)
     assert (dist[~graph.free] == -1).all()
+
+
+def test_a_box_away_from_the_rays_cuts_none_of_them_and_the_filter_keeps_every_one_that_does():
+    rng = np.random.default_rng(0)
+    origins = rng.uniform(0.0, 2.0, (40, 3))
+    targets = rng.uniform(0.0, 2.0, (40, 3))
+    lo = rng.uniform(-3.0, 5.0, (300, 3))
+    hi = lo + rng.uniform(0.05, 1.0, (300, 3))
+    cuts = rays_blocked(origins, targets, lo, hi)
+    points = np.concatenate([origins, targets])
+    near = boxes_meet(lo, hi, points.min(axis=0), points.max(axis=0))
+    assert cuts.any() and not near.all()
+    assert not cuts[:, ~near].any()  # every box the filter drops cuts no ray
+    assert (rays_blocked(origins, targets, lo[near], hi[near]).any(axis=1) == cuts.any(axis=1)).all()
