@@ -43,7 +43,7 @@ from .model import LiteConfig, StepLite
 from .provenance import fingerprints, run_provenance
 from .search_rule import SearchPlaces
 from .train_params import LiteTrainRecipe
-from .weights import save
+from .weights import load, save, sha256
 from .where import GRID, quality
 
 log = logging.getLogger(__name__)
@@ -322,7 +322,8 @@ def train_lite(loaded: LoadedRecipe, argv: Sequence[str], show_progress: bool = 
     check_not_written(dataset, "data.dataset")
     started = time.perf_counter()
     containers, navigate = recipe.model.containers, recipe.model.navigate
-    categories = categories_of(dataset, containers, navigate)
+    initial = _initial_model(recipe)
+    categories = initial.config.categories if initial is not None else categories_of(dataset, containers, navigate)
     walk = recipe.data.walk_to_mapped
     search = SearchPlaces.from_vocabulary(dataset_vocabulary(dataset)) if recipe.data.search_rule else None
     train = build(dataset, recipe.data.train_part, categories, recipe.data.labels, containers, navigate, walk, search)
@@ -331,6 +332,9 @@ def train_lite(loaded: LoadedRecipe, argv: Sequence[str], show_progress: bool = 
     config = LiteConfig(categories=categories, **recipe.model.model_dump())
     pinned = fingerprints(train, held, [k for k, part in LATER_INPUTS.items() if getattr(config, part)])
     fit = _fit(recipe, train, config, device, rng)
+    if initial is not None:
+        _check_same_network(initial.config, config, recipe)
+        fit.model.load_state_dict(initial.state_dict())
     train_log = TrainLog(folder.path / LOG_FILE)
     write_atomic(train_log.path, "")
     weights = folder.path / WEIGHTS_FILE
@@ -350,19 +354,52 @@ def train_lite(loaded: LoadedRecipe, argv: Sequence[str], show_progress: bool = 
         if result["accuracy"] > best:
             best, best_epoch, best_result = result["accuracy"], epoch, result
             digest = save(fit.model, weights, extra={"recipe": recipe.name, "epoch": epoch, "seed": recipe.seed,
-                                                     "dataset": str(dataset), "heldout_accuracy": round(best, 4)})
+                                                     "dataset": str(dataset), "heldout_accuracy": round(best, 4),
+                                                     **_init_extra(recipe)})
     plot_curve(train_log.lines(), folder.path / CURVE_FILE, f"STEP-lite {recipe.name}")
     metrics = {"best_epoch": best_epoch, "heldout": best_result, "train_samples": len(train),
                "heldout_samples": len(held), "direction_samples": int(len(train.direction_row)),
                "dropped": {"train": train.dropped, "heldout": held.dropped},
                "parameters": sum(p.numel() for p in fit.model.parameters()), "encode_s": round(encode_s, 1),
                "train_s": round(time.perf_counter() - train_started, 1), "device": str(device),
-               "threads": torch.get_num_threads(), "sha256": digest, "losses": [round(x, 5) for x in losses],
+               "threads": torch.get_num_threads(), "sha256": digest, "init": _init_record(recipe),
+               "losses": [round(x, 5) for x in losses],
                "eval_accuracy": [line["accuracy"] for line in train_log.lines() if line["kind"] == "eval"],
                "provenance": run_provenance(pinned, device)}
     folder.write_metrics(metrics)
     _export(recipe, weights)
     return LiteOutcome(folder.path, weights, digest, metrics, losses)
+
+
+def _initial_model(recipe: LiteTrainRecipe) -> StepLite | None:
+    """The network of ``init.weights`` (hash checked when ``init.sha256`` is given); None without ``init``."""
+    if recipe.init is None:
+        return None
+    return load(recipe.init.weights, recipe.init.sha256, where="init.weights")
+
+
+def _check_same_network(initial: LiteConfig, config: LiteConfig, recipe: LiteTrainRecipe) -> None:
+    """``init.weights`` must be the network the recipe's ``model`` section describes."""
+    differ = [f"model.{name}" for name in vars(config) if name != "categories"
+              and getattr(initial, name) != getattr(config, name)]
+    if differ:
+        shown = ", ".join(f"{name} (the weights: {getattr(initial, name[6:])!r})" for name in differ)
+        raise UserError(f"init.weights: {recipe.init.weights} is another network than the recipe's: {shown}",
+                        hint="set those model fields as the weights have them, or start without init")
+
+
+def _init_record(recipe: LiteTrainRecipe) -> dict[str, str] | None:
+    """Where the run started from, with the file's hash (None: a fresh initialisation)."""
+    if recipe.init is None:
+        return None
+    return {"weights": recipe.init.weights, "sha256": sha256(recipe.init.weights)}
+
+
+def _init_extra(recipe: LiteTrainRecipe) -> dict[str, str]:
+    """The weights file's note of where its run started (nothing for a fresh initialisation, so
+    such a file is the same bytes as before ``init`` existed)."""
+    record = _init_record(recipe)
+    return {"init_sha256": record["sha256"]} if record else {}
 
 
 def _extra_eval(result: dict[str, Any]) -> dict[str, float]:

@@ -90,6 +90,15 @@ class LiteLoss(_Section):
                                                             "have its labels)")
 
 
+class LiteInit(_Section):
+    """Weights a run starts from instead of a fresh initialisation."""
+
+    weights: str = Field(description="a STEP-lite weights file (model.safetensors of an earlier run); its parts "
+                                     "and sizes must be the recipe's model section, and its category vocabulary "
+                                     "is kept")
+    sha256: str | None = Field(None, description="the file's expected SHA-256 (checked when given)")
+
+
 class LiteTrainRecipe(_Section):
     """A ``step-train`` recipe with ``trainer: step_lite``."""
 
@@ -101,6 +110,9 @@ class LiteTrainRecipe(_Section):
     data: LiteData = Field(description="the dataset and its parts")
     model: LiteModelParams = Field(default_factory=LiteModelParams, description="the network")
     loss: LiteLoss = Field(default_factory=LiteLoss, description="auxiliary loss weights")
+    init: LiteInit | None = Field(None, description="start from these weights (a DAgger round's model trained "
+                                                    "further on the next rounds); the optimiser and the schedule "
+                                                    "start afresh. None: a fresh initialisation")
     lr: float = Field(2e-3, gt=0, description="peak learning rate (AdamW, cosine decay)")
     weight_decay: float = Field(1e-4, ge=0, description="AdamW's decoupled weight decay (every parameter)")
     batch_size: int = Field(64, ge=1, description="samples per optimiser step")

@@ -229,3 +229,41 @@ def test_a_walk_counts_as_right_only_with_its_destination_and_its_class_can_be_w
     config = LiteConfig(categories=["Bowl"], width=8, hidden=16, containers=True, navigate=True)
     weights = _fit(recipe, arrays, config, torch.device("cpu"), np.random.default_rng(0)).choice_weights
     assert weights.tolist() == [1.0] * OPEN + [8.0, 8.0, 4.0]
+
+
+def test_a_run_started_from_earlier_weights_continues_from_them(lite_dataset, tmp_path):
+    """``init.weights``: a run that starts from a trained network and barely moves it (a tiny
+    learning rate) decides as that network does; a fresh one does not (and has a higher loss), and the run records where
+    it started, in metrics.json and in the weights file."""
+    from step_plugins.lite.weights import _header, sha256
+
+    code, _, err = _step_train(f"data.dataset={lite_dataset}", f"out_dir={tmp_path / 'first'}", "epochs=6")
+    assert code == 0, err
+    first = json.loads((tmp_path / "first" / "metrics.json").read_text())
+    weights = tmp_path / "first" / "model.safetensors"
+    runs = {}
+    for name, start in (("warm", [f"init.weights={weights}", f"init.sha256={sha256(weights)}"]), ("fresh", [])):
+        code, _, err = _step_train(f"data.dataset={lite_dataset}", f"out_dir={tmp_path / name}", "epochs=1",
+                                   "lr=1.0e-9", *start)
+        assert code == 0, err
+        runs[name] = json.loads((tmp_path / name / "metrics.json").read_text())
+    assert first["heldout"]["accuracy"] > runs["fresh"]["heldout"]["accuracy"]
+    assert runs["warm"]["heldout"]["accuracy"] == first["heldout"]["accuracy"]
+    # (the loss moves a little: batch norm's running statistics follow the new pass)
+    assert runs["warm"]["heldout"]["loss"] < runs["fresh"]["heldout"]["loss"]
+    assert runs["warm"]["init"] == {"weights": str(weights), "sha256": first["sha256"]}
+    assert runs["fresh"]["init"] is None
+    assert _header(tmp_path / "warm" / "model.safetensors")["extra"]["init_sha256"] == first["sha256"]
+    assert "init_sha256" not in _header(weights)["extra"]
+
+
+def test_a_start_from_another_network_or_a_changed_file_exits_2_naming_init(lite_dataset, tmp_path):
+    code, _, err = _step_train(f"data.dataset={lite_dataset}", f"out_dir={tmp_path / 'first'}", "epochs=1")
+    assert code == 0, err
+    weights = tmp_path / "first" / "model.safetensors"
+    code, _, err = _step_train(f"data.dataset={lite_dataset}", f"out_dir={tmp_path / 'wider'}", "epochs=1",
+                               f"init.weights={weights}", "model.width=24")
+    assert code == 2 and "init.weights" in err and "model.width (the weights: 16)" in err and "Traceback" not in err
+    code, _, err = _step_train(f"data.dataset={lite_dataset}", f"out_dir={tmp_path / 'hash'}", "epochs=1",
+                               f"init.weights={weights}", f"init.sha256={'f' * 64}")
+    assert code == 2 and "init.weights" in err and "expected " + "f" * 64 in err and "Traceback" not in err
