@@ -52,5 +52,11 @@ class StepLiteParams(BaseModel):
     fetch_another: bool = Field(False, description="while a subgoal fetches another object of a category the "
                                                    "agent put down (step_plugins.lite.placed): no stop at and no "
                                                    "pickup of the one it put down; the pickup aims at another in view")
+    remember_pitch_limits: bool = Field(False, description="rule out a look (LookUp, LookDown) at a camera pitch "
+                                                           "where it failed at the camera's limit before in the "
+                                                           "episode, wherever the agent stands")
+    move_clear_m: float | None = Field(None, gt=0, description="rule out MoveAhead when the view shows something in "
+                                                               "the way nearer than this (m; the heuristic's "
+                                                               "clear-floor test); null: never")
     prompt: PromptParams = Field(default_factory=PromptParams,
                                  description="the prompt whose images the model reads (as the data engine made them)")

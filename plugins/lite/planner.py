@@ -46,6 +46,7 @@ from .features import (
     SubgoalMemory,
     encode,
 )
+from .limits import PitchLimits, blocked_ahead
 from .model import StepLite
 from .params import StepLiteParams
 from .openings import Openings
@@ -123,6 +124,7 @@ class StepLitePlanner(StageBase):
         self._revisits = Revisits()
         self._openings = Openings()
         self._placed = Placed()
+        self._pitch_limits = PitchLimits()
         if params.threads and params.device == "cpu":
             torch.set_num_threads(params.threads)
 
@@ -135,6 +137,7 @@ class StepLitePlanner(StageBase):
         self._revisits.clear()
         self._openings.clear()
         self._placed.clear()
+        self._pitch_limits.clear()
 
     def encode(self, planner_input: PlannerInput, outcomes: Sequence[FailureCode | None] | None = None,
                visited: Sequence[tuple[float, float]] | None = None, subgoal_decisions: int | None = None,
@@ -165,6 +168,7 @@ class StepLitePlanner(StageBase):
         if interaction is None or (self.params.interact_in_reach and not self._aimed_at_in_reach(planner_input, in_reach)):
             kind[INTERACT] = float("-inf")
         aim, masked = self._fetch_another(planner_input, kind) if self.params.fetch_another else (None, "")
+        masked += self._mask_moves_that_fail(planner_input, kind)
         named = self._containers_in_view(in_reach, out["container"][0]) if "container" in out else {}
         if self.params.remember_openings and named:
             self._openings.update(planner_input)
@@ -217,6 +221,19 @@ class StepLitePlanner(StageBase):
         assert planner_input.subgoal is not None
         kind[STOP if planner_input.subgoal.action == "navigate" else INTERACT] = float("-inf")
         return None, f" (not the {category} it put down)"
+
+    def _mask_moves_that_fail(self, planner_input: PlannerInput, kind: torch.Tensor) -> str:
+        """Rule out the base actions the planner can tell will fail (:mod:`~step_plugins.lite.limits`):
+        a look that failed at this camera pitch before, a step into something in view."""
+        ruled_out = []
+        if self.params.remember_pitch_limits:
+            self._pitch_limits.update(planner_input)
+            ruled_out += self._pitch_limits.ruled_out(planner_input)
+        if self.params.move_clear_m is not None and blocked_ahead(planner_input, self.params.move_clear_m):
+            ruled_out.append(BaseAction.MOVE_AHEAD.value)
+        for action in ruled_out:
+            kind[CHOICES.index(action)] = float("-inf")
+        return f" (not {', '.join(ruled_out)}: it would fail)" if ruled_out else ""
 
     def _pick(self, logits: torch.Tensor) -> int:
         """Argmax, or a draw at ``temperature`` from the episode's own generator."""

@@ -13,9 +13,13 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from step_framework.types import Marker, Observation, RenderedMap, Segmentation, SemanticMap
+from step_framework.types import Marker, Observation, PlannerInput, RenderedMap, Segmentation, SemanticMap
 
 _MAX_POINTS = 400
+#: Floor "clear" this far when nothing blocks the centre strip of the view (m).
+NOTHING_AHEAD_M = 3.0
+#: Near percentile of the blocking pixels' depth taken as the obstacle's distance.
+OBSTACLE_PERCENTILE = 5
 
 
 @dataclass(frozen=True)
@@ -230,3 +234,19 @@ def instances_on_map(semantic_map: SemanticMap, category: str, x: float, y: floa
         i = int(np.argmin(d))
         out.append(((float(xs[i]), float(ys[i])), float(d[i])))
     return sorted(out, key=lambda item: item[1])
+
+
+def clear_ahead(inp: PlannerInput) -> float:
+    """Free floor straight ahead (m): depth of the nearest non-floor pixel in the centre strip."""
+    depth = inp.observation.depth
+    h, w = depth.shape
+    strip = depth[h // 4 :, 2 * w // 5 : 3 * w // 5]
+    seg = inp.segmentation
+    blocked = strip > 0
+    if seg is not None:
+        blocked &= ~seg.traversable[h // 4 :, 2 * w // 5 : 3 * w // 5]
+    values = strip[blocked]
+    if not values.size:
+        return NOTHING_AHEAD_M
+    pitch = math.radians(inp.observation.camera_pitch_deg)
+    return float(np.percentile(values, OBSTACLE_PERCENTILE)) * math.cos(pitch)

@@ -4,14 +4,13 @@ from __future__ import annotations
 
 from step_framework.types import Decision
 
-from ..scene import MapTarget, Sighting, direction_words
+from ..scene import MapTarget, Sighting, clear_ahead, direction_words
 from .context import Context
 from .explore import explore
 from .moves import look, move_ahead, turn_towards
 from .routes import go_to, marker_towards, may_navigate, nearest_is
 from .search import search_containers, usual_place
 from .targets import places_to_skip, will_pick_up
-from .view import clear_ahead
 
 
 def approach(ctx: Context, target: str, seen: Sighting | None, mapped: MapTarget | None) -> Decision:

@@ -8,11 +8,10 @@ import numpy as np
 
 from step_framework.types import Decision
 
-from ..scene import frontier_cells, marker_xy, unexplored_near
+from ..scene import clear_ahead, frontier_cells, marker_xy, unexplored_near
 from .context import Context
 from .moves import level_camera, move_ahead, rotate_left
 from .routes import is_blocked
-from .view import clear_ahead
 
 
 def explore(ctx: Context) -> Decision:

@@ -1,12 +1,7 @@
-"""What the current view shows: the objects in it, the target, surfaces in reach, clear floor."""
+"""What the current view shows: the objects in it, the target, surfaces in reach (clear floor:
+:func:`~step_plugins.planning.scene.clear_ahead`)."""
 
 from __future__ import annotations
-
-import math
-
-import numpy as np
-
-from step_framework.types import PlannerInput
 
 from ..scene import Sighting, sight, visible_categories
 from .context import Context
@@ -14,10 +9,6 @@ from .memory import Point
 
 #: Objects named when the chain of thought says what it sees.
 LISTED_OBJECTS = 6
-#: Floor "clear" this far when nothing blocks the centre strip of the view (m).
-NOTHING_AHEAD_M = 3.0
-#: Near percentile of the blocking pixels' depth taken as the obstacle's distance.
-OBSTACLE_PERCENTILE = 5
 
 
 def objects_in_view(ctx: Context) -> list[str]:
@@ -49,19 +40,3 @@ def surface_in_view(ctx: Context, held: str | None) -> str | None:
         if seen is not None and seen.range_m <= p.reach_m:
             return category
     return None
-
-
-def clear_ahead(inp: PlannerInput) -> float:
-    """Free floor straight ahead (m): depth of the nearest non-floor pixel in the centre strip."""
-    depth = inp.observation.depth
-    h, w = depth.shape
-    strip = depth[h // 4 :, 2 * w // 5 : 3 * w // 5]
-    seg = inp.segmentation
-    blocked = strip > 0
-    if seg is not None:
-        blocked &= ~seg.traversable[h // 4 :, 2 * w // 5 : 3 * w // 5]
-    values = strip[blocked]
-    if not values.size:
-        return NOTHING_AHEAD_M
-    pitch = math.radians(inp.observation.camera_pitch_deg)
-    return float(np.percentile(values, OBSTACLE_PERCENTILE)) * math.cos(pitch)
