@@ -323,6 +323,7 @@ def train_lite(loaded: LoadedRecipe, argv: Sequence[str], show_progress: bool = 
     started = time.perf_counter()
     containers, navigate = recipe.model.containers, recipe.model.navigate
     initial = _initial_model(recipe)
+    started_from = _init_record(recipe)
     categories = initial.config.categories if initial is not None else categories_of(dataset, containers, navigate)
     walk = recipe.data.walk_to_mapped
     search = SearchPlaces.from_vocabulary(dataset_vocabulary(dataset)) if recipe.data.search_rule else None
@@ -355,14 +356,14 @@ def train_lite(loaded: LoadedRecipe, argv: Sequence[str], show_progress: bool = 
             best, best_epoch, best_result = result["accuracy"], epoch, result
             digest = save(fit.model, weights, extra={"recipe": recipe.name, "epoch": epoch, "seed": recipe.seed,
                                                      "dataset": str(dataset), "heldout_accuracy": round(best, 4),
-                                                     **_init_extra(recipe)})
+                                                     **_init_extra(started_from)})
     plot_curve(train_log.lines(), folder.path / CURVE_FILE, f"STEP-lite {recipe.name}")
     metrics = {"best_epoch": best_epoch, "heldout": best_result, "train_samples": len(train),
                "heldout_samples": len(held), "direction_samples": int(len(train.direction_row)),
                "dropped": {"train": train.dropped, "heldout": held.dropped},
                "parameters": sum(p.numel() for p in fit.model.parameters()), "encode_s": round(encode_s, 1),
                "train_s": round(time.perf_counter() - train_started, 1), "device": str(device),
-               "threads": torch.get_num_threads(), "sha256": digest, "init": _init_record(recipe),
+               "threads": torch.get_num_threads(), "sha256": digest, "init": started_from,
                "losses": [round(x, 5) for x in losses],
                "eval_accuracy": [line["accuracy"] for line in train_log.lines() if line["kind"] == "eval"],
                "provenance": run_provenance(pinned, device)}
@@ -395,11 +396,10 @@ def _init_record(recipe: LiteTrainRecipe) -> dict[str, str] | None:
     return {"weights": recipe.init.weights, "sha256": sha256(recipe.init.weights)}
 
 
-def _init_extra(recipe: LiteTrainRecipe) -> dict[str, str]:
-    """The weights file's note of where its run started (nothing for a fresh initialisation, so
-    such a file is the same bytes as before ``init`` existed)."""
-    record = _init_record(recipe)
-    return {"init_sha256": record["sha256"]} if record else {}
+def _init_extra(started_from: dict[str, str] | None) -> dict[str, str]:
+    """The weights file's note of where its run started (:func:`_init_record`; nothing for a fresh
+    initialisation, so such a file is the same bytes as before ``init`` existed)."""
+    return {"init_sha256": started_from["sha256"]} if started_from else {}
 
 
 def _extra_eval(result: dict[str, Any]) -> dict[str, float]:
