@@ -9,6 +9,15 @@ from pydantic import BaseModel, ConfigDict, Field
 from step_plugins.vlm.params import PromptParams
 
 
+class EnsembleMember(BaseModel):
+    """One more network that decides with the planner's own ``weights`` (:mod:`step_plugins.lite.ensemble`)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    weights: str = Field(description="a STEP-lite .safetensors file of the same network as `weights`")
+    sha256: str | None = Field(None, description="its expected SHA-256 (checked when given)")
+
+
 class StepLiteParams(BaseModel):
     """Which weights to load (default: the shipped ones, checked by hash) and how to run them."""
 
@@ -16,6 +25,9 @@ class StepLiteParams(BaseModel):
 
     weights: str | None = Field(None, description="a STEP-lite .safetensors file (default: the shipped weights)")
     sha256: str | None = Field(None, description="expected SHA-256 of `weights` (checked when given)")
+    ensemble: list[EnsembleMember] = Field(default_factory=list, description="more networks of the same kind "
+                                           "that decide together with `weights`: the mean of their "
+                                           "log-probabilities (empty: `weights` alone)")
     device: Literal["cpu", "cuda"] = Field("cpu", description="where the network runs")
     threads: int | None = Field(1, ge=1, description="torch CPU threads (1 suits one episode per worker)")
     avoid_failed: bool = Field(True, description="rule out, at the next call, the decision that just failed "

@@ -12,6 +12,7 @@ import cv2
 import numpy as np
 import torch
 
+from step_framework.errors import UserError
 from step_framework.outcomes import DecisionOutcomes
 from step_framework.stages import BuildContext, StageBase
 from step_framework.types import (
@@ -46,6 +47,7 @@ from .features import (
     SubgoalMemory,
     encode,
 )
+from .ensemble import Ensemble, different_fields
 from .limits import PitchLimits, blocked_ahead
 from .model import StepLite
 from .params import StepLiteParams
@@ -111,7 +113,7 @@ class StepLitePlanner(StageBase):
     local planner's walk to its nearest instance), not to the one the previous decision walked to
     and, with ``walk_once``, to none it walked to before for the same subgoal."""
 
-    def __init__(self, model: StepLite, params: StepLiteParams, openable: frozenset[str] | None = None) -> None:
+    def __init__(self, model: StepLite | Ensemble, params: StepLiteParams, openable: frozenset[str] | None = None) -> None:
         self.model = model.to(params.device)
         self.params = params
         self.openable = openable  # the environment's categories that open and close (None: any)
@@ -415,5 +417,23 @@ def make_step_lite_planner(params: StepLiteParams, context: BuildContext) -> Ste
     """Factory of the ``step_lite`` planner; a container is one the environment's vocabulary
     says opens (any category without a vocabulary)."""
     vocabulary = context.vocabulary()
-    return StepLitePlanner(load(params.weights, params.sha256), params,
-                           vocabulary.openable if vocabulary is not None else None)
+    return StepLitePlanner(load_networks(params), params, vocabulary.openable if vocabulary is not None else None)
+
+
+def load_networks(params: StepLiteParams) -> StepLite | Ensemble:
+    """The network of ``params.weights``, or with ``params.ensemble`` all of them as one; a member
+    that is another network is a UserError naming its field."""
+    first = load(params.weights, params.sha256)
+    if not params.ensemble:
+        return first
+    members = [first]
+    for i, member in enumerate(params.ensemble):
+        where = f"planner.params.ensemble[{i}].weights"
+        model = load(member.weights, member.sha256, where=where)
+        if differ := different_fields(first.config, [model.config]):
+            named = ", ".join(d.split(": ", 1)[1] for d in differ)
+            raise UserError(f"{where}: {member.weights} is another network than planner.params.weights (it differs "
+                            f"in {named})", hint="an ensemble's members read the same inputs: train them with the "
+                                                 "same model section and dataset vocabulary")
+        members.append(model)
+    return Ensemble(members)
