@@ -11,17 +11,29 @@ split::
 ``failed`` counts episodes given no subgoals. Where the split draws from the reserved phrasings,
 ``reserved_agree`` counts the agreement on the episodes whose goal sentence uses one.
 
+With ``--runs``, each run folder's episodes (its ``results.jsonl``) are split by whether the
+decomposer agreed on them, one line per run::
+
+    run=<folder> agree_sr=<successes>/<episodes> disagree_sr=<successes>/<episodes>
+
+so that a planner is compared on the episodes whose subgoals were right (a planner seldom solves
+an episode whose subgoals name the wrong objects). Give it the split and ``--episodes`` the
+runs used.
+
 This script plays the evaluator: it reads the split files (the environment's ``episodes()``,
 built and cached on first use) to compare. The decomposer is built the way the runner builds
 it: a stage that is not privileged gets the public vocabulary and each episode's public part.
 
     .venv/bin/python benchmarks/decomposer.py [--decomposer rules] [--splits test_unseen valid_unseen train]
+    .venv/bin/python benchmarks/decomposer.py --splits valid_unseen --episodes 100 --runs runs/a runs/b
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 from collections.abc import Iterable, Sequence
+from pathlib import Path
 
 from step_framework.plugins import load_plugins
 from step_framework.stages import BuildContext
@@ -72,9 +84,11 @@ def measure(name: str, split: str, episodes: int | None = None) -> dict[str, obj
     decomposer, privileged = build_decomposer(name, environment)
     agree = failed = reserved = reserved_agree = 0
     split_episodes = environment.episodes()
+    agreed: dict[str, bool] = {}
     for episode in split_episodes:
         got = decomposer.decompose(episode if privileged else episode.public())
         same = key_interactions(got) == key_interactions(episode.subgoals)
+        agreed[episode.episode_id] = same
         agree += same
         failed += not got
         if uses_reserved_wording(episode):
@@ -82,7 +96,23 @@ def measure(name: str, split: str, episodes: int | None = None) -> dict[str, obj
             reserved_agree += same
     return {"decomposer": name, "split": split, "episodes": len(split_episodes), "agree": agree,
             "agree_pct": round(100.0 * agree / max(1, len(split_episodes)), 1), "failed": failed,
-            "reserved": reserved, "reserved_agree": reserved_agree}
+            "reserved": reserved, "reserved_agree": reserved_agree, "agreed": agreed}
+
+
+def split_by_agreement(run: Path, agreed: dict[str, bool]) -> dict[bool, tuple[int, int]]:
+    """(successes, episodes) of a run folder's episodes, by whether the decomposer agreed."""
+    out = {True: [0, 0], False: [0, 0]}
+    for line in (run / "results.jsonl").read_text(encoding="utf-8").splitlines():
+        if not line.strip():
+            continue
+        result = json.loads(line)
+        if result["episode_id"] not in agreed:
+            raise SystemExit(f"{run}/results.jsonl: episode {result['episode_id']} is not in the split measured; "
+                             f"give the split and --episodes the run used")
+        counts = out[agreed[result["episode_id"]]]
+        counts[0] += bool(result["success"])
+        counts[1] += 1
+    return {key: (value[0], value[1]) for key, value in out.items()}
 
 
 def main(argv: Sequence[str] | None = None) -> None:
@@ -90,12 +120,19 @@ def main(argv: Sequence[str] | None = None) -> None:
     parser.add_argument("--decomposer", default="rules", help="a registered task_decomposer (default: rules)")
     parser.add_argument("--splits", nargs="+", default=["test_unseen", "valid_unseen", "train"])
     parser.add_argument("--episodes", type=int, default=None, help="episodes per split (default: the split's size)")
+    parser.add_argument("--runs", nargs="*", type=Path, default=[], help="run folders of the (one) split: their SR "
+                                                                          "where the decomposer agreed and where not")
     args = parser.parse_args(argv)
+    if args.runs and len(args.splits) != 1:
+        parser.error("--runs needs exactly one split (--splits NAME)")
     for split in args.splits:
         row = measure(args.decomposer, split, args.episodes)
         tail = f" reserved_agree={row['reserved_agree']}/{row['reserved']}" if row["reserved"] else ""
         print(f"decomposer={row['decomposer']} split={row['split']} episodes={row['episodes']} agree={row['agree']} "
               f"agree_pct={row['agree_pct']} failed={row['failed']}{tail}", flush=True)
+        for run in args.runs:
+            by = split_by_agreement(run, row["agreed"])
+            print(f"run={run} agree_sr={by[True][0]}/{by[True][1]} disagree_sr={by[False][0]}/{by[False][1]}", flush=True)
 
 
 if __name__ == "__main__":
