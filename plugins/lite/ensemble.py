@@ -45,9 +45,9 @@ class Ensemble(nn.Module):
         super().__init__()
         if not members:
             raise ValueError("an ensemble needs at least one member")
-        differ = different_fields(members[0].config, [m.config for m in members[1:]])
-        if differ:
-            raise ValueError(f"ensemble members are different networks: {', '.join(differ)}")
+        for index, member in enumerate(members[1:], start=1):
+            if fields := different_fields(members[0].config, member.config):
+                raise DifferentNetworks(index, fields)
         self.members = nn.ModuleList(members)
         self.config: LiteConfig = members[0].config
 
@@ -65,7 +65,15 @@ class Ensemble(nn.Module):
         return combined
 
 
-def different_fields(first: LiteConfig, others: Sequence[LiteConfig]) -> list[str]:
-    """The config fields (``member[i].field``) in which ``others`` differ from ``first``."""
-    return [f"member {i + 1}: {name}" for i, config in enumerate(others)
-            for name in vars(first) if name not in SIZES and getattr(config, name) != getattr(first, name)]
+class DifferentNetworks(ValueError):
+    """Member ``index`` (counted from 0, the first member) is another network than the first:
+    it differs in the config ``fields``."""
+
+    def __init__(self, index: int, fields: list[str]) -> None:
+        super().__init__(f"ensemble member {index} is another network than member 0: it differs in {', '.join(fields)}")
+        self.index, self.fields = index, fields
+
+
+def different_fields(first: LiteConfig, other: LiteConfig) -> list[str]:
+    """The config fields, other than the :data:`SIZES`, in which ``other`` differs from ``first``."""
+    return [name for name in vars(first) if name not in SIZES and getattr(other, name) != getattr(first, name)]

@@ -47,7 +47,7 @@ from .features import (
     SubgoalMemory,
     encode,
 )
-from .ensemble import Ensemble, different_fields
+from .ensemble import DifferentNetworks, Ensemble
 from .limits import PitchLimits, blocked_ahead
 from .model import StepLite
 from .params import StepLiteParams
@@ -426,14 +426,13 @@ def load_networks(params: StepLiteParams) -> StepLite | Ensemble:
     first = load(params.weights, params.sha256)
     if not params.ensemble:
         return first
-    members = [first]
-    for i, member in enumerate(params.ensemble):
-        where = f"planner.params.ensemble[{i}].weights"
-        model = load(member.weights, member.sha256, where=where)
-        if differ := different_fields(first.config, [model.config]):
-            named = ", ".join(d.split(": ", 1)[1] for d in differ)
-            raise UserError(f"{where}: {member.weights} is another network than planner.params.weights (it differs "
-                            f"in {named})", hint="an ensemble's members read the same inputs: train them with the "
-                                                 "same model section and dataset vocabulary")
-        members.append(model)
-    return Ensemble(members)
+    members = [first] + [load(m.weights, m.sha256, where=f"planner.params.ensemble[{i}].weights")
+                         for i, m in enumerate(params.ensemble)]
+    try:
+        return Ensemble(members)
+    except DifferentNetworks as exc:
+        i = exc.index - 1
+        raise UserError(f"planner.params.ensemble[{i}].weights: {params.ensemble[i].weights} is another network than "
+                        f"planner.params.weights (it differs in {', '.join(exc.fields)})",
+                        hint="an ensemble's members read the same inputs: train them with the same model section "
+                             "and dataset vocabulary") from None
