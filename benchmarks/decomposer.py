@@ -32,8 +32,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from collections.abc import Iterable, Sequence
 from pathlib import Path
+from typing import NoReturn
 
 from step_framework.plugins import load_plugins
 from step_framework.stages import BuildContext
@@ -100,19 +102,28 @@ def measure(name: str, split: str, episodes: int | None = None) -> dict[str, obj
 
 
 def split_by_agreement(run: Path, agreed: dict[str, bool]) -> dict[bool, tuple[int, int]]:
-    """(successes, episodes) of a run folder's episodes, by whether the decomposer agreed."""
-    out = {True: [0, 0], False: [0, 0]}
-    for line in (run / "results.jsonl").read_text(encoding="utf-8").splitlines():
+    """(successes, episodes) of a run folder's episodes, by whether the decomposer agreed; a
+    folder without results, or with an episode the split measured does not have, exits 2."""
+    path = run / "results.jsonl"
+    if not path.is_file():
+        _user_error(f"--runs: {path} does not exist; name a run folder that step-run wrote")
+    successes, episodes = {True: 0, False: 0}, {True: 0, False: 0}
+    for line in path.read_text(encoding="utf-8").splitlines():
         if not line.strip():
             continue
         result = json.loads(line)
         if result["episode_id"] not in agreed:
-            raise SystemExit(f"{run}/results.jsonl: episode {result['episode_id']} is not in the split measured; "
-                             f"give the split and --episodes the run used")
-        counts = out[agreed[result["episode_id"]]]
-        counts[0] += bool(result["success"])
-        counts[1] += 1
-    return {key: (value[0], value[1]) for key, value in out.items()}
+            _user_error(f"--runs: {path}: episode {result['episode_id']} is not in the split measured; "
+                        f"give --splits and --episodes as the run had them")
+        key = agreed[result["episode_id"]]
+        successes[key] += bool(result["success"])
+        episodes[key] += 1
+    return {key: (successes[key], episodes[key]) for key in (True, False)}
+
+
+def _user_error(message: str) -> NoReturn:
+    print(f"error: {message}", file=sys.stderr)
+    raise SystemExit(2)
 
 
 def main(argv: Sequence[str] | None = None) -> None:
