@@ -16,6 +16,8 @@ from typing import Any
 from step_framework.types import Decision, EpisodeSpec, PlannerInput, Pose2D, RenderedMap, SceneObject, Subgoal
 from step_framework.vocabulary import Vocabulary
 
+from .sight import Sight
+
 #: The eight sectors of a bearing, clockwise from straight ahead, 45° each.
 SECTORS: tuple[str, ...] = ("front", "front-right", "right", "back-right", "back", "back-left", "left", "front-left")
 
@@ -102,6 +104,9 @@ class Keyframe:
             recorded (the expert's own trajectories). Stored as ``meta.history_outcomes``.
         visited: the floor positions (x, y) of the trajectory's earlier decisions, oldest first
             (None when not known). Stored as ``meta.visits`` (:mod:`.visits`).
+        sight: what the loop's view showed of the subgoal's objects, by depth (None without a
+            segmentation); measured before the keyframe is made light. Stored as ``meta.sight``
+            (:mod:`.sight`).
     """
 
     episode: EpisodeSpec
@@ -123,6 +128,7 @@ class Keyframe:
         return self.trajectory or self.episode.episode_id
     history_outcomes: tuple[str | None, ...] | None = None
     visited: tuple[tuple[float, float], ...] | None = None
+    sight: Sight | None = None
 
     @property
     def subgoal(self) -> Subgoal | None:

@@ -35,6 +35,7 @@ from step_framework.vocabulary import Vocabulary
 from .keyframe import Keyframe, Truth
 from .labels import ExpertStep, SubgoalTracker, decision_chain, marker_label
 from .params import DataConfig
+from .sight import sight_at
 from .visits import floor_xy
 
 
@@ -207,4 +208,5 @@ def make_keyframe(
     )
     truth = Truth(observation.pose, tuple(stages.environment.scene_objects()), dict(observation.instance_categories),
                   observation.held_object)
-    return Keyframe(episode, seen.step, subgoal_index, planner_input, truth, vocabulary, north_map=north)
+    return Keyframe(episode, seen.step, subgoal_index, planner_input, truth, vocabulary, north_map=north,
+                    sight=sight_at(dataclasses.replace(seen, subgoal=subgoal)))

@@ -125,6 +125,8 @@ class SampleMaker:
             meta["history_outcomes"] = list(keyframe.history_outcomes)
         if keyframe.visited is not None:
             meta["visits"] = visits_at(keyframe.planner_input, keyframe.visited).to_dict()
+        if keyframe.sight is not None:
+            meta["sight"] = keyframe.sight.to_dict()
         messages = [
             {"role": "system", "content": system["content"][0]["text"]},
             {"role": "user", "content": user_content(user_text, len(shown))},

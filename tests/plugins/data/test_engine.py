@@ -247,3 +247,22 @@ def test_visit_counts_are_stored_and_each_markers_floor_point_comes_back_from_it
     assert checked >= 50
     stored = [Visits.from_dict(s.meta["visits"]) for s in by_id.values() if s.stream == "A"]
     assert any(v.here > 0 for v in stored) and any(any(v.markers.values()) for v in stored)
+
+
+def test_every_action_sample_stores_what_the_view_showed_and_the_experts_interactions_are_in_reach(made):
+    """``meta.sight`` is measured on the loop's view before the keyframe is made light: where the
+    expert interacts, the object it acts on is in view and within the heuristic's reach."""
+    from step_plugins.data.sight import Sight
+    from step_plugins.planning.params import HeuristicParams
+
+    folder, _, _ = made
+    stream_a = [s for s in read_samples(folder) if s.stream == "A"]
+    assert stream_a and all("sight" in s.meta for s in stream_a)
+    acts = [s for s in stream_a if (s.label or {}).get("kind") == "interaction" and s.meta.get("label_source") != "explorer"]
+    assert acts
+    reach = HeuristicParams().reach_m
+    for sample in acts:
+        spec = sample.meta["subgoal_spec"]
+        aimed = spec["receptacle"] if spec["action"] == "put" else spec["target"]
+        seen = Sight.from_dict(sample.meta["sight"]).objects.get(sample.label.get("target") or aimed)
+        assert seen is not None and seen.range_m is not None and seen.range_m <= reach + 0.1, (sample.id, seen)
