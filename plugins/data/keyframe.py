@@ -11,12 +11,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from step_framework.types import Decision, EpisodeSpec, PlannerInput, Pose2D, RenderedMap, SceneObject, Subgoal
 from step_framework.vocabulary import Vocabulary
 
-from .sight import Sight
+if TYPE_CHECKING:  # the measuring module needs the heuristic's scene tools (cv2); a keyframe does not
+    from .sight import Sight
 
 #: The eight sectors of a bearing, clockwise from straight ahead, 45° each.
 SECTORS: tuple[str, ...] = ("front", "front-right", "right", "back-right", "back", "back-left", "left", "front-left")

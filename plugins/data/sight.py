@@ -20,8 +20,10 @@ from step_framework.types import PlannerInput
 from step_plugins.planning.params import HeuristicParams
 from step_plugins.planning.scene import clear_ahead, sight
 
-#: Pixels a category needs to count as seen: the heuristic planner's default, one home.
+#: Pixels a category needs to count as seen, and how near (m, camera to surface) an object is in
+#: reach: the heuristic planner's defaults, one home.
 MIN_PIXELS: int = HeuristicParams.model_fields["min_target_pixels"].default
+REACH_M: float = HeuristicParams.model_fields["reach_m"].default
 
 
 @dataclass(frozen=True)

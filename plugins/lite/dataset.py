@@ -57,6 +57,7 @@ from step_framework.types import SUBGOAL_INTERACTIONS, Subgoal
 from step_framework.vocabulary import Vocabulary
 from step_plugins.data.keyframe import SECTORS
 from step_plugins.data.records import MAP, STREAM_A_TYPE, VIEW, Sample, read_manifest, read_samples, shard_paths
+from step_plugins.data.sight import Sight
 from step_plugins.data.visits import Visits, count_visits
 from step_plugins.vlm.pointing import PromptPoints
 
@@ -82,14 +83,14 @@ from .where import GRID, target_distribution, true_cells
 
 log = logging.getLogger(__name__)
 
-ENCODING_VERSION = 12
+ENCODING_VERSION = 13
 ARRAY_FIELDS = ("view", "map_rgb", "heat", "markers", "marker_ids", "geometry", "tokens", "history", "label_cats",
                 "label_uv", "failure", "outcomes", "plan", "visits",
-                "visits_here", "age", "unknown_for", "subgoal_memory", "tilt")
+                "visits_here", "age", "unknown_for", "subgoal_memory", "tilt", "sight")
 #: Inputs added after weights were trained on this encoding: a run whose network does not read
 #: one fingerprints its arrays without it (:func:`~.provenance.arrays_sha256`), as before it existed.
 LATER_INPUTS: dict[str, str] = {"age": "subgoal_age", "unknown_for": "search_age", "subgoal_memory": "memory",
-                                "tilt": "tilt"}
+                                "tilt": "tilt", "sight": "sight"}
 LABEL_FIELDS = ("kind", "marker", "known", "sector", "episode", "where", "where_have", "where_cells", "direction_row",
                 "direction_heat", "direction_sector", "container")
 
@@ -159,7 +160,7 @@ def encode_sample(dataset: Path, sample: Sample, categories: Categories, plan_le
                   sample.meta.get("holding"), sample.history(), sample.meta.get("failure"),
                   sample.meta.get("history_outcomes"), _subgoals_left(sample, plan_lengths or {}),
                   Visits.from_dict(sample.meta["visits"]) if "visits" in sample.meta else visits, subgoal_decisions,
-                  search_decisions, memory)
+                  search_decisions, memory, Sight.from_dict(sample.meta["sight"]) if "sight" in sample.meta else None)
 
 
 def _earlier_in_subgoal(stream_a: list[Sample], counts: Callable[[Sample], bool]) -> list[int]:

@@ -21,6 +21,7 @@ import cv2
 import numpy as np
 
 from step_framework.types import BaseAction, Decision, FailureCode, Interaction, Subgoal
+from step_plugins.data.sight import REACH_M, ObjectSight, Sight
 from step_plugins.data.visits import Visits
 from step_plugins.vlm.pointing import PromptPoints
 
@@ -72,6 +73,36 @@ OUTCOMES: tuple[str, ...] = ("<pad>", "ok", *(code.value for code in FailureCode
 MARKER_FEATURES: int = 4 + 8
 #: Global geometry: target and receptacle offsets from the agent (dx, dy, distance, found).
 GLOBAL_FEATURES: int = 8
+
+#: What the view shows by depth (``model.sight``, :mod:`step_plugins.data.sight`): whether it was
+#: measured, then for the target and the receptacle: seen, in reach, range and floor distance
+#: (/ :data:`SIGHT_RANGE_M`), bearing (/ 90°), middle pixel (u, v in -1..1); then the free floor ahead
+#: (/ :data:`SIGHT_RANGE_M`).
+SIGHT_FEATURES: int = 1 + 2 * 7 + 1
+SIGHT_RANGE_M: float = 5.0
+
+
+def _object_sight(seen: ObjectSight | None) -> list[float]:
+    if seen is None:
+        return [0.0] * 7
+    far = min(seen.range_m if seen.range_m is not None else SIGHT_RANGE_M, SIGHT_RANGE_M)
+    distance = min(seen.distance_m if seen.distance_m is not None else SIGHT_RANGE_M, SIGHT_RANGE_M)
+    return [1.0, float(seen.range_m is not None and seen.range_m <= REACH_M), far / SIGHT_RANGE_M,
+            distance / SIGHT_RANGE_M, max(-2.0, min(2.0, seen.bearing_deg / 90.0)), 2 * seen.u - 1, 2 * seen.v - 1]
+
+
+def sight_features(sight: Sight | None, target: str | None, receptacle: str | None) -> np.ndarray:
+    """The :data:`SIGHT_FEATURES` vector of ``sight`` for the model's two categories (all zero when
+    not measured: a sample made before ``meta.sight`` existed, or no segmentation)."""
+    out = np.zeros(SIGHT_FEATURES, dtype=np.float32)
+    if sight is None:
+        return out
+    out[0] = 1.0
+    out[1:8] = _object_sight(sight.objects.get(target) if target else None)
+    out[8:15] = _object_sight(sight.objects.get(receptacle) if receptacle else None)
+    out[15] = min(sight.clear_ahead_m, SIGHT_RANGE_M) / SIGHT_RANGE_M
+    return out
+
 
 #: Where the subgoal sits in the plan: 0 is unknown (no subgoal, or a sample made before it was
 #: stored), then 1 + how many subgoals follow it, capped. An ObjectNav episode's navigation is its
@@ -144,6 +175,7 @@ class LiteInput:
     unknown_for: np.ndarray  # int64 [1]: search_age: how long the subgoal has searched for an object still not known
     subgoal_memory: np.ndarray  # uint8 [2, categories]: the categories walked to (row 0) and opened (row 1) for the subgoal
     tilt: np.ndarray  # int64 [1]: camera_tilt + TILT_RANGE: the camera's looks down minus up so far
+    sight: np.ndarray  # float32 [SIGHT_FEATURES]: sight_features, what the view shows by depth
 
 
 @dataclass(frozen=True)
@@ -298,6 +330,7 @@ def encode(
     subgoal_decisions: int | None = None,
     search_decisions: int | None = None,
     memory: SubgoalMemory | None = None,
+    sight: Sight | None = None,
 ) -> LiteInput:
     """Encode one decision step. ``view_image``/``map_image`` are the images the prompt shows
     (None when the prompt shows none); ``history`` holds the earlier decisions, oldest first;
@@ -309,7 +342,8 @@ def encode(
     known, all zero); ``subgoal_decisions`` how many decisions were taken for the current subgoal
     before this one (:func:`subgoal_age`); ``search_decisions`` how many of them were taken while
     the subgoal's object was not known (None: it is known now; :func:`search_age`); ``memory``
-    what was walked to and opened for the subgoal (None: nothing known, all zero)."""
+    what was walked to and opened for the subgoal (None: nothing known, all zero); ``sight`` what
+    the view shows by depth (:mod:`step_plugins.data.sight`; None: not measured, all zero)."""
     h, w = VIEW_HW
     if view_image is None:
         view = np.zeros((3, h, w), dtype=np.uint8)
@@ -368,4 +402,5 @@ def encode(
                      np.array([subgoal_age(subgoal_decisions)], dtype=np.int64),
                      np.array([search_age(search_decisions)], dtype=np.int64),
                      (memory or SubgoalMemory()).encode(categories),
-                     np.array([camera_tilt(history, outcomes) + TILT_RANGE], dtype=np.int64))
+                     np.array([camera_tilt(history, outcomes) + TILT_RANGE], dtype=np.int64),
+                     sight_features(sight, target, receptacle))

@@ -42,6 +42,10 @@ exactly as before):
   (:func:`~step_plugins.lite.features.camera_tilt`, from the history and its outcomes). The view
   alone hardly tells a camera looking at the ceiling from one looking ahead, and the teacher levels
   the camera before it walks on.
+* ``sight``: what the view shows by depth (:func:`~step_plugins.lite.features.sight_features`,
+  measured as :mod:`step_plugins.data.sight` does): whether the target and the receptacle are in
+  view, in reach, how far, where in the image, and the free floor ahead. The view's pixels carry
+  no depth, and the teacher interacts only within reach and steps only onto free floor.
 * ``visits``: how many earlier decisions of the episode were taken near each marker and near
   the agent (:mod:`step_plugins.data.visits`), so that a search need not walk in circles.
 * ``containers``: two more choices, ``open`` and ``close`` (:data:`~step_plugins.lite.features.CHOICES`),
@@ -72,6 +76,7 @@ from .features import (
     MARKER_FEATURES,
     OUTCOMES,
     PLAN_POSITIONS,
+    SIGHT_FEATURES,
     SUBGOAL_ACTIONS,
     TILT_RANGE,
     Categories,
@@ -82,10 +87,13 @@ from .where import CELL, GRID
 #: Length of the fact vector the decision reads with ``cot_condition``: known, in view, the
 #: sector (8), and per where-to-look channel its expected (x, y) and its peak.
 FACTS: int = 2 + 8 + 2 * 3
+#: Width of the ``sight`` part's encoding of :data:`~step_plugins.lite.features.SIGHT_FEATURES`.
+SIGHT_TOKENS: int = 32
 #: Config fields added after the first shipped weights, with the values that give the old model.
 OPTIONAL_PARTS: dict[str, bool] = {"where": False, "failure_inputs": False, "cot_condition": False, "plan_position": False,
                                    "visits": False, "containers": False, "navigate": False, "subgoal_age": False,
-                                   "search_age": False, "mapped": False, "memory": False, "tilt": False}
+                                   "search_age": False, "mapped": False, "memory": False, "tilt": False,
+                                   "sight": False}
 
 
 @dataclass
@@ -112,6 +120,7 @@ class LiteConfig:
     mapped: bool = False
     memory: bool = False
     tilt: bool = False
+    sight: bool = False
 
     def __post_init__(self) -> None:
         if self.navigate and not self.containers:
@@ -287,6 +296,9 @@ class StepLite(nn.Module):
         if config.tilt:
             self.tilt = nn.Embedding(2 * TILT_RANGE + 1, 8)
             tokens += 8
+        if config.sight:
+            self.sight_in = nn.Sequential(nn.Linear(SIGHT_FEATURES, SIGHT_TOKENS), nn.ReLU(inplace=True))
+            tokens += SIGHT_TOKENS
         self.trunk = nn.Sequential(nn.Linear(4 * w + tokens + GLOBAL_FEATURES, h), nn.ReLU(inplace=True),
                                    nn.Linear(h, h), nn.ReLU(inplace=True))
         self.kind = nn.Linear(h, config.choices)
@@ -358,6 +370,8 @@ class StepLite(nn.Module):
             parts.append(self.memory_in(batch["subgoal_memory"].float().flatten(1)))
         if cfg.tilt:
             parts.append(self.tilt(batch["tilt"][:, 0]))
+        if cfg.sight:
+            parts.append(self.sight_in(batch["sight"].float()))
         text = torch.cat(parts, dim=1)
         geometry = batch["geometry"].float() * (1.0 if cfg.use_map else 0.0)
         g = self.trunk(torch.cat([pv, pm, text, geometry], dim=1))

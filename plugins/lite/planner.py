@@ -27,6 +27,7 @@ from step_framework.types import (
     record_to_dict,
 )
 from step_plugins.data.keyframe import SECTORS, sector
+from step_plugins.data.sight import Sight, sight_at
 from step_plugins.data.visits import floor_xy, visits_at
 from step_plugins.vlm.params import PromptParams
 from step_plugins.vlm.pointing import prompt_points
@@ -62,7 +63,7 @@ def encode_input(planner_input: PlannerInput, categories: Categories, prompt_par
                  outcomes: Sequence[FailureCode | None] | None = None,
                  visited: Sequence[tuple[float, float]] | None = None,
                  subgoal_decisions: int | None = None, search_decisions: int | None = None,
-                 memory: SubgoalMemory | None = None) -> LiteInput:
+                 memory: SubgoalMemory | None = None, sight: Sight | None = None) -> LiteInput:
     """The network's input for one decision, computed live from the prompt a VLM planner would
     get: exactly what the data engine's sample of the same moment encodes to. ``outcomes``: how
     each decision of ``planner_input.history`` went
@@ -70,13 +71,16 @@ def encode_input(planner_input: PlannerInput, categories: Categories, prompt_par
     decisions were taken (:mod:`step_plugins.data.visits`); ``subgoal_decisions``: how many
     decisions were taken for the current subgoal before this one, ``search_decisions`` how many of
     them while its object was not known (None: it is known now); ``memory`` what was walked to
-    and opened for the subgoal."""
+    and opened for the subgoal; ``sight`` what the view showed by depth (a keyframe's, whose
+    input no longer has depth and masks; None: measured here from ``planner_input`` with
+    :func:`~step_plugins.data.sight.sight_at`, as the data engine measures it for a sample)."""
     prompt = build_prompt(planner_input, prompt_params)
     points = prompt_points(planner_input, prompt.view_image, prompt.map_image)
     visits = None if visited is None else visits_at(planner_input, visited)
     return encode(prompt.view_image, prompt.map_image, points, categories, planner_input.subgoal,
                   planner_input.observation.held_object, planner_input.history, planner_input.failure, outcomes,
-                  planner_input.subgoals_left, visits, subgoal_decisions, search_decisions, memory)
+                  planner_input.subgoals_left, visits, subgoal_decisions, search_decisions, memory,
+                  sight if sight is not None else sight_at(planner_input))
 
 
 @dataclass

@@ -307,6 +307,16 @@ def _direction_loss(fit: _Fit, d_order: np.ndarray, rows: int, b: int) -> torch.
     return F.cross_entropy(fit.model.direction_logits(d_batch), sector)
 
 
+def _check_measured(dataset: Path, *parts: LiteArrays) -> None:
+    """``model.sight`` learns nothing from rows without ``meta.sight`` (a dataset made before it)."""
+    missing = sum(int((part.inputs["sight"][:, 0] == 0).sum()) for part in parts)
+    if missing:
+        total = sum(len(part) for part in parts)
+        raise UserError(f"data.dataset: {missing} of the {total} Stream A samples of {dataset} have no meta.sight "
+                        "(made before step-data stored it)",
+                        hint="make the dataset again with this version of step-data, or train without model.sight")
+
+
 def train_lite(loaded: LoadedRecipe, argv: Sequence[str], show_progress: bool = True,
                overwrite: bool = False) -> LiteOutcome:
     """Train, evaluate every epoch, keep the best epoch's weights; returns where they are."""
@@ -331,6 +341,8 @@ def train_lite(loaded: LoadedRecipe, argv: Sequence[str], show_progress: bool = 
     held = build(dataset, recipe.data.eval_part, categories, recipe.data.labels, containers, navigate, walk, search)
     encode_s = time.perf_counter() - started
     config = LiteConfig(categories=categories, **recipe.model.model_dump())
+    if config.sight:
+        _check_measured(dataset, train, held)
     pinned = fingerprints(train, held, [k for k, part in LATER_INPUTS.items() if getattr(config, part)])
     fit = _fit(recipe, train, config, device, rng)
     if initial is not None:

@@ -62,6 +62,10 @@ class LiteModelParams(_Section):
                                             "head on those walked to")
     tilt: bool = Field(False, description="read how far the camera is tilted from the pitch the episode began "
                                           "with, in looks (from the history and its outcomes)")
+    sight: bool = Field(False, description="read what the view shows by depth (step_plugins.data.sight): whether "
+                                           "the target and receptacle are in view and in reach, how far, where "
+                                           "in the image, and the free floor ahead; needs a dataset whose samples "
+                                           "store meta.sight")
     containers: bool = Field(False, description="two more choices, open and close a container in view, and a head "
                                                 "that names its category (the search teacher's openings and "
                                                 "closings become labels instead of being dropped)")

@@ -202,7 +202,9 @@ def test_step_lite_encodes_a_saved_sample_exactly_as_the_planner_encodes_the_liv
             sample = by_id.get(f"{keyframe.key()}/action")
             if sample is None:
                 continue
-            live = encode_input(keyframe.planner_input, categories, maker.config.prompt, visited=keyframe.visited)
+            assert keyframe.sight is not None  # measured on the loop's view before the keyframe was made light
+            live = encode_input(keyframe.planner_input, categories, maker.config.prompt, visited=keyframe.visited,
+                                sight=keyframe.sight)
             stored = encode_sample(folder, sample, categories)
             for name, value in vars(live).items():
                 assert np.array_equal(value, getattr(stored, name)), (sample.id, name)

@@ -126,7 +126,7 @@ def _train_tiny(recipe: str, dataset: Path, folder: Path, *overrides: str) -> Pa
     out = folder / "run"
     path = Path(__file__).resolve().parents[3] / "recipes" / "train" / f"{recipe}.yaml"
     code = train_cli.main([str(path), f"data.dataset={dataset}", f"out_dir={out}", "epochs=1", "model.width=16",
-                           "model.hidden=32", *overrides, "-q"])
+                           "model.hidden=32", "export=null", *overrides, "-q"])  # never over the shipped file
     assert code == 0
     return out / "model.safetensors"
 
@@ -134,7 +134,7 @@ def _train_tiny(recipe: str, dataset: Path, folder: Path, *overrides: str) -> Pa
 @pytest.fixture(scope="session")
 def lite_weights(lite_dataset: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Weights of a tiny STEP-lite trained one epoch on :func:`lite_dataset`."""
-    return _train_tiny("step-lite", lite_dataset, tmp_path_factory.mktemp("lite_weights"), "export=null")
+    return _train_tiny("step-lite", lite_dataset, tmp_path_factory.mktemp("lite_weights"))
 
 
 @pytest.fixture(scope="session")
@@ -173,3 +173,35 @@ def navigate_dataset(lite_dataset: Path, tmp_path_factory: pytest.TempPathFactor
 def lite_navigate_weights(navigate_dataset: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """Weights of a tiny STEP-lite with the navigate choice (recipes/train/step-lite-navigate.yaml), one epoch."""
     return _train_tiny("step-lite-navigate", navigate_dataset, tmp_path_factory.mktemp("lite_navigate_weights"))
+
+
+def with_sight(sample: dict) -> dict:
+    """A :func:`lite_dataset` sample whose subgoal picks the bowl up, with the bowl in view
+    (``meta.sight``) at a range drawn from the sample's id: its label is the pickup within reach
+    and the marker beyond. Nothing else the network reads tells the two apart."""
+    import zlib
+
+    from step_plugins.data.sight import REACH_M, ObjectSight, Sight
+
+    if sample["stream"] != "A":
+        return sample
+    range_m = 0.5 + 2.5 * (zlib.crc32(sample["id"].encode()) % 1000) / 1000
+    bowl = ObjectSight(pixels=300, range_m=round(range_m, 3), distance_m=round(0.9 * range_m, 3), bearing_deg=0.0,
+                       u=0.5, v=0.6)
+    sample["meta"]["sight"] = Sight({"Bowl": bowl}, clear_ahead_m=2.0).to_dict()
+    sample["meta"]["subgoal_spec"] = {"action": "pickup", "target": "Bowl", "receptacle": None}
+    if range_m <= REACH_M:
+        sample["label"] = _interaction("PickupObject", "Bowl")
+    return sample
+
+
+@pytest.fixture(scope="session")
+def sight_dataset(lite_dataset: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """:func:`lite_dataset` with ``meta.sight`` and pickups within reach (:func:`with_sight`)."""
+    return rewritten(lite_dataset, tmp_path_factory.mktemp("sight") / "stepcot", with_sight)
+
+
+@pytest.fixture(scope="session")
+def lite_sight_weights(sight_dataset: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Weights of a tiny STEP-lite that reads ``sight``, one epoch."""
+    return _train_tiny("step-lite", sight_dataset, tmp_path_factory.mktemp("lite_sight_weights"), "model.sight=true")

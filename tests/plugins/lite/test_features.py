@@ -95,3 +95,24 @@ def test_history_features_come_from_the_record_fields_never_from_describe():
     worded = [_Worded(**{f.name: getattr(d, f.name) for f in dataclasses.fields(d)}) for d in history]
     plain, reworded = _encode(Subgoal("pickup", "Bowl"), history), _encode(Subgoal("pickup", "Bowl"), worded)
     assert np.array_equal(plain.history, reworded.history) and plain.history[-4:].tolist() == [1, 7, 6, 8]
+
+
+def test_sight_features_follow_the_models_two_categories_and_the_reach():
+    from step_plugins.data.sight import REACH_M, ObjectSight, Sight
+
+    def seen(range_m: float | None) -> ObjectSight:
+        return ObjectSight(pixels=50, range_m=range_m, distance_m=range_m, bearing_deg=45.0, u=0.75, v=0.5)
+
+    sight = Sight({"Bowl": seen(REACH_M - 0.2), "Fridge": seen(REACH_M + 0.5)}, clear_ahead_m=1.0)
+    take = _encode(Subgoal("pickup", "Bowl"))
+    assert take.sight.sum() == 0  # not measured
+    take = encode(np.zeros((240, 320, 3), np.uint8), None, POINTS, CATEGORIES, Subgoal("pickup", "Bowl"), None, [],
+                  sight=sight).sight
+    assert take[0] == 1 and list(take[1:3]) == [1, 1] and take[5] == 0.5 and take[6] == 0.5  # seen, in reach; 45° left, u
+    assert take[8:15].sum() == 0 and take[15] == 0.2  # no receptacle; the floor ahead
+    put = encode(np.zeros((240, 320, 3), np.uint8), None, POINTS, CATEGORIES, Subgoal("put", "Bowl", "Fridge"), None, [],
+                 sight=sight).sight
+    assert list(put[1:3]) == [1, 0] and put[8:15].sum() == 0  # a put aims at its receptacle, out of reach here
+    unmeasured_depth = Sight({"Bowl": seen(None)}).objects
+    assert list(encode(np.zeros((240, 320, 3), np.uint8), None, POINTS, CATEGORIES, Subgoal("pickup", "Bowl"), None,
+                       [], sight=Sight(unmeasured_depth)).sight[1:4]) == [1, 0, 1]  # no depth: seen, far

@@ -35,10 +35,11 @@ SMALL = ["environment.params.split=custom", "environment.params.seed_start=4242"
 
 
 @pytest.mark.parametrize("weights", ["lite_weights", "lite_search_weights", "lite_containers_weights",
-                                     "lite_navigate_weights"])
+                                     "lite_navigate_weights", "lite_sight_weights"])
 def test_full_learned_runs_a_sapien_episode_with_trained_weights(weights, request, tmp_path):
     """The shipped kind of weights, weights with the where head, failure inputs and CoT
-    conditioning, weights with every part, containers included, and with the navigate choice."""
+    conditioning, weights with every part, containers included, with the navigate choice, and
+    weights that read what the view shows by depth (measured live from the episode's views)."""
     path = request.getfixturevalue(weights)
     outcome = run_file(ROOT / "recipes" / "full-learned.yaml", [
         *SMALL, f"environment.params.episodes_dir={tmp_path / 'episodes'}", f"run.out_dir={tmp_path / 'run'}",
@@ -595,3 +596,31 @@ def test_with_marginal_choices_an_opening_weighs_only_the_categories_left_to_it(
             planner.model.kind.bias[CHOICES.index("open")] = 26.0
         reply = planner.decide(_seen(Fridge=40, Sink=sink_pixels))
         assert (reply.decision.action or "") == expect, (marginal, sink_pixels, reply.reasoning)
+
+
+def test_the_planner_measures_what_its_view_shows_by_depth_as_the_data_engine_does(lite_sight_weights):
+    """The live ``sight`` input is :func:`~step_plugins.data.sight.sight_at` of the planner input,
+    the function whose output the data engine stores as ``meta.sight``."""
+    from step_framework.types import Segmentation
+    from step_plugins.data.sight import sight_at
+    from step_plugins.lite.features import sight_features
+
+    ids = np.zeros((240, 320), dtype=np.int32)
+    ids[100:140, 150:190] = 1
+    depth = np.full((240, 320), 4.0, np.float32)
+    depth[100:140, 150:190] = 1.0
+    k = np.array([[160.0, 0, 159.5], [0, 160.0, 119.5], [0, 0, 1]])
+    c2w = np.eye(4)
+    c2w[:3, :3] = np.array([[0, 0, 1], [-1, 0, 0], [0, -1, 0]], float)
+    c2w[:3, 3] = (1.0, 1.0, 1.5)
+    near = _input(Subgoal("pickup", "Bowl"))
+    near = dataclasses.replace(near, segmentation=Segmentation(ids, ("Floor", "Bowl"), ids == 0),
+                               observation=dataclasses.replace(near.observation, depth=depth, intrinsics=k,
+                                                               camera_to_world=c2w))
+    planner = StepLitePlanner(load(lite_sight_weights), StepLiteParams(weights=str(lite_sight_weights)))
+    encoded = planner.encode(near)
+    seen = sight_at(near)
+    assert seen is not None and "Bowl" in seen.objects
+    assert np.array_equal(encoded.sight, sight_features(seen, "Bowl", None))
+    assert encoded.sight[0] == 1 and encoded.sight[1] == 1 and encoded.sight[2] == 1  # measured, seen, in reach
+    assert planner.encode(_input(Subgoal("pickup", "Bowl"))).sight.sum() == 0  # no segmentation: not measured

@@ -267,3 +267,44 @@ def test_a_start_from_another_network_or_a_changed_file_exits_2_naming_init(lite
     code, _, err = _step_train(f"data.dataset={lite_dataset}", f"out_dir={tmp_path / 'hash'}", "epochs=1",
                                f"init.weights={weights}", f"init.sha256={'f' * 64}")
     assert code == 2 and "init.weights" in err and "expected " + "f" * 64 in err and "Traceback" not in err
+
+
+def _interact_accuracy(weights: Path, dataset: Path) -> tuple[float, float]:
+    """How often the argmax choice is interact exactly where the label is, over both parts; and
+    the majority rate of that yes/no."""
+    import numpy as np
+
+    from step_plugins.lite.dataset import build
+    from step_plugins.lite.features import INTERACT
+    from step_plugins.lite.train import _tensors
+    from step_plugins.lite.weights import load
+
+    model = load(weights)
+    model.eval()
+    right, labels = [], []
+    for part in ("train", "heldout"):
+        arrays = build(dataset, part, model.config.categories)
+        with torch.no_grad():
+            out = model(_tensors(arrays, np.arange(len(arrays)), torch.device("cpu")))
+        says = (out["kind"].argmax(dim=1).numpy() == INTERACT)
+        truth = arrays.kind == INTERACT
+        right.append(says == truth)
+        labels.append(truth)
+    truth = np.concatenate(labels)
+    return float(np.concatenate(right).mean()), float(max(truth.mean(), 1 - truth.mean()))
+
+
+def test_the_sight_part_learns_to_interact_within_reach_which_nothing_else_tells(sight_dataset, tmp_path):
+    accuracy = {}
+    for sight in ("true", "false"):
+        code, _, err = _step_train(f"data.dataset={sight_dataset}", f"out_dir={tmp_path / sight}", "epochs=25",
+                                   f"model.sight={sight}", "data.eval_part=train")  # 16 held-out rows pick epochs badly
+        assert code == 0, err
+        accuracy[sight], majority = _interact_accuracy(tmp_path / sight / "model.safetensors", sight_dataset)
+    assert accuracy["true"] >= 0.9 and accuracy["true"] > majority + 0.15, (accuracy, majority)
+    assert accuracy["true"] > accuracy["false"] + 0.1, (accuracy, majority)
+
+
+def test_the_sight_part_on_a_dataset_made_before_meta_sight_exits_2_naming_the_field(lite_dataset, tmp_path):
+    code, _, err = _step_train(f"data.dataset={lite_dataset}", f"out_dir={tmp_path / 'run'}", "model.sight=true")
+    assert code == 2 and "data.dataset" in err and "meta.sight" in err and "Traceback" not in err, err
