@@ -17,7 +17,8 @@ from collections.abc import Callable
 import numpy as np
 import torch
 
-from step_framework.types import Decision, EpisodeSpec, MapLabel, Marker, Observation, PlannerInput, Pose2D, RenderedMap, Subgoal
+from step_framework.types import (Decision, EpisodeSpec, MapLabel, Marker, Observation, PlannerInput, Pose2D, RenderedMap,
+                                  Segmentation, Subgoal)
 from step_plugins.lite.params import StepLiteParams
 from step_plugins.lite.planner import StepLitePlanner, batch_of
 from step_plugins.lite.train import _cot_loss, _decision_loss
@@ -34,7 +35,17 @@ def planner_input() -> PlannerInput:
         return np.ascontiguousarray(cells.repeat(20, 0).repeat(20, 1)[:h, :w])
 
     view = blocks(240, 320)
-    observation = Observation(view, np.ones((240, 320), np.float32), np.eye(3), np.eye(4), Pose2D(2.0, 3.0, 90.0))
+    # a segmentation with the bowl and the floor, and depth, so that the planner measures what
+    # its view shows (the sight input) as it does in an episode
+    ids = np.full((240, 320), 1, np.int32)
+    ids[160:, :] = 0
+    ids[90:130, 140:200] = 2
+    depth = np.where(ids == 2, 1.2, 3.0).astype(np.float32)
+    k = np.array([[160.0, 0.0, 159.5], [0.0, 160.0, 119.5], [0.0, 0.0, 1.0]])
+    camera = np.eye(4)
+    camera[:3, :3] = np.array([[0, 0, 1], [-1, 0, 0], [0, -1, 0]], float)
+    camera[:3, 3] = (2.0, 3.0, 1.5)
+    observation = Observation(view, depth, k, camera, Pose2D(2.0, 3.0, 0.0))
     episode = EpisodeSpec("b", "pick_and_place_simple", "Put a bowl in the fridge.",
                           (Subgoal("navigate", "Bowl"), Subgoal("pickup", "Bowl")))
     markers = {i: Marker(i, (20.0 + 8 * i, 150.0 + 2 * i), (2.0 + 0.1 * i, 3.0 + 0.05 * i, 0.0)) for i in range(1, 38)}
@@ -46,6 +57,7 @@ def planner_input() -> PlannerInput:
         subgoals=episode.subgoals, prompted_view=view, markers=markers,
         rendered_map=RenderedMap(blocks(480, 630), labels, world_to_pixel),
         history=[Decision(kind="marker", marker_id=3), Decision(kind="base_action", action="RotateRight")],
+        segmentation=Segmentation(ids, ("Floor", "Wall", "Bowl"), ids == 0),
     )
 
 
