@@ -63,7 +63,8 @@ def encode_input(planner_input: PlannerInput, categories: Categories, prompt_par
                  outcomes: Sequence[FailureCode | None] | None = None,
                  visited: Sequence[tuple[float, float]] | None = None,
                  subgoal_decisions: int | None = None, search_decisions: int | None = None,
-                 memory: SubgoalMemory | None = None, sight: Sight | None = None) -> LiteInput:
+                 memory: SubgoalMemory | None = None, sight: Sight | None = None,
+                 measure_sight: bool = True) -> LiteInput:
     """The network's input for one decision, computed live from the prompt a VLM planner would
     get: exactly what the data engine's sample of the same moment encodes to. ``outcomes``: how
     each decision of ``planner_input.history`` went
@@ -73,14 +74,15 @@ def encode_input(planner_input: PlannerInput, categories: Categories, prompt_par
     them while its object was not known (None: it is known now); ``memory`` what was walked to
     and opened for the subgoal; ``sight`` what the view showed by depth (a keyframe's, whose
     input no longer has depth and masks; None: measured here from ``planner_input`` with
-    :func:`~step_plugins.data.sight.sight_at`, as the data engine measures it for a sample)."""
+    :func:`~step_plugins.data.sight.sight_at`, as the data engine measures it for a sample, unless
+    ``measure_sight`` is off: a network that does not read it gets zeros)."""
     prompt = build_prompt(planner_input, prompt_params)
     points = prompt_points(planner_input, prompt.view_image, prompt.map_image)
     visits = None if visited is None else visits_at(planner_input, visited)
     return encode(prompt.view_image, prompt.map_image, points, categories, planner_input.subgoal,
                   planner_input.observation.held_object, planner_input.history, planner_input.failure, outcomes,
                   planner_input.subgoals_left, visits, subgoal_decisions, search_decisions, memory,
-                  sight if sight is not None else sight_at(planner_input))
+                  sight if sight is not None or not measure_sight else sight_at(planner_input))
 
 
 @dataclass
@@ -149,7 +151,7 @@ class StepLitePlanner(StageBase):
                visited: Sequence[tuple[float, float]] | None = None, subgoal_decisions: int | None = None,
                search_decisions: int | None = None, memory: SubgoalMemory | None = None) -> LiteInput:
         return encode_input(planner_input, self.categories, self.params.prompt, outcomes, visited, subgoal_decisions,
-                            search_decisions, memory)
+                            search_decisions, memory, measure_sight=self.model.config.sight)
 
     @torch.no_grad()
     def decide(self, planner_input: PlannerInput) -> PlannerReply:

@@ -598,7 +598,7 @@ def test_with_marginal_choices_an_opening_weighs_only_the_categories_left_to_it(
         assert (reply.decision.action or "") == expect, (marginal, sink_pixels, reply.reasoning)
 
 
-def test_the_planner_measures_what_its_view_shows_by_depth_as_the_data_engine_does(lite_sight_weights):
+def test_the_planner_measures_what_its_view_shows_by_depth_as_the_data_engine_does(lite_sight_weights, lite_weights):
     """The live ``sight`` input is :func:`~step_plugins.data.sight.sight_at` of the planner input,
     the function whose output the data engine stores as ``meta.sight``."""
     from step_framework.types import Segmentation
@@ -624,3 +624,5 @@ def test_the_planner_measures_what_its_view_shows_by_depth_as_the_data_engine_do
     assert np.array_equal(encoded.sight, sight_features(seen, "Bowl", None))
     assert encoded.sight[0] == 1 and encoded.sight[1] == 1 and encoded.sight[2] == 1  # measured, seen, in reach
     assert planner.encode(_input(Subgoal("pickup", "Bowl"))).sight.sum() == 0  # no segmentation: not measured
+    plain = StepLitePlanner(load(lite_weights), StepLiteParams(weights=str(lite_weights)))
+    assert plain.encode(near).sight.sum() == 0  # a network that does not read it is spared the measuring
