@@ -70,5 +70,9 @@ class StepLiteParams(BaseModel):
     move_clear_m: float | None = Field(None, gt=0, description="rule out MoveAhead when the view shows something in "
                                                                "the way nearer than this (m; the heuristic's "
                                                                "clear-floor test); null: never")
+    final_stop_m: float | None = Field(None, gt=0, description="rule out the stop of a navigate that ends the plan "
+                                                               "(ObjectNav's) unless the segmentation shows its target "
+                                                               "within this horizontal distance by depth (m; the "
+                                                               "heuristic's navigate_done_m is 1.0); null: never")
     prompt: PromptParams = Field(default_factory=PromptParams,
                                  description="the prompt whose images the model reads (as the data engine made them)")

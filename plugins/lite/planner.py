@@ -177,6 +177,7 @@ class StepLitePlanner(StageBase):
             kind[INTERACT] = float("-inf")
         aim, masked = self._fetch_another(planner_input, kind) if self.params.fetch_another else (None, "")
         masked += self._mask_moves_that_fail(planner_input, kind)
+        masked += self._hold_final_stop(planner_input, kind)
         named = self._containers_in_view(in_reach, out["container"][0]) if "container" in out else {}
         if self.params.remember_openings and named:
             self._openings.update(planner_input)
@@ -229,6 +230,22 @@ class StepLitePlanner(StageBase):
         assert planner_input.subgoal is not None
         kind[STOP if planner_input.subgoal.action == "navigate" else INTERACT] = float("-inf")
         return None, f" (not the {category} it put down)"
+
+    def _hold_final_stop(self, planner_input: PlannerInput, kind: torch.Tensor) -> str:
+        """With ``final_stop_m``: rule out the stop that ends an episode on a navigate (ObjectNav's
+        success needs the target near and in view) unless the view shows the target that near,
+        measured as the heuristic measures its own stop; never the last choice left."""
+        limit, subgoal = self.params.final_stop_m, planner_input.subgoal
+        if limit is None or subgoal is None or subgoal.action != "navigate" or planner_input.subgoals_left != 0:
+            return ""
+        if torch.isinf(torch.cat([kind[:STOP], kind[STOP + 1:]])).all():
+            return ""
+        seen = sight_at(planner_input)
+        near = seen.objects.get(subgoal.target) if seen is not None else None
+        if seen is None or (near is not None and near.distance_m is not None and near.distance_m <= limit):
+            return ""
+        kind[STOP] = float("-inf")
+        return f" (no stop: no {subgoal.target} in view within {limit:g} m)"
 
     def _mask_moves_that_fail(self, planner_input: PlannerInput, kind: torch.Tensor) -> str:
         """Rule out the base actions the planner can tell will fail (:mod:`~step_plugins.lite.limits`):

@@ -626,3 +626,43 @@ def test_the_planner_measures_what_its_view_shows_by_depth_as_the_data_engine_do
     assert planner.encode(_input(Subgoal("pickup", "Bowl"))).sight.sum() == 0  # no segmentation: not measured
     plain = StepLitePlanner(load(lite_weights), StepLiteParams(weights=str(lite_weights)))
     assert plain.encode(near).sight.sum() == 0  # a network that does not read it is spared the measuring
+
+
+def _bowl_ahead(subgoals: tuple[Subgoal, ...], index: int, depth_m: float | None) -> PlannerInput:
+    """The planner input at ``subgoals[index]`` whose camera (1.5 m up, level) sees a Bowl straight
+    ahead ``depth_m`` away (None: no Bowl in view)."""
+    from step_framework.types import Segmentation
+
+    ids = np.zeros((240, 320), dtype=np.int32)
+    depth = np.full((240, 320), 4.0, np.float32)
+    if depth_m is not None:
+        ids[100:140, 150:190] = 1
+        depth[100:140, 150:190] = depth_m
+    k = np.array([[160.0, 0, 159.5], [0, 160.0, 119.5], [0, 0, 1]])
+    c2w = np.eye(4)
+    c2w[:3, :3] = np.array([[0, 0, 1], [-1, 0, 0], [0, -1, 0]], float)
+    c2w[:3, 3] = (1.0, 1.0, 1.5)
+    pi = _input(subgoals[index])
+    return dataclasses.replace(pi, subgoals=subgoals, subgoal_index=index,
+                               segmentation=Segmentation(ids, ("Floor", "Bowl"), ids == 0),
+                               observation=dataclasses.replace(pi.observation, depth=depth, intrinsics=k,
+                                                               camera_to_world=c2w))
+
+
+def test_with_final_stop_m_a_navigate_that_ends_the_plan_stops_only_with_its_target_that_near():
+    """A network that always wants to stop: on the plan's last subgoal, a navigate (ObjectNav),
+    it stops with the Bowl in view 0.8 m away, and walks on with it 2 m away or out of view; a
+    navigate that another subgoal follows stops anyway, and without the rule every one stops."""
+    walk = (Subgoal("navigate", "Bowl"),)
+    then_pickup = (Subgoal("navigate", "Bowl"), Subgoal("pickup", "Bowl"))
+    for rule in (1.0, None):
+        planner = _container_planner("stop", final_stop_m=rule)
+        near, far, unseen = (planner.decide(_bowl_ahead(walk, 0, d)) for d in (0.8, 2.0, None))
+        assert near.decision.kind == "stop"
+        for reply in (far, unseen):
+            if rule is None:
+                assert reply.decision.kind == "stop"
+            else:
+                assert reply.decision == Decision(kind="base_action", action="MoveAhead")
+                assert "no stop: no Bowl in view within 1 m" in reply.reasoning
+        assert planner.decide(_bowl_ahead(then_pickup, 0, 2.0)).decision.kind == "stop"
