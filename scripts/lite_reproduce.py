@@ -1,5 +1,6 @@
-"""Retrain STEP-lite and check it against a reference run: by default the shipped weights and
-their recorded metrics (``results/lite/train/step-lite/``), within a stated tolerance.
+"""Retrain STEP-lite and check it against a reference run: by default the last step of the chain
+behind the shipped weights (``dagger-s4``, recorded in ``results/lite/sight/train/dagger-s4/``),
+within a stated tolerance.
 
 Exact: sample counts, drops, parameter count, config. Within ``--tolerance`` points: the best
 and the per-epoch held-out accuracy. Reported: the largest tensor difference and, when the
@@ -7,8 +8,8 @@ reference recorded fingerprints, whether the encoded data, the code and the thre
 (``step_plugins.lite.reproduce``). Exit 0 when it reproduces, 1 when it does not.
 
     bash scripts/setup.sh
-    .venv/bin/step-data recipes/data/stepcot.yaml                  # data/stepcot, 20-30 min on 2 cores
-    .venv/bin/python scripts/lite_reproduce.py                     # ~20 min: trains, then compares
+    .venv/bin/python scripts/lite_chain.py                         # the rounds (data/sight600) and models, ~1 h 45 min
+    .venv/bin/python scripts/lite_reproduce.py                     # ~13 min: trains the last model again, then compares
     .venv/bin/python scripts/lite_reproduce.py --skip-train        # compare a finished retrain again
 
 Extra arguments are recipe overrides (``epochs=1``, ``data.dataset=...``).
@@ -25,14 +26,16 @@ from step_plugins.lite.reproduce import TOLERANCE_POINTS, compare
 from step_plugins.lite.weights import SHIPPED
 
 ROOT = Path(__file__).resolve().parents[1]
+#: The record of the training that made the shipped file (recipes/chains/step-lite.yaml's last step).
+REFERENCE = ROOT / "results" / "lite" / "sight" / "train" / "dagger-s4"
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--recipe", default=str(ROOT / "recipes" / "train" / "step-lite.yaml"))
+    parser.add_argument("--recipe", default=str(REFERENCE / "recipe.yaml"))
     parser.add_argument("--out", default="runs/train/step-lite-reproduce", help="the retrain's run folder")
     parser.add_argument("--reference-weights", default=str(SHIPPED))
-    parser.add_argument("--reference-metrics", default=str(ROOT / "results" / "lite" / "train" / "step-lite" / "metrics.json"))
+    parser.add_argument("--reference-metrics", default=str(REFERENCE / "metrics.json"))
     parser.add_argument("--tolerance", type=float, default=TOLERANCE_POINTS, help="held-out accuracy, in points")
     parser.add_argument("--skip-train", action="store_true", help="compare the run already in --out")
     parser.add_argument("overrides", nargs="*", help="recipe overrides (key=value)")

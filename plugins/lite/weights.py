@@ -25,7 +25,7 @@ FORMAT_EXTENDED = "step-lite/2"
 METADATA_KEY = "step_lite"
 SHIPPED = Path(__file__).with_name("weights") / "step-lite.safetensors"
 #: SHA-256 of the shipped weights (docs/step-lite.md says how they were trained).
-SHIPPED_SHA256 = "19c6e7c816e08296e8a4f64c9301d202d0c9a4418081a5bdcb37b96c5f06e16f"
+SHIPPED_SHA256 = "d3d4ba2ccd4c807da3605e0b2f1efd45243d58757f86c12809853062590aa4d2"
 
 
 def sha256(path: str | Path) -> str:

@@ -1,14 +1,16 @@
-# STEP-lite: the small pointing planner shipped in plugins/lite/weights/, trained on STEP-CoT
-# data from `train` layouts only (docs/step-lite.md is its model card).
+# STEP-lite, the first form: the small pointing planner trained on the expert's STEP-CoT data from
+# `train` layouts only (it was the shipped model until 2026-12-25; docs/step-lite.md). The shipped
+# weights now come from the DAgger chain recipes/chains/step-lite.yaml (scripts/lite_chain.py),
+# whose models extend this recipe (step-lite-search.yaml, ..., step-lite-sight.yaml).
 #   step-data recipes/data/stepcot.yaml                    (the dataset, data/stepcot, ~20 min)
 #   step-train recipes/train/step-lite.yaml                (about 19 min on 2 shared CPU cores)
 #   step-train recipes/train/step-lite.yaml device=cuda    (on a GPU: same recipe, faster)
 # Ablations (Tab. 3 style), each the same recipe minus one input or one kind of data
 # (recipes/sweeps/lite.yaml runs them against the shipped model and the heuristic):
-#   step-train recipes/train/step-lite.yaml name=lite-no-map model.use_map=false export=null
-#   step-train recipes/train/step-lite.yaml name=lite-no-markers model.use_markers=false data.labels=base export=null
-#   step-train recipes/train/step-lite.yaml name=lite-no-cot loss.cot=0 export=null
-#   step-train recipes/train/step-lite.yaml name=lite-no-stream-b loss.stream_b=0 export=null
+#   step-train recipes/train/step-lite.yaml name=lite-no-map model.use_map=false
+#   step-train recipes/train/step-lite.yaml name=lite-no-markers model.use_markers=false data.labels=base
+#   step-train recipes/train/step-lite.yaml name=lite-no-cot loss.cot=0
+#   step-train recipes/train/step-lite.yaml name=lite-no-stream-b loss.stream_b=0
 trainer: step_lite
 name: step-lite
 seed: 0
@@ -25,4 +27,4 @@ batch_size: 64
 epochs: 8
 device: auto
 threads: 2
-export: plugins/lite/weights/step-lite.safetensors
+export: null           # the shipped file is the chain's last model

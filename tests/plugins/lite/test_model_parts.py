@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -255,9 +256,17 @@ def test_a_model_without_containers_keeps_eight_choices_and_no_container_head(tm
         assert torch.equal(back(batch)["container"], out_new["container"]) and back.config == new.config
 
 
-def test_the_shipped_weights_still_load_with_eight_choices():
+def test_the_shipped_weights_are_the_sight_recipes_network_with_every_choice():
+    from step_framework.recipe import merged_data
+    from step_plugins.lite.features import CHOICES
+    from step_plugins.lite.train_params import LiteTrainRecipe
+
     model = load()
-    assert model.kind.out_features == 8 and not model.config.containers and not hasattr(model, "container")
+    recipe = Path(__file__).resolve().parents[3] / "recipes" / "train" / "step-lite-sight.yaml"
+    parts = LiteTrainRecipe.model_validate(merged_data(recipe, ["data.dataset=data/none"])).model
+    assert model.kind.out_features == len(CHOICES) and model.destination.out_features == len(model.config.categories) + 1
+    for part in ("containers", "navigate", "sight", "search_age", "mapped", "memory", "tilt"):
+        assert getattr(model.config, part) is getattr(parts, part) is True, part
 
 
 def test_the_navigate_part_adds_an_eleventh_choice_and_a_destination_head_and_needs_containers(tmp_path):

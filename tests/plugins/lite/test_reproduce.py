@@ -29,7 +29,7 @@ def test_a_retrain_reproduces_its_reference_and_a_different_one_does_not(lite_da
     capsys.readouterr()
     check = ["--reference-weights", str(reference / "model.safetensors"), "--reference-metrics",
              str(reference / "metrics.json")]
-    assert script.main(["--out", str(tmp_path / "again"), *check, *args]) == 0
+    assert script.main(["--out", str(tmp_path / "again"), "--recipe", str(recipe), *check, *args]) == 0
     out = capsys.readouterr().out
     assert "bit-identical" in out and "encoded train arrays: the same" in out and out.rstrip().endswith("reproduced")
 
