@@ -1,6 +1,7 @@
 # STEP-lite against the heuristic planner, and STEP-lite's ablations (Tab. 3 style): each
 # ablation is trained with recipes/train/step-lite.yaml minus one input or one kind of data
 # (the commands are in that file's header), then run with recipes/full-learned.yaml.
+# These are the first weights' ablations; the learned ladder of the shipped recipe is lite-ladder.yaml.
 #   step-sweep recipes/sweeps/lite.yaml                      (test_unseen, all 200 episodes)
 #   step-sweep recipes/sweeps/lite.yaml run.episodes=40 --resume
 #   step-report runs/sweeps/lite

@@ -11,8 +11,10 @@ import shutil
 from pathlib import Path
 
 import pytest
+import yaml
 
 from step_framework.errors import UserError
+from step_framework.sweep import load_sweep
 from step_plugins.lite.chain import State, Step, check_dataset, command, load_chain, ships, status
 from step_plugins.lite.weights import SHIPPED_SHA256
 
@@ -123,3 +125,49 @@ def test_a_small_chain_made_again_matches_its_records_resumes_and_reports_a_reco
     assert script.main([str(chain), "--root", str(tmp_path)]) == 1
     out = capsys.readouterr().out
     assert "differs" in out and "(record 000000000000…)" in out and "--go-on" in out
+
+
+LADDER = ROOT / "recipes" / "chains" / "lite-ladder.yaml"
+LADDER_SWEEP = ROOT / "recipes" / "sweeps" / "lite-ladder.yaml"
+# each row of the ladder leaves out one part more than the row above (a model switch: its value)
+LADDER_ROWS = {"stream-b": ("ladder-full", {}),
+               "cot": ("ladder-no-stream-b", {"stream_b": 0.0}),
+               "map": ("ladder-no-cot", {"stream_b": 0.0, "cot": 0.0, "cot_condition": False, "where": False}),
+               "markers": ("ladder-no-map", {"stream_b": 0.0, "cot": 0.0, "cot_condition": False, "where": False,
+                                             "use_map": False}),
+               "view-only": ("ladder-view-only", {"stream_b": 0.0, "cot": 0.0, "cot_condition": False, "where": False,
+                                                  "use_map": False, "use_markers": False, "labels": "base"}),
+               "view-only-no-walk": ("ladder-view-only-no-walk", {
+                   "stream_b": 0.0, "cot": 0.0, "cot_condition": False, "where": False, "use_map": False,
+                   "use_markers": False, "labels": "base", "navigate": False, "walk_to_mapped": False,
+                   "search_rule": False}),
+               "stream-b-seed1": ("ladder-full-seed1", {})}
+
+
+def _switches(recipe: Path) -> dict:
+    frozen = yaml.safe_load(recipe.read_text())
+    return {"stream_b": frozen["loss"]["stream_b"], "cot": frozen["loss"]["cot"],
+            "cot_condition": frozen["model"]["cot_condition"], "where": frozen["model"]["where"],
+            "use_map": frozen["model"]["use_map"], "use_markers": frozen["model"]["use_markers"],
+            "labels": frozen["data"]["labels"], "navigate": frozen["model"]["navigate"],
+            "walk_to_mapped": frozen["data"]["walk_to_mapped"], "search_rule": frozen["data"]["search_rule"]}
+
+
+def test_the_ladder_sweep_runs_each_row_with_the_weights_its_chain_made_and_each_row_drops_one_part_more():
+    chain = load_chain(LADDER, ROOT)
+    assert [s.kind for s in chain] == ["data"] + ["train"] * (len(chain) - 1)  # every model on round 0 alone
+    assert chain[0].record == load_chain(CHAIN, ROOT)[0].record
+    steps = {s.name: s for s in chain[1:]}
+    assert {s.dataset for s in chain} == {chain[0].dataset}
+    full = _switches(steps["ladder-full"].recipe)
+    _, runs = load_sweep(LADDER_SWEEP)
+    cells = {r.cell: dict(o.split("=", 1) for o in r.overrides) for r in runs}
+    for cell, (name, dropped) in LADDER_ROWS.items():
+        step = steps[name]
+        assert cells[cell]["planner.params.weights"] == f"runs/train/{name}/model.safetensors"
+        recorded = json.loads((step.record / "metrics.json").read_text())["sha256"]
+        assert cells[cell]["planner.params.sha256"] == recorded
+        assert _switches(step.recipe) == {**full, **dropped}
+        assert yaml.safe_load(step.recipe.read_text())["seed"] == (1 if cell.endswith("seed1") else 0)
+    assert "planner.params.weights" not in cells["dagger"]  # the shipped weights
+    assert cells["stream-b-oracle-goal"]["task_decomposer.type"] == "oracle"

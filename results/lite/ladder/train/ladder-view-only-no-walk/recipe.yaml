@@ -1,0 +1,46 @@
+trainer: step_lite
+name: ladder-view-only-no-walk
+seed: 0
+description: ''
+plugins: []
+data:
+  dataset: data/sight600
+  train_part: train
+  eval_part: heldout
+  labels: base
+  walk_to_mapped: false
+  search_rule: false
+model:
+  width: 32
+  hidden: 128
+  use_map: false
+  use_markers: false
+  where: false
+  failure_inputs: true
+  cot_condition: false
+  plan_position: true
+  visits: true
+  subgoal_age: false
+  search_age: true
+  mapped: true
+  memory: true
+  tilt: true
+  sight: true
+  containers: true
+  navigate: false
+loss:
+  cot: 0.0
+  stream_b: 0.0
+  where: 0.0
+  container_choices: 8.0
+  navigate_choice: 1.0
+init: null
+lr: 0.002
+weight_decay: 0.05
+batch_size: 64
+epochs: 6
+cot_forcing: 1.0
+device: auto
+threads: 2
+out_dir: null
+export: null
