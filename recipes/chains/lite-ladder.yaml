@@ -10,6 +10,7 @@
 #   ladder-view-only-no-walk          ladder-view-only and model.navigate=false data.walk_to_mapped=false
 #                                     data.search_rule=false (no walk to a mapped category either)
 #   ladder-full-seed1                 ladder-full with seed=1 (how much a row moves with the seed)
+#   ladder-no-stream-b-seed1          ladder-no-stream-b with seed=1
 # Run it before the shipped chain, or into a fresh clone: its trainings read data/sight600 with
 # round 0 alone (scripts/lite_chain.py refuses a dataset holding later rounds).
 #   .venv/bin/python scripts/lite_chain.py recipes/chains/lite-ladder.yaml
@@ -24,3 +25,4 @@ steps:
   - {kind: train, record: results/lite/ladder/train/ladder-view-only}
   - {kind: train, record: results/lite/ladder/train/ladder-view-only-no-walk}
   - {kind: train, record: results/lite/ladder/train/ladder-full-seed1}
+  - {kind: train, record: results/lite/ladder/train/ladder-no-stream-b-seed1}

@@ -35,6 +35,10 @@ cells:
     recipe: ../full-learned.yaml
     overrides: [planner.params.weights=runs/train/ladder-full/model.safetensors,
                 planner.params.sha256=7fde4d83a0f2d22569d3951fbaf556c60fe06aef313de0728efaf14877ce8baf]
+  - name: cot-seed1
+    recipe: ../full-learned.yaml
+    overrides: [planner.params.weights=runs/train/ladder-no-stream-b-seed1/model.safetensors,
+                planner.params.sha256=0565ebe4562a630c19ccc01af127befdeaf80d62fa3d4e2338285bb5085ed1a0]
   - name: stream-b-seed1
     recipe: ../full-learned.yaml
     overrides: [planner.params.weights=runs/train/ladder-full-seed1/model.safetensors,

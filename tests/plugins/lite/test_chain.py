@@ -141,7 +141,8 @@ LADDER_ROWS = {"stream-b": ("ladder-full", {}),
                    "stream_b": 0.0, "cot": 0.0, "cot_condition": False, "where": False, "use_map": False,
                    "use_markers": False, "labels": "base", "navigate": False, "walk_to_mapped": False,
                    "search_rule": False}),
-               "stream-b-seed1": ("ladder-full-seed1", {})}
+               "stream-b-seed1": ("ladder-full-seed1", {}),
+               "cot-seed1": ("ladder-no-stream-b-seed1", {"stream_b": 0.0})}
 
 
 def _switches(recipe: Path) -> dict:
