@@ -7,7 +7,7 @@ manifest's counts, a training by its weights' SHA-256. The next round's recipe n
 driver's recorded hash, so a training that came out different stops the chain there.
 
     bash scripts/setup.sh
-    .venv/bin/python scripts/lite_chain.py            # the whole chain: about 1 h 45 min on 2 cores
+    .venv/bin/python scripts/lite_chain.py            # the whole chain: 2 h or more on 2 cores (estimated from its steps; never run in one go)
     .venv/bin/python scripts/lite_chain.py --check    # only say where each step stands, run nothing
 
 Run again after an interruption: steps that match their record are skipped, a round cut off part
@@ -51,10 +51,10 @@ def _run(args: argparse.Namespace) -> int:
     differs = False
     for step in steps:
         now = status(step)
-        if now.state in (State.TODO, State.PARTIAL) and not args.check:
+        if now.state in (State.NOT_MADE, State.PARTIAL) and not args.check:
             _make(steps, step, now.state, replaced.get(step.driver) if step.driver else None)
             now = status(step)
-            if now.state in (State.TODO, State.PARTIAL):
+            if now.state in (State.NOT_MADE, State.PARTIAL):
                 raise UserError(f"{step.name}: the step ran but left no finished output in {step.out}")
         _say(step, now.state.value, now.detail)
         if now.state is State.DIFFERS:
@@ -70,7 +70,7 @@ def _run(args: argparse.Namespace) -> int:
         same = sha256(root / shipped) == sha256(last.out / "model.safetensors")  # the shipped file is the root's
         _say(last, "ships" if same else "differs", f"{shipped} is {'' if same else 'NOT '}this training's weights")
         differs |= not same
-    if args.check and any(status(s).state in (State.TODO, State.PARTIAL) for s in steps):
+    if args.check and any(status(s).state in (State.NOT_MADE, State.PARTIAL) for s in steps):
         sys.stdout.write("not finished: run without --check to make the steps left\n")
         return 1
     sys.stdout.write("the chain does NOT reproduce its records\n" if differs else "the chain reproduces its records\n")

@@ -63,7 +63,7 @@ class Chain(BaseModel):
 class State(enum.Enum):
     """Where a step stands against its record."""
 
-    TODO = "todo"  # nothing on disk
+    NOT_MADE = "not made"  # nothing on disk
     PARTIAL = "partial"  # started, not finished
     DONE = "done"  # finished and the same as the record
     DIFFERS = "differs"  # finished, not the record's
@@ -151,7 +151,7 @@ def status(step: Step) -> Status:
     if step.kind == "data":
         manifest = step.out / MANIFEST_FILE
         if not manifest.is_file():
-            return Status(State.PARTIAL if step.out.exists() else State.TODO, "")
+            return Status(State.PARTIAL if step.out.exists() else State.NOT_MADE, "")
         mine, reference = _json(manifest), _json(step.record / MANIFEST_FILE)
         if not mine.get("complete"):
             return Status(State.PARTIAL, "the round's manifest says it is not complete")
@@ -162,7 +162,7 @@ def status(step: Step) -> Status:
         return Status(State.DONE, f"{sum(mine['samples'].values()):,} samples as recorded")
     weights, metrics = step.out / "model.safetensors", step.out / "metrics.json"
     if not (weights.is_file() and metrics.is_file()):
-        return Status(State.PARTIAL if step.out.exists() else State.TODO, "")
+        return Status(State.PARTIAL if step.out.exists() else State.NOT_MADE, "")
     digest, recorded = sha256(weights), _json(step.record / "metrics.json").get("sha256")
     if digest != recorded:
         return Status(State.DIFFERS, f"weights {digest[:12]}… (record {str(recorded)[:12]}…)")
