@@ -20,6 +20,7 @@ Exit 0 when every step matches its record (and the shipped file is the last trai
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -57,13 +58,13 @@ def _run(args: argparse.Namespace) -> int:
             if now.state in (State.NOT_MADE, State.PARTIAL):
                 raise UserError(f"{step.name}: the step ran but left no finished output in {step.out}")
         _say(step, now.state.value, now.detail)
+        if now.sha256 is not None and now.sha256 != _recorded_sha256(step):
+            replaced[step.out / "model.safetensors"] = now.sha256  # its real hash drives the next round
         if now.state is State.DIFFERS:
             differs = True
             if not args.go_on:
                 _say(step, "stop", "it is not its record's; --go-on carries on with it")
                 return 1
-            if step.kind == "train":
-                replaced[step.out / "model.safetensors"] = sha256(step.out / "model.safetensors")
     shipped = ships(args.chain)
     last = [s for s in steps if s.kind == "train"][-1]
     if shipped and status(last).state is State.DONE:
@@ -75,6 +76,10 @@ def _run(args: argparse.Namespace) -> int:
         return 1
     sys.stdout.write("the chain does NOT reproduce its records\n" if differs else "the chain reproduces its records\n")
     return 1 if differs else 0
+
+
+def _recorded_sha256(step: Step) -> str | None:
+    return json.loads((step.record / "metrics.json").read_text(encoding="utf-8")).get("sha256")
 
 
 def _make(steps: list[Step], step: Step, state: State, driver_sha256: str | None) -> None:

@@ -9,7 +9,9 @@ came out different is refused by ``step-data`` itself.
 
 A step's :func:`status` compares what is on disk with the record: a round by its manifest's
 counts, a training by its weights' SHA-256 (bit for bit: the same data, code, threads and kind
-of CPU give the same tensors). So a chain resumes: finished steps that match are skipped, a round
+of CPU give the same tensors). A training the chain points at another folder of the same data
+(``overrides: [data.dataset=…]``) writes that folder's name into its file's metadata; it matches
+when the file, with the record's folder name there, has the recorded hash. So a chain resumes: finished steps that match are skipped, a round
 cut off part way continues (``--resume``), a training cut off starts again.
 """
 
@@ -32,7 +34,7 @@ from step_plugins.data.records import MANIFEST_FILE
 from step_plugins.data.params import DataRecipe
 
 from .train_params import LiteTrainRecipe
-from .weights import sha256
+from .weights import sha256, sha256_with_extra
 
 #: What a round's manifest must repeat exactly.
 ROUND_KEYS: tuple[str, ...] = ("episodes", "counts", "samples")
@@ -73,6 +75,7 @@ class State(enum.Enum):
 class Status:
     state: State
     detail: str
+    sha256: str | None = None  # a finished training's weights file as it is on disk
 
 
 @dataclass(frozen=True)
@@ -164,9 +167,20 @@ def status(step: Step) -> Status:
     if not (weights.is_file() and metrics.is_file()):
         return Status(State.PARTIAL if step.out.exists() else State.NOT_MADE, "")
     digest, recorded = sha256(weights), _json(step.record / "metrics.json").get("sha256")
-    if digest != recorded:
-        return Status(State.DIFFERS, f"weights {digest[:12]}… (record {str(recorded)[:12]}…)")
-    return Status(State.DONE, f"weights {digest[:12]}… as recorded")
+    if digest == recorded:
+        return Status(State.DONE, f"weights {digest[:12]}… as recorded", digest)
+    named = _recorded_dataset(step)
+    if named != str(step.dataset) and sha256_with_extra(weights, dataset=named) == recorded:
+        # the chain trains on its own dataset folder where the record's run read another folder
+        # of the same data: the tensors and config are the record's, the provenance names the folder
+        return Status(State.DONE, f"weights {digest[:12]}…: the record's tensors (its file names dataset {named})",
+                      digest)
+    return Status(State.DIFFERS, f"weights {digest[:12]}… (record {str(recorded)[:12]}…)", digest)
+
+
+def _recorded_dataset(step: Step) -> str:
+    """The dataset folder the record's own run read (its recipe without the chain's overrides)."""
+    return str(LiteTrainRecipe.model_validate(merged_data(step.recipe, [])).data.dataset)
 
 
 def rounds_to_train_on(steps: list[Step], step: Step) -> list[str]:

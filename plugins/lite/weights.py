@@ -12,7 +12,8 @@ import json
 from pathlib import Path
 
 from safetensors import safe_open
-from safetensors.torch import load_file, save_file
+from safetensors.torch import load_file
+from safetensors.torch import save as save_bytes
 
 from step_framework.errors import UserError
 
@@ -36,6 +37,21 @@ def sha256(path: str | Path) -> str:
     return digest.hexdigest()
 
 
+def _serialised(state: dict, header: dict) -> bytes:
+    return save_bytes(state, metadata={METADATA_KEY: json.dumps(header, sort_keys=True)})
+
+
+def sha256_with_extra(path: str | Path, **extra: object) -> str:
+    """The SHA-256 ``path`` would have if its metadata's ``extra`` (the training's provenance:
+    recipe name, dataset path, ...) held these values: the same tensors and config, so a model
+    trained on the same data under another folder name can be compared with its record."""
+    with safe_open(str(path), "pt") as fh:
+        header = json.loads((fh.metadata() or {}).get(METADATA_KEY, "{}"))
+        state = {name: fh.get_tensor(name) for name in fh.keys()}
+    header["extra"] = {**header.get("extra", {}), **extra}
+    return hashlib.sha256(_serialised(state, header)).hexdigest()
+
+
 def save(model: StepLite, path: str | Path, extra: dict | None = None) -> str:
     """Write ``model`` to ``path`` (atomically); returns the file's SHA-256."""
     path = Path(path)
@@ -45,9 +61,8 @@ def save(model: StepLite, path: str | Path, extra: dict | None = None) -> str:
     # hash must not depend on it.
     header = {"format": FORMAT_EXTENDED if model.config.extended else FORMAT, "config": model.config.to_dict(),
               "extra": extra or {}}
-    metadata = {METADATA_KEY: json.dumps(header, sort_keys=True)}
     partial = path.with_name(f".{path.name}.partial")
-    save_file(state, str(partial), metadata=metadata)
+    partial.write_bytes(_serialised(state, header))
     partial.chmod(0o644)
     partial.replace(path)
     return sha256(path)

@@ -172,3 +172,38 @@ def test_the_ladder_sweep_runs_each_row_with_the_weights_its_chain_made_and_each
         assert yaml.safe_load(step.recipe.read_text())["seed"] == (1 if cell.endswith("seed1") else 0)
     assert "planner.params.weights" not in cells["dagger"]  # the shipped weights
     assert cells["stream-b-oracle-goal"]["task_decomposer.type"] == "oracle"
+
+
+def test_a_training_pointed_at_another_folder_of_the_same_data_matches_its_record_only_with_the_same_tensors(tmp_path):
+    """The shipped chain trains its first two models on data/sight600 where their records read
+    data/dagger600 (the same samples but for a field they ignore): the weights file names its
+    dataset, so the file's hash differs while the tensors are the record's."""
+    import torch
+
+    from step_plugins.lite.model import LiteConfig, StepLite
+    from step_plugins.lite.weights import save, sha256_with_extra
+
+    record, out = tmp_path / "record", tmp_path / "runs" / "t"
+    record.mkdir()
+    frozen = yaml.safe_load((ROOT / "results/lite/chain-b/train/dagger-b0/recipe.yaml").read_text())
+    frozen["data"]["dataset"] = "data/theirs"
+    (record / "recipe.yaml").write_text(yaml.safe_dump(frozen))
+    torch.manual_seed(0)
+    model = StepLite(LiteConfig(categories=["Bowl", "Sink"], width=8, hidden=16))
+    recorded = save(model, tmp_path / "as-recorded.safetensors", extra={"recipe": "t", "dataset": "data/theirs"})
+    (record / "metrics.json").write_text(json.dumps({"sha256": recorded}))
+    mine = save(model, out / "model.safetensors", extra={"recipe": "t", "dataset": "data/mine"})
+    (out / "metrics.json").write_text("{}")
+    step = Step(1, "train", record, ("data.dataset=data/mine",), out, Path("data/mine"))
+
+    assert mine != recorded and sha256_with_extra(out / "model.safetensors") == mine
+    now = status(step)
+    assert now.state is State.DONE and "names dataset data/theirs" in now.detail and now.sha256 == mine
+
+    with torch.no_grad():
+        next(model.parameters()).view(-1)[0] += 1e-3  # one weight off: not the record's tensors
+    save(model, out / "model.safetensors", extra={"recipe": "t", "dataset": "data/mine"})
+    assert status(step).state is State.DIFFERS
+    same_folder = Step(1, "train", record, (), out, Path("data/theirs"))  # no renamed folder to forgive
+    save(model, out / "model.safetensors", extra={"recipe": "t", "dataset": "data/mine"})
+    assert status(same_folder).state is State.DIFFERS
