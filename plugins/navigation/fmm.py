@@ -13,10 +13,19 @@ The FMM is the costly part. When a call's FMM inputs (the free cells, the target
 band of the window) are bit for bit those of one of the last few calls, as after a turn that
 showed nothing new inside the window, the distance field is taken from that call
 (``reuse_field``): the same inputs give the same field, so the moves do not change.
+
+Nor does the march go further than the move needs (``band_margin``): the field is marched up to
+the agent's value on the previous call plus a margin (``skfmm``'s ``narrow``). Fast Marching
+freezes cells one by one off a heap, and a narrow band stops the same sequence of operations
+early, so every cell it froze has the value the whole march gives it. The move choice reads only
+cells within a few cells of the agent (the landing cells one move ahead, the steepest descent's
+neighbours); when one of them that is free was not frozen, the window is marched everywhere
+before choosing.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 from collections import OrderedDict
@@ -51,6 +60,33 @@ class _Field:
     goal_region: np.ndarray  # bool, where the goal counts as reached
     clearance: np.ndarray  # metres from each cell to the nearest obstacle or bumped cell
     offset: tuple[int, int]  # (row, col) of the window's corner in the map
+    targets: np.ndarray  # bool, the cells the march starts from
+    slow: np.ndarray | None  # bool, the slow band, if any
+    band: float = 0.0  # travel time up to which ``dist`` was marched; 0: everywhere
+
+
+class _Raster:
+    """The map cells of a growing list of world points, kept between calls: each point is binned
+    once, a window is a crop (the same cells as binning every point into the window)."""
+
+    def __init__(self) -> None:
+        self._key: tuple | None = None
+        self._cells = np.zeros((0, 0), dtype=bool)
+        self._done = 0
+
+    def window(self, semantic_map: SemanticMap, points: list[tuple[float, float]], window: tuple[slice, slice]) -> np.ndarray:
+        shape = semantic_map.grid.shape[1:]
+        key = (semantic_map.origin, semantic_map.resolution, shape)
+        if key != self._key or len(points) < self._done:
+            self._key, self._cells, self._done = key, np.zeros(shape, dtype=bool), 0
+        if len(points) > self._done:
+            pts = np.asarray(points[self._done:], dtype=np.float64)
+            cols = np.floor((pts[:, 0] - semantic_map.origin[0]) / semantic_map.resolution).astype(int)
+            rows = np.floor((pts[:, 1] - semantic_map.origin[1]) / semantic_map.resolution).astype(int)
+            keep = (rows >= 0) & (rows < shape[0]) & (cols >= 0) & (cols < shape[1])
+            self._cells[rows[keep], cols[keep]] = True
+            self._done = len(points)
+        return self._cells[window].copy()
 
 
 @dataclass
@@ -64,7 +100,9 @@ class _EpisodeState:
     goal_key: tuple | None = None
     best_distance: float = math.inf  # field value at the agent on the previous call
     no_progress: int = 0
-    fields: OrderedDict[bytes, np.ndarray] = field(default_factory=OrderedDict)  # FMM inputs' digest -> field
+    fields: OrderedDict[bytes, tuple[np.ndarray, float]] = field(default_factory=OrderedDict)  # inputs' digest -> (field, band)
+    rasters: dict[str, _Raster] = field(default_factory=lambda: {"collisions": _Raster(), "visited": _Raster(),
+                                                                 "carrying": _Raster()})
 
 
 def _disk(radius: int) -> np.ndarray:
@@ -89,6 +127,19 @@ def _geodesic_dilate(seed: np.ndarray, passable: np.ndarray, radius: int) -> np.
     for i in range(radius):
         out = cv2.dilate(out, square if i % 2 else cross) & keep
     return out.astype(bool)
+
+
+def _bounds(mask: np.ndarray) -> tuple[int, int, int, int]:
+    """First and last row, first and last column holding a True cell of a non-empty ``mask``."""
+    x, y, w, h = cv2.boundingRect(mask.view(np.uint8) if mask.flags.c_contiguous else mask.astype(np.uint8))
+    return y, y + h - 1, x, x + w - 1
+
+
+def _grown_box(mask: np.ndarray, margin: int) -> tuple[slice, slice]:
+    """The bounding box of a non-empty ``mask``'s True cells grown by ``margin``, inside the array."""
+    r0, r1, c0, c1 = _bounds(mask)
+    return (slice(max(r0 - margin, 0), min(r1 + margin + 1, mask.shape[0])),
+            slice(max(c0 - margin, 0), min(c1 + margin + 1, mask.shape[1])))
 
 
 def _angle_diff(a: float, b: float) -> float:
@@ -169,25 +220,17 @@ class FmmLocalPlanner(StageBase):
         h, w = goal_cells.shape
         if not math.isfinite(scale):
             return slice(0, h), slice(0, w)
-        rows, cols = np.flatnonzero(goal_cells.any(axis=1)), np.flatnonzero(goal_cells.any(axis=0))
+        top, bottom, left, right = _bounds(goal_cells)
         margin = int(math.ceil(scale * self.params.crop_margin_m / semantic_map.resolution))
-        r0 = max(min(int(rows[0]), agent[0]) - margin, 0)
-        r1 = min(max(int(rows[-1]), agent[0]) + margin + 1, h)
-        c0 = max(min(int(cols[0]), agent[1]) - margin, 0)
-        c1 = min(max(int(cols[-1]), agent[1]) + margin + 1, w)
+        r0 = max(min(top, agent[0]) - margin, 0)
+        r1 = min(max(bottom, agent[0]) + margin + 1, h)
+        c0 = max(min(left, agent[1]) - margin, 0)
+        c1 = min(max(right, agent[1]) + margin + 1, w)
         return slice(r0, r1), slice(c0, c1)
 
-    def _rasterize(self, semantic_map: SemanticMap, points: list[tuple[float, float]], window: tuple[slice, slice]) -> np.ndarray:
-        rs, cs = window
-        out = np.zeros((rs.stop - rs.start, cs.stop - cs.start), dtype=bool)
-        if not points:
-            return out
-        pts = np.asarray(points, dtype=np.float64)
-        cols = np.floor((pts[:, 0] - semantic_map.origin[0]) / semantic_map.resolution).astype(int) - cs.start
-        rows = np.floor((pts[:, 1] - semantic_map.origin[1]) / semantic_map.resolution).astype(int) - rs.start
-        keep = (rows >= 0) & (rows < out.shape[0]) & (cols >= 0) & (cols < out.shape[1])
-        out[rows[keep], cols[keep]] = True
-        return out
+    def _rasterize(self, semantic_map: SemanticMap, which: str, window: tuple[slice, slice]) -> np.ndarray:
+        """The window's cells holding one of this episode's ``which`` points (a fresh array)."""
+        return self._state.rasters[which].window(semantic_map, getattr(self._state, which), window)
 
     def _field(
         self,
@@ -197,6 +240,7 @@ class FmmLocalPlanner(StageBase):
         agent: tuple[int, int],
         window: tuple[slice, slice],
         category: bool = False,
+        band: float = 0.0,
     ) -> _Field:
         p = self.params
         rs, cs = window
@@ -205,11 +249,11 @@ class FmmLocalPlanner(StageBase):
         if p.held_object_clearance_m > 0 and self._state.carrying:
             # A carried object hangs in front of the camera and is mapped as an obstacle wherever
             # the agent went with it: do not trust obstacles that close to where it stood.
-            carried = self._rasterize(semantic_map, self._state.carrying, window)
+            carried = self._rasterize(semantic_map, "carrying", window)
             obstacle &= ~_dilate(carried, int(round(p.held_object_clearance_m / semantic_map.resolution)))
-        bumped = self._rasterize(semantic_map, self._state.collisions, window)
+        bumped = self._rasterize(semantic_map, "collisions", window)
         free = ~_dilate(obstacle | bumped, p.dilation_cells)  # what the agent bumped into is an obstacle too
-        visited = self._rasterize(semantic_map, self._state.visited, window)
+        visited = self._rasterize(semantic_map, "visited", window)
         if semantic_map.visited is not None and semantic_map.visited.shape == goal_cells.shape:
             visited |= np.asarray(semantic_map.visited[rs, cs]).astype(bool)
         free |= visited
@@ -228,10 +272,16 @@ class FmmLocalPlanner(StageBase):
         tol_cells = max(int(round(tolerance_m / res)), 0)
         if category:
             # Grow over furniture (an apple on a table is reached from beside the table) but not
-            # through walls, which are obstacles no category channel claims.
+            # through walls, which are obstacles no category channel claims. The growth reaches at
+            # most tol_cells from the goal's cells: it runs on their bounding box grown by that.
+            gr, gc = _grown_box(goal_local, tol_cells + 1)
+            seed = goal_local[gr, gc]
             # max > 0 is any(), about a quarter faster on the uint8 channels
-            labelled = np.asarray(semantic_map.grid[2:, rs, cs]).max(axis=0) > 0 if semantic_map.grid.shape[0] > 2 else goal_local
-            goal_region = _geodesic_dilate(goal_local, ~obstacle | labelled | goal_local, tol_cells)
+            labelled = (np.asarray(semantic_map.grid[2:, rs.start + gr.start:rs.start + gr.stop,
+                                                     cs.start + gc.start:cs.start + gc.stop]).max(axis=0) > 0
+                        if semantic_map.grid.shape[0] > 2 else seed)
+            goal_region = np.zeros_like(goal_local)
+            goal_region[gr, gc] = _geodesic_dilate(seed, ~obstacle[gr, gc] | labelled | seed, tol_cells)
         else:
             goal_region = _dilate(goal_local, tol_cells)
         targets = goal_region & free
@@ -241,14 +291,18 @@ class FmmLocalPlanner(StageBase):
             free |= targets
         # Cells just outside the dilation are slow: paths keep clear of furniture when they can.
         slow = _dilate(obstacle | bumped, p.dilation_cells + p.slow_band_cells) if p.slow_band_cells > 0 else None
-        dist = self._distance(free, targets, slow)
+        dist, marched = self._distance(free, targets, slow, band)
         blocked = (obstacle | bumped).astype(np.uint8)
         clearance = cv2.distanceTransform((1 - blocked).astype(np.uint8), cv2.DIST_L2, 5) * semantic_map.resolution
-        return _Field(dist, free, goal_region, clearance, (rs.start, cs.start))
+        return _Field(dist, free, goal_region, clearance, (rs.start, cs.start), targets, slow, marched)
 
-    def _distance(self, free: np.ndarray, targets: np.ndarray, slow: np.ndarray | None) -> np.ndarray:
+    def _distance(
+        self, free: np.ndarray, targets: np.ndarray, slow: np.ndarray | None, band: float = 0.0
+    ) -> tuple[np.ndarray, float]:
         """Travel time (cells) from ``targets`` over the ``free`` cells, slower on ``slow`` ones; inf
-        elsewhere. Taken from a recent call with the same inputs when ``reuse_field`` is on."""
+        elsewhere, and beyond ``band`` when it is not 0; with the band it was marched to. Taken from
+        a recent call with the same inputs when ``reuse_field`` is on and that call marched at least
+        as far."""
         key = None
         if self.params.reuse_field:
             digest = hashlib.blake2b(repr(free.shape).encode(), digest_size=16)
@@ -256,7 +310,7 @@ class FmmLocalPlanner(StageBase):
                 digest.update(b"-" if mask is None else np.packbits(mask).tobytes())
             key = digest.digest()
             cached = self._state.fields.get(key)
-            if cached is not None:
+            if cached is not None and (cached[1] == 0.0 or 0.0 < band <= cached[1]):
                 self._state.fields.move_to_end(key)
                 return cached
         phi = np.ones(free.shape, dtype=np.float64)
@@ -264,17 +318,37 @@ class FmmLocalPlanner(StageBase):
         speed = np.ones(free.shape, dtype=np.float64)
         if slow is not None:
             speed[slow] = self.params.slow_speed
-        dist = skfmm.travel_time(np.ma.MaskedArray(phi, ~free), speed, dx=1.0)
+        # a narrow band stops the one march early: every cell it reaches has its full-march value
+        dist = skfmm.travel_time(np.ma.MaskedArray(phi, ~free), speed, dx=1.0, narrow=band)
+        marched = band
         dist = np.ma.filled(dist, np.inf).astype(np.float64, copy=False)  # one copy at most
         dist[targets] = 0.0
         dist[~free] = np.inf
         if key is not None:
             dist.setflags(write=False)  # shared with later calls
             fields = self._state.fields
-            fields[key] = dist
+            fields[key] = (dist, marched)
+            fields.move_to_end(key)
             while len(fields) > FIELD_CACHE_SIZE:
                 fields.popitem(last=False)
-        return dist
+        return dist, marched
+
+    def _read_radius(self, resolution: float) -> int:
+        """How far (cells, each axis) from the agent's cell the move choice reads the field: the
+        landing cells one move ahead and the steepest descent with its neighbours."""
+        return max(int(math.ceil(self.params.move_step_m / resolution)) + 1, self.params.lookahead_cells + 1)
+
+    def _marched_enough(self, f: _Field, local: tuple[int, int], resolution: float) -> _Field:
+        """``f`` when its march reached every free cell the move choice can read, else ``f`` marched
+        everywhere (the same values where both reached, more cells)."""
+        if not f.band:
+            return f
+        r = self._read_radius(resolution)
+        box = (slice(max(local[0] - r, 0), local[0] + r + 1), slice(max(local[1] - r, 0), local[1] + r + 1))
+        if bool(np.all(np.isfinite(f.dist[box]) | ~f.free[box])):
+            return f
+        dist, marched = self._distance(f.free, f.targets, f.slow)
+        return dataclasses.replace(f, dist=dist, band=marched)
 
     # -- choosing the move -------------------------------------------------------------------
 
@@ -373,10 +447,12 @@ class FmmLocalPlanner(StageBase):
             s.goal_key, s.best_distance, s.no_progress = key, math.inf, 0
 
         # Grow the window until the agent is connected to the goal (or the whole map is used).
+        band = s.best_distance + self.params.band_margin if self.params.band_margin and math.isfinite(s.best_distance) else 0.0
         for scale in (1.0, 3.0, math.inf):
             window = self._window(semantic_map, goal_cells, agent, scale)
-            f = self._field(semantic_map, goal_cells, tolerance_m, agent, window, goal.category is not None)
+            f = self._field(semantic_map, goal_cells, tolerance_m, agent, window, goal.category is not None, band)
             local = (agent[0] - f.offset[0], agent[1] - f.offset[1])
+            f = self._marched_enough(f, local, res)
             whole = window == (slice(0, h), slice(0, w))
             if math.isfinite(f.dist[local]) or whole:
                 break

@@ -60,6 +60,13 @@ class FmmParams(BaseModel):
         "targets, slow band) were the same, bit for bit; the moves are the same either way, off only "
         "recomputes it every call.",
     )
+    band_margin: float = Field(
+        24.0,
+        ge=0,
+        description="March the distance field only up to the previous call's value at the agent plus this "
+        "(travel time in cells), and march it everywhere when a free cell the move choice can read was "
+        "left out; the moves are the same either way. 0 marches the whole window every call.",
+    )
     max_no_progress: int = Field(
         8, ge=2, description="Calls without getting closer to the same goal before it is reported unreachable."
     )
