@@ -110,10 +110,15 @@ def _disk(radius: int) -> np.ndarray:
     return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size))
 
 
+def _as_uint8(mask: np.ndarray) -> np.ndarray:
+    """A bool mask as 0/1 bytes (a view when it can be)."""
+    return mask.view(np.uint8) if mask.dtype == bool and mask.flags.c_contiguous else mask.astype(np.uint8)
+
+
 def _dilate(mask: np.ndarray, radius: int) -> np.ndarray:
     if radius <= 0:
         return mask.astype(bool)
-    return cv2.dilate(mask.astype(np.uint8), _disk(radius)).astype(bool)
+    return cv2.dilate(_as_uint8(mask), _disk(radius)).view(bool)  # 0/1 in, 0/1 out
 
 
 def _geodesic_dilate(seed: np.ndarray, passable: np.ndarray, radius: int) -> np.ndarray:
@@ -252,7 +257,8 @@ class FmmLocalPlanner(StageBase):
             carried = self._rasterize(semantic_map, "carrying", window)
             obstacle &= ~_dilate(carried, int(round(p.held_object_clearance_m / semantic_map.resolution)))
         bumped = self._rasterize(semantic_map, "collisions", window)
-        free = ~_dilate(obstacle | bumped, p.dilation_cells)  # what the agent bumped into is an obstacle too
+        blocked = obstacle | bumped  # what the agent bumped into is an obstacle too
+        free = ~_dilate(blocked, p.dilation_cells)
         visited = self._rasterize(semantic_map, "visited", window)
         if semantic_map.visited is not None and semantic_map.visited.shape == goal_cells.shape:
             visited |= np.asarray(semantic_map.visited[rs, cs]).astype(bool)
@@ -264,7 +270,7 @@ class FmmLocalPlanner(StageBase):
         r = max(p.dilation_cells, p.agent_radius_cells)
         r0, c0 = max(ar - r, 0), max(ac - r, 0)
         around = (slice(r0, ar + r + 1), slice(c0, ac + r + 1))
-        free[around] |= ~(obstacle[around] | bumped[around])
+        free[around] |= ~blocked[around]
         r = p.agent_radius_cells
         free[max(ar - r, 0) : ar + r + 1, max(ac - r, 0) : ac + r + 1] = True
 
@@ -282,18 +288,19 @@ class FmmLocalPlanner(StageBase):
                         if semantic_map.grid.shape[0] > 2 else seed)
             goal_region = np.zeros_like(goal_local)
             goal_region[gr, gc] = _geodesic_dilate(seed, ~obstacle[gr, gc] | labelled | seed, tol_cells)
-        else:
-            goal_region = _dilate(goal_local, tol_cells)
+        else:  # a disk of tol_cells around the point, drawn on its own box
+            gr, gc = _grown_box(goal_local, tol_cells + 1)
+            goal_region = np.zeros_like(goal_local)
+            goal_region[gr, gc] = _dilate(goal_local[gr, gc], tol_cells)
         targets = goal_region & free
         if not targets.any():
             # The goal lies inside dilated obstacles: aim at its own cells instead.
             targets = goal_local.copy()
             free |= targets
         # Cells just outside the dilation are slow: paths keep clear of furniture when they can.
-        slow = _dilate(obstacle | bumped, p.dilation_cells + p.slow_band_cells) if p.slow_band_cells > 0 else None
+        slow = _dilate(blocked, p.dilation_cells + p.slow_band_cells) if p.slow_band_cells > 0 else None
         dist, marched = self._distance(free, targets, slow, band)
-        blocked = (obstacle | bumped).astype(np.uint8)
-        clearance = cv2.distanceTransform((1 - blocked).astype(np.uint8), cv2.DIST_L2, 5) * semantic_map.resolution
+        clearance = cv2.distanceTransform(_as_uint8(~blocked), cv2.DIST_L2, 5) * semantic_map.resolution
         return _Field(dist, free, goal_region, clearance, (rs.start, cs.start), targets, slow, marched)
 
     def _distance(
