@@ -4,7 +4,7 @@ Each episode is summed up by the loop's fingerprint of its decisions and moves
 (``extra["trajectory"]``) and by a digest of what the planner was shown at each decision (the
 prompted view, the rendered map and its labels). Both must equal the values the code had before
 the stages were made cheap (issue 23), and the FMM local planner must give the same with its
-distance-field reuse off. A change that moves one step, or one pixel of a map, fails here; a
+distance-field reuse off, and with its narrow band off. A change that moves one step, or one pixel of a map, fails here; a
 deliberate change of the simulator, the scenes or a stage's behaviour updates ``GOLDEN`` (and
 says so in its commit).
 """
@@ -78,10 +78,11 @@ def test_trajectories_and_planner_images_are_those_of_before(full):
     assert trace(built, hook, recipe, episodes, out) == GOLDEN
 
 
-def test_fmm_field_reuse_changes_no_move(full):
+@pytest.mark.parametrize("plain_setting", [{"reuse_field": False}, {"band_margin": 0.0}], ids=["no-reuse", "no-band"])
+def test_fmm_field_reuse_and_narrow_band_change_no_move(full, plain_setting):
     built, hook, recipe, episodes, out = full
     local = built.local_planner
-    assert isinstance(local, FmmLocalPlanner) and local.params.reuse_field
-    plain = FmmLocalPlanner(local.params.model_copy(update={"reuse_field": False}), local.rotation_step_deg)
+    assert isinstance(local, FmmLocalPlanner) and local.params.reuse_field and local.params.band_margin > 0
+    plain = FmmLocalPlanner(local.params.model_copy(update=plain_setting), local.rotation_step_deg)
     found = trace(dataclasses.replace(built, local_planner=plain), hook, recipe, episodes[1:], out)
     assert found == {e.episode_id: GOLDEN[e.episode_id] for e in episodes[1:]}

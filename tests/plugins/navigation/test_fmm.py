@@ -265,3 +265,49 @@ def test_a_reused_distance_field_gives_the_same_moves_and_skips_the_fmm(monkeypa
     assert (status, actions) == (plain_status, plain_actions) and status == "reached"
     # the map never changes here: a turn on the spot repeats the field of the call before
     assert 0 < reused_calls <= plain_calls - (len(actions) - actions.count("MoveAhead"))
+
+
+def test_a_narrow_band_march_keeps_every_value_it_reaches():
+    """skfmm's narrow band stops the one march early: each cell it froze has the whole march's
+    value (the band planner relies on this, not on the band's edge being a level line)."""
+    from step_plugins.navigation import fmm
+
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        free = rng.random((60, 70)) > 0.25
+        targets = np.zeros_like(free)
+        targets[rng.integers(0, 60), rng.integers(0, 70)] = True
+        free |= targets
+        slow = rng.random(free.shape) > 0.8
+        planner = fresh(reuse_field=False)
+        whole, _ = planner._distance(free, targets, slow)
+        band, marched = planner._distance(free, targets, slow, 15.0)
+        reached = np.isfinite(band)
+        assert marched == 15.0 and 0 < reached.sum() < np.isfinite(whole).sum()
+        assert np.array_equal(band[reached], whole[reached])
+
+
+@pytest.mark.parametrize("margin", [0.5, 24.0])
+def test_the_banded_march_gives_the_same_moves_as_the_whole_window(monkeypatch, margin):
+    """With a margin too small for the move's reads (0.5), each call falls back to the whole
+    window; with the default most calls stop early. Both move as the whole march does."""
+    from step_plugins.navigation import fmm
+
+    bands = []
+    travel_time = fmm.skfmm.travel_time
+    monkeypatch.setattr(fmm.skfmm, "travel_time", lambda *a, **k: bands.append(k["narrow"]) or travel_time(*a, **k))
+    obstacle = wall_map()
+    goal = NavigationGoal(point=(6.0, 2.0))
+    runs = {}
+    for band_margin in (margin, 0.0):
+        bands.clear()
+        world = GridWorld(obstacle, Pose2D(2.0, 2.0, 0.0))
+        plan, actions = drive(fresh(reuse_field=False, band_margin=band_margin), world, obstacle, goal)
+        runs[band_margin] = (plan.status, actions, list(bands))
+    assert runs[margin][:2] == runs[0.0][:2] and runs[0.0][0] == "reached"
+    assert set(runs[0.0][2]) == {0.0}
+    banded, whole_again = sum(b > 0 for b in runs[margin][2]), runs[margin][2].count(0.0)
+    if margin < 1:
+        assert whole_again >= banded - 1  # nearly every narrow march is marched again
+    else:
+        assert banded > 0.8 * len(runs[0.0][1]) and whole_again < 0.2 * banded
