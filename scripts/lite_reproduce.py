@@ -8,7 +8,7 @@ reference recorded fingerprints, whether the encoded data, the code and the thre
 (``step_plugins.lite.reproduce``). Exit 0 when it reproduces, 1 when it does not.
 
     bash scripts/setup.sh
-    .venv/bin/python scripts/lite_chain.py                         # the rounds (data/sight600) and models, 2 h or more (estimated)
+    .venv/bin/python scripts/lite_chain.py                         # the rounds (data/sight600) and models, about 1 h 50 min
     .venv/bin/python scripts/lite_reproduce.py                     # ~13 min: trains the last model again, then compares
     .venv/bin/python scripts/lite_reproduce.py --skip-train        # compare a finished retrain again
 
