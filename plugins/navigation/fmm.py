@@ -136,7 +136,7 @@ def _geodesic_dilate(seed: np.ndarray, passable: np.ndarray, radius: int) -> np.
 
 def _bounds(mask: np.ndarray) -> tuple[int, int, int, int]:
     """First and last row, first and last column holding a True cell of a non-empty ``mask``."""
-    x, y, w, h = cv2.boundingRect(mask.view(np.uint8) if mask.flags.c_contiguous else mask.astype(np.uint8))
+    x, y, w, h = cv2.boundingRect(_as_uint8(mask))
     return y, y + h - 1, x, x + w - 1
 
 
@@ -327,18 +327,17 @@ class FmmLocalPlanner(StageBase):
             speed[slow] = self.params.slow_speed
         # a narrow band stops the one march early: every cell it reaches has its full-march value
         dist = skfmm.travel_time(np.ma.MaskedArray(phi, ~free), speed, dx=1.0, narrow=band)
-        marched = band
         dist = np.ma.filled(dist, np.inf).astype(np.float64, copy=False)  # one copy at most
         dist[targets] = 0.0
         dist[~free] = np.inf
         if key is not None:
             dist.setflags(write=False)  # shared with later calls
             fields = self._state.fields
-            fields[key] = (dist, marched)
+            fields[key] = (dist, band)
             fields.move_to_end(key)
             while len(fields) > FIELD_CACHE_SIZE:
                 fields.popitem(last=False)
-        return dist, marched
+        return dist, band
 
     def _read_radius(self, resolution: float) -> int:
         """How far (cells, each axis) from the agent's cell the move choice reads the field: the
