@@ -20,7 +20,6 @@ Exit 0 when every step matches its record (and the shipped file is the last trai
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -28,7 +27,7 @@ from step_framework.cli import run_command
 from step_framework.errors import UserError
 from step_plugins.data import cli as data_cli
 from step_plugins.learning import train_cli
-from step_plugins.lite.chain import State, Step, check_dataset, command, load_chain, ships, status
+from step_plugins.lite.chain import State, Step, check_dataset, command, load_chain, recorded_sha256, ships, status
 from step_plugins.lite.weights import sha256
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -58,7 +57,7 @@ def _run(args: argparse.Namespace) -> int:
             if now.state in (State.NOT_MADE, State.PARTIAL):
                 raise UserError(f"{step.name}: the step ran but left no finished output in {step.out}")
         _say(step, now.state.value, now.detail)
-        if now.sha256 is not None and now.sha256 != _recorded_sha256(step):
+        if now.sha256 is not None and now.sha256 != recorded_sha256(step):
             replaced[step.out / "model.safetensors"] = now.sha256  # its real hash drives the next round
         if now.state is State.DIFFERS:
             differs = True
@@ -76,10 +75,6 @@ def _run(args: argparse.Namespace) -> int:
         return 1
     sys.stdout.write("the chain does NOT reproduce its records\n" if differs else "the chain reproduces its records\n")
     return 1 if differs else 0
-
-
-def _recorded_sha256(step: Step) -> str | None:
-    return json.loads((step.record / "metrics.json").read_text(encoding="utf-8")).get("sha256")
 
 
 def _make(steps: list[Step], step: Step, state: State, driver_sha256: str | None) -> None:

@@ -166,7 +166,7 @@ def status(step: Step) -> Status:
     weights, metrics = step.out / "model.safetensors", step.out / "metrics.json"
     if not (weights.is_file() and metrics.is_file()):
         return Status(State.PARTIAL if step.out.exists() else State.NOT_MADE, "")
-    digest, recorded = sha256(weights), _json(step.record / "metrics.json").get("sha256")
+    digest, recorded = sha256(weights), recorded_sha256(step)
     if digest == recorded:
         return Status(State.DONE, f"weights {digest[:12]}… as recorded", digest)
     named = _recorded_dataset(step)
@@ -176,6 +176,11 @@ def status(step: Step) -> Status:
         return Status(State.DONE, f"weights {digest[:12]}…: the record's tensors (its file names dataset {named})",
                       digest)
     return Status(State.DIFFERS, f"weights {digest[:12]}… (record {str(recorded)[:12]}…)", digest)
+
+
+def recorded_sha256(step: Step) -> str | None:
+    """The SHA-256 of a training step's recorded weights file."""
+    return _json(step.record / "metrics.json").get("sha256")
 
 
 def _recorded_dataset(step: Step) -> str:
