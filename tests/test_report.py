@@ -12,9 +12,10 @@ import pytest
 
 from step_framework.metrics import wilson_interval
 from step_framework.report import failures as fm
-from step_framework.report import group_runs, load_runs, tab2, tab3, tab4, tab5
+from step_framework.report import all_tables, group_runs, load_runs, tab2, tab3, tab4, tab5
 from step_framework.report.cli import main, read_rooms
 from step_framework.report.output import failure_episodes_csv
+from step_framework.report.runs import planner_label
 from step_framework.report.tables import failure_table
 from step_framework.types import EpisodeResult
 
@@ -70,9 +71,9 @@ def test_tab3_numbers_are_the_metrics_json_values_with_their_interval(sweep):
         assert row["sr"] == m["sr"] and [row["sr_ci95_lo"], row["sr_ci95_hi"]] == m["sr_ci95"]
         assert (row["gc"], row["plw_sr"], row["plw_gc"]) == (m["gc"], m["plw_sr"], m["plw_gc"])
         assert row["oracle"] == "segmentation"
-    full_seen = table.rows[0]
-    assert full_seen[4] == "68.0 [61.2, 74.1]"
-    assert table.rows[2][3] == "98 of 200 (unfinished)"  # no-map on test_seen was interrupted
+    full_seen = dict(zip(table.columns, table.rows[0]))
+    assert full_seen["SR [95 % CI]"] == "68.0 [61.2, 74.1]" and full_seen["planner"] == "heuristic"
+    assert dict(zip(table.columns, table.rows[2]))["episodes"] == "98 of 200 (unfinished)"  # no-map on test_seen was interrupted
 
 
 def test_tab2_puts_seen_and_unseen_side_by_side_with_the_delta(sweep):
@@ -101,7 +102,8 @@ def test_several_seeds_show_the_mean_the_range_and_a_pooled_interval(sweep, tmp_
     row = _csv_dicts(tab3(groups))[0]
     assert row["sr"] == pytest.approx(0.55) and (row["sr_seed_min"], row["sr_seed_max"]) == (0.5, 0.6)
     assert [row["sr_ci95_lo"], row["sr_ci95_hi"]] == list(wilson_interval(220, 400))
-    assert tab3(groups).rows[0][4] == "55.0 [50.1, 59.8] (seeds 50.0–60.0)"
+    table = tab3(groups)
+    assert dict(zip(table.columns, table.rows[0]))["SR [95 % CI]"] == "55.0 [50.1, 59.8] (seeds 50.0–60.0)"
 
 
 def test_runs_of_one_recipe_with_other_overrides_are_rows_of_their_own(sweep, tmp_path):
@@ -120,6 +122,25 @@ def test_runs_of_one_recipe_with_other_overrides_are_rows_of_their_own(sweep, tm
     assert [row["sr"] for row in _csv_dicts(tab3(groups))] == [pytest.approx(0.55), 0.2]
     failed = list(csv.DictReader(io.StringIO(failure_episodes_csv(groups))))
     assert {row["recipe"] for row in failed} == {"full [a]", "full [c]"}
+
+
+def test_every_table_names_the_planner_of_each_row_with_the_weights_it_pins(sweep, tmp_path):
+    learned = tmp_path / "learned"
+    shutil.copytree(sweep / "full-test_seen", learned)
+    recipe = (learned / "recipe.yaml").read_text()
+    heuristic = "planner:\n  type: heuristic\n  params:\n"
+    assert heuristic in recipe
+    pinned = "planner:\n  type: step_lite\n  params:\n    sha256: a060f264f311d0e1c4bb\n"
+    (learned / "recipe.yaml").write_text(recipe.replace(heuristic, pinned, 1))
+    groups = group_runs(load_runs([sweep / "full-test_seen", learned]))
+    assert [g.planner_text for g in groups] == ["heuristic", "step_lite a060f264"]
+    for table in all_tables([r for g in groups for r in g.runs]):
+        if not table.rows:
+            continue
+        assert table.columns[:2] == ["recipe", "planner"] and table.csv_columns[:2] == ["recipe", "planner"], table.key
+        assert {row[1] for row in table.rows} <= {"heuristic", "step_lite a060f264", "heuristic; step_lite a060f264"}
+    assert planner_label({"planner": {"type": "qwen_vl", "params": {"model": "/models/STEP-7B"}}}) == "qwen_vl STEP-7B"
+    assert planner_label({}) == "—"
 
 
 def test_tab4_is_the_planner_cost_of_metrics_json(sweep):
@@ -254,7 +275,7 @@ def test_the_breakdown_of_a_real_run_counts_every_failed_episode(sweep):
     m = _metrics(sweep / "full-test_seen")
     assert row["failed"] == round((1 - m["sr"]) * m["episodes"]) == 64
     # an older run: no failure counts, so only the facts of its record
-    assert set(row) - {"recipe", "split", "episodes", "failed"} <= {fm.MISALIGNMENT, fm.SEARCH, fm.LIMIT, fm.UNKNOWN}
+    assert set(row) - {"recipe", "planner", "split", "episodes", "failed"} <= {fm.MISALIGNMENT, fm.SEARCH, fm.LIMIT, fm.UNKNOWN}
 
 
 # --------------------------------------------------------------------------- the command

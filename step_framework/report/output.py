@@ -43,7 +43,7 @@ def failure_episodes_csv(groups: Sequence[Group]) -> str:
     """One line per failed episode: where it stopped, its failure counts and the mode given."""
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(["recipe", "split", "seed", "episode_id", "task_type", "stop_reason", "conditions_met",
+    writer.writerow(["recipe", "planner", "split", "seed", "episode_id", "task_type", "stop_reason", "conditions_met",
                      "conditions_total", "subgoal_index", "subgoals", "failures", "mode"])
     for group in groups:
         for run in group.runs:
@@ -54,14 +54,15 @@ def failure_episodes_csv(groups: Sequence[Group]) -> str:
                     continue
                 failures = r.extra.get("failures")
                 counts = " ".join(f"{k}={v}" for k, v in sorted(failures.items())) if isinstance(failures, dict) else ""
-                writer.writerow([group.name, run.split, run.seed, r.episode_id, r.task_type, r.stop_reason,
+                writer.writerow([group.name, run.planner, run.split, run.seed, r.episode_id, r.task_type, r.stop_reason,
                                  r.conditions_met, r.conditions_total, r.extra.get("subgoal_index", ""),
                                  r.extra.get("subgoals", ""), counts, mode])
     return buffer.getvalue()
 
 
 def _bar_label(group: Group) -> str:
-    return f"{group.name}\n{group.split}" if group.split else group.name
+    """The group's name over its planner and split: a chart names the planner of each bar."""
+    return "\n".join([group.name, ", ".join(p for p in (group.planner_text, group.split) if p and p != "—")])
 
 
 def ladder_chart(groups: Sequence[Group], stem: Path) -> list[Path]:

@@ -34,6 +34,7 @@ class Run:
         results: the episodes of ``results.jsonl``, one per id, as :meth:`RunFolder.finished` reads them.
         settings: the recipe's settings that decide its results, but for the seed (and the name and
             description), as canonical JSON: runs alike in it are seeds of one configuration.
+        planner: which planner decided (:func:`planner_label`), so that every table names it.
     """
 
     path: Path
@@ -44,6 +45,7 @@ class Run:
     metrics: dict[str, Any]
     results: list[EpisodeResult] = field(default_factory=list)
     settings: str = ""
+    planner: str = ""
 
     @property
     def complete(self) -> bool:
@@ -56,6 +58,21 @@ class Run:
 
 #: What may differ between the seeds of one configuration: the seed, the words, how it ran.
 SEED_FREE = (("seed",), ("name",), ("description",), *EXECUTION_ONLY)
+
+
+def planner_label(recipe: dict[str, Any]) -> str:
+    """The recipe's planner type, with the first 8 hex digits of the weights it pins
+    (``params.sha256``) or the model it loads (``params.model``'s last path part) when it names one;
+    ``"—"`` when the recipe names no planner. A planner on its default weights shows its type alone
+    (the run's ``provenance.json`` commit then pins them)."""
+    planner = recipe.get("planner") or {}
+    kind = str(planner.get("type") or "—")
+    params = planner.get("params") or {}
+    if params.get("sha256"):
+        return f"{kind} {str(params['sha256'])[:8]}"
+    if params.get("model"):
+        return f"{kind} {Path(str(params['model'])).name}"
+    return kind
 
 
 def _read_run(folder: Path) -> Run:
@@ -87,6 +104,7 @@ def _read_run(folder: Path) -> Run:
         metrics=metrics,
         results=list(RunFolder(folder).finished().values()),  # a torn or repeated line as step-run reads it
         settings=json.dumps(strip_settings(recipe, SEED_FREE), sort_keys=True),
+        planner=planner_label(recipe),
     )
 
 

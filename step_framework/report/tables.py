@@ -67,6 +67,10 @@ class Group:
         return "; ".join(dict.fromkeys(r.oracle_text for r in self.runs))
 
     @property
+    def planner_text(self) -> str:
+        return "; ".join(dict.fromkeys(r.planner for r in self.runs)) or "—"
+
+    @property
     def results(self) -> list[EpisodeResult]:
         return [e for r in self.runs for e in r.results]
 
@@ -183,15 +187,16 @@ def tab2(groups: Sequence[Group]) -> Table:
     table = Table(
         "tab2",
         "Tab. 2: seen and unseen splits (percent; Δ = unseen − seen, points)",
-        ["recipe", "seen split (n)", *(f"seen {c}" for c in side_columns), "unseen split (n)",
+        ["recipe", "planner", "seen split (n)", *(f"seen {c}" for c in side_columns), "unseen split (n)",
          *(f"unseen {c}" for c in side_columns), "Δ SR", "Δ GC"],
-        csv_columns=["recipe", *(f"{side}_{c}" for side in ("seen", "unseen")
+        csv_columns=["recipe", "planner", *(f"{side}_{c}" for side in ("seen", "unseen")
                                  for c in ("split", "episodes", "seeds", "sr", "sr_ci95_lo", "sr_ci95_hi", *keys)),
                      "delta_sr", "delta_gc"],
     )
     for name, seen, unseen in split_pairs(groups):
-        row = [f"`{name}`"]
-        csv_row: list[Any] = [name]
+        planner = "; ".join(dict.fromkeys(g.planner_text for g in (seen, unseen) if g is not None))
+        row = [f"`{name}`", planner]
+        csv_row: list[Any] = [name, planner]
         for group in (seen, unseen):
             if group is None:
                 row += ["—"] * 5
@@ -223,15 +228,15 @@ def tab3(groups: Sequence[Group]) -> Table:
     table = Table(
         "tab3",
         "Tab. 3: ablation ladder (percent)",
-        ["recipe", "split", "seeds", "episodes", "SR [95 % CI]", "GC", "PLW-SR", "PLW-GC", "oracle"],
-        csv_columns=["recipe", "split", "seeds", "episodes", "complete", "sr", "sr_ci95_lo", "sr_ci95_hi",
+        ["recipe", "planner", "split", "seeds", "episodes", "SR [95 % CI]", "GC", "PLW-SR", "PLW-GC", "oracle"],
+        csv_columns=["recipe", "planner", "split", "seeds", "episodes", "complete", "sr", "sr_ci95_lo", "sr_ci95_hi",
                      "sr_seed_min", "sr_seed_max", *keys, "oracle"],
     )
     for group in groups:
-        table.rows.append([f"`{group.name}`", group.split or "—", ", ".join(map(str, group.seeds)),
+        table.rows.append([f"`{group.name}`", group.planner_text, group.split or "—", ", ".join(map(str, group.seeds)),
                            group.episodes_text(), sr_text(group), *(metric_text(group, k) for k in keys),
                            group.oracle_text])
-        table.csv_rows.append([group.name, group.split, " ".join(map(str, group.seeds)), group.episodes,
+        table.csv_rows.append([group.name, group.planner_text, group.split, " ".join(map(str, group.seeds)), group.episodes,
                                all(r.complete for r in group.runs), group.mean("sr"), *_ci(group),
                                *_range(group, "sr"), *(group.mean(k) for k in keys), group.oracle_text])
     return table
@@ -245,9 +250,9 @@ def tab4(groups: Sequence[Group]) -> Table:
     table = Table(
         "tab4",
         "Tab. 4: planner cost (means over episodes)",
-        ["recipe", "split", "episodes", "tokens in / ep", "tokens out / ep", "tokens in / call",
+        ["recipe", "planner", "split", "episodes", "tokens in / ep", "tokens out / ep", "tokens in / call",
          "tokens out / call", "latency / call (ms)", "calls / ep"],
-        csv_columns=["recipe", "split", "episodes", "tokens_in_per_episode", "tokens_out_per_episode",
+        csv_columns=["recipe", "planner", "split", "episodes", "tokens_in_per_episode", "tokens_out_per_episode",
                      "tokens_in_per_call", "tokens_out_per_call", "latency_ms_per_call", "calls_per_episode"],
     )
     for group in groups:
@@ -255,10 +260,11 @@ def tab4(groups: Sequence[Group]) -> Table:
         tin, tout = group.mean("tokens_in_mean"), group.mean("tokens_out_mean")
         per_call = [t / calls if t is not None and calls else None for t in (tin, tout)]
         latency = group.mean("planner_latency_ms_mean")
-        table.rows.append([f"`{group.name}`", group.split or "—", group.episodes_text(), _number(tin, 0),
+        table.rows.append([f"`{group.name}`", group.planner_text, group.split or "—", group.episodes_text(), _number(tin, 0),
                            _number(tout, 0), _number(per_call[0], 0), _number(per_call[1], 0),
                            _number(latency, 1), _number(calls, 1)])
-        table.csv_rows.append([group.name, group.split, group.episodes, tin, tout, *per_call, latency, calls])
+        table.csv_rows.append([group.name, group.planner_text, group.split, group.episodes, tin, tout, *per_call,
+                               latency, calls])
     return table
 
 
@@ -284,8 +290,8 @@ def tab5(groups: Sequence[Group], rooms: dict[str, str] | None = None) -> Table:
     navigation = [(g, [r for r in g.results if r.shortest_path_m is not None]) for g in groups]
     navigation = [(g, results) for g, results in navigation if results]
     room_types = sorted({target_room(r, rooms) for _, results in navigation for r in results}, key=_room_key)
-    columns = ["recipe", "split"]
-    csv_columns = ["recipe", "split"]
+    columns = ["recipe", "planner", "split"]
+    csv_columns = ["recipe", "planner", "split"]
     for room in [*room_types, "all"]:
         columns += [f"{room} SR [95 % CI] (n)", f"{room} SPL"]
         csv_columns += [f"{room}_n", f"{room}_sr", f"{room}_sr_ci95_lo", f"{room}_sr_ci95_hi", f"{room}_spl"]
@@ -293,8 +299,8 @@ def tab5(groups: Sequence[Group], rooms: dict[str, str] | None = None) -> Table:
     csv_columns += ["average_sr", "average_spl"]
     table = Table("tab5", "Tab. 5: ObjectNav by target room type (percent)", columns, csv_columns=csv_columns)
     for group, results in navigation:
-        row = [f"`{group.name}`", group.split or "—"]
-        csv_row: list[Any] = [group.name, group.split]
+        row = [f"`{group.name}`", group.planner_text, group.split or "—"]
+        csv_row: list[Any] = [group.name, group.planner_text, group.split]
         per_room: dict[str, list[EpisodeResult]] = {room: [] for room in room_types}
         for r in results:
             per_room[target_room(r, rooms)].append(r)
@@ -344,14 +350,16 @@ def failure_table(groups: Sequence[Group]) -> Table:
     table = Table(
         "failures",
         "Fig. 5: failure modes (failed episodes; percent of the failures)",
-        ["recipe", "split", "failed", *modes],
-        csv_columns=["recipe", "split", "episodes", "failed", *modes],
+        ["recipe", "planner", "split", "failed", *modes],
+        csv_columns=["recipe", "planner", "split", "episodes", "failed", *modes],
     )
     for group, counts in zip(groups, all_counts):
         failed = sum(counts.values())
         cells = [f"{counts.get(m, 0)} ({pct(counts.get(m, 0) / failed, 0)})" if failed else "0" for m in modes]
-        table.rows.append([f"`{group.name}`", group.split or "—", f"{failed} of {len(group.results)}", *cells])
-        table.csv_rows.append([group.name, group.split, len(group.results), failed, *(counts.get(m, 0) for m in modes)])
+        table.rows.append([f"`{group.name}`", group.planner_text, group.split or "—", f"{failed} of {len(group.results)}",
+                           *cells])
+        table.csv_rows.append([group.name, group.planner_text, group.split, len(group.results), failed,
+                               *(counts.get(m, 0) for m in modes)])
     table.notes.append("Rules: step_framework/report/failures.py (docs/results.md, \"Failure modes\").")
     return table
 
