@@ -1,5 +1,5 @@
 # Ablation: the planner is not shown the Annotated Semantic Map (the mapper still feeds the
 # local planner's occupancy); the heuristic then knows only what is in view.
-extends: full.yaml
+extends: heuristic.yaml
 name: no-map
 map_renderer: null

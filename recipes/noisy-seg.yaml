@@ -1,5 +1,5 @@
 # Ablation: imperfect perception: the gt segmenter wrapped with missed instances, confusions,
 # ragged boundaries and floor errors (instead of the paper's "Oracle Seg.").
-extends: full.yaml
+extends: heuristic.yaml
 name: noisy-seg
 segmenter: {type: noisy, params: {base: gt}}

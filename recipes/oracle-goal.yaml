@@ -1,4 +1,4 @@
 # Ablation: ground-truth subgoals instead of parsing the instruction (the paper's "Oracle Goal").
-extends: full.yaml
+extends: heuristic.yaml
 name: oracle-goal
 task_decomposer: {type: oracle}

@@ -4,6 +4,10 @@
 # The API key (if the server wants one) is read from $OPENAI_API_KEY (planner.params.api_key_env).
 extends: full.yaml
 name: step-7b-served
+description: >
+  SAPIEN valid_unseen; oracle segmentation, Set-of-Mark markers, voxel map, Annotated Semantic
+  Map, FMM; STEP-7B behind an OpenAI-compatible server breaks the task down and plans markers
+  with a chain of thought.
 task_decomposer: {type: vlm, params: {backend: planner}}
 planner:
   type: openai

@@ -1,6 +1,6 @@
 """Compare run folders on the episodes they all finished (a fair side-by-side of partial runs).
 
-    python scripts/compare_runs.py results/protocol/full-test_unseen results/lite/*-test_unseen*
+    python scripts/compare_runs.py results/protocol/heuristic-test_unseen results/lite/*-test_unseen*
 
 Prints a Markdown row per run: episodes, SR with its Wilson 95 % interval, GC, PLW-SR, SPL
 (ObjectNav), planner calls and latency, computed by the framework's own ``summarize`` over the

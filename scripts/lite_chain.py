@@ -7,7 +7,7 @@ manifest's counts, a training by its weights' SHA-256. The next round's recipe n
 driver's recorded hash, so a training that came out different stops the chain there.
 
     bash scripts/setup.sh
-    .venv/bin/python scripts/lite_chain.py            # the whole chain: about 1 h 50 min on 2 cores
+    .venv/bin/python scripts/lite_chain.py            # the whole chain: about 2 h 15 min on 2 cores
     .venv/bin/python scripts/lite_chain.py --check    # only say where each step stands, run nothing
 
 Run again after an interruption: steps that match their record are skipped, a round cut off part

@@ -1,5 +1,5 @@
 """Retrain STEP-lite and check it against a reference run: by default the last step of the chain
-behind the shipped weights (``dagger-s4``, recorded in ``results/lite/sight/train/dagger-s4/``),
+behind the shipped weights (``dagger-s5``, recorded in ``results/lite/sight/train/dagger-s5/``),
 within a stated tolerance.
 
 Exact: sample counts, drops, parameter count, config. Within ``--tolerance`` points: the best
@@ -8,8 +8,8 @@ reference recorded fingerprints, whether the encoded data, the code and the thre
 (``step_plugins.lite.reproduce``). Exit 0 when it reproduces, 1 when it does not.
 
     bash scripts/setup.sh
-    .venv/bin/python scripts/lite_chain.py                         # the rounds (data/sight600) and models, about 1 h 50 min
-    .venv/bin/python scripts/lite_reproduce.py                     # ~13 min: trains the last model again, then compares
+    .venv/bin/python scripts/lite_chain.py                         # the rounds (data/sight600) and models, about 2 h 15 min
+    .venv/bin/python scripts/lite_reproduce.py                     # ~15 min: trains the last model again, then compares
     .venv/bin/python scripts/lite_reproduce.py --skip-train        # compare a finished retrain again
 
 Extra arguments are recipe overrides (``epochs=1``, ``data.dataset=...``).
@@ -27,7 +27,7 @@ from step_plugins.lite.weights import SHIPPED
 
 ROOT = Path(__file__).resolve().parents[1]
 #: The record of the training that made the shipped file (recipes/chains/step-lite.yaml's last step).
-REFERENCE = ROOT / "results" / "lite" / "sight" / "train" / "dagger-s4"
+REFERENCE = ROOT / "results" / "lite" / "sight" / "train" / "dagger-s5"
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,8 +1,8 @@
 """End to end on the real simulator: every default stage, through the recipe runner.
 
 A small custom split (apartments of one or two rooms, three episodes: ObjectNav, pick-and-place, and a
-heating task) is run twice — with the full default pipeline of recipes/full.yaml and with the
-environment's privileged expert — and both must produce complete metrics; the expert must
+heating task) is run twice — with the full default pipeline of recipes/full.yaml (the shipped
+STEP-lite weights) and with the environment's privileged expert — and both must produce complete metrics; the expert must
 solve every episode. No simulator mocks: SAPIEN renders on the CPU.
 """
 
@@ -68,8 +68,8 @@ def test_expert_solves_the_same_episodes(tmp_path, cache_dir):
     assert all(r["steps"] == r["expert_length"] for r in results)
 
 
-@pytest.mark.parametrize("name", ["full", "oracle-goal", "no-map", "rgb-only", "noisy-seg"])
-def test_recipes_validate(name):
+@pytest.mark.parametrize("name", ["heuristic", "oracle-goal", "no-map", "rgb-only", "noisy-seg"])
+def test_the_heuristic_recipes_validate(name):
     from step_framework.runner import prepare
 
     _, loaded = prepare(ROOT / "recipes" / f"{name}.yaml")
@@ -80,3 +80,16 @@ def test_recipes_validate(name):
         assert recipe.task_decomposer.type == "oracle"
     if name == "rgb-only":
         assert recipe.marker_prompter is None and recipe.map_renderer is None
+
+
+def test_the_full_recipe_runs_the_shipped_learned_planner_and_its_old_name_is_the_same_recipe():
+    from step_framework.runner import prepare
+
+    full = prepare(FULL)[1].recipe
+    assert full.planner.type == "step_lite" and full.planner.params.get("weights") is None  # the shipped file
+    assert full.environment.params.get("split") == "valid_unseen" and full.oracle == ["segmentation"]
+    heuristic = prepare(ROOT / "recipes" / "heuristic.yaml")[1].recipe
+    assert heuristic.model_dump(exclude={"name", "description", "planner"}) == full.model_dump(
+        exclude={"name", "description", "planner"})
+    old = prepare(ROOT / "recipes" / "full-learned.yaml")[1].recipe
+    assert old.model_dump(exclude={"name"}) == full.model_dump(exclude={"name"})

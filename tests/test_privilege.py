@@ -88,6 +88,7 @@ def test_runs_list_their_oracle_settings(tmp_path):
 def test_the_default_recipes_name_their_oracles():
     root = Path(__file__).parents[1] / "recipes"
     assert prepare(root / "full.yaml")[1].recipe.oracle == ["segmentation"]
+    assert prepare(root / "heuristic.yaml")[1].recipe.oracle == ["segmentation"]
     assert prepare(root / "oracle-goal.yaml")[1].recipe.oracle == ["segmentation", "goal"]
     assert prepare(root / "noisy-seg.yaml")[1].recipe.oracle == ["segmentation (noisy)"]
     assert prepare(root / "expert.yaml")[1].recipe.oracle == ["expert"]

@@ -17,7 +17,7 @@ SHIPPED = [p for folder in COMMANDS for p in sorted((RECIPES / folder).glob("*.y
 
 
 def test_the_recipe_folders_hold_recipes():
-    assert {"full.yaml", "full-learned.yaml"} <= {p.name for p in SHIPPED}
+    assert {"full.yaml", "heuristic.yaml", "full-learned.yaml"} <= {p.name for p in SHIPPED}
     assert (RECIPES / "train" / "step-lite.yaml") in SHIPPED
 
 

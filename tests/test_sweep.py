@@ -43,7 +43,7 @@ seeds: [0, 1]
 overrides: [run.episodes=2]
 grid: {{planner.params.max_search_turns: [4, 8]}}
 cells:
-  - {{name: full, recipe: RECIPES/full.yaml, overrides: [run.workers=1]}}
+  - {{name: full, recipe: RECIPES/heuristic.yaml, overrides: [run.workers=1]}}
 """)
     _, runs = load_sweep(path)
     assert len(runs) == 8

@@ -1,4 +1,6 @@
-"""The episode loop's shortcuts keep every trajectory: two valid_unseen episodes of recipes/full.yaml.
+"""The episode loop's shortcuts keep every trajectory: two valid_unseen episodes of recipes/heuristic.yaml
+(the full pipeline with the hand-written planner, whose moves depend on no weights), and the same
+two of recipes/full.yaml (the learned STEP-lite planner on the shipped weights).
 
 Each episode is summed up by the loop's fingerprint of its decisions and moves
 (``extra["trajectory"]``) and by a digest of what the planner was shown at each decision (the
@@ -34,6 +36,13 @@ GOLDEN = {
     "valid_unseen-0002": ("522888b8b1566fff88568ccb1869a93b", "9924ed75bdca272eaabdae50098bc4dc"),
 }
 
+#: The same for recipes/full.yaml with the shipped dagger-s5 weights (2026-12-25). The trajectory
+#: fingerprints are those of the committed run results/protocol/full-valid_unseen-24.
+GOLDEN_LEARNED = {
+    "valid_unseen-0000": ("287d9c137de6cbbfd6430fe9da58f9f2", "4615c49fe30326d6be3686b7690dcb04"),
+    "valid_unseen-0002": ("bf38123f3574d08421625652962306f6", "c622fbd6da685a138eb02e7d64e734b0"),
+}
+
 
 class ShownDigest(EpisodeObserver):
     """A digest of the images and labels the planner was shown, decision by decision."""
@@ -65,7 +74,7 @@ def trace(stages: Stages, hook, recipe, episodes: list[EpisodeSpec], out: Path) 
 
 @pytest.fixture(scope="module")
 def full(tmp_path_factory):
-    plugins, loaded = prepare(ROOT / "recipes" / "full.yaml")
+    plugins, loaded = prepare(ROOT / "recipes" / "heuristic.yaml")
     built = build_stages(loaded.recipe, plugins)
     episodes = [e for e in built.environment.episodes() if e.episode_id in EPISODES]
     yield built, plugins.hook, loaded.recipe, episodes, tmp_path_factory.mktemp("identity")
@@ -86,3 +95,16 @@ def test_fmm_field_reuse_and_narrow_band_change_no_move(full, plain_setting):
     plain = FmmLocalPlanner(local.params.model_copy(update=plain_setting), local.rotation_step_deg)
     found = trace(dataclasses.replace(built, local_planner=plain), hook, recipe, episodes[1:], out)
     assert found == {e.episode_id: GOLDEN[e.episode_id] for e in episodes[1:]}
+
+
+def test_the_learned_pipeline_keeps_its_trajectories_and_planner_images(tmp_path):
+    """A change that makes a stage cheap must not move the default method (the learned planner
+    decides from the images, so a pixel that moves can change its moves)."""
+    plugins, loaded = prepare(ROOT / "recipes" / "full.yaml")
+    assert loaded.recipe.planner.type == "step_lite"
+    built = build_stages(loaded.recipe, plugins)
+    try:
+        episodes = [e for e in built.environment.episodes() if e.episode_id in EPISODES]
+        assert trace(built, plugins.hook, loaded.recipe, episodes, tmp_path) == GOLDEN_LEARNED
+    finally:
+        close_stages(built)

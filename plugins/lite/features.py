@@ -362,7 +362,9 @@ def encode(
     if have_map:
         centre = map_centre(points)
         square = map_square(map_image)
-        map_rgb = cv2.resize(np.ascontiguousarray(square), (MAP_SIDE, MAP_SIDE), interpolation=cv2.INTER_AREA).transpose(2, 0, 1)
+        if square.strides[1:] != (3, 1):  # OpenCV reads strided rows, not strided pixels
+            square = np.ascontiguousarray(square)
+        map_rgb = cv2.resize(square, (MAP_SIDE, MAP_SIDE), interpolation=cv2.INTER_AREA).transpose(2, 0, 1)
         heats = np.stack([heat(target_pts), heat(recep_pts)])
         geometry[:] = _offset(centre, target_pts) + _offset(centre, recep_pts)
     label_cats = np.full(MAX_LABELS, -1, dtype=np.int64)

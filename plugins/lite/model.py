@@ -60,6 +60,7 @@ exactly as before):
 
 from __future__ import annotations
 
+import functools
 from dataclasses import asdict, dataclass, field
 
 import torch
@@ -146,12 +147,19 @@ def _conv(cin: int, cout: int, stride: int) -> nn.Sequential:
     return nn.Sequential(nn.Conv2d(cin, cout, 3, stride, 1, bias=False), nn.BatchNorm2d(cout), nn.ReLU(inplace=True))
 
 
+@functools.lru_cache(maxsize=16)
+def _coord_planes(h: int, w: int, device: torch.device) -> tuple[torch.Tensor, torch.Tensor]:
+    """The (u, v) planes of :func:`_coords`, [1, 1, h, w] each (made once per size and device)."""
+    v = torch.linspace(-1, 1, h, device=device).view(1, 1, h, 1).expand(1, 1, h, w)
+    u = torch.linspace(-1, 1, w, device=device).view(1, 1, 1, w).expand(1, 1, h, w)
+    return u, v
+
+
 def _coords(x: torch.Tensor) -> torch.Tensor:
     """x with two channels of normalised (u, v) coordinates appended."""
     b, _, h, w = x.shape
-    v = torch.linspace(-1, 1, h, device=x.device).view(1, 1, h, 1).expand(b, 1, h, w)
-    u = torch.linspace(-1, 1, w, device=x.device).view(1, 1, 1, w).expand(b, 1, h, w)
-    return torch.cat([x, u, v], dim=1)
+    u, v = _coord_planes(h, w, x.device)
+    return torch.cat([x, u.expand(b, 1, h, w), v.expand(b, 1, h, w)], dim=1)
 
 
 class _Encoder(nn.Module):
@@ -231,6 +239,7 @@ def mapped_categories(label_cats: torch.Tensor, n_categories: int) -> torch.Tens
 WHERE_MARKER_FEATURES: int = 2
 
 
+@functools.lru_cache(maxsize=4)
 def _cell_directions(device: torch.device) -> torch.Tensor:
     """Unit vectors [GRID * GRID, 2] from the map's centre to each cell's centre (x right, y down)."""
     axis = (torch.arange(GRID, device=device, dtype=torch.float32) + 0.5) / GRID * 2 - 1

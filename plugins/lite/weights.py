@@ -26,7 +26,7 @@ FORMAT_EXTENDED = "step-lite/2"
 METADATA_KEY = "step_lite"
 SHIPPED = Path(__file__).with_name("weights") / "step-lite.safetensors"
 #: SHA-256 of the shipped weights (docs/step-lite.md says how they were trained).
-SHIPPED_SHA256 = "d3d4ba2ccd4c807da3605e0b2f1efd45243d58757f86c12809853062590aa4d2"
+SHIPPED_SHA256 = "a060f264f311d0e1c4bb6465bb1c33c6548eb14be2af8f6b8e89e4c32b5cfd39"
 
 
 def sha256(path: str | Path) -> str:

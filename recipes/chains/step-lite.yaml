@@ -1,8 +1,8 @@
-# The DAgger chain that makes the shipped STEP-lite weights (dagger-s4; docs/step-lite.md,
+# The DAgger chain that makes the shipped STEP-lite weights (dagger-s5; docs/step-lite.md,
 # "Reproduce the shipped weights"): round 0 by the teacher alone, then each model trained from
 # scratch on the rounds so far drives the next round. Each step runs its record's frozen recipe;
 # `scripts/lite_chain.py` runs the steps in order and checks each against its record.
-description: rounds 0-4 of data/sight600 and the five models between them (chain B's first two, then with sight)
+description: rounds 0-5 of data/sight600 and the six models between them (chain B's first two, then with sight)
 ships: plugins/lite/weights/step-lite.safetensors
 steps:
   - {kind: data, record: results/lite/sight/data/round-00}
@@ -17,3 +17,7 @@ steps:
   - {kind: train, record: results/lite/sight/train/dagger-s3}
   - {kind: data, record: results/lite/sight/data/round-04}
   - {kind: train, record: results/lite/sight/train/dagger-s4}
+  # round 5 is driven by dagger-s4 with the decoding rules it shipped with (remember_openings,
+  # fetch_another, final_stop_m 1.0), as recorded in round 5's recipe
+  - {kind: data, record: results/lite/sight/data/round-05}
+  - {kind: train, record: results/lite/sight/train/dagger-s5}

@@ -9,5 +9,5 @@ description: STEP-lite with and without avoid_failed, valid_unseen (choose defau
 splits: [valid_unseen]
 overrides: [run.workers=2, run.episodes=null]
 cells:
-  - {name: avoid-failed, recipe: ../full-learned.yaml, overrides: [planner.params.avoid_failed=true]}
-  - {name: no-avoid-failed, recipe: ../full-learned.yaml, overrides: [planner.params.avoid_failed=false]}
+  - {name: avoid-failed, recipe: ../full.yaml, overrides: [planner.params.avoid_failed=true]}
+  - {name: no-avoid-failed, recipe: ../full.yaml, overrides: [planner.params.avoid_failed=false]}

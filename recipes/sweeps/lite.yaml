@@ -1,6 +1,6 @@
 # STEP-lite against the heuristic planner, and STEP-lite's ablations (Tab. 3 style): each
 # ablation is trained with recipes/train/step-lite.yaml minus one input or one kind of data
-# (the commands are in that file's header), then run with recipes/full-learned.yaml.
+# (the commands are in that file's header), then run with recipes/full.yaml.
 # These are the first weights' ablations; the learned ladder of the shipped recipe is lite-ladder.yaml.
 #   step-sweep recipes/sweeps/lite.yaml                      (test_unseen, all 200 episodes)
 #   step-sweep recipes/sweeps/lite.yaml run.episodes=40 --resume
@@ -10,9 +10,9 @@ description: STEP-lite (learned) versus heuristic, and STEP-lite ablations, on t
 splits: [test_unseen]
 overrides: [run.workers=2, run.episodes=null]
 cells:
-  - {name: heuristic, recipe: ../full.yaml}
-  - {name: step-lite, recipe: ../full-learned.yaml}
-  - {name: no-map, recipe: ../full-learned.yaml, overrides: [planner.params.weights=runs/train/lite-no-map/model.safetensors]}
-  - {name: no-markers, recipe: ../full-learned.yaml, overrides: [planner.params.weights=runs/train/lite-no-markers/model.safetensors]}
-  - {name: no-cot, recipe: ../full-learned.yaml, overrides: [planner.params.weights=runs/train/lite-no-cot/model.safetensors]}
-  - {name: no-stream-b, recipe: ../full-learned.yaml, overrides: [planner.params.weights=runs/train/lite-no-stream-b/model.safetensors]}
+  - {name: heuristic, recipe: ../heuristic.yaml}
+  - {name: step-lite, recipe: ../full.yaml}
+  - {name: no-map, recipe: ../full.yaml, overrides: [planner.params.weights=runs/train/lite-no-map/model.safetensors]}
+  - {name: no-markers, recipe: ../full.yaml, overrides: [planner.params.weights=runs/train/lite-no-markers/model.safetensors]}
+  - {name: no-cot, recipe: ../full.yaml, overrides: [planner.params.weights=runs/train/lite-no-cot/model.safetensors]}
+  - {name: no-stream-b, recipe: ../full.yaml, overrides: [planner.params.weights=runs/train/lite-no-stream-b/model.safetensors]}

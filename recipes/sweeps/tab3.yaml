@@ -13,5 +13,5 @@ cells:
   - {name: rgb, recipe: ../rgb-only.yaml, overrides: ["segmenter={type: noisy, params: {base: gt}}"]}
   - {name: markers, recipe: ../no-map.yaml, overrides: ["segmenter={type: noisy, params: {base: gt}}"]}
   - {name: map, recipe: ../noisy-seg.yaml}
-  - {name: oracle-seg, recipe: ../full.yaml}
+  - {name: oracle-seg, recipe: ../heuristic.yaml}
   - {name: oracle-goal, recipe: ../oracle-goal.yaml}

@@ -2,7 +2,7 @@ name: full
 seed: 0
 description: 'SAPIEN (valid_unseen by default) with oracle segmentation, Set-of-Mark
   markers, voxel semantic map, Annotated Semantic Map, rule-based task breakdown,
-  the heuristic point-level planner and FMM.
+  the STEP-lite learned planner and FMM.
 
   '
 plugins: []
@@ -108,60 +108,40 @@ local_planner:
     crop_margin_m: 2.0
     agent_radius_cells: 1
     held_object_clearance_m: 0.5
+    reuse_field: true
+    band_margin: 24.0
     max_no_progress: 8
 planner:
-  type: heuristic
+  type: step_lite
   params:
-    reach_m: 1.45
-    navigate_done_m: 1.0
-    min_target_pixels: 8
-    marker_standoff_m: 0.6
-    frontier_radius_m: 1.0
-    max_interaction_retries: 3
-    max_scan_rotations: 4
-    search_after_explores: 8
-    max_prior_trips: 6
-    min_pitch_deg: -30.0
-    max_pitch_deg: 60.0
-    max_subgoal_decisions: 40
-    max_decisions_without_subgoal: 6
-    pitch_step_deg: 15.0
-    default_walking_pitch_deg: 30.0
-    face_tolerance_deg: 40.0
-    aim_tolerance_deg: 20.0
-    max_turns_to_face: 3
-    max_surface_looks: 2
-    max_near_looks_down: 2
-    max_near_looks_up: 2
-    max_retry_tilts: 2
-    max_inside_looks: 3
-    near_margin_m: 0.3
-    max_navigate_failures: 2
-    max_near_tries: 8
-    unreachable_retry_after: 6
-    near_marker_slack_m: 0.6
-    marker_min_gain_m: 0.2
-    marker_too_close_m: 0.3
-    marker_too_close_penalty: 1.0
-    blocked_radius_m: 0.3
-    revisit_radius_m: 0.75
-    explore_reach_weight: 0.3
-    explore_frontier_weight: 0.5
-    explore_revisit_penalty: 2.0
-    approach_clear_m: 0.6
-    explore_clear_m: 1.0
-    placed_match_m: 1.5
-    sighting_match_m: 1.0
-    region_match_m: 0.6
-    searched_match_m: 0.6
-    checked_match_m: 1.0
-    usual_place_min_m: 1.0
-    checked_arrival_m: 2.0
-    usual_instances: 3
-    usual_rank_penalty_m: 1.5
-    unusual_container_penalty_m: 2.0
-    max_container_view_tries: 4
-    untiltable_near_tries: 99
+    weights: null
+    sha256: null
+    ensemble: []
+    device: cpu
+    threads: 1
+    avoid_failed: true
+    temperature: 0.0
+    seed: 0
+    min_container_pixels: 8
+    container_reach_m: 1.45
+    interact_in_reach: false
+    remember_openings: true
+    avoid_repeats: true
+    stop_without_subgoal: true
+    walk_once: true
+    marginal_choices: false
+    fetch_another: true
+    remember_pitch_limits: false
+    move_clear_m: null
+    final_stop_m: 1.0
+    prompt:
+      use_rgb: true
+      use_markers: true
+      use_map: true
+      use_cot: true
+      history_length: 8
+      max_image_side: 640
+      list_markers: true
 run:
   episodes: null
   max_steps: 1000

@@ -170,7 +170,13 @@ def test_the_ladder_sweep_runs_each_row_with_the_weights_its_chain_made_and_each
         assert cells[cell]["planner.params.sha256"] == recorded
         assert _switches(step.recipe) == {**full, **dropped}
         assert yaml.safe_load(step.recipe.read_text())["seed"] == (1 if cell.endswith("seed1") else 0)
-    assert "planner.params.weights" not in cells["dagger"]  # the shipped weights
+    # the DAgger rows: dagger-s4, shipped when the ladder was run, made by the shipped chain
+    dagger_s4 = next(s for s in load_chain(CHAIN, ROOT) if s.name == "dagger-s4")
+    for cell in ("dagger", "dagger-oracle-goal"):
+        assert cells[cell]["planner.params.weights"] == "runs/train/dagger-s4/model.safetensors"
+        assert (dagger_s4.out / "model.safetensors").as_posix().endswith(cells[cell]["planner.params.weights"])
+        assert cells[cell]["planner.params.sha256"] == json.loads((dagger_s4.record / "metrics.json").read_text())["sha256"]
+    assert {r.recipe.name for r in runs if r.cell.startswith("heuristic")} == {"heuristic.yaml", "oracle-goal.yaml"}
     assert cells["stream-b-oracle-goal"]["task_decomposer.type"] == "oracle"
 
 

@@ -36,12 +36,12 @@ SMALL = ["environment.params.split=custom", "environment.params.seed_start=4242"
 
 @pytest.mark.parametrize("weights", ["lite_weights", "lite_search_weights", "lite_containers_weights",
                                      "lite_navigate_weights", "lite_sight_weights"])
-def test_full_learned_runs_a_sapien_episode_with_trained_weights(weights, request, tmp_path):
+def test_the_full_recipe_runs_a_sapien_episode_with_trained_weights(weights, request, tmp_path):
     """The shipped kind of weights, weights with the where head, failure inputs and CoT
     conditioning, weights with every part, containers included, with the navigate choice, and
     weights that read what the view shows by depth (measured live from the episode's views)."""
     path = request.getfixturevalue(weights)
-    outcome = run_file(ROOT / "recipes" / "full-learned.yaml", [
+    outcome = run_file(ROOT / "recipes" / "full.yaml", [
         *SMALL, f"environment.params.episodes_dir={tmp_path / 'episodes'}", f"run.out_dir={tmp_path / 'run'}",
         f"planner.params.weights={path}", f"planner.params.sha256={sha256(path)}"],
         show_progress=False)
