@@ -302,6 +302,10 @@ class SemanticMap:
         trajectory: past agent positions (world x, y).
         visited: optional H×W bool mask of the cells the agent has stood on (known free, so
             local planners may plan through them even where the map saw an obstacle).
+        revision: a count the mapper raises whenever ``grid``'s contents change (not for
+            ``agent_pose``, ``trajectory`` or ``visited``), so that a stage may keep what it
+            computed from the grid while the same grid object keeps the same revision; None
+            (the default): the mapper does not say, and nothing may be kept.
     """
 
     grid: np.ndarray
@@ -311,6 +315,7 @@ class SemanticMap:
     agent_pose: Pose2D
     trajectory: list[tuple[float, float]] = field(default_factory=list)
     visited: np.ndarray | None = None
+    revision: int | None = None
 
     OBSTACLE = 0
     EXPLORED = 1

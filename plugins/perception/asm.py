@@ -17,14 +17,16 @@ integer (u, v), and a world point maps to the pixel it is drawn in.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Collection, Sequence
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
 from step_framework.stages import BuildContext, StageBase
-from step_framework.types import MapLabel, RenderedMap, SemanticMap
+from step_framework.types import Episode, MapLabel, RenderedMap, SemanticMap
 
 from . import palette
 from .labels import place_labels
@@ -62,6 +64,29 @@ def _nonzero(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return points[:, 1], points[:, 0]
 
 
+@dataclass(frozen=True)
+class _LastRender:
+    """The last render and what it was made from (the grid object itself and :meth:`key_of`)."""
+
+    grid: np.ndarray
+    key: tuple
+    rendered: RenderedMap
+
+    @staticmethod
+    def key_of(m: SemanticMap, focus: Sequence[str], trajectory: bool) -> tuple | None:
+        """Everything a render reads but the grid's cells, with the grid's revision; None when
+        the map gives no revision (then nothing is kept)."""
+        if m.revision is None:
+            return None
+        return (m.revision, m.categories, m.resolution, m.origin, m.agent_pose, tuple(focus),
+                tuple(m.trajectory) if trajectory else ())
+
+    def copy(self) -> RenderedMap:
+        """The render again, in arrays and a list of its own (a caller may draw on its image)."""
+        r = self.rendered
+        return dataclasses.replace(r, image=r.image.copy(), labels=list(r.labels), world_to_pixel=r.world_to_pixel.copy())
+
+
 class AsmRenderer(StageBase):
     """Renders a :class:`SemanticMap` into the image the planner sees."""
 
@@ -78,6 +103,10 @@ class AsmRenderer(StageBase):
         self._thickness = 1
         self._text_sizes: dict[str, tuple[tuple[int, int], int]] = {}
         self._panels: dict[tuple, np.ndarray] = {}  # legend panels by their size and entries, oldest first
+        self._last: _LastRender | None = None
+
+    def reset(self, episode: Episode | None = None) -> None:
+        self._last = None  # a new episode's map is a new grid; do not hold the old one
 
     # -- colours -----------------------------------------------------------------------
 
@@ -141,6 +170,18 @@ class AsmRenderer(StageBase):
         return code
 
     def render(self, semantic_map: SemanticMap, focus: Sequence[str] = ()) -> RenderedMap:
+        """The map image with its labels. A render's inputs are the map (grid, categories,
+        geometry, pose, trajectory) and ``focus``: when they are those of the last render, the
+        grid known unchanged by its ``revision``, that render is given again (a copy)."""
+        key = _LastRender.key_of(semantic_map, focus, self.params.trajectory)
+        last = self._last
+        if last is not None and last.grid is semantic_map.grid and last.key == key:
+            return last.copy()
+        rendered = self._render(semantic_map, focus)
+        self._last = _LastRender(semantic_map.grid, key, rendered) if key is not None else None
+        return rendered
+
+    def _render(self, semantic_map: SemanticMap, focus: Sequence[str]) -> RenderedMap:
         p = self.params
         m = semantic_map
         pose = m.agent_pose

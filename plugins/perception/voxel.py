@@ -85,6 +85,7 @@ class VoxelMapper(StageBase):
             agent_pose=pose,
             trajectory=[],
             visited=np.zeros((rows, cols), dtype=bool),
+            revision=0,
         )
 
     # -- helpers -----------------------------------------------------------------------
@@ -231,7 +232,11 @@ class VoxelMapper(StageBase):
 
         plane = rows * cols
         cells = m.grid.reshape(-1)
-        m.grid[SemanticMap.EXPLORED].reshape(-1)[flat] = 1
+        # every write sets a 0/1 cell to 1: the grid changed iff a count of set cells grew (two
+        # planes, counted before and after) or a category cell about to be set was 0
+        explored, obstacle = m.grid[SemanticMap.EXPLORED], m.grid[SemanticMap.OBSTACLE]
+        set_before = np.count_nonzero(explored) + np.count_nonzero(obstacle)
+        explored.reshape(-1)[flat] = 1
 
         camera_height = t[2] - p.floor_z
         lo_bin = math.floor(p.obstacle_min_height_m * inv + 1e-6)
@@ -248,11 +253,16 @@ class VoxelMapper(StageBase):
             counts = np.bincount(obstacle_cells, minlength=plane)
             obstacle_cells = np.flatnonzero(counts >= p.min_points)
         cells[obstacle_cells] = 1  # channel 0 starts at offset 0
+        changed = np.count_nonzero(explored) + np.count_nonzero(obstacle) != set_before
 
         if cls is not None and m.categories:
             channel = np.take(lut, cls, mode="wrap")
             labelled = (channel >= 0) & below_top
-            cells[channel[labelled] * plane + flat[labelled]] = 1
+            category_cells = channel[labelled] * plane + flat[labelled]
+            changed = changed or not cells[category_cells].all()
+            cells[category_cells] = 1
+        if changed:
+            m.revision = (m.revision or 0) + 1
 
         pose = observation.pose
         m.agent_pose = pose

@@ -225,3 +225,38 @@ def test_a_renderer_that_saw_other_maps_draws_what_a_fresh_one_draws():
     refocused = used.render(second, focus=["Fridge"])
     assert np.array_equal(refocused.image, AsmRenderer(AsmParams()).render(second, focus=["Fridge"]).image)
     assert not np.array_equal(refocused.image[:, 480:], again.image[:, 480:])  # the legend marks the focus
+
+
+def _same(a, b) -> bool:
+    return np.array_equal(a.image, b.image) and a.labels == b.labels and np.array_equal(a.world_to_pixel, b.world_to_pixel)
+
+
+def test_a_map_of_the_same_revision_and_pose_is_rendered_again_as_before():
+    """With a revision the last render is given again, as a copy, while nothing it reads changed;
+    a new revision, pose, focus or trajectory renders afresh; without one every call renders."""
+    m = _map()
+    m.revision = 0
+    _paint(m, "Apple", 0.5, 0.5, 1.0, 1.0)
+    renderer = AsmRenderer(AsmParams())
+    first = renderer.render(m, focus=["Apple"])
+    again = renderer.render(m, focus=["Apple"])
+    assert _same(again, first) and again.image is not first.image
+    again.image[:] = 0  # a caller drawing on its copy spoils no later render
+    assert _same(renderer.render(m, focus=["Apple"]), first)
+
+    _paint(m, "Mug", -1.0, 0.5, -0.5, 1.0)
+    assert _same(renderer.render(m, focus=["Apple"]), first)  # the same revision: the mapper said "unchanged"
+    m.revision = 1
+    grown = renderer.render(m, focus=["Apple"])
+    assert _same(grown, AsmRenderer(AsmParams()).render(m, focus=["Apple"])) and not _same(grown, first)
+    for changed in (dict(agent_pose=Pose2D(0.2, 0.0, 0.0)), dict(trajectory=[(0.0, 0.0), (0.5, 0.0)])):
+        other = SemanticMap(**{**vars(m), **changed})
+        other.grid = m.grid
+        assert _same(renderer.render(other, focus=["Apple"]), AsmRenderer(AsmParams()).render(other, focus=["Apple"]))
+    assert _same(renderer.render(m, focus=["Mug"]), AsmRenderer(AsmParams()).render(m, focus=["Mug"]))
+
+    unversioned = _map()
+    plain = AsmRenderer(AsmParams())
+    before = plain.render(unversioned, focus=["Apple"])
+    _paint(unversioned, "Apple", 0.5, 0.5, 1.0, 1.0)
+    assert not _same(plain.render(unversioned, focus=["Apple"]), before)

@@ -210,3 +210,25 @@ def test_the_held_object_is_not_mapped_as_an_obstacle():
     segmentation = GtSegmenter(("Floor", "Mug"), WALKABLE).segment(seen)
     assert segmentation.held is None
     assert not VoxelMapper(VoxelParams(), traversable=WALKABLE).update(seen, segmentation).obstacle.any()
+
+
+def test_the_revision_goes_up_exactly_when_the_grid_changes(kitchen, categories):
+    mapper = VoxelMapper(VoxelParams(), categories, STRUCTURAL, WALKABLE)
+    seg = GtSegmenter(categories, WALKABLE)
+    mapper.reset(EPISODE)
+    first = synthetic.render(kitchen, Pose2D(0.0, 0.0, 0.0))
+    m = mapper.update(first, seg.segment(first))
+    assert m.revision == 1  # a new map (revision 0) that the first frame wrote
+    grid = m.grid.copy()
+    mapper.update(first, seg.segment(first))  # the same frame again: every cell it sets is set
+    assert m.revision == 1 and np.array_equal(m.grid, grid)
+    turned = synthetic.render(kitchen, Pose2D(0.0, 0.0, 180.0))
+    mapper.update(turned, seg.segment(turned))
+    assert m.revision == 2 and not np.array_equal(m.grid, grid)
+    # only a category cell is new: the revision still goes up
+    apple = m.categories.index("Apple")
+    cells = np.argwhere(m.grid[2 + apple])
+    m.grid[2 + apple][tuple(cells[0])] = 0
+    mapper.update(turned, seg.segment(turned))
+    mapper.update(first, seg.segment(first))
+    assert m.grid[2 + apple][tuple(cells[0])] == 1 and m.revision == 3
