@@ -74,12 +74,18 @@ def test_height_band_categories_and_channels(kitchen, categories):
     assert m.explored[carpet_r0:carpet_r1, carpet_c0:carpet_c1].mean() > 0.5
 
 
-def test_persistent_in_place_and_local_updates(kitchen, categories):
+def _kitchen_mapper(kitchen, categories):
+    """A mapper of the kitchen's categories after its first frame (at the origin, facing +x):
+    (mapper, segmenter, that frame, the map)."""
     mapper = VoxelMapper(VoxelParams(), categories, STRUCTURAL, WALKABLE)
     seg = GtSegmenter(categories, WALKABLE)
     mapper.reset(EPISODE)
     first = synthetic.render(kitchen, Pose2D(0.0, 0.0, 0.0))
-    m = mapper.update(first, seg.segment(first))
+    return mapper, seg, first, mapper.update(first, seg.segment(first))
+
+
+def test_persistent_in_place_and_local_updates(kitchen, categories):
+    mapper, seg, first, m = _kitchen_mapper(kitchen, categories)
     origin = m.origin
     snapshot = m.grid.copy()
     second = synthetic.render(kitchen, Pose2D(0.25, 0.0, 180.0))
@@ -213,11 +219,7 @@ def test_the_held_object_is_not_mapped_as_an_obstacle():
 
 
 def test_the_revision_goes_up_exactly_when_the_grid_changes(kitchen, categories):
-    mapper = VoxelMapper(VoxelParams(), categories, STRUCTURAL, WALKABLE)
-    seg = GtSegmenter(categories, WALKABLE)
-    mapper.reset(EPISODE)
-    first = synthetic.render(kitchen, Pose2D(0.0, 0.0, 0.0))
-    m = mapper.update(first, seg.segment(first))
+    mapper, seg, first, m = _kitchen_mapper(kitchen, categories)
     assert m.revision == 1  # a new map (revision 0) that the first frame wrote
     grid = m.grid.copy()
     mapper.update(first, seg.segment(first))  # the same frame again: every cell it sets is set
