@@ -162,6 +162,32 @@ def _coords(x: torch.Tensor) -> torch.Tensor:
     return torch.cat([x, u.expand(b, 1, h, w), v.expand(b, 1, h, w)], dim=1)
 
 
+class LastCall:
+    """A module's last inputs and outputs, given again for equal inputs (``torch.equal``): an
+    eval-mode network is a function of its inputs, so the outputs are the ones it would compute.
+    Off unless :meth:`StepLite.reuse_unchanged` turns it on (the planner, deciding step by step
+    on a map that often stays the same); never in training."""
+
+    def __init__(self) -> None:
+        self.inputs: tuple[torch.Tensor, ...] | None = None
+        self.outputs: object = None
+
+    def __call__(self, module: nn.Module, *inputs: torch.Tensor) -> object:
+        last = self.inputs
+        if last is not None and len(last) == len(inputs) and all(
+                a.shape == b.shape and torch.equal(a, b) for a, b in zip(last, inputs)):
+            return self.outputs
+        self.inputs, self.outputs = inputs, module(*inputs)
+        return self.outputs
+
+
+def _through(memo: LastCall | None, module: nn.Module, *inputs: torch.Tensor):
+    """``module(*inputs)``, through ``memo`` when one is given and the module is in eval mode."""
+    if memo is None or module.training or torch.is_grad_enabled():
+        return module(*inputs)
+    return memo(module, *inputs)
+
+
 class _Encoder(nn.Module):
     """A small CNN: [B, C, H, W] -> features [B, width, H/4, W/4] and a pooled vector."""
 
@@ -186,6 +212,7 @@ class _WhereHead(nn.Module):
         self.film = nn.Linear(query, width)
         self.out = nn.Conv2d(width, 1, 1)
         self.affinity = nn.Linear(query, e, bias=False)  # how much the query's objects sit at each label
+        self.memo: LastCall | None = None  # the body's last call (StepLite.reuse_unchanged)
 
     def label_grid(self, cats: torch.Tensor, uv: torch.Tensor) -> torch.Tensor:
         """[B, E, GRID, GRID]: the embeddings of the labels in each cell, summed."""
@@ -200,7 +227,7 @@ class _WhereHead(nn.Module):
 
     def forward(self, fm: torch.Tensor, labels: torch.Tensor, queries: list[torch.Tensor]) -> torch.Tensor:
         """Logits [B, len(queries), GRID * GRID]."""
-        h = self.body(torch.cat([fm, labels], dim=1))
+        h = _through(self.memo, self.body, torch.cat([fm, labels], dim=1))
         out = []
         for q in queries:
             z = F.relu(h + self.film(q)[..., None, None])
@@ -272,6 +299,7 @@ class StepLite(nn.Module):
     def __init__(self, config: LiteConfig) -> None:
         super().__init__()
         self.config = config
+        self._map_memo: LastCall | None = None  # the map encoder's last call (reuse_unchanged)
         w, h = config.width, config.hidden
         self.n_categories = len(Categories(config.categories))  # index 0 is the unknown category
         self.view = _Encoder(3, w)
@@ -334,6 +362,14 @@ class StepLite(nn.Module):
             if config.memory:
                 self.destination_walked = nn.Parameter(torch.zeros(1))  # the bias of one walked to before
 
+    def reuse_unchanged(self, on: bool = True) -> None:
+        """In eval mode without gradients, give the map encoder's and the where head's body's last
+        outputs again when their inputs are equal to the last call's (:class:`LastCall`): a
+        planner deciding on an unchanged map skips them, with the same numbers."""
+        self._map_memo = LastCall() if on else None
+        if self.config.where:
+            self.where.memo = LastCall() if on else None
+
     @staticmethod
     def _images(batch: dict[str, torch.Tensor], use_map: bool) -> tuple[torch.Tensor, torch.Tensor]:
         view = batch["view"].float() / 255.0
@@ -355,7 +391,7 @@ class StepLite(nn.Module):
         cfg = self.config
         view, world = self._images(batch, cfg.use_map)
         fv, pv = self.view(view)
-        fm, pm = self.map(world)
+        fm, pm = _through(self._map_memo, self.map, world)
         t = batch["tokens"]
         parts = [self.action(t[:, 0]), self.category(t[:, 1]), self.category(t[:, 2]), self.holding(t[:, 3]),
                  self.history(batch["history"]).flatten(1)]

@@ -121,6 +121,8 @@ class StepLitePlanner(StageBase):
 
     def __init__(self, model: StepLite | Ensemble, params: StepLiteParams, openable: frozenset[str] | None = None) -> None:
         self.model = model.to(params.device)
+        for network in (model.members if isinstance(model, Ensemble) else [model]):
+            network.reuse_unchanged()  # the map often stays the same from one decision to the next
         self.params = params
         self.openable = openable  # the environment's categories that open and close (None: any)
         self.categories = Categories(model.config.categories)

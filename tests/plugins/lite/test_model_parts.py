@@ -307,3 +307,27 @@ def test_the_camera_tilt_counts_the_looks_that_worked_and_reaches_only_a_model_t
     tilted["tilt"] = torch.full_like(tilted["tilt"], TILT_RANGE - 3)
     _reaches_only(_model(tilt=True), _model(memory=True), level, tilted)
     assert "tilt" not in _model(memory=True).config.to_dict()  # off: the header of before
+
+
+def test_reusing_unchanged_map_features_gives_the_same_outputs_and_skips_only_equal_inputs():
+    """With reuse_unchanged, a batch whose map equals the last call's skips the map encoder and
+    the where head's body, and every output is the one a network without reuse gives; another
+    map, or training, runs them again."""
+    plain, reusing = _model(where=True, cot_condition=True), _model(where=True, cot_condition=True)
+    reusing.reuse_unchanged()
+    runs = {"map": 0, "where": 0}
+    reusing.map.register_forward_hook(lambda *_: runs.__setitem__("map", runs["map"] + 1))
+    reusing.where.body.register_forward_hook(lambda *_: runs.__setitem__("where", runs["where"] + 1))
+    first, same_map, other_map = _batch(1), _batch(1), _batch(1)
+    same_map["view"] = torch.flip(same_map["view"], dims=[3])
+    same_map["tokens"][:, 1] = 2  # another target: the where head's queries change, its body's input does not
+    other_map["map_rgb"] = 255 - other_map["map_rgb"]
+    with torch.inference_mode():
+        for batch, expected in ((first, (1, 1)), (same_map, (1, 1)), (other_map, (2, 2)), (other_map, (2, 2))):
+            got, want = reusing(batch), plain(batch)
+            assert set(got) == set(want) and all(torch.equal(got[k], want[k]) for k in want)
+            assert (runs["map"], runs["where"]) == expected
+    reusing.train()
+    with torch.inference_mode():
+        reusing(other_map)
+    assert runs["map"] == 3  # a network in training mode never reuses
