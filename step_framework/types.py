@@ -286,6 +286,20 @@ class MarkerSet:
         return self.markers[marker_id].world
 
 
+@dataclass(frozen=True, eq=False)
+class GridStamp:
+    """Which grid, at which revision (:meth:`SemanticMap.stamp`): what a stage keeps beside what
+    it computed from a grid, to know whether that still holds. It holds the grid object itself,
+    so that another grid can never pass for it."""
+
+    grid: np.ndarray
+    revision: int
+
+    def matches(self, semantic_map: SemanticMap) -> bool:
+        """Whether ``semantic_map``'s grid is this grid, unchanged since the stamp was taken."""
+        return semantic_map.grid is self.grid and semantic_map.revision == self.revision
+
+
 @dataclass
 class SemanticMap:
     """The persistent top-down map M_t ∈ {0,1}^{(C+2)×H×W}.
@@ -319,6 +333,11 @@ class SemanticMap:
 
     OBSTACLE = 0
     EXPLORED = 1
+
+    def stamp(self) -> GridStamp | None:
+        """The grid and its revision, to check later with :meth:`GridStamp.matches`; None when
+        the map gives no revision (then nothing computed from the grid may be kept)."""
+        return None if self.revision is None else GridStamp(self.grid, self.revision)
 
     @property
     def obstacle(self) -> np.ndarray:

@@ -18,6 +18,7 @@ from step_framework.types import (
     PlannerInput,
     PlannerReply,
     Pose2D,
+    SemanticMap,
     Subgoal,
     ends_subgoal,
 )
@@ -86,3 +87,19 @@ def test_the_planner_input_counts_the_subgoals_after_the_current_one():
     assert first.subgoals_left == 1
     assert dataclasses.replace(first, subgoal=plan[1], subgoal_index=1).subgoals_left == 0
     assert dataclasses.replace(first, subgoal=None).subgoals_left is None
+
+
+def test_a_grid_stamp_matches_only_the_same_grid_at_the_same_revision():
+    def semantic_map(revision):
+        return SemanticMap(np.zeros((3, 4, 4), np.uint8), ("Apple",), 0.05, (0.0, 0.0), Pose2D(0.0, 0.0, 0.0),
+                           revision=revision)
+
+    m = semantic_map(0)
+    stamp = m.stamp()
+    assert stamp is not None and stamp.matches(m)
+    moved = dataclasses.replace(m, agent_pose=Pose2D(1.0, 0.0, 0.0))  # the same grid object
+    assert stamp.matches(moved)
+    m.revision = 1
+    assert not stamp.matches(m)
+    assert not stamp.matches(semantic_map(0))  # another grid with the same revision number
+    assert semantic_map(None).stamp() is None

@@ -12,28 +12,23 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from step_framework.types import SemanticMap
+from step_framework.types import GridStamp, SemanticMap
 
 
 class MappedChannels:
     """Per category channel: whether the map shows it on any cell (kept per grid and revision)."""
 
     def __init__(self) -> None:
-        self._grid: np.ndarray | None = None
-        self._revision: int | None = None
+        self._stamp: GridStamp | None = None
         self._known: dict[int, bool] = {}
 
     def holds(self, semantic_map: SemanticMap, channel: int) -> bool:
         """Whether category channel ``channel`` (0 = the first category) has a cell set."""
-        if semantic_map.revision is None:
-            return self._scan(semantic_map, channel)
-        if semantic_map.grid is not self._grid or semantic_map.revision != self._revision:
-            self._grid, self._revision, self._known = semantic_map.grid, semantic_map.revision, {}
+        if self._stamp is None or not self._stamp.matches(semantic_map):
+            self._stamp, self._known = semantic_map.stamp(), {}
         found = self._known.get(channel)
         if found is None:
-            found = self._known[channel] = self._scan(semantic_map, channel)
+            found = cv2.hasNonZero(semantic_map.grid[2 + channel].view(np.uint8))
+            if self._stamp is not None:  # a map without a revision is scanned every time
+                self._known[channel] = found
         return found
-
-    @staticmethod
-    def _scan(semantic_map: SemanticMap, channel: int) -> bool:
-        return cv2.hasNonZero(semantic_map.grid[2 + channel].view(np.uint8))

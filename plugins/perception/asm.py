@@ -26,7 +26,7 @@ import cv2
 import numpy as np
 
 from step_framework.stages import BuildContext, StageBase
-from step_framework.types import Episode, MapLabel, RenderedMap, SemanticMap
+from step_framework.types import Episode, GridStamp, MapLabel, RenderedMap, SemanticMap
 
 from . import palette
 from .labels import place_labels
@@ -66,19 +66,17 @@ def _nonzero(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 @dataclass(frozen=True)
 class _LastRender:
-    """The last render and what it was made from (the grid object itself and :meth:`key_of`)."""
+    """The last render and what it was made from: the grid (:class:`GridStamp`) and the rest
+    (:meth:`key_of`)."""
 
-    grid: np.ndarray
+    stamp: GridStamp
     key: tuple
     rendered: RenderedMap
 
     @staticmethod
-    def key_of(m: SemanticMap, focus: Sequence[str], trajectory: bool) -> tuple | None:
-        """Everything a render reads but the grid's cells, with the grid's revision; None when
-        the map gives no revision (then nothing is kept)."""
-        if m.revision is None:
-            return None
-        return (m.revision, m.categories, m.resolution, m.origin, m.agent_pose, tuple(focus),
+    def key_of(m: SemanticMap, focus: Sequence[str], trajectory: bool) -> tuple:
+        """Everything a render reads but the grid's cells."""
+        return (m.categories, m.resolution, m.origin, m.agent_pose, tuple(focus),
                 tuple(m.trajectory) if trajectory else ())
 
     def copy(self) -> RenderedMap:
@@ -173,12 +171,12 @@ class AsmRenderer(StageBase):
         """The map image with its labels. A render's inputs are the map (grid, categories,
         geometry, pose, trajectory) and ``focus``: when they are those of the last render, the
         grid known unchanged by its ``revision``, that render is given again (a copy)."""
-        key = _LastRender.key_of(semantic_map, focus, self.params.trajectory)
+        stamp, key = semantic_map.stamp(), _LastRender.key_of(semantic_map, focus, self.params.trajectory)
         last = self._last
-        if last is not None and last.grid is semantic_map.grid and last.key == key:
+        if last is not None and last.stamp.matches(semantic_map) and last.key == key:
             return last.copy()
         rendered = self._render(semantic_map, focus)
-        self._last = _LastRender(semantic_map.grid, key, rendered) if key is not None else None
+        self._last = _LastRender(stamp, key, rendered) if stamp is not None else None
         return rendered
 
     def _render(self, semantic_map: SemanticMap, focus: Sequence[str]) -> RenderedMap:
