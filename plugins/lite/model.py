@@ -174,8 +174,7 @@ class LastCall:
 
     def __call__(self, module: nn.Module, *inputs: torch.Tensor) -> object:
         last = self.inputs
-        if last is not None and len(last) == len(inputs) and all(
-                a.shape == b.shape and torch.equal(a, b) for a, b in zip(last, inputs)):
+        if last is not None and len(last) == len(inputs) and all(map(torch.equal, last, inputs)):
             return self.outputs
         self.inputs, self.outputs = inputs, module(*inputs)
         return self.outputs
